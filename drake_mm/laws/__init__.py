@@ -1,0 +1,1 @@
+"""The paper's equations as plain functions of numpy arrays (no Drake)."""
