@@ -1,0 +1,234 @@
+"""The robot subsystem: MultibodyPlant + SceneGraph + the low-level velocity loops.
+
+:func:`make_robot` builds one Diagram with
+
+- input port ``v_ref`` = [u_ref, omega_ref, theta_dot_1_ref ... theta_dot_na_ref];
+- output ports ``q`` = [x, y, psi, theta_1 ...], ``v`` = [u, omega, theta_dot ...],
+  ``h`` (end-effector position in the world), ``slip`` (lateral speed of the
+  platform's reference point), ``plant_state`` and ``query`` (the scene graph's
+  query port).
+
+Sizes come from the model: na is the number of revolute joints of the URDF.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_mm.kinematics import MobileManipulatorKinematics
+from drake_mm.obstacles import register_obstacles
+from drake_mm.robot_model import DEFAULT_MODEL_URL, add_mobile_manipulator, finalize_indices
+from drake_mm.systems.low_level_loops import LowLevelGains, LowLevelVelocityLoops
+from drake_mm.systems.robot_sensors import OdometryAndEncoders
+
+
+@dataclasses.dataclass
+class RobotConfig:
+    """The simulated robot: model, plant step and its low-level loops.
+
+    Values marked (ours) are not from the paper or the robot's data sheets.
+
+    Attributes
+    ----------
+    model_url : URDF of the mobile manipulator.
+    time_step : plant step (s) of the discrete MultibodyPlant (ours: 1 ms).
+    discrete_contact_approximation : "sap" (default), "lagged", "similar" or "tamsi" (deprecated in Drake).
+    tau_u, tau_omega : time constants (s) of the platform's forward-speed and yaw-rate
+        loops (identified Pioneers: about 0.25 s).
+    tau_arm : time constant (s) of the arm's joint-rate servo loops (ours).
+    arm_integral_time : integral time (s) of the arm's PI loops (ours); removes the
+        gravity droop.
+    rolling_resistance : N s/m, viscous resistance to forward motion (ours).
+    yaw_friction : N m s, viscous resistance to turning of a skid-steer (ours).
+    lateral_grip : the tyre-grip damping as a fraction of m/h (m the robot's mass, h the
+        plant step; explicit forces are stable below 2 m/h).  1.0 cancels a lateral
+        velocity in one step.  Lower it to model poor grip (more slip).
+    """
+
+    model_url: str = DEFAULT_MODEL_URL
+    time_step: float = 1e-3
+    discrete_contact_approximation: str = "sap"
+    tau_u: float = 0.25
+    tau_omega: float = 0.20
+    tau_arm: float = 0.03
+    arm_integral_time: float = 0.15
+    rolling_resistance: float = 10.0
+    yaw_friction: float = 2.0
+    lateral_grip: float = 0.9
+
+    def validate(self, where: str = "robot") -> None:
+        """Raise ValueError naming the field of a bad value."""
+        for name in ("time_step", "tau_u", "tau_omega", "tau_arm", "arm_integral_time"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"{where}.{name} = {val}: must be > 0")
+        for name in ("rolling_resistance", "yaw_friction"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{where}.{name} = {val}: must be >= 0")
+        if not (0 < self.lateral_grip <= 1.5):
+            raise ValueError(
+                f"{where}.lateral_grip = {self.lateral_grip}: allowed (0, 1.5] "
+                "(fraction of m/h; above 2 the explicit grip force diverges)"
+            )
+        allowed = ("tamsi", "sap", "lagged", "similar")
+        if self.discrete_contact_approximation not in allowed:
+            raise ValueError(
+                f"{where}.discrete_contact_approximation = "
+                f"{self.discrete_contact_approximation!r}: allowed {allowed}"
+            )
+
+
+@dataclasses.dataclass
+class Robot:
+    """What :func:`make_robot` returns.
+
+    Attributes
+    ----------
+    diagram : the robot subsystem (a Diagram named ``mobile_manipulator``).
+    plant, scene_graph : inside ``diagram``.
+    kinematics : :class:`MobileManipulatorKinematics` of the same model.
+    indices : where q and v live in the plant.
+    gains : the low-level loops' gains, computed from the model.
+    obstacle_ids : GeometryIds of the obstacles.
+    """
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    kinematics: MobileManipulatorKinematics
+    indices: object
+    gains: LowLevelGains
+    obstacle_ids: list
+
+    @property
+    def na(self) -> int:
+        return self.indices.na
+
+    def set_initial_state(self, context, q0, v0=None) -> None:
+        """Set the plant's positions to q0 = [x, y, psi, theta...] (velocities v0 or 0).
+
+        ``context`` is the robot diagram's context or a root context containing it.
+        """
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (self.indices.nq,):
+            raise ValueError(f"q0 must have shape ({self.indices.nq},), got {q0.shape}")
+        plant_ctx = self.plant.GetMyMutableContextFromRoot(context)
+        q_full = self.plant.GetPositions(plant_ctx).copy()
+        q_full[self.indices.q_index] = q0
+        self.plant.SetPositions(plant_ctx, q_full)
+        qd = np.zeros(self.plant.num_velocities())
+        if v0 is not None:
+            v0 = np.asarray(v0, dtype=float)
+            qd[self.indices.qd_index[0]] = v0[0] * np.cos(q0[2])
+            qd[self.indices.qd_index[1]] = v0[0] * np.sin(q0[2])
+            qd[self.indices.qd_index[2:]] = v0[1:]
+        self.plant.SetVelocities(plant_ctx, qd)
+        # The servos are already holding the arm against gravity at t = 0.
+        loops = self.diagram.GetSubsystemByName("low_level_velocity_loops")
+        loops_ctx = loops.GetMyMutableContextFromRoot(context)
+        loops_ctx.SetDiscreteState(loops.integral_group, np.zeros(self.indices.nv))
+        loops_ctx.SetDiscreteState(loops.gravity_group,
+                                   self.kinematics.arm_gravity_torque(q0[3:]))
+
+
+def compute_low_level_gains(plant, plant_context, indices, config: RobotConfig,
+                            q_nominal=None) -> LowLevelGains:
+    """PI gains giving each loop the configured time constant on this model.
+
+    The platform loops cancel the viscous pole (ki = kp * b / m), which makes the
+    closed loop u_ref -> u exactly first order with time constant tau_u on a
+    straight run; the arm loops use the joint's inertia (reflected rotor inertia
+    included) at ``q_nominal`` from the plant's mass matrix.
+    """
+    q_full = plant.GetPositions(plant_context).copy()
+    if q_nominal is not None:
+        q_full[indices.q_index] = q_nominal
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q_full)
+    M = plant.CalcMassMatrix(ctx)
+    qd = indices.qd_index
+    mass = M[qd[0], qd[0]]
+    izz = M[qd[2], qd[2]]
+    arm_inertia = np.array([M[i, i] for i in qd[3:]])
+    kp = np.concatenate(([mass / config.tau_u, izz / config.tau_omega],
+                         arm_inertia / config.tau_arm))
+    ki = np.concatenate(([config.rolling_resistance / config.tau_u,
+                          config.yaw_friction / config.tau_omega],
+                         kp[2:] / config.arm_integral_time))
+    lateral = config.lateral_grip * mass / config.time_step
+    return LowLevelGains(kp=kp, ki=ki, lateral_damping=lateral)
+
+
+def make_robot(config: RobotConfig | None = None, obstacles=()) -> Robot:
+    """Build the robot subsystem Diagram (see the module docstring for its ports).
+
+    Parameters
+    ----------
+    config : :class:`RobotConfig`; defaults if None.
+    obstacles : :class:`drake_mm.obstacles.Obstacle` list, registered as collision
+        and visual geometry on the world.
+    """
+    config = config or RobotConfig()
+    config.validate()
+    builder = DiagramBuilder()
+    plant_config = MultibodyPlantConfig(
+        time_step=config.time_step,
+        discrete_contact_approximation=config.discrete_contact_approximation,
+    )
+    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    base, instance = add_mobile_manipulator(
+        plant, config.model_url,
+        base_damping=(config.rolling_resistance, config.rolling_resistance,
+                      config.yaw_friction),
+    )
+    obstacle_ids = register_obstacles(plant, obstacles)
+    plant.Finalize()
+    indices = finalize_indices(plant, base, instance)
+    # Actuators must drive the arm joints in order.
+    if plant.num_actuators() != indices.na:
+        raise ValueError(
+            f"the model has {plant.num_actuators()} actuators for {indices.na} arm joints; "
+            "give every arm joint one <transmission>"
+        )
+    for k, joint in enumerate(indices.arm_joints):
+        act = plant.get_joint_actuator(plant.GetJointActuatorIndices()[k])
+        if act.joint().index() != joint.index():
+            raise ValueError(f"actuator {k} drives {act.joint().name()}, expected {joint.name()}")
+
+    kinematics = MobileManipulatorKinematics(config.model_url)
+    q_nominal = np.zeros(indices.nq)
+    if indices.na >= 3:
+        q_nominal[4:6] = [0.6065, -1.2346]
+    gains = compute_low_level_gains(
+        plant, plant.CreateDefaultContext(), indices, config, q_nominal)
+
+    nq_p, nv_p = plant.num_positions(), plant.num_velocities()
+    loops = builder.AddNamedSystem(
+        "low_level_velocity_loops",
+        LowLevelVelocityLoops(gains, indices, nq_p, nv_p, config.time_step,
+                              gravity=kinematics.arm_gravity_torque),
+    )
+    sensors = builder.AddNamedSystem(
+        "odometry_and_encoders", OdometryAndEncoders(kinematics, nq_p, nv_p))
+    builder.Connect(plant.get_state_output_port(), loops.GetInputPort("plant_state"))
+    builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
+    builder.Connect(loops.GetOutputPort("base_generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(loops.GetOutputPort("arm_actuation"), plant.get_actuation_input_port())
+    builder.ExportInput(loops.GetInputPort("v_ref"), "v_ref")
+    for name in ("q", "v", "h", "slip"):
+        builder.ExportOutput(sensors.GetOutputPort(name), name)
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query")
+    diagram = builder.Build()
+    diagram.set_name("mobile_manipulator")
+    return Robot(diagram=diagram, plant=plant, scene_graph=scene_graph,
+                 kinematics=kinematics, indices=indices, gains=gains,
+                 obstacle_ids=obstacle_ids)
