@@ -59,7 +59,7 @@ class MobileManipulatorKinematics:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.nq,):
             raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
-        if self._q_last is not None and np.array_equal(q, self._q_last):
+        if self._q_last is not None and (q == self._q_last).all():
             return
         self._q_full[self.indices.q_index] = q
         self.plant.SetPositions(self._context, self._q_full)

@@ -219,9 +219,8 @@ def make_robot(config: RobotConfig | None = None, obstacles=()) -> Robot:
         "odometry_and_encoders", OdometryAndEncoders(kinematics, nq_p, nv_p))
     builder.Connect(plant.get_state_output_port(), loops.GetInputPort("plant_state"))
     builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
-    builder.Connect(loops.GetOutputPort("base_generalized_force"),
+    builder.Connect(loops.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
-    builder.Connect(loops.GetOutputPort("arm_actuation"), plant.get_actuation_input_port())
     builder.ExportInput(loops.GetInputPort("v_ref"), "v_ref")
     for name in ("q", "v", "h", "slip"):
         builder.ExportOutput(sensors.GetOutputPort(name), name)

@@ -81,9 +81,10 @@ class LowLevelVelocityLoops(LeafSystem):
 
     Output ports
     ------------
-    base_generalized_force : (nv_plant,) generalized forces (only the planar joint's
-        three entries are non-zero) for the plant's ``applied_generalized_force`` port.
-    arm_actuation : (na,) joint torques for the plant's ``actuation`` port.
+    generalized_force : (nv_plant,) the platform's forces on the planar joint
+        [f_x, f_y, tau_psi] and the arm's joint torques, for the plant's
+        ``applied_generalized_force`` port (the arm motors' torques act on their
+        joints directly; the actuators carry the reflected rotor inertia).
 
     State
     -----
@@ -102,7 +103,7 @@ class LowLevelVelocityLoops(LeafSystem):
         self._psi = int(indices.q_index[2])
         self._q_arm = np.asarray(indices.q_index[3:])
         self._qd = nq_plant + np.asarray(indices.qd_index)
-        self._base_v = np.asarray(indices.qd_index[:3])
+        self._dof = np.asarray(indices.qd_index)  # plant velocity index of each channel
         self._nv_plant = nv_plant
         self._period = period
         self._v_ref = self.DeclareVectorInputPort("v_ref", self._nv)
@@ -111,14 +112,8 @@ class LowLevelVelocityLoops(LeafSystem):
         self._tau_g = self.DeclareDiscreteState(self._na)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._UpdateIntegral)
         self.DeclareVectorOutputPort(
-            "base_generalized_force", nv_plant, self._CalcBaseForce,
-            prerequisites_of_calc={self.all_input_ports_ticket(),
-                                   self.all_state_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "arm_actuation", self._na, self._CalcArmTorque,
-            prerequisites_of_calc={self.all_input_ports_ticket(),
-                                   self.all_state_ticket()},
+            "generalized_force", nv_plant, self._CalcGeneralizedForce,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.all_state_ticket()},
         )
 
     @property
@@ -131,21 +126,12 @@ class LowLevelVelocityLoops(LeafSystem):
         """Discrete-state group index of the gravity feed-forward torques."""
         return self._tau_g
 
-    def _forces(self, context):
-        x = self._state.Eval(context)
-        integral = context.get_discrete_state(self._integral).get_value()
-        tau_g = context.get_discrete_state(self._tau_g).get_value()
-        return low_level_generalized_forces(
-            x[self._qd], x[self._psi], self._v_ref.Eval(context), integral, self._gains,
-            tau_g if self._gravity is not None else None,
-        )
-
     def _UpdateIntegral(self, context, discrete_state):
         x = self._state.Eval(context)
         qd = x[self._qd]
         psi = x[self._psi]
-        u = np.cos(psi) * qd[0] + np.sin(psi) * qd[1]
-        v = np.concatenate(([u], qd[2:]))
+        v = qd[1:].copy()
+        v[0] = np.cos(psi) * qd[0] + np.sin(psi) * qd[1]
         integral = context.get_discrete_state(self._integral).get_value()
         discrete_state.get_mutable_vector(self._integral).SetFromVector(
             integral + self._period * (self._v_ref.Eval(context) - v)
@@ -154,12 +140,15 @@ class LowLevelVelocityLoops(LeafSystem):
             discrete_state.get_mutable_vector(self._tau_g).SetFromVector(
                 self._gravity(x[self._q_arm]))
 
-    def _CalcBaseForce(self, context, output: BasicVector):
-        base, _, _ = self._forces(context)
+    def _CalcGeneralizedForce(self, context, output: BasicVector):
+        x = self._state.Eval(context)
+        integral = context.get_discrete_state(self._integral).get_value()
+        tau_g = context.get_discrete_state(self._tau_g).get_value()
+        base, arm, _ = low_level_generalized_forces(
+            x[self._qd], x[self._psi], self._v_ref.Eval(context), integral, self._gains,
+            tau_g if self._gravity is not None else None,
+        )
         out = np.zeros(self._nv_plant)
-        out[self._base_v] = base
+        out[self._dof[:3]] = base
+        out[self._dof[3:]] = arm
         output.SetFromVector(out)
-
-    def _CalcArmTorque(self, context, output: BasicVector):
-        _, arm, _ = self._forces(context)
-        output.SetFromVector(arm)

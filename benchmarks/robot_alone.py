@@ -1,0 +1,72 @@
+"""Benchmark: the robot subsystem alone under a constant v_ref.
+
+Prints the wall time and real-time factor of simulating the plant, the low-level
+velocity loops and the sensors for a given simulated time (default 60 s).  This
+is the baseline the full closed loop is measured against.
+
+    python benchmarks/robot_alone.py [--duration 60] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_mm.robot import RobotConfig, make_robot
+
+
+def run_once(duration: float, config: RobotConfig) -> float:
+    robot = make_robot(config)
+    builder = DiagramBuilder()
+    r = builder.AddSystem(robot.diagram)
+    src = builder.AddSystem(ConstantVectorSource([0.5, 0.3, 0.1, 0.0, 0.0]))
+    builder.Connect(src.get_output_port(), r.GetInputPort("v_ref"))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    robot.set_initial_state(sim.get_mutable_context(), [0, 0, 0, 0, 0.6065, -1.2346])
+    sim.Initialize()
+    start = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    config = RobotConfig()
+    walls = [run_once(args.duration, config) for _ in range(args.repeats)]
+    wall = float(np.median(walls))
+    result = {
+        "case": "robot alone, constant v_ref",
+        "simulated_s": args.duration,
+        "plant_time_step_s": config.time_step,
+        "wall_s_median": round(wall, 3),
+        "wall_s_all": [round(w, 3) for w in walls],
+        "real_time_factor": round(args.duration / wall, 2),
+        "us_per_plant_step": round(1e6 * wall / (args.duration / config.time_step), 2),
+        "machine": f"{platform.machine()}, {platform.python_implementation()} "
+                   f"{platform.python_version()}",
+    }
+    print(f"robot alone: {args.duration:.0f} s simulated, plant step "
+          f"{config.time_step * 1e3:.1f} ms")
+    print(f"  wall (median of {args.repeats}): {wall:.3f} s   real-time factor: "
+          f"{result['real_time_factor']:.1f}   per plant step: "
+          f"{result['us_per_plant_step']:.1f} us")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+    return result
+
+
+if __name__ == "__main__":
+    main()
