@@ -1,0 +1,153 @@
+"""The adaptive dynamic compensator (paper eqs. 26-30, Fig. 7).
+
+v_ref = Phi(q, v, sigma) chi_hat with sigma = v_c_dot + L_v tanh(L_v^-1 K_v v_tilde),
+v_tilde = v_c - v, and the robust update law with sigma-modification
+chi_hat_dot = gamma^-1 Phi^T H v_tilde - gamma^-1 Gamma chi_hat; chi_hat is
+continuous state.  As in the paper's experiments only the platform is
+compensated: the arm channels of v_ref are v_c itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_mm.laws.compensation import (
+    chi_hat_derivative,
+    compensation_law,
+    platform_regressor,
+    sigma_term,
+    velocity_error,
+)
+
+MODES = ("adaptive", "fixed", "none")
+
+
+@dataclasses.dataclass
+class CompensatorParams:
+    """The dynamic compensator (eqs. 27-30). H is the paper's; the rest ours.
+
+    Attributes
+    ----------
+    mode : "adaptive" (eq. 30), "fixed" (chi_hat held at its initial value) or
+        "none" (v_ref = v_c).
+    H : (2,) weights of the update law (paper: diag(33.4, 16.7)).
+    K_v, L_v : (2,) gain and saturation of the velocity-error term (eq. 28).
+    gamma : (6,) adaptation gains' inverse scale (eq. 30: chi_hat_dot = gamma^-1 ...).
+    Gamma : (6,) leakage (sigma-modification) gains.
+    initial_error : relative error of the initial chi_hat on the identified chi
+        (paper: 30 %): chi_hat(0) = (1 + initial_error * sign_pattern) * chi.
+    error_signs : (6,) sign of the error on each parameter (+1 over-, -1 under-estimate).
+    """
+
+    mode: str = "adaptive"
+    H: list[float] = dataclasses.field(default_factory=lambda: [33.4, 16.7])
+    K_v: list[float] = dataclasses.field(default_factory=lambda: [4.0, 4.0])
+    L_v: list[float] = dataclasses.field(default_factory=lambda: [1.0, 2.0])
+    gamma: list[float] = dataclasses.field(default_factory=lambda: [10.0] * 6)
+    Gamma: list[float] = dataclasses.field(default_factory=lambda: [0.01] * 6)
+    initial_error: float = 0.3
+    error_signs: list[float] = dataclasses.field(
+        default_factory=lambda: [1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+
+    def validate(self, where: str = "compensator") -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"{where}.mode = {self.mode!r}: allowed {MODES}")
+        for name, n in (("H", 2), ("K_v", 2), ("L_v", 2), ("gamma", 6), ("Gamma", 6),
+                        ("error_signs", 6)):
+            val = np.asarray(getattr(self, name), dtype=float)
+            if val.shape != (n,) or not np.all(np.isfinite(val)):
+                raise ValueError(f"{where}.{name} = {getattr(self, name)}: needs {n} "
+                                 "finite values")
+            if name in ("H", "K_v", "L_v", "gamma") and not np.all(val > 0):
+                raise ValueError(f"{where}.{name} = {list(val)}: every entry must be > 0")
+            if name == "Gamma" and not np.all(val >= 0):
+                raise ValueError(f"{where}.Gamma = {list(val)}: every entry must be >= 0")
+        if not (np.isfinite(self.initial_error) and -1 < self.initial_error < 10):
+            raise ValueError(f"{where}.initial_error = {self.initial_error}: allowed (-1, 10)")
+
+    def initial_chi_hat(self, chi_true) -> np.ndarray:
+        """chi_hat(0) = chi * (1 + initial_error * error_signs)."""
+        chi_true = np.asarray(chi_true, dtype=float)
+        return chi_true * (1.0 + self.initial_error * np.asarray(self.error_signs, float))
+
+
+class AdaptiveDynamicCompensator(LeafSystem):
+    """Eqs. (26)-(30): v_ref from v_c with the estimated platform dynamics.
+
+    Input ports
+    -----------
+    v_c : (2 + na,) kinematic controller command.
+    v_c_dot : (2 + na,) its rate (from the kinematic controller's own samples).
+    v : (2 + na,) measured velocities [u, omega, theta_dot...].
+    q : (3 + na,) configuration (the platform regressor does not use it; kept so an
+        arm model's regressor can).
+
+    Output ports
+    ------------
+    v_ref : (2 + na,) the velocity references sent to the robot.
+    chi_hat : (6,) the current parameter estimate.
+
+    State
+    -----
+    Continuous chi_hat (6,), constant in the "fixed" and "none" modes.
+    """
+
+    def __init__(self, params: CompensatorParams, chi_hat0, na: int):
+        super().__init__()
+        params.validate()
+        self._p = params
+        self._mode = params.mode
+        nv = 2 + na
+        f = lambda name: np.asarray(getattr(params, name), dtype=float)  # noqa: E731
+        self._H, self._K_v, self._L_v = f("H"), f("K_v"), f("L_v")
+        self._gamma, self._Gamma = f("gamma"), f("Gamma")
+        chi_hat0 = np.asarray(chi_hat0, dtype=float)
+        if chi_hat0.shape != (6,) or not np.all(np.isfinite(chi_hat0)):
+            raise ValueError(f"chi_hat0 = {chi_hat0}: needs 6 finite values")
+        self._v_c = self.DeclareVectorInputPort("v_c", nv)
+        self._v_c_dot = self.DeclareVectorInputPort("v_c_dot", nv)
+        self._v = self.DeclareVectorInputPort("v", nv)
+        self._q = self.DeclareVectorInputPort("q", 3 + na)
+        self.DeclareContinuousState(BasicVector(chi_hat0), 0, 0, 0)
+        self.DeclareVectorOutputPort(
+            "v_ref", nv, self._CalcVref,
+            prerequisites_of_calc={self._v_c.ticket(), self._v_c_dot.ticket(),
+                                   self._v.ticket(), self.all_state_ticket()})
+        self.DeclareVectorOutputPort("chi_hat", 6, self._CalcChiHat,
+                                     prerequisites_of_calc={self.all_state_ticket()})
+
+    def regressor(self, context):
+        """(Phi, v_tilde, v_c) at this context (eqs. 26, 28)."""
+        v_c = self._v_c.Eval(context)
+        v = self._v.Eval(context)
+        v_tilde = velocity_error(v_c[:2], v[:2])                              # eq. 26
+        sigma = sigma_term(self._v_c_dot.Eval(context)[:2], v_tilde, self._K_v,
+                           self._L_v)                                         # eq. 28
+        return platform_regressor(v, v_c, sigma), v_tilde, v_c
+
+    def _CalcVref(self, context, output: BasicVector):
+        v_c = self._v_c.Eval(context)
+        if self._mode == "none":
+            output.SetFromVector(v_c)
+            return
+        Phi, _, _ = self.regressor(context)
+        chi_hat = context.get_continuous_state_vector().CopyToVector()
+        v_ref = v_c.copy()
+        v_ref[:2] = compensation_law(Phi, chi_hat)                            # eq. 29
+        output.SetFromVector(v_ref)
+
+    def _CalcChiHat(self, context, output: BasicVector):
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        if self._mode != "adaptive":
+            derivatives.get_mutable_vector().SetFromVector(np.zeros(6))
+            return
+        Phi, v_tilde, _ = self.regressor(context)
+        chi_hat = context.get_continuous_state_vector().CopyToVector()
+        derivatives.get_mutable_vector().SetFromVector(
+            chi_hat_derivative(Phi, self._H, v_tilde, self._gamma, self._Gamma,
+                               chi_hat))                                       # eq. 30

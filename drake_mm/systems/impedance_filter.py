@@ -1,0 +1,76 @@
+"""The impedance filter Z^-1 of the obstacle-avoidance velocities (paper eqs. 10, 11).
+
+Z = I p^2 + B p + K is a mechanical impedance (p = d/dt); Z^-1 is a second-order
+filter whose state is continuous.  Its input is the fictitious repulsion of the
+obstacle, zero outside the interaction zone of radius r.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_mm.laws.impedance import impedance_derivatives, impedance_output, obstacle_force
+
+
+@dataclasses.dataclass
+class ObstacleAvoidanceParams:
+    """Obstacle avoidance (eqs. 10-11). k_uobs, k_wobs are the paper's; the rest ours.
+
+    Attributes
+    ----------
+    r : m, radius of the interaction zone.
+    k_uobs, k_wobs : gains of the repulsion (paper: 0.5, 0.9).
+    I, B, K : inertia, damping and stiffness of the impedance Z = I p^2 + B p + K.
+    """
+
+    r: float = 0.8
+    k_uobs: float = 0.5
+    k_wobs: float = 0.9
+    I: float = 0.05
+    B: float = 0.5
+    K: float = 1.0
+
+    def validate(self, where: str = "obstacle_avoidance") -> None:
+        for name in ("r", "k_uobs", "k_wobs", "I", "B", "K"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"{where}.{name} = {val}: must be > 0")
+
+
+class ImpedanceFilter(LeafSystem):
+    """v_obs = Z^-1 (repulsion(d, alpha)), continuous state [y_u, y_u', y_w, y_w'].
+
+    Input ports
+    -----------
+    d : (1,) distance to the closest obstacle (inf: none).
+    alpha : (1,) its incidence angle.
+
+    Output ports
+    ------------
+    v_obs : (2,) [u_obs, omega_obs].
+    """
+
+    def __init__(self, params: ObstacleAvoidanceParams):
+        super().__init__()
+        params.validate()
+        self._p = params
+        self._d = self.DeclareVectorInputPort("d", 1)
+        self._alpha = self.DeclareVectorInputPort("alpha", 1)
+        self.DeclareContinuousState(4)
+        self.DeclareVectorOutputPort(
+            "v_obs", 2, self._CalcOutput,
+            prerequisites_of_calc={self.all_state_ticket()})
+
+    def _CalcOutput(self, context, output: BasicVector):
+        output.SetFromVector(impedance_output(context.get_continuous_state_vector().CopyToVector()))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        p = self._p
+        f = obstacle_force(self._d.Eval(context)[0], self._alpha.Eval(context)[0],
+                           p.r, p.k_uobs, p.k_wobs)  # eqs. 10-11, input of Z^-1
+        x = context.get_continuous_state_vector().CopyToVector()
+        derivatives.get_mutable_vector().SetFromVector(
+            impedance_derivatives(x, f, p.I, p.B, p.K))

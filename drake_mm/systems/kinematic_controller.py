@@ -1,0 +1,166 @@
+"""The minimum-norm kinematic controller with tanh saturation (paper eqs. 7, 8, 12).
+
+A sampled block, like the robot's own controller: every ``period`` it reads q,
+h_d, v_hd and v_obs, computes h(q) and J(q) from the plant
+(:class:`drake_mm.kinematics.MobileManipulatorKinematics`), evaluates eq. (8)
+with the secondary task (12) and holds the command until the next sample.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_mm.laws.kinematic_control import (
+    DEFAULT_DAMPING,
+    DEFAULT_W_THRESHOLD,
+    kinematic_control_law,
+    scale_to_limits,
+    secondary_task,
+)
+
+
+@dataclasses.dataclass
+class KinematicControllerParams:
+    """Gains and limits of the kinematic controller (eq. 8); diagonals as lists.
+
+    Defaults are the paper's section 5 values where it gives them; W, the period,
+    the damping threshold are ours.
+
+    Attributes
+    ----------
+    K, L_K : (m,) gain and saturation of the primary task (paper: 0.12, 0.15).
+    D, L_D : (2 + na,) gain and saturation of the secondary task.
+    W : (2 + na,) weights of the control actions in J+ (eq. 7) (ours: all 1).
+    k_v : (na,) gains pulling the arm to theta_d (eq. 12) (paper: 1).
+    theta_d : (na,) desired arm configuration (paper: [0, 0.6065, -1.2346]).
+    limits : (2 + na,) command limits (paper: 1 m/s, 2 rad/s, 1.5 rad/s).
+    period : s, sampling period of the controller (ours: 0.01 s).
+    w_threshold : manipulability under which the damped least-squares inverse is used
+        (ours: 1e-4; regular configurations have w of order 0.1).
+    damping : damping factor of that fallback.
+    """
+
+    K: list[float] = dataclasses.field(default_factory=lambda: [0.12, 0.12, 0.12])
+    L_K: list[float] = dataclasses.field(default_factory=lambda: [0.15, 0.15, 0.15])
+    D: list[float] = dataclasses.field(default_factory=lambda: [0.14, 0.2, 0.02, 0.02, 0.02])
+    L_D: list[float] = dataclasses.field(default_factory=lambda: [0.7, 1.0, 0.1, 0.1, 0.1])
+    W: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0, 1.0])
+    k_v: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0, 1.0])
+    theta_d: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.6065, -1.2346])
+    limits: list[float] = dataclasses.field(default_factory=lambda: [1.0, 2.0, 1.5, 1.5, 1.5])
+    period: float = 0.01
+    w_threshold: float = DEFAULT_W_THRESHOLD
+    damping: float = DEFAULT_DAMPING
+
+    def validate(self, na: int, where: str = "controller") -> None:
+        """Raise ValueError naming the field for wrong sizes or non-positive values."""
+        sizes = {"K": 3, "L_K": 3, "D": 2 + na, "L_D": 2 + na, "W": 2 + na, "k_v": na,
+                 "theta_d": na, "limits": 2 + na}
+        for name, n in sizes.items():
+            val = np.asarray(getattr(self, name), dtype=float)
+            if val.shape != (n,):
+                raise ValueError(f"{where}.{name} = {list(val)}: needs {n} values "
+                                 f"(robot with {na} arm joints)")
+            if not np.all(np.isfinite(val)):
+                raise ValueError(f"{where}.{name} = {list(val)}: must be finite")
+            if name != "theta_d" and not np.all(val > 0):
+                raise ValueError(f"{where}.{name} = {list(val)}: every entry must be > 0 "
+                                 "(a positive definite diagonal)")
+        for name in ("period", "damping"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"{where}.{name} = {val}: must be > 0")
+        if not (np.isfinite(self.w_threshold) and self.w_threshold >= 0):
+            raise ValueError(f"{where}.w_threshold = {self.w_threshold}: must be >= 0")
+
+
+class KinematicController(LeafSystem):
+    """Eq. (8) sampled every ``params.period``.
+
+    Input ports
+    -----------
+    q : (3 + na,) [x, y, psi, theta...]
+    h_d : (3,) desired end-effector position
+    v_hd : (3,) desired end-effector velocity
+    v_obs : (2,) [u_obs, omega_obs] from the impedance filter (eqs. 10-11)
+
+    Output ports
+    ------------
+    v_c : (2 + na,) the command [u_c, omega_c, theta_dot_c...], held between samples.
+    v_c_dot : (2 + na,) the command's rate: (v_c[k] - v_c[k-1]) / period, the
+        controller's own rate information (0 at the first sample), held.  The
+        compensator's sigma (eq. 28) uses it as v_c_dot.
+    h_tilde : (3,) h_d - h at the last sample.
+    w : (1,) manipulability (eq. 9) at the last sample.
+    scaling_count : (1,) number of samples at which the command was scaled down to the
+        limits (keeping its direction).
+    damped_count : (1,) number of samples at which the damped least-squares inverse
+        replaced J+ (w below ``w_threshold``).
+    """
+
+    def __init__(self, kinematics, params: KinematicControllerParams):
+        super().__init__()
+        na = kinematics.na
+        params.validate(na)
+        self._kin = kinematics
+        self._p = params
+        self._nv = 2 + na
+        f = lambda name: np.asarray(getattr(params, name), dtype=float)  # noqa: E731
+        self._K, self._L_K, self._D, self._L_D, self._W = (
+            f("K"), f("L_K"), f("D"), f("L_D"), f("W"))
+        self._k_v, self._theta_d, self._limits = f("k_v"), f("theta_d"), f("limits")
+        self._T = float(params.period)
+        self._q = self.DeclareVectorInputPort("q", 3 + na)
+        self._h_d = self.DeclareVectorInputPort("h_d", 3)
+        self._v_hd = self.DeclareVectorInputPort("v_hd", 3)
+        self._v_obs = self.DeclareVectorInputPort("v_obs", 2)
+        nv = self._nv
+        # State layout: v_c | v_c_dot | h_tilde | w | scaling_count | damped_count | started
+        self._sl = {
+            "v_c": slice(0, nv), "v_c_dot": slice(nv, 2 * nv),
+            "h_tilde": slice(2 * nv, 2 * nv + 3), "w": slice(2 * nv + 3, 2 * nv + 4),
+            "scaling_count": slice(2 * nv + 4, 2 * nv + 5),
+            "damped_count": slice(2 * nv + 5, 2 * nv + 6),
+        }
+        self._started = 2 * nv + 6
+        self._state = self.DeclareDiscreteState(2 * nv + 7)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._Update)
+        deps = {self.discrete_state_ticket(self._state)}
+        for name, sl in self._sl.items():
+            self.DeclareVectorOutputPort(
+                name, sl.stop - sl.start, self._make_calc(sl), prerequisites_of_calc=deps)
+
+    def _make_calc(self, sl):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._state).get_value()[sl])
+        return calc
+
+    def compute(self, q, h_d, v_hd, v_obs):
+        """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped)."""
+        h, J = self._kin.h_and_J(q)
+        h_tilde = h_d - h
+        v0 = secondary_task(q[3:], self._theta_d, self._k_v, v_obs[0], v_obs[1])  # eq. 12
+        res = kinematic_control_law(J, h_tilde, v_hd, v0, self._K, self._L_K, self._D,
+                                    self._L_D, self._W, self._p.w_threshold,
+                                    self._p.damping)  # eqs. 7, 8
+        v_c, scaled = scale_to_limits(res.v_c, self._limits)
+        return v_c, h_tilde, res.w, scaled, res.damped
+
+    def _Update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).get_value()
+        v_c, h_tilde, w, scaled, damped = self.compute(
+            self._q.Eval(context), self._h_d.Eval(context), self._v_hd.Eval(context),
+            self._v_obs.Eval(context))
+        new = x.copy()
+        sl = self._sl
+        new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0
+        new[sl["v_c"]] = v_c
+        new[sl["h_tilde"]] = h_tilde
+        new[sl["w"]] = w
+        new[sl["scaling_count"]] += float(scaled)
+        new[sl["damped_count"]] += float(damped)
+        new[self._started] = 1.0
+        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
