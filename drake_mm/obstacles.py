@@ -1,6 +1,5 @@
 """Obstacles: collision geometry in the scene graph, placed by the scenario."""
 
-from __future__ import annotations
 
 import dataclasses
 

@@ -11,7 +11,6 @@
 Sizes come from the model: na is the number of revolute joints of the URDF.
 """
 
-from __future__ import annotations
 
 import dataclasses
 

@@ -7,7 +7,6 @@ continuous state.  As in the paper's experiments only the platform is
 compensated: the arm channels of v_ref are v_c itself.
 """
 
-from __future__ import annotations
 
 import dataclasses
 
@@ -44,10 +43,10 @@ class CompensatorParams:
 
     mode: str = "adaptive"
     H: list[float] = dataclasses.field(default_factory=lambda: [33.4, 16.7])
-    K_v: list[float] = dataclasses.field(default_factory=lambda: [4.0, 4.0])
+    K_v: list[float] = dataclasses.field(default_factory=lambda: [10.0, 10.0])
     L_v: list[float] = dataclasses.field(default_factory=lambda: [1.0, 2.0])
-    gamma: list[float] = dataclasses.field(default_factory=lambda: [10.0] * 6)
-    Gamma: list[float] = dataclasses.field(default_factory=lambda: [0.01] * 6)
+    gamma: list[float] = dataclasses.field(default_factory=lambda: [1.0] * 6)
+    Gamma: list[float] = dataclasses.field(default_factory=lambda: [1e-3] * 6)
     initial_error: float = 0.3
     error_signs: list[float] = dataclasses.field(
         default_factory=lambda: [1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
@@ -111,7 +110,7 @@ class AdaptiveDynamicCompensator(LeafSystem):
         self._v_c_dot = self.DeclareVectorInputPort("v_c_dot", nv)
         self._v = self.DeclareVectorInputPort("v", nv)
         self._q = self.DeclareVectorInputPort("q", 3 + na)
-        self.DeclareContinuousState(BasicVector(chi_hat0), 0, 0, 0)
+        self.DeclareContinuousState(BasicVector(chi_hat0), 0, 0, 6)
         self.DeclareVectorOutputPort(
             "v_ref", nv, self._CalcVref,
             prerequisites_of_calc={self._v_c.ticket(), self._v_c_dot.ticket(),

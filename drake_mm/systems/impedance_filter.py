@@ -5,7 +5,6 @@ filter whose state is continuous.  Its input is the fictitious repulsion of the
 obstacle, zero outside the interaction zone of radius r.
 """
 
-from __future__ import annotations
 
 import dataclasses
 

@@ -6,7 +6,6 @@ h_d, v_hd and v_obs, computes h(q) and J(q) from the plant
 with the secondary task (12) and holds the command until the next sample.
 """
 
-from __future__ import annotations
 
 import dataclasses
 

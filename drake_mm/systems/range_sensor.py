@@ -5,7 +5,6 @@ platform's collision geometry and each obstacle, and reports the closest one
 within range: its distance d and its incidence angle alpha (paper Fig. 5).
 """
 
-from __future__ import annotations
 
 import dataclasses
 

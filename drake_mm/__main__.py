@@ -1,0 +1,7 @@
+"""``python -m drake_mm`` is the ``drake-mm`` command."""
+
+import sys
+
+from drake_mm.cli import main
+
+sys.exit(main())

@@ -1,0 +1,150 @@
+"""Running a scenario: simulate, log, measure, write the outputs of a run.
+
+For a run named NAME, :func:`run_scenario` writes in ``OUT/NAME/``: ``log.npz``,
+``scenario.yaml`` (as run, defaults filled in), ``summary.json`` (metrics, wall
+time, real-time factor, versions), ``diagram.dot`` (+ ``diagram.svg``), the
+figures (PNG) and, on request, ``meshcat.html``.  Files are written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_mm import __version__
+from drake_mm.diagrams import write_diagram
+from drake_mm.metrics import compute_metrics
+from drake_mm.scenario import Scenario, dump_scenario
+from drake_mm.station import build_station
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def save_npz(path: Path, arrays: dict) -> None:
+    """np.savez to a temporary file, then rename (never a half-written log.npz)."""
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+    _atomic_write(path, write)
+
+
+def save_text(path: Path, text: str) -> None:
+    _atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def collect_log(station, context) -> dict:
+    """The loggers' data as arrays of shape (N, ...) on a common time base."""
+    out = {}
+    t = None
+    for name, logger in station.loggers.items():
+        log = logger.FindLog(context)
+        data = log.data().T
+        if t is None:
+            t = log.sample_times()
+        n = min(len(t), len(data))
+        out[name] = data[:n] if data.shape[1] > 1 else data[:n, 0]
+    out["t"] = t[: min(len(v) for v in out.values())]
+    n = len(out["t"])
+    for k in out:
+        out[k] = out[k][:n]
+    kin = station.robot.kinematics
+    out["arm_points"] = np.array([kin.arm_points(q) for q in out["q"]])
+    return out
+
+
+def simulate(station, *, progress: bool = True, chunk: float = 5.0):
+    """Simulate the station's scenario; returns (context, wall seconds, error or None)."""
+    scenario = station.scenario
+    simulator = Simulator(station.diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    context = simulator.get_mutable_context()
+    station.set_initial_state(context)
+    simulator.Initialize()
+    start = time.perf_counter()
+    error = None
+    t = 0.0
+    try:
+        while t < scenario.duration - 1e-12:
+            t = min(t + chunk, scenario.duration)
+            simulator.AdvanceTo(t)
+            if progress:
+                wall = time.perf_counter() - start
+                print(f"  [{scenario.name}] t = {t:6.1f} / {scenario.duration:.1f} s   "
+                      f"wall {wall:6.1f} s", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        error = "interrupted (Ctrl-C)"
+    except RuntimeError as err:  # pragma: no cover - reported in the summary
+        error = f"simulation stopped: {err}"
+    return context, time.perf_counter() - start, error
+
+
+def versions() -> dict:
+    import matplotlib
+    import pydrake
+
+    return {"drake_mm": __version__, "drake": getattr(pydrake, "__version__", "unknown"),
+            "numpy": np.__version__, "matplotlib": matplotlib.__version__,
+            "python": platform.python_version(), "machine": platform.machine(),
+            "cpus": os.cpu_count()}
+
+
+def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: bool = False,
+                 progress: bool = True) -> dict:
+    """Run one scenario and write its outputs in ``out_dir / scenario.name``.
+
+    Returns the summary dictionary (also written as ``summary.json``).
+    """
+    run_dir = Path(out_dir) / scenario.name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    meshcat = None
+    if html:
+        from pydrake.geometry import Meshcat, MeshcatParams
+
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+    station = build_station(scenario, meshcat=meshcat)
+    save_text(run_dir / "scenario.yaml", dump_scenario(scenario))
+    write_diagram(station.diagram, run_dir / "diagram", max_depth=1)
+    if meshcat is not None:
+        meshcat.StartRecording()
+    context, wall, error = simulate(station, progress=progress)
+    log = collect_log(station, context)
+    save_npz(run_dir / "log.npz", log)
+    t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
+    summary = {
+        "name": scenario.name,
+        "description": scenario.description,
+        "complete": error is None,
+        "stopped_because": error,
+        "simulated_s": t_end,
+        "wall_s": round(wall, 3),
+        "real_time_factor": round(t_end / wall, 2) if wall > 0 else None,
+        "metrics": compute_metrics(log, scenario),
+        "versions": versions(),
+    }
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        save_text(run_dir / "meshcat.html", meshcat.StaticHtml())
+    if figures:
+        from drake_mm.figures import make_figures
+
+        fig_start = time.perf_counter()
+        make_figures(
+            log, run_dir, scenario.name,
+            obstacles=[o.drawing() for o in scenario.obstacles],
+            limits=np.asarray(scenario.controller.limits),
+            problem=scenario.reference.problem)
+        summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
+    save_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,161 @@
+"""One function builds the closed loop of the paper's Fig. 4 from a scenario.
+
+::
+
+    reference ──h_d, v_hd──► kinematic_controller ──v_c, v_c_dot──► dynamic_compensator
+        ▲                          ▲       ▲                               │ v_ref
+        │ h (path following)       │ q     │ v_obs                         ▼
+        └──────────────────── mobile_manipulator ◄─────────────────────────┘
+                                   │ query, q
+                                   ▼
+                             range_sensor ──d, alpha──► impedance_filter ──v_obs──┘
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_mm.laws.paths import PaperPath, SplinePath
+from drake_mm.laws.trajectories import ConstantPoint, PaperTrajectory, PiecewisePolynomialTrajectory
+from drake_mm.robot import make_robot
+from drake_mm.scenario import Scenario
+from drake_mm.systems.dynamic_compensator import AdaptiveDynamicCompensator
+from drake_mm.systems.impedance_filter import ImpedanceFilter
+from drake_mm.systems.kinematic_controller import KinematicController
+from drake_mm.systems.range_sensor import RangeSensor
+from drake_mm.systems.references import PathReference, TrajectoryReference
+
+#: Signals logged at the scenario's log period: name -> (system, output port).
+LOGGED = {
+    "q": ("mobile_manipulator", "q"),
+    "v": ("mobile_manipulator", "v"),
+    "h": ("mobile_manipulator", "h"),
+    "slip": ("mobile_manipulator", "slip"),
+    "h_d": ("reference", "h_d"),
+    "v_hd": ("reference", "v_hd"),
+    "h_tilde": ("kinematic_controller", "h_tilde"),
+    "v_c": ("kinematic_controller", "v_c"),
+    "w": ("kinematic_controller", "w"),
+    "scaling_count": ("kinematic_controller", "scaling_count"),
+    "damped_count": ("kinematic_controller", "damped_count"),
+    "v_ref": ("dynamic_compensator", "v_ref"),
+    "chi_hat": ("dynamic_compensator", "chi_hat"),
+    "v_obs": ("impedance_filter", "v_obs"),
+    "d": ("range_sensor", "d"),
+}
+
+
+@dataclasses.dataclass
+class Station:
+    """The built closed loop and handles to its parts."""
+
+    diagram: object
+    robot: object
+    systems: dict
+    loggers: dict
+    scenario: Scenario
+    chi_hat0: np.ndarray
+
+    def set_initial_state(self, context) -> None:
+        """Put the robot at ``scenario.initial_q`` in the root ``context``."""
+        self.robot.set_initial_state(context, self.scenario.initial_q)
+
+
+def make_reference(scenario: Scenario, period: float):
+    """The reference block of the scenario's motion problem (section 3)."""
+    ref = scenario.reference
+    if ref.problem == "point_stabilization":
+        return TrajectoryReference(ConstantPoint(ref.target))                 # sec. 3.1
+    if ref.problem == "trajectory_tracking":
+        if ref.curve == "paper":
+            p = ref.paper
+            traj = PaperTrajectory(p.a, p.b, p.period_factor, p.z)
+        else:
+            traj = PiecewisePolynomialTrajectory.from_waypoints(
+                ref.waypoint_times, np.asarray(ref.waypoints, dtype=float))
+        return TrajectoryReference(traj)                                      # sec. 3.2
+    if ref.curve == "paper":
+        p = ref.paper
+        path = PaperPath(p.a, p.b, p.period_factor, p.z, s_range=tuple(ref.s_range))
+        return PathReference(path, ref.v_P, ref.k1, period, window_back=1.0,
+                             window_fwd=2.0)                                  # sec. 3.3
+    path = SplinePath(np.asarray(ref.waypoints, dtype=float))
+    return PathReference(path, ref.v_P, ref.k1, period)
+
+
+def build_station(scenario: Scenario, *, meshcat=None) -> Station:
+    """Build the diagram of Fig. 4 for ``scenario`` (validated first).
+
+    Parameters
+    ----------
+    scenario : the run.
+    meshcat : a pydrake Meshcat to visualise in, or None.
+    """
+    scenario.validate()
+    builder = DiagramBuilder()
+    robot = make_robot(scenario.robot, scenario.obstacles)
+    na = robot.na
+    scenario.validate(na)
+    robot_sys = builder.AddSystem(robot.diagram)
+    ctrl_p = scenario.controller
+    reference = builder.AddNamedSystem("reference", make_reference(scenario, ctrl_p.period))
+    controller = builder.AddNamedSystem(
+        "kinematic_controller", KinematicController(robot.kinematics, ctrl_p))
+    platform_ids = robot.plant.GetCollisionGeometriesForBody(robot.indices.platform_body)
+    sensor = builder.AddNamedSystem(
+        "range_sensor",
+        RangeSensor(platform_ids, robot.obstacle_ids, scenario.sensor,
+                    appear_times=[o.appear_time for o in scenario.obstacles], nq=3 + na))
+    impedance = builder.AddNamedSystem(
+        "impedance_filter", ImpedanceFilter(scenario.obstacle_avoidance))
+    chi_hat0 = scenario.compensator.initial_chi_hat(scenario.chi_true)
+    compensator = builder.AddNamedSystem(
+        "dynamic_compensator",
+        AdaptiveDynamicCompensator(scenario.compensator, chi_hat0, na))
+
+    c = builder.Connect
+    c(reference.GetOutputPort("h_d"), controller.GetInputPort("h_d"))
+    c(reference.GetOutputPort("v_hd"), controller.GetInputPort("v_hd"))
+    if reference.num_input_ports():
+        c(robot_sys.GetOutputPort("h"), reference.GetInputPort("h"))
+    c(robot_sys.GetOutputPort("q"), controller.GetInputPort("q"))
+    c(robot_sys.GetOutputPort("query"), sensor.GetInputPort("query"))
+    c(robot_sys.GetOutputPort("q"), sensor.GetInputPort("q"))
+    c(sensor.GetOutputPort("d"), impedance.GetInputPort("d"))
+    c(sensor.GetOutputPort("alpha"), impedance.GetInputPort("alpha"))
+    c(impedance.GetOutputPort("v_obs"), controller.GetInputPort("v_obs"))
+    c(controller.GetOutputPort("v_c"), compensator.GetInputPort("v_c"))
+    c(controller.GetOutputPort("v_c_dot"), compensator.GetInputPort("v_c_dot"))
+    c(robot_sys.GetOutputPort("v"), compensator.GetInputPort("v"))
+    c(robot_sys.GetOutputPort("q"), compensator.GetInputPort("q"))
+    c(compensator.GetOutputPort("v_ref"), robot_sys.GetInputPort("v_ref"))
+
+    systems = {
+        "mobile_manipulator": robot_sys, "reference": reference,
+        "kinematic_controller": controller, "range_sensor": sensor,
+        "impedance_filter": impedance, "dynamic_compensator": compensator,
+    }
+    loggers = {}
+    logged = dict(LOGGED)
+    if scenario.reference.problem == "path_following":
+        logged["s"] = ("reference", "s")
+        logged["rho"] = ("reference", "rho")
+    for name, (sys_name, port) in logged.items():
+        logger = LogVectorOutput(systems[sys_name].GetOutputPort(port), builder,
+                                 scenario.log_period)
+        logger.set_name(f"log_{name}")
+        loggers[name] = logger
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+
+        MeshcatVisualizer.AddToBuilder(
+            builder, robot_sys.GetOutputPort("query"), meshcat,
+            MeshcatVisualizerParams(publish_period=max(scenario.log_period, 0.04)))
+    diagram = builder.Build()
+    diagram.set_name(f"motion_control_{scenario.name}")
+    return Station(diagram=diagram, robot=robot, systems=systems, loggers=loggers,
+                   scenario=scenario, chi_hat0=chi_hat0)
