@@ -9,7 +9,7 @@ reference:
   curve: paper
   paper: {a: 0.15, b: 1.0, period_factor: 17.0, z: 0.47}   # paper
 obstacles:                            # ours: the paper does not give the obstacle's place
-  - {shape: cylinder, position: [3.0, -0.3], radius: 0.15, height: 0.25}
+  - {shape: cylinder, position: [1.34, 0.47], radius: 0.15, height: 0.25}
 controller:
   # Paper, section 5: the same in all four experiments.
   K: [0.12, 0.12, 0.12]
@@ -33,10 +33,10 @@ compensator:
 obstacle_avoidance:
   k_uobs: 0.5                         # paper
   k_wobs: 0.9                         # paper
-  r: 0.8                              # ours: interaction zone radius (m)
+  r: 1.0                              # ours: interaction zone radius (m)
   I: 0.05                             # ours: impedance Z = I p^2 + B p + K
   B: 0.5
-  K: 1.0
+  K: 0.25
 sensor:
   max_range: 2.0                      # ours
   period: 0.02                        # ours: 50 Hz scan
