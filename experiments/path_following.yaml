@@ -28,7 +28,7 @@ compensator:
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
   K_v: [10.0, 10.0]                   # ours
   L_v: [1.0, 2.0]                     # ours
-  gamma: [1, 1, 1, 1, 1, 1]           # ours
+  gamma: [2, 2, 2, 2, 2, 2]           # ours
   Gamma: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001]   # ours (sigma-modification)
 obstacle_avoidance:
   k_uobs: 0.5                         # paper

@@ -45,7 +45,7 @@ class CompensatorParams:
     H: list[float] = dataclasses.field(default_factory=lambda: [33.4, 16.7])
     K_v: list[float] = dataclasses.field(default_factory=lambda: [10.0, 10.0])
     L_v: list[float] = dataclasses.field(default_factory=lambda: [1.0, 2.0])
-    gamma: list[float] = dataclasses.field(default_factory=lambda: [1.0] * 6)
+    gamma: list[float] = dataclasses.field(default_factory=lambda: [2.0] * 6)
     Gamma: list[float] = dataclasses.field(default_factory=lambda: [1e-3] * 6)
     initial_error: float = 0.3
     error_signs: list[float] = dataclasses.field(

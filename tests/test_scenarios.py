@@ -1,0 +1,105 @@
+"""Scenario files, the Fig. 4 diagram and the CLI's handling of bad input."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from drake_mm.scenario import Scenario, dump_scenario, load_scenario
+from drake_mm.station import build_station
+
+EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
+
+
+@pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_scenario_file_loads_and_validates(path):
+    sc = load_scenario(path)
+    sc.validate()
+    assert sc.name == path.stem
+    # Section 5: the same controller parameters in all four, 30 % initial error.
+    assert sc.controller.K == [0.12, 0.12, 0.12]
+    assert sc.controller.L_K == [0.15, 0.15, 0.15]
+    assert sc.controller.D == [0.14, 0.2, 0.02, 0.02, 0.02]
+    assert sc.controller.L_D == [0.7, 1.0, 0.1, 0.1, 0.1]
+    assert sc.compensator.H == [33.4, 16.7]
+    assert sc.compensator.initial_error == pytest.approx(0.3)
+    assert sc.obstacle_avoidance.k_uobs == 0.5 and sc.obstacle_avoidance.k_wobs == 0.9
+
+
+def test_all_four_paper_experiments_exist():
+    assert sorted(p.stem for p in EXPERIMENTS.glob("*.yaml")) == sorted(PAPER)
+
+
+def test_scenario_round_trips_through_yaml(tmp_path):
+    sc = load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml")
+    f = tmp_path / "again.yaml"
+    f.write_text(dump_scenario(sc))
+    again = load_scenario(f)
+    assert again.obstacles[0].position == sc.obstacles[0].position
+    assert again.controller == sc.controller
+
+
+def test_misspelt_key_is_an_error(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("duration: 10\ncontroler:\n  K: [1, 1, 1]\n")
+    with pytest.raises(RuntimeError, match="controler"):
+        load_scenario(f)
+
+
+def test_diagram_names_every_block_and_the_connections_of_fig4():
+    station = build_station(load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml"))
+    dot = station.diagram.GetGraphvizString(max_depth=1)
+    for name in ("mobile_manipulator", "reference", "kinematic_controller", "range_sensor",
+                 "impedance_filter", "dynamic_compensator"):
+        assert f"name={name}" in dot
+    d = station.diagram
+    # Fig. 4: reference -> controller -> compensator -> robot -> (q, v) back.
+    sys_of = station.systems
+    connections = d.connection_map()
+    found = {(src[0].get_name(), int(src[1]), dst[0].get_name(), int(dst[1]))
+             for dst, src in connections.items()}
+
+    def port(sysname, kind, name):
+        s = sys_of[sysname]
+        p = s.GetOutputPort(name) if kind == "out" else s.GetInputPort(name)
+        return s.get_name(), int(p.get_index())
+
+    expected = [
+        (("reference", "h_d"), ("kinematic_controller", "h_d")),
+        (("reference", "v_hd"), ("kinematic_controller", "v_hd")),
+        (("mobile_manipulator", "q"), ("kinematic_controller", "q")),
+        (("impedance_filter", "v_obs"), ("kinematic_controller", "v_obs")),
+        (("range_sensor", "d"), ("impedance_filter", "d")),
+        (("range_sensor", "alpha"), ("impedance_filter", "alpha")),
+        (("mobile_manipulator", "query"), ("range_sensor", "query")),
+        (("kinematic_controller", "v_c"), ("dynamic_compensator", "v_c")),
+        (("kinematic_controller", "v_c_dot"), ("dynamic_compensator", "v_c_dot")),
+        (("mobile_manipulator", "v"), ("dynamic_compensator", "v")),
+        (("dynamic_compensator", "v_ref"), ("mobile_manipulator", "v_ref")),
+    ]
+    for (s_sys, s_port), (d_sys, d_port) in expected:
+        assert (*port(s_sys, "out", s_port), *port(d_sys, "in", d_port)) in found, \
+            f"{s_sys}.{s_port} -> {d_sys}.{d_port} missing"
+
+
+@pytest.mark.parametrize("yaml_text,needle", [
+    ("controller:\n  K: [0.12, -0.1, 0.12]\n", "controller.K"),
+    ("controller:\n  period: 0\n", "controller.period"),
+    ("duration: -1\n", "duration"),
+    ("compensator:\n  mode: magic\n", "compensator.mode"),
+    ("controller:\n  limits: [1, 2, 1.5, 1.5]\n", "controller.limits"),
+])
+def test_cli_rejects_bad_values_with_status_2(tmp_path, yaml_text, needle):
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml_text)
+    res = subprocess.run([sys.executable, "-m", "drake_mm", "run", str(f), "--out",
+                          str(tmp_path / "out")], capture_output=True, text=True)
+    assert res.returncode == 2, res.stderr
+    assert needle in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_scenario_defaults_are_valid():
+    Scenario().validate()
