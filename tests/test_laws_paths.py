@@ -433,8 +433,8 @@ def test_bad_queries():
     (0.0, 1.0, r"v_P must be > 0, got 0.0"),
     (-0.1, 1.0, r"v_P must be > 0, got -0.1"),
     (np.nan, 1.0, "v_P must be finite"),
-    (0.1, 0.0, r"k1 must be > 0, got 0.0"),
-    (0.1, -2.0, r"k1 must be > 0, got -2.0"),
+    (0.1, -1.0, r"k1 must be >= 0, got -1.0"),
+    (0.1, -2.0, r"k1 must be >= 0, got -2.0"),
     (0.1, np.inf, "k1 must be finite"),
 ])
 def test_bad_reference_gains(v_P, k1, match):

@@ -762,7 +762,7 @@ def path_following_reference(path: Path, s: float, h, v_P: float, k1: float
     v_P : float
         Desired speed on the path [m/s], > 0.
     k1 : float
-        Speed-reduction gain [1/m], > 0.
+        Speed-reduction gain [1/m], >= 0 (0: constant speed v_P).
 
     Returns
     -------
@@ -774,7 +774,7 @@ def path_following_reference(path: Path, s: float, h, v_P: float, k1: float
     h = _check_h(path, h)
     s = _finite_scalar("s", s)
     v_P = _positive_scalar("v_P", v_P)
-    k1 = _positive_scalar("k1", k1)
+    k1 = _nonnegative_scalar("k1", k1)  # k1 = 0: constant speed v_P
     s = min(max(s, path.s_min), path.s_max)
     h_d = path.point(s)
     h_tilde = h_d - h

@@ -1,0 +1,105 @@
+"""End to end: the paper's four experiments through the CLI, metrics asserted.
+
+Runs ``drake-mm run-paper`` once in a subprocess (about two minutes on a 2-core
+machine) and checks each run's summary.json and log.npz against what the paper's
+experiments must show on our plant (30 % initial parameter error, adaptive
+compensation).
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
+
+
+@pytest.fixture(scope="module")
+def paper_runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    res = subprocess.run([sys.executable, "-m", "drake_mm", "run-paper", "--out", str(out)],
+                         capture_output=True, text=True, timeout=1200)
+    assert res.returncode == 0, res.stdout + res.stderr
+    runs = {}
+    for name in PAPER:
+        d = out / name
+        runs[name] = {"dir": d, "summary": json.loads((d / "summary.json").read_text()),
+                      "log": dict(np.load(d / "log.npz"))}
+    return runs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", PAPER)
+def test_common_requirements(paper_runs, name):
+    run = paper_runs[name]
+    s, m, log = run["summary"], run["summary"]["metrics"], run["log"]
+    assert s["complete"]
+    # Every command sample within the limits, no scaling needed.
+    limits = np.array([1.0, 2.0, 1.5, 1.5, 1.5])
+    assert np.all(np.abs(log["v_c"]) <= limits + 1e-12)
+    assert m["scaling_count"] == 0 and m["damped_count"] == 0
+    # chi_hat settles: relative change over the last 10 % < 1 %.
+    t, chi = log["t"], log["chi_hat"]
+    k = np.searchsorted(t, 0.9 * t[-1])
+    assert np.linalg.norm(chi[-1] - chi[k]) / np.linalg.norm(chi[-1]) < 0.01
+    # Slip within the robot's bound.
+    assert np.all(np.abs(log["slip"]) <= 0.01 * np.abs(log["v"][:, 0]) + 0.002)
+    # Outputs.
+    for f in ("log.npz", "scenario.yaml", "summary.json", "diagram.dot"):
+        assert (run["dir"] / f).exists()
+    pngs = list(run["dir"].glob("*.png"))
+    assert len(pngs) >= 5
+    assert s["real_time_factor"] > 0 and "drake" in s["versions"]
+
+
+@pytest.mark.slow
+def test_point_stabilization(paper_runs):
+    log = paper_runs["point_stabilization"]["log"]
+    assert np.linalg.norm(log["h_d"][-1] - log["h"][-1]) <= 0.005
+    np.testing.assert_allclose(log["h_d"][-1], [3.0, -2.0, 0.55])
+    # theta_1 turns toward pi through the null space: more than halfway there.
+    assert (log["q"][-1, 3] - 0.0) / np.pi > 0.5
+
+
+@pytest.mark.slow
+def test_trajectory_tracking(paper_runs):
+    log = paper_runs["trajectory_tracking"]["log"]
+    t = log["t"]
+    e = np.linalg.norm(log["h_tilde"], axis=1)[t >= t[-1] / 2]
+    assert np.sqrt(np.mean(e ** 2)) <= 0.010
+    # The reference is the paper's: h_d = [0.15 t, sin(pi t / 17), 0.47].
+    np.testing.assert_allclose(log["h_d"][-1], [0.15 * t[-1], np.sin(np.pi * t[-1] / 17), 0.47],
+                               atol=1e-9)
+
+
+@pytest.mark.slow
+def test_path_following(paper_runs):
+    log = paper_runs["path_following"]["log"]
+    t = log["t"]
+    half = t >= t[-1] / 2
+    assert np.sqrt(np.mean(log["rho"][half] ** 2)) <= 0.010
+    # |h_dot| follows |v_hd| once on the path, and |v_hd| drops when the error is large.
+    speed = np.linalg.norm(np.gradient(log["h"], t, axis=0), axis=1)
+    v_hd = np.linalg.norm(log["v_hd"], axis=1)
+    assert abs(np.mean(speed[half]) - np.mean(v_hd[half])) < 0.1 * np.mean(v_hd[half])
+    big = log["rho"] > 0.05
+    assert big.any()
+    assert v_hd[big].max() < 0.2 / (1 + 5 * 0.05) + 1e-9
+
+
+@pytest.mark.slow
+def test_obstacle_avoidance(paper_runs):
+    log = paper_runs["obstacle_avoidance"]["log"]
+    t = log["t"]
+    # The platform's collision geometry never touches the obstacle.
+    assert np.min(log["d"]) > 0.0
+    # The obstacle was seen and avoided through the null space.
+    assert np.max(np.abs(log["v_obs"][:, 1])) > 0.1
+    e = np.linalg.norm(log["h_tilde"], axis=1)
+    # Bounded while going round it, back to the tracking level afterwards.
+    seen = np.isfinite(log["d"]) & (log["d"] < 1.0)
+    assert e[seen].max() < 0.1
+    after = t > t[np.nonzero(seen)[0][-1]] + 10.0
+    assert np.sqrt(np.mean(e[after] ** 2)) <= 0.010

@@ -1,0 +1,198 @@
+"""AdaptiveDynamicCompensator (eqs. 26-30) against hand evaluations and Lyapunov (eq. 34)."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_mm.systems.dynamic_compensator import AdaptiveDynamicCompensator, CompensatorParams
+
+NA = 3
+CHI_HAT0 = np.array([0.33, 0.31, -0.02, 0.75, 0.01, 0.8])
+V_C = np.array([0.4, -0.3, 0.2, -0.1, 0.05])
+V_C_DOT = np.array([0.5, 0.2, 1.0, 1.0, 1.0])
+V = np.array([0.3, -0.1, 0.15, -0.12, 0.0])
+Q = np.array([0.1, 0.2, 0.3, 0.0, 0.6, -1.2])
+
+
+def hand_phi(v, v_c, v_c_dot, K_v, L_v):
+    v_tilde = v_c[:2] - v[:2]                                     # eq. 26
+    s1, s2 = v_c_dot[:2] + L_v * np.tanh(K_v * v_tilde / L_v)      # eq. 28
+    u_c, w_c, w = v_c[0], v_c[1], v[1]
+    Phi = np.array([[s1, 0.0, -w * w_c, u_c, 0.0, 0.0],
+                    [0.0, s2, 0.0, 0.0, w * u_c, w_c]])
+    return Phi, v_tilde
+
+
+def make(mode="adaptive", **kw):
+    p = CompensatorParams(mode=mode, **kw)
+    comp = AdaptiveDynamicCompensator(p, CHI_HAT0, NA)
+    ctx = comp.CreateDefaultContext()
+    for name, val in (("v_c", V_C), ("v_c_dot", V_C_DOT), ("v", V), ("q", Q)):
+        comp.GetInputPort(name).FixValue(ctx, val)
+    return comp, ctx, p
+
+
+def test_hand_sigma_numbers():
+    # v_tilde = [0.1, -0.2]; sigma = [0.5 + tanh(0.4), 0.2 + 2 tanh(-0.4)] with the
+    # default K_v = 4, L_v = [1, 2].
+    Phi, v_tilde = hand_phi(V, V_C, V_C_DOT, np.array([4.0, 4.0]), np.array([1.0, 2.0]))
+    np.testing.assert_allclose(v_tilde, [0.1, -0.2])
+    np.testing.assert_allclose(Phi[:, :2].diagonal(),
+                               [0.5 + np.tanh(0.4), 0.2 + 2 * np.tanh(-0.4)])
+
+
+@pytest.mark.parametrize("extra", [{}, {"Gamma": [0.0] * 6},
+                                   {"gamma": [1, 2, 3, 4, 5, 6], "Gamma": [0.1] * 6,
+                                    "K_v": [2.0, 3.0], "L_v": [0.5, 0.7]}])
+def test_time_derivatives_are_eq30(extra):
+    comp, ctx, p = make(**extra)
+    Phi, v_tilde = hand_phi(V, V_C, V_C_DOT, np.asarray(p.K_v, float), np.asarray(p.L_v, float))
+    H = np.diag(p.H)
+    expected = np.linalg.inv(np.diag(p.gamma)) @ (Phi.T @ H @ v_tilde
+                                                  - np.diag(p.Gamma) @ CHI_HAT0)
+    np.testing.assert_allclose(comp.EvalTimeDerivatives(ctx).CopyToVector(), expected,
+                               rtol=1e-12, atol=1e-14)
+
+
+def test_v_ref_is_phi_chi_hat_on_the_platform_and_v_c_on_the_arm():
+    comp, ctx, p = make()
+    Phi, _ = hand_phi(V, V_C, V_C_DOT, np.asarray(p.K_v, float), np.asarray(p.L_v, float))
+    v_ref = comp.GetOutputPort("v_ref").Eval(ctx)
+    np.testing.assert_allclose(v_ref[:2], Phi @ CHI_HAT0, rtol=1e-12)
+    np.testing.assert_array_equal(v_ref[2:], V_C[2:])
+    np.testing.assert_array_equal(comp.GetOutputPort("chi_hat").Eval(ctx), CHI_HAT0)
+    # With a different state the output follows it.
+    chi = np.array([0.26, 0.25, 0.0, 1.0, 0.0, 1.08])
+    ctx.SetContinuousState(chi)
+    np.testing.assert_allclose(comp.GetOutputPort("v_ref").Eval(ctx)[:2], Phi @ chi,
+                               rtol=1e-12)
+
+
+def test_fixed_mode():
+    comp, ctx, p = make("fixed")
+    np.testing.assert_array_equal(comp.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(6))
+    Phi, _ = hand_phi(V, V_C, V_C_DOT, np.asarray(p.K_v, float), np.asarray(p.L_v, float))
+    np.testing.assert_allclose(comp.GetOutputPort("v_ref").Eval(ctx)[:2], Phi @ CHI_HAT0,
+                               rtol=1e-12)
+
+
+def test_none_mode():
+    comp, ctx, _ = make("none")
+    np.testing.assert_array_equal(comp.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(6))
+    np.testing.assert_array_equal(comp.GetOutputPort("v_ref").Eval(ctx), V_C)
+
+
+def test_validation():
+    with pytest.raises(ValueError, match="mode"):
+        AdaptiveDynamicCompensator(CompensatorParams(mode="bogus"), CHI_HAT0, NA)
+    with pytest.raises(ValueError, match=r"\bH\b"):
+        AdaptiveDynamicCompensator(CompensatorParams(H=[33.4]), CHI_HAT0, NA)
+    with pytest.raises(ValueError, match="chi_hat0"):
+        AdaptiveDynamicCompensator(CompensatorParams(), CHI_HAT0[:5], NA)
+
+
+# ----------------------------------------------------------------------------
+# Lyapunov: the compensator closed on the TRUE velocity-input model (3)
+# ----------------------------------------------------------------------------
+CHI_TRUE = np.array([0.2604, 0.2509, 0.0, 0.9965, 0.0, 1.0768])  # theta3 = theta5 = 0
+
+
+class VcSource(LeafSystem):
+    """v_c(t) = [0.2 + 0.1 sin t, 0.3 cos(t/2), 0, 0, 0] and its exact derivative."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorOutputPort("v_c", 5, self._vc, prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort("v_c_dot", 5, self._vcd,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    @staticmethod
+    def v_c(t):
+        return np.array([0.2 + 0.1 * np.sin(t), 0.3 * np.cos(0.5 * t), 0.0, 0.0, 0.0])
+
+    def _vc(self, context, out: BasicVector):
+        out.SetFromVector(self.v_c(context.get_time()))
+
+    def _vcd(self, context, out: BasicVector):
+        t = context.get_time()
+        out.SetFromVector([0.1 * np.cos(t), -0.15 * np.sin(0.5 * t), 0.0, 0.0, 0.0])
+
+
+class TruePlatform(LeafSystem):
+    """theta1 u' - theta3 w^2 + theta4 u = u_ref, theta2 w' + theta5 u w + theta6 w = w_ref.
+
+    The arm channels of v are those of the (constant zero) arm command, taken from
+    their own input so that v does not feed through from v_ref (no algebraic loop).
+    """
+
+    def __init__(self, chi):
+        super().__init__()
+        self._chi = chi
+        self._v_ref = self.DeclareVectorInputPort("v_ref", 5)
+        self._arm = self.DeclareVectorInputPort("arm", 5)
+        self.DeclareContinuousState(2)
+        self.DeclareVectorOutputPort("v", 5, self._out,
+                                     prerequisites_of_calc={self.all_state_ticket(),
+                                                            self._arm.ticket()})
+
+    def _out(self, context, out):
+        x = context.get_continuous_state_vector().CopyToVector()
+        out.SetFromVector(np.concatenate((x, self._arm.Eval(context)[2:])))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        u, w = context.get_continuous_state_vector().CopyToVector()
+        u_ref, w_ref = self._v_ref.Eval(context)[:2]
+        th1, th2, th3, th4, th5, th6 = self._chi
+        derivatives.get_mutable_vector().SetFromVector([
+            (u_ref + th3 * w * w - th4 * u) / th1,
+            (w_ref - th5 * u * w - th6 * w) / th2])
+
+
+def test_lyapunov_function_is_non_increasing():
+    params = CompensatorParams(mode="adaptive", Gamma=[0.0] * 6)
+    chi_hat0 = params.initial_chi_hat(CHI_TRUE) + [0.0, 0.0, 0.05, 0.0, -0.05, 0.0]
+    b = DiagramBuilder()
+    src = b.AddSystem(VcSource())
+    comp = b.AddSystem(AdaptiveDynamicCompensator(params, chi_hat0, NA))
+    plant = b.AddSystem(TruePlatform(CHI_TRUE))
+    q = b.AddSystem(ConstantVectorSource(np.zeros(6)))
+    b.Connect(src.GetOutputPort("v_c"), comp.GetInputPort("v_c"))
+    b.Connect(src.GetOutputPort("v_c_dot"), comp.GetInputPort("v_c_dot"))
+    b.Connect(src.GetOutputPort("v_c"), plant.GetInputPort("arm"))
+    b.Connect(plant.GetOutputPort("v"), comp.GetInputPort("v"))
+    b.Connect(q.get_output_port(), comp.GetInputPort("q"))
+    b.Connect(comp.GetOutputPort("v_ref"), plant.GetInputPort("v_ref"))
+    diagram = b.Build()
+    ctx = diagram.CreateDefaultContext()
+    plant_ctx = plant.GetMyMutableContextFromRoot(ctx)
+    plant_ctx.SetContinuousState([0.0, 0.0])  # v~(0) = v_c(0) = [0.2, 0.3]
+    comp_ctx = comp.GetMyContextFromRoot(ctx)
+
+    HM = np.array(params.H) * CHI_TRUE[:2]      # H M, M = diag(theta1, theta2)
+    gamma = np.array(params.gamma)
+
+    def V():
+        t = ctx.get_time()
+        v = plant_ctx.get_continuous_state_vector().CopyToVector()
+        v_tilde = VcSource.v_c(t)[:2] - v
+        chi_tilde = comp_ctx.get_continuous_state_vector().CopyToVector() - CHI_TRUE
+        return 0.5 * v_tilde @ (HM * v_tilde) + 0.5 * chi_tilde @ (gamma * chi_tilde)
+
+    sim = Simulator(diagram, ctx)
+    integ = sim.get_mutable_integrator()
+    integ.set_target_accuracy(1e-8)
+    integ.set_maximum_step_size(2e-2)
+    values = [V()]
+    for t in np.arange(0.05, 5.0 + 1e-9, 0.05):
+        sim.AdvanceTo(t)
+        values.append(V())
+    values = np.array(values)
+    assert values[0] > 0.3  # a real initial error
+    increases = np.diff(values)
+    assert np.all(increases <= 1e-9 * values[:-1]), (increases.max(), values)
+    assert values[-1] < 0.9 * values[0]  # and it does decrease
+    # The velocity error converges (V_dot < 0 while v~ != 0).
+    v_end = plant_ctx.get_continuous_state_vector().CopyToVector()
+    assert np.linalg.norm(VcSource.v_c(5.0)[:2] - v_end) < 0.05

@@ -1,0 +1,153 @@
+"""TrajectoryReference and PathReference (paper section 3) against hand values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_mm.laws.paths import PaperPath
+from drake_mm.laws.trajectories import PaperTrajectory
+from drake_mm.systems.references import PathReference, TrajectoryReference
+
+W = math.pi / 17.0
+
+
+# ----------------------------------------------------------------------------
+# trajectory tracking: h_d(t) = [0.15 t, sin(pi t / 17), 0.47]
+# ----------------------------------------------------------------------------
+@pytest.mark.parametrize("t", [0.0, 3.0, 8.5, 17.0, 25.5, 40.0])
+def test_trajectory_reference_is_the_papers(t):
+    ref = TrajectoryReference(PaperTrajectory())
+    ctx = ref.CreateDefaultContext()
+    ctx.SetTime(t)
+    np.testing.assert_allclose(ref.GetOutputPort("h_d").Eval(ctx),
+                               [0.15 * t, math.sin(W * t), 0.47], atol=1e-14)
+    np.testing.assert_allclose(ref.GetOutputPort("v_hd").Eval(ctx),
+                               [0.15, W * math.cos(W * t), 0.0], atol=1e-14)
+
+
+def test_trajectory_reference_follows_the_context_time():
+    ref = TrajectoryReference(PaperTrajectory())
+    ctx = ref.CreateDefaultContext()
+    ctx.SetTime(8.5)  # peak of the sinusoid: y = 1, dy/dt = 0
+    np.testing.assert_allclose(ref.GetOutputPort("h_d").Eval(ctx), [1.275, 1.0, 0.47],
+                               atol=1e-14)
+    ctx.SetTime(17.0)  # zero crossing going down: dy/dt = -pi/17
+    np.testing.assert_allclose(ref.GetOutputPort("h_d").Eval(ctx), [2.55, 0.0, 0.47],
+                               atol=1e-14)
+    np.testing.assert_allclose(ref.GetOutputPort("v_hd").Eval(ctx), [0.15, -W, 0.0],
+                               atol=1e-14)
+
+
+# ----------------------------------------------------------------------------
+# path following: P(s) = [0.15 s, sin(pi s / 17), 0.47], s in [0, 68]
+# ----------------------------------------------------------------------------
+V_P, K1, PERIOD = 0.1, 2.0, 0.01
+
+
+def P(s):
+    return np.array([0.15 * s, math.sin(W * s), 0.47])
+
+
+def unit_tangent(s):
+    t = np.array([0.15, W * math.cos(W * s), 0.0])
+    return t / np.linalg.norm(t)
+
+
+def unit_normal(s):
+    t = unit_tangent(s)
+    return np.array([-t[1], t[0], 0.0])  # in the floor plane, to the left
+
+
+def outputs(ref, ctx):
+    return (ref.GetOutputPort("h_d").Eval(ctx).copy(),
+            ref.GetOutputPort("v_hd").Eval(ctx).copy(),
+            ref.GetOutputPort("s").Eval(ctx)[0],
+            ref.GetOutputPort("rho").Eval(ctx)[0])
+
+
+def periodic_update(sys, ctx):
+    ctx.SetDiscreteState(sys.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector())
+
+
+def check_reference(ref, ctx, s0, d):
+    h_d, v_hd, s, rho = outputs(ref, ctx)
+    assert s == pytest.approx(s0, abs=1e-7)
+    np.testing.assert_allclose(h_d, P(s0), atol=1e-7)
+    assert rho == pytest.approx(abs(d), abs=1e-9)
+    speed = V_P / (1 + K1 * abs(d))
+    np.testing.assert_allclose(v_hd, speed * unit_tangent(s0), atol=1e-8)
+
+
+@pytest.mark.parametrize("s0, d", [(10.0, 0.1), (30.0, -0.15), (4.0, 0.0), (50.0, 0.05)])
+def test_path_reference_first_evaluation_is_global(s0, d):
+    # The radius of curvature is >= 0.65 m, so a point at normal offset |d| < 0.65
+    # has P(s0) as its closest point and |h - P(s0)| = |d|.
+    ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
+    ctx = ref.CreateDefaultContext()
+    ref.get_input_port(0).FixValue(ctx, P(s0) + d * unit_normal(s0))
+    check_reference(ref, ctx, s0, d)
+
+
+def test_path_reference_local_search_after_an_update():
+    ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
+    ctx = ref.CreateDefaultContext()
+    s0, d = 10.0, 0.1
+    ref.GetInputPort("h").FixValue(ctx, P(s0) + d * unit_normal(s0))
+    periodic_update(ref, ctx)
+    s_state, initialized = ctx.get_discrete_state_vector().CopyToVector()
+    assert initialized == 1.0
+    assert s_state == pytest.approx(s0, abs=1e-7)
+    check_reference(ref, ctx, s0, d)
+    # A small move of h along the path: the local search follows it.
+    s1, d1 = 10.4, -0.08
+    ref.GetInputPort("h").FixValue(ctx, P(s1) + d1 * unit_normal(s1))
+    check_reference(ref, ctx, s1, d1)
+    periodic_update(ref, ctx)
+    assert ctx.get_discrete_state_vector().GetAtIndex(0) == pytest.approx(s1, abs=1e-7)
+    check_reference(ref, ctx, s1, d1)
+
+
+def test_path_reference_local_search_does_not_jump_far():
+    # Once tracking near s = 10, a point next to s = 40 is not searched for globally:
+    # the answer stays inside the window around s = 10 (default: back 1.36, fwd 2.72).
+    ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
+    ctx = ref.CreateDefaultContext()
+    ref.GetInputPort("h").FixValue(ctx, P(10.0))
+    periodic_update(ref, ctx)
+    ref.GetInputPort("h").FixValue(ctx, P(40.0))
+    s = ref.GetOutputPort("s").Eval(ctx)[0]
+    assert 10.0 - 1.36 - 1e-9 <= s <= 10.0 + 2.72 + 1e-9
+
+
+def test_point_behind_the_start_gives_s_min():
+    ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
+    ctx = ref.CreateDefaultContext()
+    back = 0.3
+    h = P(0.0) - back * unit_tangent(0.0)
+    ref.GetInputPort("h").FixValue(ctx, h)
+    h_d, v_hd, s, rho = outputs(ref, ctx)
+    assert s == 0.0
+    np.testing.assert_allclose(h_d, [0.0, 0.0, 0.47], atol=1e-14)
+    assert rho == pytest.approx(back, abs=1e-12)
+    np.testing.assert_allclose(v_hd, V_P / (1 + K1 * back) * unit_tangent(0.0), atol=1e-12)
+    # And also with the local search, after an update.
+    periodic_update(ref, ctx)
+    assert ctx.get_discrete_state_vector().GetAtIndex(0) == 0.0
+    ref.GetInputPort("h").FixValue(ctx, h - [0.05, 0.0, 0.0])
+    assert ref.GetOutputPort("s").Eval(ctx)[0] == 0.0
+
+
+def test_invalid_path_reference_arguments():
+    with pytest.raises(ValueError, match="v_P"):
+        PathReference(PaperPath(), v_P=0.0, k1=K1, period=PERIOD)
+    with pytest.raises(ValueError, match="k1"):
+        PathReference(PaperPath(), v_P=V_P, k1=-1.0, period=PERIOD)
+
+
+def test_k1_zero_is_constant_speed():
+    ref = PathReference(PaperPath(), v_P=V_P, k1=0.0, period=PERIOD)
+    ctx = ref.CreateDefaultContext()
+    ref.GetInputPort("h").FixValue(ctx, P(10.0) + 0.2 * unit_normal(10.0))
+    np.testing.assert_allclose(ref.GetOutputPort("v_hd").Eval(ctx),
+                               V_P * unit_tangent(10.0), atol=1e-8)
