@@ -1,0 +1,12 @@
+"""The paper's experiment: path_following (scenario: path_following.yaml next to this file).
+
+    python experiments/path_following.py --out out [--html] [--duration S]
+"""
+
+import sys
+from pathlib import Path
+
+from drake_mm.experiment import main
+
+if __name__ == "__main__":
+    sys.exit(main(Path(__file__).with_suffix(".yaml")))

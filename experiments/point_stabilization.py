@@ -1,0 +1,12 @@
+"""The paper's experiment: point_stabilization (scenario: point_stabilization.yaml next to this file).
+
+    python experiments/point_stabilization.py --out out [--html] [--duration S]
+"""
+
+import sys
+from pathlib import Path
+
+from drake_mm.experiment import main
+
+if __name__ == "__main__":
+    sys.exit(main(Path(__file__).with_suffix(".yaml")))
