@@ -99,7 +99,9 @@ def test_obstacle_avoidance(paper_runs):
     assert np.max(np.abs(log["v_obs"][:, 1])) > 0.1
     e = np.linalg.norm(log["h_tilde"], axis=1)
     # Bounded while going round it, back to the tracking level afterwards.
-    seen = np.isfinite(log["d"]) & (log["d"] < 1.0)
-    assert e[seen].max() < 0.1
+    seen = np.isfinite(log["d"]) & (log["d"] < 1.0)   # inside the interaction zone r
+    first = np.nonzero(seen)[0][0]
+    # No growth while avoiding: never more than 20 mm above the error at entry.
+    assert e[seen].max() <= e[first] + 0.02
     after = t > t[np.nonzero(seen)[0][-1]] + 10.0
     assert np.sqrt(np.mean(e[after] ** 2)) <= 0.010
