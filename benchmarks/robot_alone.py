@@ -15,11 +15,12 @@ import platform
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_mm.robot import RobotConfig, make_robot
+from drake_mm.scenario import Scenario
 
 
 def run_once(duration: float, config: RobotConfig) -> float:
@@ -30,6 +31,8 @@ def run_once(duration: float, config: RobotConfig) -> float:
     builder.Connect(src.get_output_port(), r.GetInputPort("v_ref"))
     diagram = builder.Build()
     sim = Simulator(diagram)
+    # The same integrator and step as the experiments (the scenario's default).
+    ApplySimulatorConfig(Scenario().simulator, sim)
     robot.set_initial_state(sim.get_mutable_context(), [0, 0, 0, 0, 0.6065, -1.2346])
     sim.Initialize()
     start = time.perf_counter()

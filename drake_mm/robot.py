@@ -21,8 +21,12 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_mm.kinematics import MobileManipulatorKinematics
 from drake_mm.obstacles import register_obstacles
 from drake_mm.robot_model import DEFAULT_MODEL_URL, add_mobile_manipulator, finalize_indices
-from drake_mm.systems.low_level_loops import LowLevelGains, LowLevelVelocityLoops
-from drake_mm.systems.robot_sensors import OdometryAndEncoders
+from drake_mm.systems.low_level_loops import (
+    LowLevelGains,
+    LowLevelVelocityLoops,
+    make_low_level_loops_symbolic,
+)
+from drake_mm.systems.robot_sensors import OdometryAndEncoders, make_velocity_encoder_symbolic
 
 
 @dataclasses.dataclass
@@ -58,6 +62,7 @@ class RobotConfig:
     rolling_resistance: float = 10.0
     yaw_friction: float = 2.0
     lateral_grip: float = 0.9
+    implementation: str = "symbolic"
 
     def validate(self, where: str = "robot") -> None:
         """Raise ValueError naming the field of a bad value."""
@@ -74,6 +79,9 @@ class RobotConfig:
                 f"{where}.lateral_grip = {self.lateral_grip}: allowed (0, 1.5] "
                 "(fraction of m/h; above 2 the explicit grip force diverges)"
             )
+        if self.implementation not in ("symbolic", "python"):
+            raise ValueError(f"{where}.implementation = {self.implementation!r}: allowed "
+                             "'symbolic', 'python'")
         allowed = ("tamsi", "sap", "lagged", "similar")
         if self.discrete_contact_approximation not in allowed:
             raise ValueError(
@@ -127,12 +135,15 @@ class Robot:
             qd[self.indices.qd_index[1]] = v0[0] * np.sin(q0[2])
             qd[self.indices.qd_index[2:]] = v0[1:]
         self.plant.SetVelocities(plant_ctx, qd)
-        # The servos are already holding the arm against gravity at t = 0.
         loops = self.diagram.GetSubsystemByName("low_level_velocity_loops")
         loops_ctx = loops.GetMyMutableContextFromRoot(context)
-        loops_ctx.SetDiscreteState(loops.integral_group, np.zeros(self.indices.nv))
-        loops_ctx.SetDiscreteState(loops.gravity_group,
-                                   self.kinematics.arm_gravity_torque(q0[3:]))
+        if isinstance(loops, LowLevelVelocityLoops):
+            # The servos are already holding the arm against gravity at t = 0.
+            loops_ctx.SetDiscreteState(loops.integral_group, np.zeros(self.indices.nv))
+            loops_ctx.SetDiscreteState(loops.gravity_group,
+                                       self.kinematics.arm_gravity_torque(q0[3:]))
+        else:
+            loops_ctx.SetContinuousState(np.zeros(self.indices.nv))
 
 
 def compute_low_level_gains(plant, plant_context, indices, config: RobotConfig,
@@ -209,11 +220,14 @@ def make_robot(config: RobotConfig | None = None, obstacles=()) -> Robot:
         plant, plant.CreateDefaultContext(), indices, config, q_nominal)
 
     nq_p, nv_p = plant.num_positions(), plant.num_velocities()
-    loops = builder.AddNamedSystem(
-        "low_level_velocity_loops",
-        LowLevelVelocityLoops(gains, indices, nq_p, nv_p, config.time_step,
-                              gravity=kinematics.arm_gravity_torque),
-    )
+    if config.implementation == "python":
+        loops = builder.AddNamedSystem(
+            "low_level_velocity_loops",
+            LowLevelVelocityLoops(gains, indices, nq_p, nv_p, config.time_step,
+                                  gravity=kinematics.arm_gravity_torque))
+    else:
+        loops = builder.AddSystem(make_low_level_loops_symbolic(
+            gains, indices, nq_p, nv_p, gravity_plant=kinematics.plant))
     sensors = builder.AddNamedSystem(
         "odometry_and_encoders", OdometryAndEncoders(kinematics, nq_p, nv_p))
     builder.Connect(plant.get_state_output_port(), loops.GetInputPort("plant_state"))
@@ -221,7 +235,15 @@ def make_robot(config: RobotConfig | None = None, obstacles=()) -> Robot:
     builder.Connect(loops.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
     builder.ExportInput(loops.GetInputPort("v_ref"), "v_ref")
-    for name in ("q", "v", "h", "slip"):
+    if config.implementation == "python":
+        v_port = sensors.GetOutputPort("v")
+    else:
+        encoders = builder.AddSystem(make_velocity_encoder_symbolic(indices, nq_p, nv_p))
+        builder.Connect(plant.get_state_output_port(), encoders.get_input_port())
+        v_port = encoders.get_output_port()
+    builder.ExportOutput(sensors.GetOutputPort("q"), "q")
+    builder.ExportOutput(v_port, "v")
+    for name in ("h", "slip"):
         builder.ExportOutput(sensors.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query")

@@ -86,6 +86,10 @@ class Scenario:
     compensator : dynamic compensator (eqs. 27-30).
     chi_true : identified chi of the simulated robot (the reference of the initial error).
     simulator : pydrake SimulatorConfig (integrator of the continuous states).
+    implementation : "symbolic" (default): the blocks that run at plant rate and are
+        polynomial (the compensator, the impedance filter) are C++
+        SymbolicVectorSystems with the paper's expressions; "python": the reference
+        LeafSystems.  Both compute the same thing (tests/test_fast_blocks.py).
     """
 
     name: str = "run"
@@ -108,6 +112,7 @@ class Scenario:
         default_factory=lambda: SimulatorConfig(
             integration_scheme="explicit_euler", max_step_size=1e-3,
             use_error_control=False, accuracy=1e-3))
+    implementation: str = "symbolic"
 
     def validate(self, na: int | None = None) -> None:
         """Check every value before anything runs; raise ValueError naming the field."""
@@ -136,6 +141,9 @@ class Scenario:
         chi = np.asarray(self.chi_true, dtype=float)
         if chi.shape != (6,) or not np.all(np.isfinite(chi)):
             raise ValueError(f"chi_true = {self.chi_true}: needs 6 finite values")
+        if self.implementation not in ("symbolic", "python"):
+            raise ValueError(f"implementation = {self.implementation!r}: allowed "
+                             "'symbolic', 'python'")
         ref = self.reference
         if ref.problem not in PROBLEMS:
             raise ValueError(f"reference.problem = {ref.problem!r}: allowed {PROBLEMS}")

@@ -23,8 +23,11 @@ from drake_mm.laws.paths import PaperPath, SplinePath
 from drake_mm.laws.trajectories import ConstantPoint, PaperTrajectory, PiecewisePolynomialTrajectory
 from drake_mm.robot import make_robot
 from drake_mm.scenario import Scenario
-from drake_mm.systems.dynamic_compensator import AdaptiveDynamicCompensator
-from drake_mm.systems.impedance_filter import ImpedanceFilter
+from drake_mm.systems.dynamic_compensator import (
+    AdaptiveDynamicCompensator,
+    make_dynamic_compensator_symbolic,
+)
+from drake_mm.systems.impedance_filter import ImpedanceFilter, make_impedance_filter_fast
 from drake_mm.systems.kinematic_controller import KinematicController
 from drake_mm.systems.range_sensor import RangeSensor
 from drake_mm.systems.references import PathReference, TrajectoryReference
@@ -61,8 +64,12 @@ class Station:
     chi_hat0: np.ndarray
 
     def set_initial_state(self, context) -> None:
-        """Put the robot at ``scenario.initial_q`` in the root ``context``."""
+        """Put the robot at ``scenario.initial_q`` and chi_hat at its initial value."""
         self.robot.set_initial_state(context, self.scenario.initial_q)
+        comp = self.systems["dynamic_compensator"]
+        if not isinstance(comp, AdaptiveDynamicCompensator):
+            law = comp.GetSubsystemByName("adaptive_law")
+            law.GetMyMutableContextFromRoot(context).SetContinuousState(self.chi_hat0)
 
 
 def make_reference(scenario: Scenario, period: float):
@@ -110,12 +117,19 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
         "range_sensor",
         RangeSensor(platform_ids, robot.obstacle_ids, scenario.sensor,
                     appear_times=[o.appear_time for o in scenario.obstacles], nq=3 + na))
-    impedance = builder.AddNamedSystem(
-        "impedance_filter", ImpedanceFilter(scenario.obstacle_avoidance))
     chi_hat0 = scenario.compensator.initial_chi_hat(scenario.chi_true)
-    compensator = builder.AddNamedSystem(
-        "dynamic_compensator",
-        AdaptiveDynamicCompensator(scenario.compensator, chi_hat0, na))
+    if scenario.implementation == "python":
+        impedance = builder.AddNamedSystem(
+            "impedance_filter", ImpedanceFilter(scenario.obstacle_avoidance))
+        compensator = builder.AddNamedSystem(
+            "dynamic_compensator",
+            AdaptiveDynamicCompensator(scenario.compensator, chi_hat0, na))
+    else:
+        impedance = builder.AddSystem(
+            make_impedance_filter_fast(scenario.obstacle_avoidance)[0])
+        compensator_diagram, adaptive_law = make_dynamic_compensator_symbolic(
+            scenario.compensator, chi_hat0, na)
+        compensator = builder.AddSystem(compensator_diagram)
 
     c = builder.Connect
     c(reference.GetOutputPort("h_d"), controller.GetInputPort("h_d"))

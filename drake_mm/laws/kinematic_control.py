@@ -331,3 +331,52 @@ def scale_to_limits(v_c, limits):
     if ratio <= 1.0:
         return v_c, False
     return v_c / ratio, True  # 1/ratio = min(limits / |v_c|)
+
+
+class KinematicControlLaw:
+    """Eq. (8) with its gains validated once, for repeated evaluation in a loop.
+
+    ``law(J, h_tilde, v_hd, v0)`` returns the same as :func:`kinematic_control_law`
+    with these gains (without re-checking the gains on every call); the inputs must be
+    arrays of the right sizes.  ``limits`` adds :func:`scale_to_limits`.
+    """
+
+    def __init__(self, K, L_K, D, L_D, W, limits=None, w_threshold=DEFAULT_W_THRESHOLD,
+                 damping=DEFAULT_DAMPING):
+        K = np.asarray(K, dtype=float)
+        D = np.asarray(D, dtype=float)
+        m, n = K.shape[0], D.shape[0]
+        self._L_K = _diagonal("L_K", L_K, m)
+        self._K_over_L = _diagonal("K", K, m) / self._L_K
+        self._L_D = _diagonal("L_D", L_D, n)
+        self._D_over_L = _diagonal("D", D, n) / self._L_D
+        self._W_inv = 1.0 / _diagonal("W", W, n)
+        self._limits = None if limits is None else _diagonal("limits", limits, n)
+        self._w_threshold = float(w_threshold)
+        if not self._w_threshold >= 0.0:
+            raise ValueError(f"w_threshold must be >= 0, got {w_threshold!r}")
+        self._damping2 = float(damping) ** 2
+        if not self._damping2 > 0.0:
+            raise ValueError(f"damping must be > 0, got {damping!r}")
+        self._eye = np.eye(m)
+
+    def __call__(self, J, h_tilde, v_hd, v0):
+        """Returns (v_c, w, damped, scaled); v_c already scaled when limits were given."""
+        Winv_JT = J.T * self._W_inv[:, None]                     # W^-1 J^T
+        JJt = J @ J.T
+        w = float(np.sqrt(max(np.linalg.det(JJt), 0.0)))         # eq. (9)
+        A = J @ Winv_JT                                          # J W^-1 J^T
+        damped = w < self._w_threshold
+        if damped:
+            A = A + self._damping2 * self._eye                   # damped least squares
+        J_plus = np.linalg.solve(A, Winv_JT.T).T                 # eq. (7)
+        primary = v_hd + self._L_K * np.tanh(self._K_over_L * h_tilde)
+        secondary = self._L_D * np.tanh(self._D_over_L * v0)
+        v_c = J_plus @ (primary - J @ secondary) + secondary     # eq. (8)
+        scaled = False
+        if self._limits is not None:
+            ratio = float(np.max(np.abs(v_c) / self._limits))
+            if ratio > 1.0:
+                v_c = v_c / ratio
+                scaled = True
+        return v_c, w, damped, scaled

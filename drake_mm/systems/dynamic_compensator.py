@@ -150,3 +150,66 @@ class AdaptiveDynamicCompensator(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector(
             chi_hat_derivative(Phi, self._H, v_tilde, self._gamma, self._Gamma,
                                chi_hat))                                       # eq. 30
+
+
+def make_dynamic_compensator_symbolic(params: CompensatorParams, chi_hat0, na: int):
+    """Eqs. (26)-(30) as C++ blocks: the same math as :class:`AdaptiveDynamicCompensator`.
+
+    The regressor is polynomial and tanh, so the block is one ``SymbolicVectorSystem``
+    (state chi_hat) with the paper's expressions, behind a Diagram with the
+    LeafSystem's port names (``v_c``, ``v_c_dot``, ``v``, ``q`` -> ``v_ref``,
+    ``chi_hat``).  The platform regressor does not use q: that input is accepted and
+    not read.
+    """
+    from pydrake.symbolic import MakeVectorVariable, tanh
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Demultiplexer, Multiplexer, PassThrough
+    from pydrake.systems.primitives import SymbolicVectorSystem
+
+    params.validate()
+    nv = 2 + na
+    chi_hat0 = np.asarray(chi_hat0, dtype=float)
+    f = lambda name: np.asarray(getattr(params, name), dtype=float)  # noqa: E731
+    H, K_v, L_v, gamma, Gamma = f("H"), f("K_v"), f("L_v"), f("gamma"), f("Gamma")
+    chi = MakeVectorVariable(6, "chi_hat")
+    v_c = MakeVectorVariable(nv, "v_c")
+    v_c_dot = MakeVectorVariable(nv, "v_c_dot")
+    v = MakeVectorVariable(nv, "v")
+    u_c, w_c = v_c[0], v_c[1]
+    w = v[1]
+    v_tilde = [v_c[k] - v[k] for k in range(2)]                                 # eq. 26
+    sigma = [v_c_dot[k] + L_v[k] * tanh(K_v[k] * v_tilde[k] / L_v[k])
+             for k in range(2)]                                                 # eq. 28
+    zero = 0.0 * chi[0]
+    Phi = [[sigma[0], zero, -w * w_c, u_c, zero, zero],
+           [zero, sigma[1], zero, zero, w * u_c, w_c]]                          # SPEC
+    if params.mode == "none":
+        v_ref = list(v_c)
+    else:
+        v_ref = [sum(Phi[r][j] * chi[j] for j in range(6)) for r in range(2)]  # eq. 29
+        v_ref += list(v_c[2:])
+    if params.mode == "adaptive":
+        dyn = [(sum(Phi[r][j] * H[r] * v_tilde[r] for r in range(2)) - Gamma[j] * chi[j])
+               / gamma[j] for j in range(6)]                                     # eq. 30
+    else:
+        dyn = [zero] * 6
+    system = SymbolicVectorSystem(state=chi, input=np.concatenate([v_c, v_c_dot, v]),
+                                  dynamics=dyn, output=v_ref + list(chi))
+    system.set_name("adaptive_law")
+
+    builder = DiagramBuilder()
+    builder.AddSystem(system)
+    mux = builder.AddNamedSystem("compensator_inputs", Multiplexer([nv, nv, nv]))
+    demux = builder.AddNamedSystem("compensator_outputs", Demultiplexer([nv, 6]))
+    q_sink = builder.AddNamedSystem("q_unused", PassThrough(3 + na))
+    builder.Connect(mux.get_output_port(), system.get_input_port())
+    builder.Connect(system.get_output_port(), demux.get_input_port())
+    for k, name in enumerate(("v_c", "v_c_dot", "v")):
+        builder.ExportInput(mux.get_input_port(k), name)
+    builder.ExportInput(q_sink.get_input_port(), "q")
+    builder.ExportOutput(demux.get_output_port(0), "v_ref")
+    builder.ExportOutput(demux.get_output_port(1), "chi_hat")
+    diagram = builder.Build()
+    diagram.set_name("dynamic_compensator")
+    diagram.chi_hat0 = chi_hat0
+    return diagram, system

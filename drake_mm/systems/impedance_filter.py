@@ -73,3 +73,64 @@ class ImpedanceFilter(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         derivatives.get_mutable_vector().SetFromVector(
             impedance_derivatives(x, f, p.I, p.B, p.K))
+
+
+class ObstacleRepulsion(LeafSystem):
+    """The input of Z^-1 in eqs. (10)-(11): f = [k_uobs (r-d)(pi/2-|alpha|),
+    k_wobs (r-d) sign(alpha)(pi/2-|alpha|)], zero outside the interaction zone.
+
+    Stateless; its output is cached by Drake until d or alpha change (the range
+    sensor holds them between scans), so it runs at the sensor's rate.
+    """
+
+    def __init__(self, params: ObstacleAvoidanceParams):
+        super().__init__()
+        params.validate()
+        self._p = params
+        self._d = self.DeclareVectorInputPort("d", 1)
+        self._alpha = self.DeclareVectorInputPort("alpha", 1)
+        self.DeclareVectorOutputPort(
+            "f", 2, self._CalcF,
+            prerequisites_of_calc={self._d.ticket(), self._alpha.ticket()})
+
+    def _CalcF(self, context, output: BasicVector):
+        p = self._p
+        output.SetFromVector(obstacle_force(self._d.Eval(context)[0],
+                                            self._alpha.Eval(context)[0],
+                                            p.r, p.k_uobs, p.k_wobs))  # eqs. 10-11
+
+
+def impedance_state_space(params: ObstacleAvoidanceParams):
+    """(A, B, C, D) of Z^-1 for both channels, state [y_u, y_u', y_w, y_w']."""
+    p = params
+    a = np.array([[0.0, 1.0], [-p.K / p.I, -p.B / p.I]])
+    b = np.array([[0.0], [1.0 / p.I]])
+    A = np.block([[a, np.zeros((2, 2))], [np.zeros((2, 2)), a]])
+    B = np.block([[b, np.zeros((2, 1))], [np.zeros((2, 1)), b]])
+    C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    return A, B, C, np.zeros((2, 2))
+
+
+def make_impedance_filter_fast(params: ObstacleAvoidanceParams):
+    """The impedance filter as [ObstacleRepulsion -> Z^-1 as a C++ LinearSystem].
+
+    The same math as :class:`ImpedanceFilter` (ports ``d``, ``alpha`` -> ``v_obs``,
+    continuous state [y_u, y_u', y_w, y_w']); the linear part runs in C++ and the
+    repulsion only when the sensor's reading changes.
+
+    Returns ``(diagram, linear_system)``.
+    """
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LinearSystem
+
+    builder = DiagramBuilder()
+    repulsion = builder.AddNamedSystem("obstacle_repulsion", ObstacleRepulsion(params))
+    A, B, C, D = impedance_state_space(params)
+    z_inv = builder.AddNamedSystem("impedance_Z_inverse", LinearSystem(A, B, C, D))
+    builder.Connect(repulsion.GetOutputPort("f"), z_inv.get_input_port())
+    builder.ExportInput(repulsion.GetInputPort("d"), "d")
+    builder.ExportInput(repulsion.GetInputPort("alpha"), "alpha")
+    builder.ExportOutput(z_inv.get_output_port(), "v_obs")
+    diagram = builder.Build()
+    diagram.set_name("impedance_filter")
+    return diagram, z_inv

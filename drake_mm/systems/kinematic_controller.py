@@ -15,9 +15,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from drake_mm.laws.kinematic_control import (
     DEFAULT_DAMPING,
     DEFAULT_W_THRESHOLD,
-    kinematic_control_law,
-    scale_to_limits,
-    secondary_task,
+    KinematicControlLaw,
 )
 
 
@@ -112,6 +110,10 @@ class KinematicController(LeafSystem):
             f("K"), f("L_K"), f("D"), f("L_D"), f("W"))
         self._k_v, self._theta_d, self._limits = f("k_v"), f("theta_d"), f("limits")
         self._T = float(params.period)
+        self._law = KinematicControlLaw(self._K, self._L_K, self._D, self._L_D, self._W,
+                                        limits=self._limits, w_threshold=params.w_threshold,
+                                        damping=params.damping)
+        self._v0 = np.zeros(self._nv)
         self._q = self.DeclareVectorInputPort("q", 3 + na)
         self._h_d = self.DeclareVectorInputPort("h_d", 3)
         self._v_hd = self.DeclareVectorInputPort("v_hd", 3)
@@ -141,12 +143,11 @@ class KinematicController(LeafSystem):
         """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped)."""
         h, J = self._kin.h_and_J(q)
         h_tilde = h_d - h
-        v0 = secondary_task(q[3:], self._theta_d, self._k_v, v_obs[0], v_obs[1])  # eq. 12
-        res = kinematic_control_law(J, h_tilde, v_hd, v0, self._K, self._L_K, self._D,
-                                    self._L_D, self._W, self._p.w_threshold,
-                                    self._p.damping)  # eqs. 7, 8
-        v_c, scaled = scale_to_limits(res.v_c, self._limits)
-        return v_c, h_tilde, res.w, scaled, res.damped
+        v0 = self._v0                                             # eq. 12
+        v0[0], v0[1] = -v_obs[0], v_obs[1]
+        v0[2:] = self._k_v * (self._theta_d - q[3:])
+        v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7, 8, 9
+        return v_c, h_tilde, w, scaled, damped
 
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()

@@ -152,3 +152,82 @@ class LowLevelVelocityLoops(LeafSystem):
         out[self._dof[:3]] = base
         out[self._dof[3:]] = arm
         output.SetFromVector(out)
+
+
+def make_low_level_loops_symbolic(gains: LowLevelGains, indices, nq_plant: int,
+                                  nv_plant: int, gravity_plant=None):
+    """The same loops built from C++ blocks (no Python at plant rate).
+
+    A ``SymbolicVectorSystem`` holds the PI loops and the tyre grip (the integrals
+    are continuous state, integrated by the simulator at the plant step, which is the
+    forward-Euler update of :class:`LowLevelVelocityLoops`); the arm's gravity
+    feed-forward is Drake's ``InverseDynamics`` in gravity-compensation mode on
+    ``gravity_plant`` (a plant of the same model, e.g. the kinematics' plant).
+    Unlike the LeafSystem the feed-forward is evaluated at the current state
+    instead of one plant step late.
+
+    Returns a Diagram named ``low_level_velocity_loops`` with the ports of
+    :class:`LowLevelVelocityLoops`: inputs ``v_ref``, ``plant_state``; output
+    ``generalized_force``.
+    """
+    from pydrake.symbolic import MakeVectorVariable, cos, sin
+    from pydrake.systems.controllers import InverseDynamics
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
+
+    nv = indices.nv
+    nx = nq_plant + nv_plant
+    x = MakeVectorVariable(nx, "x")
+    v_ref = MakeVectorVariable(nv, "v_ref")
+    tau_g = MakeVectorVariable(nv_plant, "tau_g")
+    integral = MakeVectorVariable(nv, "integral")
+    psi = x[int(indices.q_index[2])]
+    qd = [x[nq_plant + int(i)] for i in indices.qd_index]
+    c, s = cos(psi), sin(psi)
+    u = c * qd[0] + s * qd[1]
+    v_lat = -s * qd[0] + c * qd[1]
+    v = [u] + qd[2:]
+    error = [v_ref[k] - v[k] for k in range(nv)]
+    effort = [gains.kp[k] * error[k] + gains.ki[k] * integral[k] for k in range(nv)]
+    f_lat = -gains.lateral_damping * v_lat
+    out = [0.0 * x[0]] * nv_plant
+    dof = [int(i) for i in indices.qd_index]
+    out[dof[0]] = c * effort[0] - s * f_lat
+    out[dof[1]] = s * effort[0] + c * f_lat
+    out[dof[2]] = effort[1]
+    use_gravity = gains.gravity_compensation and gravity_plant is not None
+    for k in range(2, nv):
+        out[dof[k + 1]] = effort[k] + (tau_g[dof[k + 1]] if use_gravity else 0.0)
+    loops = SymbolicVectorSystem(
+        state=integral, input=np.concatenate([x, v_ref, tau_g]), dynamics=error, output=out)
+    loops.set_name("pi_loops_and_grip")
+
+    builder = DiagramBuilder()
+    builder.AddSystem(loops)
+    mux = builder.AddNamedSystem("loops_inputs", Multiplexer([nx, nv, nv_plant]))
+    builder.Connect(mux.get_output_port(), loops.get_input_port())
+    if use_gravity:
+        gravity = builder.AddNamedSystem(
+            "arm_gravity_feedforward",
+            InverseDynamics(gravity_plant,
+                            InverseDynamics.InverseDynamicsMode.kGravityCompensation))
+        builder.Connect(gravity.get_output_port(), mux.get_input_port(2))
+        # The state goes to both the loops and the gravity model.
+        from pydrake.systems.primitives import PassThrough
+
+        state_in = builder.AddNamedSystem("plant_state_in", PassThrough(nx))
+        builder.Connect(state_in.get_output_port(), mux.get_input_port(0))
+        builder.Connect(state_in.get_output_port(), gravity.get_input_port())
+        builder.ExportInput(state_in.get_input_port(), "plant_state")
+    else:
+        from pydrake.systems.primitives import ConstantVectorSource
+
+        zero = builder.AddNamedSystem("no_gravity_feedforward",
+                                      ConstantVectorSource(np.zeros(nv_plant)))
+        builder.Connect(zero.get_output_port(), mux.get_input_port(2))
+        builder.ExportInput(mux.get_input_port(0), "plant_state")
+    builder.ExportInput(mux.get_input_port(1), "v_ref")
+    builder.ExportOutput(loops.get_output_port(), "generalized_force")
+    diagram = builder.Build()
+    diagram.set_name("low_level_velocity_loops")
+    return diagram

@@ -67,3 +67,24 @@ class OdometryAndEncoders(LeafSystem):
         x = self._state.Eval(context)
         _, lat = platform_body_velocities(x[self._vi], x[self._qi[2]])
         output.SetFromVector([lat])
+
+
+def make_velocity_encoder_symbolic(indices, nq_plant: int, nv_plant: int):
+    """v = [u, omega, theta_dot...] from the plant's state as a C++ SymbolicVectorSystem.
+
+    The same as :class:`OdometryAndEncoders`' ``v`` output, without Python at plant
+    rate.  It carries one constant continuous state: a SymbolicVectorSystem without
+    state cannot sit in a diagram that integrates continuous states.
+    """
+    from pydrake.symbolic import MakeVectorVariable, cos, sin
+    from pydrake.systems.primitives import SymbolicVectorSystem
+
+    x = MakeVectorVariable(nq_plant + nv_plant, "x")
+    dummy = MakeVectorVariable(1, "unused")
+    psi = x[int(indices.q_index[2])]
+    qd = [x[nq_plant + int(i)] for i in indices.qd_index]
+    u = cos(psi) * qd[0] + sin(psi) * qd[1]
+    system = SymbolicVectorSystem(state=dummy, input=x, dynamics=[0.0 * dummy[0]],
+                                  output=[u] + qd[2:])
+    system.set_name("velocity_encoders")
+    return system
