@@ -44,22 +44,16 @@ def save_text(path: Path, text: str) -> None:
 
 
 def collect_log(station, context) -> dict:
-    """The loggers' data as arrays of shape (N, ...) on a common time base."""
-    out = {}
-    t = None
-    for name, logger in station.loggers.items():
-        log = logger.FindLog(context)
-        data = log.data().T
-        if t is None:
-            t = log.sample_times()
-        n = min(len(t), len(data))
-        out[name] = data[:n] if data.shape[1] > 1 else data[:n, 0]
-    out["t"] = t[: min(len(v) for v in out.values())]
-    n = len(out["t"])
-    for k in out:
-        out[k] = out[k][:n]
+    """The logged signals as arrays of shape (N, ...) (scalars as (N,))."""
+    log = station.logger.FindLog(context)
+    data = log.data().T
+    out = {"t": log.sample_times().copy()}
+    for name, cols in station.log_columns.items():
+        block = data[:, cols]
+        out[name] = block[:, 0].copy() if block.shape[1] == 1 else block.copy()
     kin = station.robot.kinematics
-    out["arm_points"] = np.array([kin.arm_points(q) for q in out["q"]])
+    out["arm_points"] = np.array([kin.arm_points(q) for q in out["q"]]).reshape(
+        len(out["t"]), kin.na + 1, 3)
     return out
 
 

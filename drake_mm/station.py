@@ -17,7 +17,8 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
+
 
 from drake_mm.laws.paths import PaperPath, SplinePath
 from drake_mm.laws.trajectories import ConstantPoint, PaperTrajectory, PiecewisePolynomialTrajectory
@@ -59,7 +60,8 @@ class Station:
     diagram: object
     robot: object
     systems: dict
-    loggers: dict
+    logger: object
+    log_columns: dict
     scenario: Scenario
     chi_hat0: np.ndarray
 
@@ -153,16 +155,22 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
         "kinematic_controller": controller, "range_sensor": sensor,
         "impedance_filter": impedance, "dynamic_compensator": compensator,
     }
-    loggers = {}
     logged = dict(LOGGED)
     if scenario.reference.problem == "path_following":
         logged["s"] = ("reference", "s")
         logged["rho"] = ("reference", "rho")
-    for name, (sys_name, port) in logged.items():
-        logger = LogVectorOutput(systems[sys_name].GetOutputPort(port), builder,
-                                 scenario.log_period)
-        logger.set_name(f"log_{name}")
-        loggers[name] = logger
+    # One logger for all signals (each logger costs the simulator a little at every
+    # step): the signals are stacked by a Multiplexer; ``log_columns`` says where.
+    ports = [systems[sys_name].GetOutputPort(port) for sys_name, port in logged.values()]
+    sizes = [p.size() for p in ports]
+    mux = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
+    for k, p in enumerate(ports):
+        builder.Connect(p, mux.get_input_port(k))
+    logger = LogVectorOutput(mux.get_output_port(), builder, scenario.log_period)
+    logger.set_name("logger")
+    starts = np.cumsum([0] + sizes)
+    log_columns = {name: slice(int(starts[k]), int(starts[k + 1]))
+                   for k, name in enumerate(logged)}
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
@@ -171,5 +179,6 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
             MeshcatVisualizerParams(publish_period=max(scenario.log_period, 0.04)))
     diagram = builder.Build()
     diagram.set_name(f"motion_control_{scenario.name}")
-    return Station(diagram=diagram, robot=robot, systems=systems, loggers=loggers,
+    return Station(diagram=diagram, robot=robot, systems=systems, logger=logger,
+                   log_columns=log_columns,
                    scenario=scenario, chi_hat0=chi_hat0)

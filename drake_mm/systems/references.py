@@ -83,6 +83,7 @@ class PathReference(LeafSystem):
         self._fwd = window_fwd if window_fwd is not None else 2 * default
         self._n = int(n_samples)
         self._memo_key, self._memo = None, None
+        self._last_h, self._last_s = None, None
         m = len(path.point(path.s_min))
         self._h = self.DeclareVectorInputPort("h", m)
         # [s, initialized]
@@ -98,9 +99,17 @@ class PathReference(LeafSystem):
         """The closest-point parameter s for the current input h."""
         h = self._h.Eval(context)
         s_prev, initialized = context.get_discrete_state(self._s_state).get_value()
+        key = h.tobytes()
+        # Searching again from the point just found, for the same h, finds that point:
+        # reuse it (the search runs once per sample instead of twice).
+        if initialized and key == self._last_h and s_prev == self._last_s:
+            return self._last_s
         if not initialized:
-            return closest_point_global(self._path, h)
-        return closest_point_local(self._path, h, s_prev, self._back, self._fwd, self._n)
+            s = closest_point_global(self._path, h)
+        else:
+            s = closest_point_local(self._path, h, s_prev, self._back, self._fwd, self._n)
+        self._last_h, self._last_s = key, s
+        return s
 
     def _reference(self, context):
         # The four outputs share one closest-point search: memoised on its inputs.

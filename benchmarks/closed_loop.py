@@ -1,0 +1,202 @@
+"""Benchmark: the closed loop against the plant alone, in one process and one run.
+
+Cases, each simulated for the same time (default 60 s), wall time the median of
+``--repeats`` runs (figures and Meshcat off):
+
+(a) the bare robot subsystem under a constant v_ref (same plant, step and integrator
+    as the experiments);
+(b) each of the four paper scenarios in full;
+(c) scaling: trajectory tracking for twice the time; obstacle avoidance with ten
+    obstacles instead of one.
+
+Per case it prints the wall seconds, the real-time factor and the ratio to (a), and,
+from one extra instrumented run, the number of calls and the time spent in each of
+the Python LeafSystems (C++ blocks are not instrumented).  Then the wall time of one
+control cycle (reference + kinematic controller + compensator, called directly
+outside the Simulator): median and 99th percentile over 10 000 cycles.
+
+    python benchmarks/closed_loop.py [--duration 60] [--repeats 3] [--json out.json]
+"""
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_mm.laws.compensation import (
+    chi_hat_derivative,
+    compensation_law,
+    platform_regressor,
+    sigma_term,
+)
+from drake_mm.obstacles import Obstacle
+from drake_mm.profiling import SystemProfiler
+from drake_mm.robot import make_robot
+from drake_mm.run import simulate
+from drake_mm.scenario import load_scenario
+from drake_mm.station import build_station, make_reference
+from drake_mm.systems.kinematic_controller import KinematicController
+
+EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
+
+
+def bare_robot(duration: float, scenario) -> float:
+    robot = make_robot(scenario.robot)
+    builder = DiagramBuilder()
+    r = builder.AddSystem(robot.diagram)
+    src = builder.AddSystem(ConstantVectorSource([0.2, 0.1, 0.0, 0.0, 0.0]))
+    builder.Connect(src.get_output_port(), r.GetInputPort("v_ref"))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator, sim)
+    robot.set_initial_state(sim.get_mutable_context(), scenario.initial_q)
+    sim.Initialize()
+    start = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
+def closed_loop(scenario) -> float:
+    station = build_station(scenario)
+    _, wall, error = simulate(station, progress=False)
+    if error:
+        raise RuntimeError(f"{scenario.name}: {error}")
+    return wall
+
+
+def ten_obstacles(scenario):
+    """The obstacle scenario with nine more obstacles beside the path (ours)."""
+    extra = [Obstacle(shape="cylinder" if k % 2 else "box", position=[0.9 * k, 2.4 - 4.8 * (k % 2)],
+                      radius=0.15, size=[0.3, 0.3], height=0.25) for k in range(1, 10)]
+    scenario.obstacles = list(scenario.obstacles) + extra
+    return scenario
+
+
+def load(name, duration):
+    sc = load_scenario(EXPERIMENTS / f"{name}.yaml")
+    sc.duration = duration
+    return sc
+
+
+def median_wall(fn, repeats):
+    walls = [fn() for _ in range(repeats)]
+    return statistics.median(walls), walls
+
+
+def control_cycle_times(n: int = 10000) -> dict:
+    """Wall time of reference + kinematic controller + compensator, called directly."""
+    sc = load("trajectory_tracking", 60.0)
+    robot = make_robot(sc.robot)
+    reference = make_reference(sc, sc.controller.period)
+    traj = reference._traj
+    controller = KinematicController(robot.kinematics, sc.controller)
+    p = sc.compensator
+    H, K_v, L_v = (np.asarray(x, float) for x in (p.H, p.K_v, p.L_v))
+    gamma, Gamma = np.asarray(p.gamma, float), np.asarray(p.Gamma, float)
+    chi_hat = p.initial_chi_hat(sc.chi_true)
+    rng = np.random.default_rng(0)
+    q = np.array(sc.initial_q, dtype=float)
+    v = np.zeros(robot.na + 2)
+    v_obs = np.zeros(2)
+    v_c_prev = np.zeros(robot.na + 2)
+    T = sc.controller.period
+    times = np.empty(n)
+    clock = time.perf_counter
+    for k in range(n):
+        t = k * T
+        q[:3] += rng.normal(scale=1e-3, size=3)
+        v[:2] = rng.normal(scale=0.1, size=2)
+        start = clock()
+        h_d, v_hd = traj.value(t), traj.derivative(t)                        # reference
+        v_c, h_tilde, w, scaled, damped = controller.compute(q, h_d, v_hd, v_obs)  # eq. 8
+        v_c_dot = (v_c - v_c_prev) / T
+        v_tilde = v_c[:2] - v[:2]                                            # eq. 26
+        sigma = sigma_term(v_c_dot[:2], v_tilde, K_v, L_v)                   # eq. 28
+        Phi = platform_regressor(v, v_c, sigma)
+        v_ref = compensation_law(Phi, chi_hat)                               # eq. 29
+        chi_hat = chi_hat + T * chi_hat_derivative(Phi, H, v_tilde, gamma, Gamma,
+                                                   chi_hat)                   # eq. 30
+        times[k] = clock() - start
+        v_c_prev = v_c
+        del v_ref, h_tilde, w, scaled, damped
+    return {"cycles": n, "median_us": round(1e6 * float(np.median(times)), 1),
+            "p99_us": round(1e6 * float(np.percentile(times, 99)), 1)}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", default=None, help="write the results here")
+    args = parser.parse_args(argv)
+    D, R = args.duration, args.repeats
+    rows = []
+
+    base_sc = load("trajectory_tracking", D)
+    wall_a, walls_a = median_wall(lambda: bare_robot(D, base_sc), R)
+    rows.append({"case": "(a) robot alone, constant v_ref", "simulated_s": D,
+                 "wall_s": wall_a, "walls": walls_a})
+    print(f"{'case':42s} {'sim s':>6s} {'wall s':>8s} {'RTF':>6s} {'x (a)':>6s}", flush=True)
+
+    def report(row):
+        row["real_time_factor"] = row["simulated_s"] / row["wall_s"]
+        row["ratio_to_bare"] = row["wall_s"] / wall_a
+        print(f"{row['case']:42s} {row['simulated_s']:6.0f} {row['wall_s']:8.3f} "
+              f"{row['real_time_factor']:6.1f} {row['wall_s'] / wall_a:6.2f}", flush=True)
+
+    report(rows[0])
+    cases = [(f"(b) {n}", lambda n=n: load(n, D)) for n in PAPER]
+    cases += [("(c) trajectory_tracking, 2x time", lambda: load("trajectory_tracking", 2 * D)),
+              ("(c) obstacle_avoidance, 10 obstacles",
+               lambda: ten_obstacles(load("obstacle_avoidance", D)))]
+    for label, make in cases:
+        wall, walls = median_wall(lambda: closed_loop(make()), R)
+        sc = make()
+        row = {"case": label, "simulated_s": sc.duration, "wall_s": wall, "walls": walls}
+        with SystemProfiler() as prof:
+            closed_loop(make())
+        row["python_systems"] = prof.table()
+        rows.append(row)
+        report(row)
+        for name, st in row["python_systems"].items():
+            print(f"      {name:28s} {st['calls']:8d} calls {st['seconds']:8.3f} s "
+                  f"({st['us_per_call']:.1f} us/call)", flush=True)
+
+    by = {r["case"]: r for r in rows}
+    linear = by["(c) trajectory_tracking, 2x time"]["wall_s"] / by["(b) trajectory_tracking"]["wall_s"]
+    obstacles = (by["(c) obstacle_avoidance, 10 obstacles"]["wall_s"]
+                 / by["(b) obstacle_avoidance"]["wall_s"])
+    cycle = control_cycle_times()
+    print(f"\ntwice the simulated time costs {linear:.2f} x   (target <= 2.1)")
+    print(f"ten obstacles instead of one cost {obstacles:.2f} x   (target <= 1.2)")
+    print(f"one control cycle (reference + kinematic controller + compensator), "
+          f"{cycle['cycles']} cycles: median {cycle['median_us']} us, "
+          f"p99 {cycle['p99_us']} us   (target median <= 200 us)")
+    worst = max(by[f"(b) {n}"]["wall_s"] / wall_a for n in PAPER)
+    rtf = min(by[f"(b) {n}"]["real_time_factor"] for n in PAPER)
+    print(f"paper scenarios: worst ratio to the plant alone {worst:.2f} x (target <= 3), "
+          f"lowest real-time factor {rtf:.1f} (target >= 15)")
+    result = {
+        "machine": {"machine": platform.machine(), "cpus": os.cpu_count(),
+                    "python": platform.python_version(), "platform": platform.platform()},
+        "duration_s": D, "repeats": R, "cases": rows, "twice_time_ratio": linear,
+        "ten_obstacles_ratio": obstacles, "control_cycle": cycle,
+        "worst_ratio_to_bare": worst, "lowest_real_time_factor": rtf,
+    }
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    sys.exit(0 if main() else 1)
