@@ -32,6 +32,7 @@ def _print_summary(summary: dict) -> None:
 def _run_files(files, out: Path, html: bool, figures: bool, duration=None) -> int:
     from drake_mm.run import run_scenario
     from drake_mm.scenario import load_scenario
+    from drake_mm.validation import check_scenario
 
     scenarios = []
     for f in files:
@@ -39,7 +40,7 @@ def _run_files(files, out: Path, html: bool, figures: bool, duration=None) -> in
             sc = load_scenario(f)
             if duration is not None:
                 sc.duration = duration
-            sc.validate()
+            check_scenario(sc)  # all of Scenario.validate, then against the robot model
         except (ValueError, RuntimeError, FileNotFoundError, TypeError) as err:
             print(f"drake-mm: error in {f}: {err}", file=sys.stderr)
             return 2

@@ -61,9 +61,9 @@ class CompensatorParams:
                 raise ValueError(f"{where}.{name} = {getattr(self, name)}: needs {n} "
                                  "finite values")
             if name in ("H", "K_v", "L_v", "gamma") and not np.all(val > 0):
-                raise ValueError(f"{where}.{name} = {list(val)}: every entry must be > 0")
+                raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be > 0")
             if name == "Gamma" and not np.all(val >= 0):
-                raise ValueError(f"{where}.Gamma = {list(val)}: every entry must be >= 0")
+                raise ValueError(f"{where}.Gamma = {val.tolist()}: every entry must be >= 0")
         if not (np.isfinite(self.initial_error) and -1 < self.initial_error < 10):
             raise ValueError(f"{where}.initial_error = {self.initial_error}: allowed (-1, 10)")
 

@@ -59,12 +59,12 @@ class KinematicControllerParams:
         for name, n in sizes.items():
             val = np.asarray(getattr(self, name), dtype=float)
             if val.shape != (n,):
-                raise ValueError(f"{where}.{name} = {list(val)}: needs {n} values "
+                raise ValueError(f"{where}.{name} = {val.tolist()}: needs {n} values "
                                  f"(robot with {na} arm joints)")
             if not np.all(np.isfinite(val)):
-                raise ValueError(f"{where}.{name} = {list(val)}: must be finite")
+                raise ValueError(f"{where}.{name} = {val.tolist()}: must be finite")
             if name != "theta_d" and not np.all(val > 0):
-                raise ValueError(f"{where}.{name} = {list(val)}: every entry must be > 0 "
+                raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be > 0 "
                                  "(a positive definite diagonal)")
         for name in ("period", "damping"):
             val = getattr(self, name)
