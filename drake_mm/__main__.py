@@ -2,6 +2,6 @@
 
 import sys
 
-from drake_mm.cli import main
+from drake_mm.cli import console_main
 
-sys.exit(main())
+sys.exit(console_main())

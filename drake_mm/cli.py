@@ -60,6 +60,9 @@ def _run_files(files, out: Path, html: bool, figures: bool, duration=None) -> in
         results.append(summary)
         if not summary["complete"]:
             status = 1
+            if "interrupted" in (summary["stopped_because"] or ""):
+                print("interrupted: the remaining runs are not started", file=sys.stderr)
+                break
     print(f"done in {time.perf_counter() - start:.1f} s wall", flush=True)
     if len(results) > 1:
         (out / "summary_all.json").write_text(json.dumps(results, indent=2) + "\n")
@@ -97,5 +100,14 @@ def main(argv=None) -> int:
     return _run_files(files, out, args.html, not args.no_figures, args.duration)
 
 
+def console_main() -> int:
+    """Entry point: :func:`main` with Ctrl-C outside a run ending quietly (status 130)."""
+    try:
+        return main()
+    except KeyboardInterrupt:
+        print("drake-mm: interrupted", file=sys.stderr)
+        return 130
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console_main())

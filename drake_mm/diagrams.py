@@ -44,6 +44,8 @@ def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False) -> d
         if not quiet:
             print(DOT_HINT.format(dot=dot_path, svg=svg_path), file=sys.stderr)
         return {"dot": dot_path, "svg": None}
-    subprocess.run([exe, "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True,
+    svg_tmp = svg_path.with_suffix(".svg.tmp")
+    subprocess.run([exe, "-Tsvg", str(dot_path), "-o", str(svg_tmp)], check=True,
                    capture_output=True)
+    svg_tmp.replace(svg_path)
     return {"dot": dot_path, "svg": svg_path}

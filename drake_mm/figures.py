@@ -16,6 +16,7 @@ it is safe to call from tests, scripts and worker processes.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -178,8 +179,11 @@ def _new_figure(w: float, h: float) -> Figure:
 
 
 def _save(fig: Figure, path: Path, dpi: int) -> Path:
-    fig.savefig(path, dpi=dpi)
+    # Atomic: a temporary file, then rename (never a half-written PNG).
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, dpi=dpi, format="png")
     fig.clear()
+    os.replace(tmp, path)
     return path
 
 

@@ -20,6 +20,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_mm import __version__
 from drake_mm.diagrams import write_diagram
+from drake_mm.guards import diagnose_nonfinite, make_plant_monitor
 from drake_mm.metrics import compute_metrics
 from drake_mm.scenario import Scenario, dump_scenario
 from drake_mm.station import build_station
@@ -64,6 +65,9 @@ def simulate(station, *, progress: bool = True, chunk: float = 5.0):
     ApplySimulatorConfig(scenario.simulator, simulator)
     context = simulator.get_mutable_context()
     station.set_initial_state(context)
+    robot = station.robot
+    simulator.set_monitor(make_plant_monitor(robot.plant, context, robot.indices,
+                                             scenario.guards))
     simulator.Initialize()
     start = time.perf_counter()
     error = None
@@ -78,8 +82,12 @@ def simulate(station, *, progress: bool = True, chunk: float = 5.0):
                       f"wall {wall:6.1f} s", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         error = "interrupted (Ctrl-C)"
-    except RuntimeError as err:  # pragma: no cover - reported in the summary
-        error = f"simulation stopped: {err}"
+    except Exception as err:  # reported in summary.json; the log so far is kept
+        error = f"simulation stopped at t = {context.get_time():.3f} s: {err}"
+        if "NaN" in str(err) or "nan" in str(err):
+            source = diagnose_nonfinite(station, context)
+            if source:
+                error += f" (first non-finite signal: {source})"
     return context, time.perf_counter() - start, error
 
 
@@ -97,10 +105,17 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
                  progress: bool = True) -> dict:
     """Run one scenario and write its outputs in ``out_dir / scenario.name``.
 
+    The log and the summary are written as soon as the simulation ends (also when it
+    stopped early or was interrupted), then the figures and the summary again.
+
     Returns the summary dictionary (also written as ``summary.json``).
     """
     run_dir = Path(out_dir) / scenario.name
     run_dir.mkdir(parents=True, exist_ok=True)
+    # Outputs of an earlier run in this folder must not pass for this run's.
+    for stale in [run_dir / "summary.json", run_dir / "log.npz", run_dir / "meshcat.html",
+                  *run_dir.glob(f"{scenario.name}_*.png"), *run_dir.glob("*.tmp")]:
+        stale.unlink(missing_ok=True)
     meshcat = None
     if html:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -126,19 +141,28 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
         "metrics": compute_metrics(log, scenario),
         "versions": versions(),
     }
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        save_text(run_dir / "meshcat.html", meshcat.StaticHtml())
-    if figures:
-        from drake_mm.figures import make_figures
+    save_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    interrupted = error is not None and "interrupted" in error
+    try:
+        if meshcat is not None and not interrupted:
+            meshcat.StopRecording()
+            meshcat.PublishRecording()
+            save_text(run_dir / "meshcat.html", meshcat.StaticHtml())
+        if figures and not interrupted and len(log["t"]) >= 2:
+            from drake_mm.figures import make_figures
 
-        fig_start = time.perf_counter()
-        make_figures(
-            log, run_dir, scenario.name,
-            obstacles=[o.drawing() for o in scenario.obstacles],
-            limits=np.asarray(scenario.controller.limits),
-            problem=scenario.reference.problem)
-        summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
+            fig_start = time.perf_counter()
+            make_figures(
+                log, run_dir, scenario.name,
+                obstacles=[o.drawing() for o in scenario.obstacles],
+                limits=np.asarray(scenario.controller.limits),
+                problem=scenario.reference.problem)
+            summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
+    except KeyboardInterrupt:
+        summary["complete"] = False
+        summary["stopped_because"] = (error or "") + " interrupted (Ctrl-C) while writing " \
+            "the figures"
+    except ValueError as err:  # e.g. a log the figures cannot draw (NaN after a stop)
+        summary["figures_error"] = str(err)
     save_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -13,6 +13,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from drake_mm.guards import GuardConfig
 from drake_mm.obstacles import Obstacle
 from drake_mm.robot import RobotConfig
 from drake_mm.systems.dynamic_compensator import CompensatorParams
@@ -90,6 +91,7 @@ class Scenario:
         polynomial (the compensator, the impedance filter) are C++
         SymbolicVectorSystems with the paper's expressions; "python": the reference
         LeafSystems.  Both compute the same thing (tests/test_fast_blocks.py).
+    guards : bounds beyond which a run is stopped as diverged.
     """
 
     name: str = "run"
@@ -113,6 +115,7 @@ class Scenario:
             integration_scheme="explicit_euler", max_step_size=1e-3,
             use_error_control=False, accuracy=1e-3))
     implementation: str = "symbolic"
+    guards: GuardConfig = dataclasses.field(default_factory=GuardConfig)
 
     def validate(self, na: int | None = None) -> None:
         """Check every value before anything runs; raise ValueError naming the field."""
@@ -138,6 +141,7 @@ class Scenario:
         for i, obs in enumerate(self.obstacles):
             obs.validate(f"obstacles[{i}]")
         self.compensator.validate()
+        self.guards.validate()
         chi = np.asarray(self.chi_true, dtype=float)
         if chi.shape != (6,) or not np.all(np.isfinite(chi)):
             raise ValueError(f"chi_true = {self.chi_true}: needs 6 finite values")

@@ -113,7 +113,8 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
     ctrl_p = scenario.controller
     reference = builder.AddNamedSystem("reference", make_reference(scenario, ctrl_p.period))
     controller = builder.AddNamedSystem(
-        "kinematic_controller", KinematicController(robot.kinematics, ctrl_p))
+        "kinematic_controller",
+        KinematicController(robot.kinematics, ctrl_p, max_error=scenario.guards.max_error))
     platform_ids = robot.plant.GetCollisionGeometriesForBody(robot.indices.platform_body)
     sensor = builder.AddNamedSystem(
         "range_sensor",

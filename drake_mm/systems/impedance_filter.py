@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.guards import check_finite
 from drake_mm.laws.impedance import impedance_derivatives, impedance_output, obstacle_force
 
 
@@ -95,9 +96,11 @@ class ObstacleRepulsion(LeafSystem):
 
     def _CalcF(self, context, output: BasicVector):
         p = self._p
-        output.SetFromVector(obstacle_force(self._d.Eval(context)[0],
-                                            self._alpha.Eval(context)[0],
-                                            p.r, p.k_uobs, p.k_wobs))  # eqs. 10-11
+        d, alpha = self._d.Eval(context)[0], self._alpha.Eval(context)[0]
+        if np.isnan(d) or not np.isfinite(alpha):  # d = inf means: no obstacle in range
+            check_finite(self.get_name(), "d" if np.isnan(d) else "alpha", [d, alpha],
+                         context.get_time())
+        output.SetFromVector(obstacle_force(d, alpha, p.r, p.k_uobs, p.k_wobs))  # eqs. 10-11
 
 
 def impedance_state_space(params: ObstacleAvoidanceParams):

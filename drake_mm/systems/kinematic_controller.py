@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.guards import Divergence, NonFiniteSignal, check_finite
 from drake_mm.laws.kinematic_control import (
     DEFAULT_DAMPING,
     DEFAULT_W_THRESHOLD,
@@ -98,8 +99,10 @@ class KinematicController(LeafSystem):
         replaced J+ (w below ``w_threshold``).
     """
 
-    def __init__(self, kinematics, params: KinematicControllerParams):
+    def __init__(self, kinematics, params: KinematicControllerParams,
+                 max_error: float = np.inf):
         super().__init__()
+        self._max_error = float(max_error)
         na = kinematics.na
         params.validate(na)
         self._kin = kinematics
@@ -118,6 +121,7 @@ class KinematicController(LeafSystem):
         self._h_d = self.DeclareVectorInputPort("h_d", 3)
         self._v_hd = self.DeclareVectorInputPort("v_hd", 3)
         self._v_obs = self.DeclareVectorInputPort("v_obs", 2)
+        self._inputs = (self._q, self._h_d, self._v_hd, self._v_obs)
         nv = self._nv
         # State layout: v_c | v_c_dot | h_tilde | w | scaling_count | damped_count | started
         self._sl = {
@@ -151,9 +155,19 @@ class KinematicController(LeafSystem):
 
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()
-        v_c, h_tilde, w, scaled, damped = self.compute(
-            self._q.Eval(context), self._h_d.Eval(context), self._v_hd.Eval(context),
-            self._v_obs.Eval(context))
+        t = context.get_time()
+        inputs = [(port, port.Eval(context)) for port in self._inputs]
+        for port, value in inputs:
+            if not np.isfinite(value).all():
+                check_finite(self.get_name(), port.get_name(), value, t)
+        v_c, h_tilde, w, scaled, damped = self.compute(*(value for _, value in inputs))
+        if not np.isfinite(v_c).all():
+            raise NonFiniteSignal(f"{self.get_name()}: output 'v_c' = {v_c} is not finite "
+                                  f"at t = {t:.3f} s (w = {w:.3g})")
+        e = float(np.linalg.norm(h_tilde))
+        if e > self._max_error:
+            raise Divergence(f"{self.get_name()}: |h_tilde| = {e:.3f} m > guards.max_error = "
+                             f"{self._max_error} m at t = {t:.3f} s")
         new = x.copy()
         sl = self._sl
         new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0

@@ -13,6 +13,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.guards import check_finite
+
 
 @dataclasses.dataclass
 class RangeSensorParams:
@@ -100,8 +102,10 @@ class RangeSensor(LeafSystem):
         return best_d, best_alpha
 
     def _Update(self, context, discrete_state):
-        d, alpha = self.measure(self._query.Eval(context), self._q.Eval(context),
-                                context.get_time())
+        q = self._q.Eval(context)
+        if not np.isfinite(q).all():
+            check_finite(self.get_name(), "q", q, context.get_time())
+        d, alpha = self.measure(self._query.Eval(context), q, context.get_time())
         discrete_state.get_mutable_vector(self._state).SetFromVector([d, alpha])
 
     def _CalcD(self, context, output: BasicVector):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.guards import NonFiniteSignal, check_finite
 from drake_mm.laws.paths import closest_point_global, closest_point_local, path_following_reference
 
 
@@ -36,10 +37,18 @@ class TrajectoryReference(LeafSystem):
         self.DeclareVectorOutputPort("v_hd", m, self._CalcVhd, prerequisites_of_calc=deps)
 
     def _CalcHd(self, context, output: BasicVector):
-        output.SetFromVector(self._traj.value(context.get_time()))
+        output.SetFromVector(self._evaluate(self._traj.value, "h_d", context))
 
     def _CalcVhd(self, context, output: BasicVector):
-        output.SetFromVector(self._traj.derivative(context.get_time()))
+        output.SetFromVector(self._evaluate(self._traj.derivative, "v_hd", context))
+
+    def _evaluate(self, fn, port, context):
+        t = context.get_time()
+        try:
+            return fn(t)
+        except ValueError as err:  # the trajectory gave NaN/inf (or failed) at t
+            raise NonFiniteSignal(f"{self.get_name()}: output '{port}' at t = {t:.3f} s: "
+                                  f"{err}") from err
 
 
 class PathReference(LeafSystem):
@@ -83,7 +92,7 @@ class PathReference(LeafSystem):
         self._fwd = window_fwd if window_fwd is not None else 2 * default
         self._n = int(n_samples)
         self._memo_key, self._memo = None, None
-        self._last_h, self._last_s = None, None
+        self._last_h, self._last_s_prev, self._last_s = None, None, None
         m = len(path.point(path.s_min))
         self._h = self.DeclareVectorInputPort("h", m)
         # [s, initialized]
@@ -98,17 +107,21 @@ class PathReference(LeafSystem):
     def closest_s(self, context) -> float:
         """The closest-point parameter s for the current input h."""
         h = self._h.Eval(context)
+        if not np.isfinite(h).all():
+            check_finite(self.get_name(), "h", h, context.get_time())
         s_prev, initialized = context.get_discrete_state(self._s_state).get_value()
         key = h.tobytes()
-        # Searching again from the point just found, for the same h, finds that point:
-        # reuse it (the search runs once per sample instead of twice).
-        if initialized and key == self._last_h and s_prev == self._last_s:
-            return self._last_s
+        if initialized and key == self._last_h:
+            # The same search as the last one, or a search from the point it found
+            # (which finds that point again): reuse it, so the search runs once per
+            # sample however many ports ask.
+            if s_prev == self._last_s_prev or s_prev == self._last_s:
+                return self._last_s
         if not initialized:
             s = closest_point_global(self._path, h)
         else:
             s = closest_point_local(self._path, h, s_prev, self._back, self._fwd, self._n)
-        self._last_h, self._last_s = key, s
+        self._last_h, self._last_s_prev, self._last_s = key, s_prev, s
         return s
 
     def _reference(self, context):
