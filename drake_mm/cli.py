@@ -82,12 +82,27 @@ def main(argv=None) -> int:
         p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
         p.add_argument("--duration", type=float, default=None,
                        help="override the simulated duration (s)")
-    sub.add_parser("identify", help="identify chi of the simulated robot")
+    p_id = sub.add_parser("identify", help="identify chi of the simulated robot")
+    p_id.add_argument("--duration", type=float, default=40.0)
+    p_id.add_argument("--seed", type=int, default=0)
+    p_id.add_argument("--payload-mass", type=float, default=0.0)
+    p_faults = sub.add_parser("fault-table", help="faults x compensator modes table")
+    p_faults.add_argument("--out", default="out/fault_table")
+    p_faults.add_argument("--jobs", type=int, default=2)
+    p_faults.add_argument("--duration", type=float, default=None)
     args = parser.parse_args(argv)
+    if args.command == "fault-table":
+        from drake_mm.fault_study import main as fault_main
+
+        forwarded = ["--out", args.out, "--jobs", str(args.jobs)]
+        if args.duration is not None:
+            forwarded += ["--duration", str(args.duration)]
+        return fault_main(forwarded)
     if args.command == "identify":
         from drake_mm.identify import main as identify_main
 
-        identify_main()
+        identify_main(["--duration", str(args.duration), "--seed", str(args.seed),
+                       "--payload-mass", str(args.payload_mass)])
         return 0
     if args.duration is not None and not args.duration > 0:
         print(f"drake-mm: --duration = {args.duration}: must be > 0", file=sys.stderr)

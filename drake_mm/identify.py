@@ -20,7 +20,8 @@ from drake_mm.robot import RobotConfig, make_robot
 
 
 def identify_robot_chi(config: RobotConfig | None = None, *, duration: float = 40.0,
-                       seed: int = 0, theta=(0.0, 0.6065, -1.2346), sample_period=None):
+                       seed: int = 0, theta=(0.0, 0.6065, -1.2346), sample_period=None,
+                       payload=None):
     """Identify chi = [theta_1 ... theta_6] of the simulated robot's platform.
 
     Parameters
@@ -30,6 +31,8 @@ def identify_robot_chi(config: RobotConfig | None = None, *, duration: float = 4
     seed : seed of the excitation signal.
     theta : arm configuration held during the experiment.
     sample_period : logging period (default: the plant step).
+    payload : a :class:`drake_mm.faults.PayloadFault` carried during the whole
+        experiment (its times are ignored), or None.
 
     Returns
     -------
@@ -56,6 +59,14 @@ def identify_robot_chi(config: RobotConfig | None = None, *, duration: float = 4
     q0 = np.zeros(3 + na)
     q0[3:] = np.asarray(theta, dtype=float)[:na]
     robot.set_initial_state(sim.get_mutable_context(), q0)
+    if payload is not None and payload.mass > 0:
+        from drake_mm.faults import payload_inertia
+
+        body = robot.indices.platform_body
+        inertia = body.default_spatial_inertia()
+        inertia += payload_inertia(payload.mass, payload.position)
+        body.SetSpatialInertiaInBodyFrame(
+            robot.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), inertia)
     sim.AdvanceTo(duration)
     log = log_v.FindLog(sim.get_context())
     tv = log.sample_times()
@@ -64,14 +75,21 @@ def identify_robot_chi(config: RobotConfig | None = None, *, duration: float = 4
     return identify_platform_chi(tv, v[:, :2], ref)
 
 
-def main():  # pragma: no cover - a command-line helper
+def main(argv=None):  # pragma: no cover - a command-line helper
     import argparse
 
     parser = argparse.ArgumentParser(description="Identify chi of the simulated robot")
     parser.add_argument("--duration", type=float, default=40.0)
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
-    res = identify_robot_chi(duration=args.duration, seed=args.seed)
+    parser.add_argument("--payload-mass", type=float, default=0.0,
+                        help="kg carried on the platform during the experiment")
+    parser.add_argument("--payload-position", type=float, nargs=3, default=[0.15, 0.0, 0.3])
+    args = parser.parse_args(argv)
+    from drake_mm.faults import PayloadFault
+
+    res = identify_robot_chi(duration=args.duration, seed=args.seed,
+                             payload=PayloadFault(mass=args.payload_mass,
+                                                  position=args.payload_position))
     print("chi =", np.array2string(res.chi, precision=5, separator=", "))
     print(f"rms residual = {res.rms_residual:.5f} (u: {res.residual_per_channel[0]:.5f} m/s, "
           f"omega: {res.residual_per_channel[1]:.5f} rad/s)")

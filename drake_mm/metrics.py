@@ -29,6 +29,8 @@ def compute_metrics(log: dict, scenario) -> dict:
     rms_v_tilde : RMS of ||v_c - v|| over the platform channels.
     theta_final, theta_d : arm configuration reached and asked.
     min_obstacle_distance_m : smallest sensed platform-obstacle distance (inf: none seen).
+    v_ref_over_firmware_samples : logged samples where v_ref asked for more than the
+        robot's firmware executes (it clamps them), and v_ref_firmware_peak_ratio.
     """
     t = np.asarray(log["t"])
     if len(t) < 2:
@@ -62,6 +64,13 @@ def compute_metrics(log: dict, scenario) -> dict:
         "theta_d": [float(x) for x in theta_d],
         "min_obstacle_distance_m": float(np.min(log["d"])) if "d" in log else float("inf"),
     }
+    firmware = np.concatenate([np.asarray(scenario.robot.firmware_limits, dtype=float),
+                               np.full(v_ref.shape[1] - 2, np.nan)])
+    if "firmware_limits" in log:
+        firmware = np.asarray(log["firmware_limits"], dtype=float)
+    ratio = np.abs(v_ref) / firmware
+    m["v_ref_over_firmware_samples"] = int(np.sum(np.nanmax(ratio, axis=1) > 1.0))
+    m["v_ref_firmware_peak_ratio"] = float(np.nanmax(ratio))
     if scenario.reference.problem == "point_stabilization" and len(theta):
         start = log["q"][0, 3]
         m["theta1_fraction_of_way"] = float((theta[0] - start) / (theta_d[0] - start)) \

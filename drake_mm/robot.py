@@ -17,6 +17,7 @@ import dataclasses
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Saturation
 
 from drake_mm.kinematics import MobileManipulatorKinematics
 from drake_mm.obstacles import register_obstacles
@@ -63,6 +64,7 @@ class RobotConfig:
     yaw_friction: float = 2.0
     lateral_grip: float = 0.9
     implementation: str = "symbolic"
+    firmware_limits: list[float] = dataclasses.field(default_factory=lambda: [1.2, 5.236])
 
     def validate(self, where: str = "robot") -> None:
         """Raise ValueError naming the field of a bad value."""
@@ -79,6 +81,10 @@ class RobotConfig:
                 f"{where}.lateral_grip = {self.lateral_grip}: allowed (0, 1.5] "
                 "(fraction of m/h; above 2 the explicit grip force diverges)"
             )
+        if len(self.firmware_limits) != 2 or not all(
+                np.isfinite(x) and x > 0 for x in self.firmware_limits):
+            raise ValueError(f"{where}.firmware_limits = {self.firmware_limits}: need "
+                             "[u_max, omega_max], both > 0")
         if self.implementation not in ("symbolic", "python"):
             raise ValueError(f"{where}.implementation = {self.implementation!r}: allowed "
                              "'symbolic', 'python'")
@@ -174,6 +180,12 @@ def compute_low_level_gains(plant, plant_context, indices, config: RobotConfig,
     return LowLevelGains(kp=kp, ki=ki, lateral_damping=lateral)
 
 
+def robot_velocity_limits(config: RobotConfig, kinematics) -> np.ndarray:
+    """The firmware's limits of v_ref: [u_max, omega_max, the joints' URDF limits]."""
+    return np.concatenate([np.asarray(config.firmware_limits, dtype=float),
+                           kinematics.joint_velocity_limits()])
+
+
 def make_robot(config: RobotConfig | None = None, obstacles=()) -> Robot:
     """Build the robot subsystem Diagram (see the module docstring for its ports).
 
@@ -234,7 +246,11 @@ def make_robot(config: RobotConfig | None = None, obstacles=()) -> Robot:
     builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
     builder.Connect(loops.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
-    builder.ExportInput(loops.GetInputPort("v_ref"), "v_ref")
+    # The firmware's clamp of the velocity references (a C++ Saturation).
+    limits = robot_velocity_limits(config, kinematics)
+    firmware = builder.AddNamedSystem("firmware_limits", Saturation(-limits, limits))
+    builder.Connect(firmware.get_output_port(), loops.GetInputPort("v_ref"))
+    builder.ExportInput(firmware.get_input_port(), "v_ref")
     if config.implementation == "python":
         v_port = sensors.GetOutputPort("v")
     else:

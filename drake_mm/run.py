@@ -22,6 +22,7 @@ from drake_mm import __version__
 from drake_mm.diagrams import write_diagram
 from drake_mm.guards import diagnose_nonfinite, make_plant_monitor
 from drake_mm.metrics import compute_metrics
+from drake_mm.robot import robot_velocity_limits
 from drake_mm.scenario import Scenario, dump_scenario
 from drake_mm.station import build_station
 
@@ -53,6 +54,7 @@ def collect_log(station, context) -> dict:
         block = data[:, cols]
         out[name] = block[:, 0].copy() if block.shape[1] == 1 else block.copy()
     kin = station.robot.kinematics
+    out["firmware_limits"] = robot_velocity_limits(station.scenario.robot, kin)
     out["arm_points"] = np.array([kin.arm_points(q) for q in out["q"]]).reshape(
         len(out["t"]), kin.na + 1, 3)
     return out
@@ -72,9 +74,17 @@ def simulate(station, *, progress: bool = True, chunk: float = 5.0):
     start = time.perf_counter()
     error = None
     t = 0.0
+    events = sorted(station.events, key=lambda e: e[0])
     try:
         while t < scenario.duration - 1e-12:
             t = min(t + chunk, scenario.duration)
+            while events and events[0][0] <= t:
+                t_event, apply, what = events.pop(0)
+                simulator.AdvanceTo(t_event)
+                apply(context)
+                if progress:
+                    print(f"  [{scenario.name}] t = {t_event:6.1f} s: {what}",
+                          file=sys.stderr, flush=True)
             simulator.AdvanceTo(t)
             if progress:
                 wall = time.perf_counter() - start

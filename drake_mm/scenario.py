@@ -13,6 +13,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from drake_mm.faults import Faults
 from drake_mm.guards import GuardConfig
 from drake_mm.obstacles import Obstacle
 from drake_mm.robot import RobotConfig
@@ -92,6 +93,7 @@ class Scenario:
         SymbolicVectorSystems with the paper's expressions; "python": the reference
         LeafSystems.  Both compute the same thing (tests/test_fast_blocks.py).
     guards : bounds beyond which a run is stopped as diverged.
+    faults : a payload changed mid-run, sensor noise (see :mod:`drake_mm.faults`).
     """
 
     name: str = "run"
@@ -116,6 +118,7 @@ class Scenario:
             use_error_control=False, accuracy=1e-3))
     implementation: str = "symbolic"
     guards: GuardConfig = dataclasses.field(default_factory=GuardConfig)
+    faults: Faults = dataclasses.field(default_factory=Faults)
 
     def validate(self, na: int | None = None) -> None:
         """Check every value before anything runs; raise ValueError naming the field."""
@@ -142,6 +145,7 @@ class Scenario:
             obs.validate(f"obstacles[{i}]")
         self.compensator.validate()
         self.guards.validate()
+        self.faults.validate(3 + na, 2 + na)
         chi = np.asarray(self.chi_true, dtype=float)
         if chi.shape != (6,) or not np.all(np.isfinite(chi)):
             raise ValueError(f"chi_true = {self.chi_true}: needs 6 finite values")

@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 
+from drake_mm.faults import add_noise, payload_events, seed_noise
 from drake_mm.laws.paths import PaperPath, SplinePath
 from drake_mm.laws.trajectories import ConstantPoint, PaperTrajectory, PiecewisePolynomialTrajectory
 from drake_mm.robot import make_robot
@@ -64,10 +65,14 @@ class Station:
     log_columns: dict
     scenario: Scenario
     chi_hat0: np.ndarray
+    events: list = dataclasses.field(default_factory=list)
+    noise_sources: list = dataclasses.field(default_factory=list)
 
     def set_initial_state(self, context) -> None:
-        """Put the robot at ``scenario.initial_q`` and chi_hat at its initial value."""
+        """Put the robot at ``scenario.initial_q``, chi_hat at its initial value, seed noise."""
         self.robot.set_initial_state(context, self.scenario.initial_q)
+        if self.noise_sources:
+            seed_noise(self.noise_sources, context, self.scenario.faults.noise.seed)
         comp = self.systems["dynamic_compensator"]
         if not isinstance(comp, AdaptiveDynamicCompensator):
             law = comp.GetSubsystemByName("adaptive_law")
@@ -134,21 +139,32 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
             scenario.compensator, chi_hat0, na)
         compensator = builder.AddSystem(compensator_diagram)
 
+    # What the controller sees of the robot: odometry and encoders, noisy on request.
+    noise = scenario.faults.noise
+    q_meas, v_meas = robot_sys.GetOutputPort("q"), robot_sys.GetOutputPort("v")
+    noise_sources = []
+    if len(noise.q_sigma):
+        q_meas, src = add_noise(builder, q_meas, noise.q_sigma, noise.period, "odometry")
+        noise_sources.append(src)
+    if len(noise.v_sigma):
+        v_meas, src = add_noise(builder, v_meas, noise.v_sigma, noise.period, "encoders")
+        noise_sources.append(src)
+
     c = builder.Connect
     c(reference.GetOutputPort("h_d"), controller.GetInputPort("h_d"))
     c(reference.GetOutputPort("v_hd"), controller.GetInputPort("v_hd"))
     if reference.num_input_ports():
         c(robot_sys.GetOutputPort("h"), reference.GetInputPort("h"))
-    c(robot_sys.GetOutputPort("q"), controller.GetInputPort("q"))
+    c(q_meas, controller.GetInputPort("q"))
     c(robot_sys.GetOutputPort("query"), sensor.GetInputPort("query"))
-    c(robot_sys.GetOutputPort("q"), sensor.GetInputPort("q"))
+    c(q_meas, sensor.GetInputPort("q"))
     c(sensor.GetOutputPort("d"), impedance.GetInputPort("d"))
     c(sensor.GetOutputPort("alpha"), impedance.GetInputPort("alpha"))
     c(impedance.GetOutputPort("v_obs"), controller.GetInputPort("v_obs"))
     c(controller.GetOutputPort("v_c"), compensator.GetInputPort("v_c"))
     c(controller.GetOutputPort("v_c_dot"), compensator.GetInputPort("v_c_dot"))
-    c(robot_sys.GetOutputPort("v"), compensator.GetInputPort("v"))
-    c(robot_sys.GetOutputPort("q"), compensator.GetInputPort("q"))
+    c(v_meas, compensator.GetInputPort("v"))
+    c(q_meas, compensator.GetInputPort("q"))
     c(compensator.GetOutputPort("v_ref"), robot_sys.GetInputPort("v_ref"))
 
     systems = {
@@ -180,6 +196,8 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
             MeshcatVisualizerParams(publish_period=max(scenario.log_period, 0.04)))
     diagram = builder.Build()
     diagram.set_name(f"motion_control_{scenario.name}")
+    events = payload_events(robot.plant, robot.indices.platform_body,
+                            scenario.faults.payload, scenario.duration)
     return Station(diagram=diagram, robot=robot, systems=systems, logger=logger,
-                   log_columns=log_columns,
+                   log_columns=log_columns, events=events, noise_sources=noise_sources,
                    scenario=scenario, chi_hat0=chi_hat0)

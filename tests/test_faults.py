@@ -1,0 +1,110 @@
+"""Faults: payload mid-run, parameter error, sensor noise, low grip, a late obstacle."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from drake_mm.fault_study import CASES, make_scenario, table_metrics
+from drake_mm.faults import add_noise, seed_noise
+from drake_mm.run import collect_log, simulate
+from drake_mm.scenario import load_scenario
+from drake_mm.station import build_station
+
+CASE = {name: case for name, *_ in CASES for case in [next(c for c in CASES if c[0] == name)]}
+
+
+def run(sc):
+    station = build_station(sc)
+    context, wall, error = simulate(station, progress=False)
+    assert error is None, error
+    return collect_log(station, context), station, context
+
+
+def test_payload_changes_the_plant_mass_at_its_times():
+    sc = make_scenario(CASE["payload +10 kg at 20-40 s"], "adaptive", duration=45.0)
+    station = build_station(sc)
+    body = station.robot.indices.platform_body
+    plant = station.robot.plant
+    assert [round(t, 6) for t, _, _ in station.events] == [20.0, 40.0]
+    context = station.diagram.CreateDefaultContext()
+    plant_ctx = plant.GetMyContextFromRoot(context)
+    m0 = body.get_mass(plant_ctx)
+    station.events[0][1](context)
+    assert body.get_mass(plant_ctx) == pytest.approx(m0 + 10.0)
+    # The load sits 0.30 m above the reference point: the centre of mass moves up.
+    com = body.CalcCenterOfMassInBodyFrame(plant_ctx)
+    assert com[2] == pytest.approx((m0 * 0.194 + 10.0 * 0.30) / (m0 + 10.0), abs=1e-3)
+    station.events[1][1](context)
+    assert body.get_mass(plant_ctx) == pytest.approx(m0)
+
+
+@pytest.mark.parametrize("case", ["payload +10 kg at 20-40 s", "50 % parameter error"])
+def test_adaptive_beats_fixed_on_velocity_error(case):
+    rows = {}
+    for mode in ("adaptive", "fixed"):
+        sc = make_scenario(CASE[case], mode, duration=45.0)
+        log, _, _ = run(sc)
+        rows[mode] = table_metrics(log, sc)
+    assert rows["adaptive"]["rms_v_tilde"] < rows["fixed"]["rms_v_tilde"], rows
+
+
+@pytest.mark.parametrize("fraction", [0.5, 0.7])
+def test_parameter_error_sets_the_initial_chi_hat(fraction):
+    sc = make_scenario(CASE[f"{int(fraction * 100)} % parameter error"], "fixed", duration=1.0)
+    station = build_station(sc)
+    chi = np.asarray(sc.chi_true)
+    signs = np.asarray(sc.compensator.error_signs)
+    np.testing.assert_allclose(station.chi_hat0, chi * (1 + fraction * signs))
+    log, _, _ = run(sc)
+    np.testing.assert_allclose(log["chi_hat"][-1], station.chi_hat0)   # fixed: held
+
+
+def test_noise_is_gaussian_with_the_given_sigma_and_seeded():
+    def sample(seed):
+        builder = DiagramBuilder()
+        src = builder.AddSystem(ConstantVectorSource([1.0, -2.0]))
+        noisy, source = add_noise(builder, src.get_output_port(), [0.1, 0.5], 0.01, "x")
+        log = LogVectorOutput(noisy, builder, 0.01)
+        diagram = builder.Build()
+        sim = Simulator(diagram)
+        seed_noise([source], sim.get_mutable_context(), seed)
+        sim.AdvanceTo(100.0)
+        return log.FindLog(sim.get_context()).data().T
+
+    a, b, c = sample(3), sample(3), sample(4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    np.testing.assert_allclose(a.mean(axis=0), [1.0, -2.0], atol=0.02)
+    np.testing.assert_allclose(a.std(axis=0), [0.1, 0.5], rtol=0.05)
+
+
+def test_noise_reaches_the_controller_not_the_plant():
+    sc = make_scenario(CASE["sensor noise"], "adaptive", duration=5.0)
+    noisy, _, _ = run(sc)
+    clean_sc = make_scenario(CASE["trajectory_tracking"], "adaptive", duration=5.0)
+    clean, _, _ = run(clean_sc)
+    # The controller's error signal carries the odometry noise (2 mm, 2 mrad).
+    d = noisy["h_tilde"] - (noisy["h_d"] - noisy["h"])
+    assert 0.5e-3 < np.std(d[20:, 0]) < 5e-3
+    # Without noise the two agree to the controller's sampling.
+    d0 = clean["h_tilde"] - (clean["h_d"] - clean["h"])
+    assert np.std(d0[20:, 0]) < 0.5e-3
+
+
+def test_low_grip_gives_more_slip():
+    slips = {}
+    for name in ("trajectory_tracking", "low lateral grip"):
+        sc = make_scenario(CASE[name], "adaptive", duration=10.0)
+        log, _, _ = run(sc)
+        slips[name] = np.max(np.abs(log["slip"]))
+    assert slips["low lateral grip"] > 10 * slips["trajectory_tracking"]
+
+
+def test_obstacle_appearing_late_is_unseen_before():
+    sc = make_scenario(CASE["obstacle appears late"], "adaptive", duration=10.0)
+    log, _, _ = run(sc)
+    t, d = log["t"], log["d"]
+    assert np.all(np.isinf(d[t < 3.9]))
+    assert np.any(np.isfinite(d[t > 4.1]))
