@@ -5,8 +5,10 @@ a NaN angle), which Python cannot catch.  Two guards stop the run before that:
 
 - the Python blocks check their inputs and raise :class:`NonFiniteSignal` naming
   the block and the port (see :func:`check_finite`);
-- a Simulator monitor checks the plant's state after every step: finite, and within
-  the bounds of :class:`GuardConfig`; otherwise the simulator stops with a message.
+- a :class:`Watchdog` block checks the plant's state every ``check_period``: finite,
+  and within the bounds of :class:`GuardConfig`; otherwise the simulator stops with a
+  message.  (A NaN force never reaches the state: Drake refuses it, and
+  :func:`diagnose_nonfinite` names the block it came from.)
 
 The run's log up to that moment is still written (see :mod:`drake_mm.run`).
 """
@@ -14,7 +16,7 @@ The run's log up to that moment is still written (see :mod:`drake_mm.run`).
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 
 class NonFiniteSignal(RuntimeError):
@@ -36,6 +38,7 @@ class GuardConfig:
     max_yaw_rate : rad/s, largest |omega|.
     max_joint_speed : rad/s, largest arm joint rate.
     max_distance : m, largest distance of the platform from the world origin.
+    check_period : s between the watchdog's checks of the plant's state.
     """
 
     max_error: float = 3.0
@@ -43,6 +46,7 @@ class GuardConfig:
     max_yaw_rate: float = 6.0
     max_joint_speed: float = 6.0
     max_distance: float = 1000.0
+    check_period: float = 0.05
 
     def validate(self, where: str = "guards") -> None:
         for f in dataclasses.fields(self):
@@ -60,46 +64,65 @@ def check_finite(block: str, port: str, value, time: float) -> None:
             f"finite at t = {time:.3f} s")
 
 
-def make_plant_monitor(plant, root_context, indices, guards: GuardConfig):
-    """A Simulator monitor that stops the run on a non-finite or diverged plant state."""
-    plant_context = plant.GetMyContextFromRoot(root_context)
-    nq = plant.num_positions()
-    i_x, i_y = int(indices.q_index[0]), int(indices.q_index[1])
-    i_psi = int(indices.q_index[2])
-    i_vx, i_vy = nq + int(indices.qd_index[0]), nq + int(indices.qd_index[1])
-    i_w = nq + int(indices.qd_index[2])
-    i_arm = nq + np.asarray(indices.qd_index[3:])
-    names = ["x", "y", "psi"] + [j.name() for j in indices.arm_joints]
+def plant_state_problem(x, layout, guards: GuardConfig, t: float):
+    """A message if the plant state ``x`` is non-finite or beyond the guards, else None."""
+    if not np.all(np.isfinite(x)):
+        bad = np.nonzero(~np.isfinite(x))[0]
+        return (f"the plant's state is not finite at t = {t:.3f} s (state entries "
+                f"{bad.tolist()})")
+    i_x, i_y, i_psi, i_vx, i_vy, i_w, i_arm, names = layout
+    c, s = np.cos(x[i_psi]), np.sin(x[i_psi])
+    u = c * x[i_vx] + s * x[i_vy]
+    problems = []
+    if abs(u) > guards.max_platform_speed:
+        problems.append(f"|u| = {abs(u):.3g} m/s > guards.max_platform_speed = "
+                        f"{guards.max_platform_speed}")
+    if abs(x[i_w]) > guards.max_yaw_rate:
+        problems.append(f"|omega| = {abs(x[i_w]):.3g} rad/s > guards.max_yaw_rate = "
+                        f"{guards.max_yaw_rate}")
+    if len(i_arm) and np.max(np.abs(x[i_arm])) > guards.max_joint_speed:
+        k = int(np.argmax(np.abs(x[i_arm])))
+        problems.append(f"|{names[3 + k]} rate| = {abs(x[i_arm][k]):.3g} rad/s > "
+                        f"guards.max_joint_speed = {guards.max_joint_speed}")
+    if np.hypot(x[i_x], x[i_y]) > guards.max_distance:
+        problems.append(f"platform {np.hypot(x[i_x], x[i_y]):.3g} m from the origin > "
+                        f"guards.max_distance = {guards.max_distance}")
+    if problems:
+        return f"diverged at t = {t:.3f} s: " + "; ".join(problems)
+    return None
 
-    def monitor(context):
-        x = plant_context.get_discrete_state_vector().value()
-        if not np.all(np.isfinite(x)):
-            bad = np.nonzero(~np.isfinite(x))[0]
-            return EventStatus.Failed(
-                plant, f"the plant's state is not finite at t = {context.get_time():.3f} s "
-                f"(state entries {bad.tolist()}); stopped before it reaches the solver")
-        c, s = np.cos(x[i_psi]), np.sin(x[i_psi])
-        u = c * x[i_vx] + s * x[i_vy]
-        problems = []
-        if abs(u) > guards.max_platform_speed:
-            problems.append(f"|u| = {abs(u):.3g} m/s > guards.max_platform_speed = "
-                            f"{guards.max_platform_speed}")
-        if abs(x[i_w]) > guards.max_yaw_rate:
-            problems.append(f"|omega| = {abs(x[i_w]):.3g} rad/s > guards.max_yaw_rate = "
-                            f"{guards.max_yaw_rate}")
-        if len(i_arm) and np.max(np.abs(x[i_arm])) > guards.max_joint_speed:
-            k = int(np.argmax(np.abs(x[i_arm])))
-            problems.append(f"|{names[3 + k]} rate| = {abs(x[i_arm][k]):.3g} rad/s > "
-                            f"guards.max_joint_speed = {guards.max_joint_speed}")
-        if np.hypot(x[i_x], x[i_y]) > guards.max_distance:
-            problems.append(f"platform {np.hypot(x[i_x], x[i_y]):.3g} m from the origin > "
-                            f"guards.max_distance = {guards.max_distance}")
-        if problems:
-            return EventStatus.Failed(
-                plant, f"diverged at t = {context.get_time():.3f} s: " + "; ".join(problems))
-        return EventStatus.Succeeded()
 
-    return monitor
+class Watchdog(LeafSystem):
+    """Checks the plant's state every ``period`` and stops the run on trouble.
+
+    Input ports
+    -----------
+    plant_state : the MultibodyPlant's state.
+
+    A periodic publish event returns a failed status (the Simulator stops with the
+    message) when the state is non-finite or beyond :class:`GuardConfig`'s bounds.
+    Drake itself refuses a NaN force before it reaches the plant's state.
+    """
+
+    def __init__(self, indices, nq_plant: int, nv_plant: int, guards: GuardConfig,
+                 period: float):
+        super().__init__()
+        guards.validate()
+        self._guards = guards
+        q, qd = indices.q_index, indices.qd_index
+        self._layout = (int(q[0]), int(q[1]), int(q[2]), nq_plant + int(qd[0]),
+                        nq_plant + int(qd[1]), nq_plant + int(qd[2]),
+                        nq_plant + np.asarray(qd[3:]),
+                        ["x", "y", "psi"] + [j.name() for j in indices.arm_joints])
+        self._state = self.DeclareVectorInputPort("plant_state", nq_plant + nv_plant)
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._Check)
+
+    def _Check(self, context):
+        problem = plant_state_problem(self._state.Eval(context), self._layout, self._guards,
+                                      context.get_time())
+        if problem is None:
+            return EventStatus.Succeeded()
+        return EventStatus.Failed(self, problem)
 
 
 #: Signals checked, in the order they flow, when a run stopped on a NaN:

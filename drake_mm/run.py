@@ -20,7 +20,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_mm import __version__
 from drake_mm.diagrams import write_diagram
-from drake_mm.guards import diagnose_nonfinite, make_plant_monitor
+from drake_mm.guards import diagnose_nonfinite
 from drake_mm.metrics import compute_metrics
 from drake_mm.robot import robot_velocity_limits
 from drake_mm.scenario import Scenario, dump_scenario
@@ -67,9 +67,6 @@ def simulate(station, *, progress: bool = True, chunk: float = 5.0):
     ApplySimulatorConfig(scenario.simulator, simulator)
     context = simulator.get_mutable_context()
     station.set_initial_state(context)
-    robot = station.robot
-    simulator.set_monitor(make_plant_monitor(robot.plant, context, robot.indices,
-                                             scenario.guards))
     simulator.Initialize()
     start = time.perf_counter()
     error = None

@@ -21,6 +21,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 
 from drake_mm.faults import add_noise, payload_events, seed_noise
+from drake_mm.guards import Watchdog
 from drake_mm.laws.paths import PaperPath, SplinePath
 from drake_mm.laws.trajectories import ConstantPoint, PaperTrajectory, PiecewisePolynomialTrajectory
 from drake_mm.robot import make_robot
@@ -166,6 +167,12 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
     c(v_meas, compensator.GetInputPort("v"))
     c(q_meas, compensator.GetInputPort("q"))
     c(compensator.GetOutputPort("v_ref"), robot_sys.GetInputPort("v_ref"))
+
+    plant = robot.plant
+    watchdog = builder.AddNamedSystem(
+        "watchdog", Watchdog(robot.indices, plant.num_positions(), plant.num_velocities(),
+                             scenario.guards, scenario.guards.check_period))
+    c(robot_sys.GetOutputPort("plant_state"), watchdog.GetInputPort("plant_state"))
 
     systems = {
         "mobile_manipulator": robot_sys, "reference": reference,

@@ -111,3 +111,30 @@ def test_ctrl_c_keeps_the_log_and_says_why(tmp_path):
     assert len(log["t"]) > 10
     assert not list(run_dir.glob("*.tmp"))
     assert "Traceback" not in stderr
+
+
+def test_watchdog_stops_a_run_beyond_its_bounds():
+    from drake_mm.run import simulate
+    from drake_mm.scenario import load_scenario
+    from drake_mm.station import build_station
+
+    sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
+    sc.duration = 5.0
+    sc.guards.max_platform_speed = 0.1      # the run needs about 0.2 m/s
+    station = build_station(sc)
+    context, wall, error = simulate(station, progress=False)
+    assert error is not None and "guards.max_platform_speed" in error
+    assert 0.0 < context.get_time() < 5.0
+
+
+def test_watchdog_flags_a_non_finite_state():
+    from drake_mm.guards import GuardConfig, plant_state_problem
+
+    layout = (0, 1, 2, 6, 7, 8, np.array([9, 10, 11]), ["x", "y", "psi", "a", "b", "c"])
+    x = np.zeros(12)
+    assert plant_state_problem(x, layout, GuardConfig(), 0.0) is None
+    x[7] = np.inf
+    assert "not finite" in plant_state_problem(x, layout, GuardConfig(), 1.0)
+    x[7] = 0.0
+    x[10] = 7.0
+    assert "b rate" in plant_state_problem(x, layout, GuardConfig(), 1.0)

@@ -31,24 +31,32 @@ class TrajectoryReference(LeafSystem):
     def __init__(self, trajectory):
         super().__init__()
         self._traj = trajectory
+        self._memo_t, self._memo = None, None
         m = len(np.atleast_1d(trajectory.value(0.0)))
         deps = {self.time_ticket()}
         self.DeclareVectorOutputPort("h_d", m, self._CalcHd, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("v_hd", m, self._CalcVhd, prerequisites_of_calc=deps)
 
     def _CalcHd(self, context, output: BasicVector):
-        output.SetFromVector(self._evaluate(self._traj.value, "h_d", context))
+        output.SetFromVector(self._evaluate(context)[0])
 
     def _CalcVhd(self, context, output: BasicVector):
-        output.SetFromVector(self._evaluate(self._traj.derivative, "v_hd", context))
+        output.SetFromVector(self._evaluate(context)[1])
 
-    def _evaluate(self, fn, port, context):
+    def _evaluate(self, context):
+        # Both outputs from one evaluation per time (memoised on t).
         t = context.get_time()
-        try:
-            return fn(t)
-        except ValueError as err:  # the trajectory gave NaN/inf (or failed) at t
-            raise NonFiniteSignal(f"{self.get_name()}: output '{port}' at t = {t:.3f} s: "
-                                  f"{err}") from err
+        if t != self._memo_t:
+            for port, fn in (("h_d", self._traj.value), ("v_hd", self._traj.derivative)):
+                try:
+                    value = fn(t)
+                except ValueError as err:  # the trajectory gave NaN/inf (or failed) at t
+                    raise NonFiniteSignal(f"{self.get_name()}: output '{port}' at "
+                                          f"t = {t:.3f} s: {err}") from err
+                if port == "h_d":
+                    h_d = value
+            self._memo_t, self._memo = t, (h_d, value)
+        return self._memo
 
 
 class PathReference(LeafSystem):
