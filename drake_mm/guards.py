@@ -16,7 +16,7 @@ The run's log up to that moment is still written (see :mod:`drake_mm.run`).
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 
 class NonFiniteSignal(RuntimeError):
@@ -99,7 +99,7 @@ class Watchdog(LeafSystem):
     -----------
     plant_state : the MultibodyPlant's state.
 
-    A periodic publish event returns a failed status (the Simulator stops with the
+    A periodic publish event raises :class:`Divergence` (the Simulator stops with the
     message) when the state is non-finite or beyond :class:`GuardConfig`'s bounds.
     Drake itself refuses a NaN force before it reaches the plant's state.
     """
@@ -120,9 +120,10 @@ class Watchdog(LeafSystem):
     def _Check(self, context):
         problem = plant_state_problem(self._state.Eval(context), self._layout, self._guards,
                                       context.get_time())
-        if problem is None:
-            return EventStatus.Succeeded()
-        return EventStatus.Failed(self, problem)
+        if problem is not None:
+            # An exception stops AdvanceTo cleanly (a failed EventStatus from a Python
+            # publish handler crashed pydrake 1.51 here).
+            raise Divergence(f"{self.get_name()}: {problem}")
 
 
 #: Signals checked, in the order they flow, when a run stopped on a NaN:
