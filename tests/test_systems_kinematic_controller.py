@@ -1,7 +1,7 @@
 """KinematicController (the pydrake block of eqs. 7, 8, 9, 12) against hand evaluations.
 
 Every expected number here comes from the paper's equations evaluated with the
-closed-form geometry of our robot (copied from tests/test_robot_model.py), never
+closed-form geometry of our robot (tests/closed_form.py, derived by hand), never
 from drake_mm.laws.
 """
 
@@ -13,10 +13,8 @@ from drake_mm.systems.kinematic_controller import (
     KinematicControllerParams,
 )
 
-# Closed-form geometry of models/urdf/mobile_manipulator.urdf (as in test_robot_model.py).
-A_MOUNT = 0.10
-Z_SHOULDER = 0.274 + 0.06 + 0.156
-L2, L3 = 0.205, 0.200
+# Closed-form geometry of models/urdf/mobile_manipulator.urdf.
+from closed_form import J_closed_form, h_closed_form  # hand-derived geometry
 
 # Paper section 5 gains (the defaults of KinematicControllerParams), W = I (ours).
 K = np.array([0.12, 0.12, 0.12])
@@ -27,29 +25,6 @@ K_V = np.array([1.0, 1.0, 1.0])
 THETA_D = np.array([0.0, 0.6065, -1.2346])
 LIMITS = np.array([1.0, 2.0, 1.5, 1.5, 1.5])
 PERIOD = 0.01
-
-
-def h_closed_form(q):
-    x, y, psi, th1, th2, th3 = q
-    r = L2 * np.cos(th2) + L3 * np.cos(th2 + th3)
-    return np.array([
-        x + A_MOUNT * np.cos(psi) + r * np.cos(psi + th1),
-        y + A_MOUNT * np.sin(psi) + r * np.sin(psi + th1),
-        Z_SHOULDER + L2 * np.sin(th2) + L3 * np.sin(th2 + th3),
-    ])
-
-
-def J_closed_form(q):
-    x, y, psi, th1, th2, th3 = q
-    r = L2 * np.cos(th2) + L3 * np.cos(th2 + th3)
-    dr2 = -L2 * np.sin(th2) - L3 * np.sin(th2 + th3)
-    dr3 = -L3 * np.sin(th2 + th3)
-    c, s = np.cos(psi + th1), np.sin(psi + th1)
-    return np.array([
-        [np.cos(psi), -A_MOUNT * np.sin(psi) - r * s, -r * s, dr2 * c, dr3 * c],
-        [np.sin(psi), A_MOUNT * np.cos(psi) + r * c, r * c, dr2 * s, dr3 * s],
-        [0.0, 0.0, 0.0, L2 * np.cos(th2) + L3 * np.cos(th2 + th3), L3 * np.cos(th2 + th3)],
-    ])
 
 
 def eq8(q, h_d, v_hd, v_obs):
