@@ -80,26 +80,32 @@ class Station:
             law.GetMyMutableContextFromRoot(context).SetContinuousState(self.chi_hat0)
 
 
+def make_trajectory(ref):
+    """The desired trajectory h_d(t) of a ReferenceConfig (point or trajectory)."""
+    if ref.problem == "point_stabilization":
+        return ConstantPoint(ref.target)                                      # sec. 3.1
+    if ref.curve == "paper":
+        p = ref.paper
+        return PaperTrajectory(p.a, p.b, p.period_factor, p.z)               # sec. 5, exp. 2
+    return PiecewisePolynomialTrajectory.from_waypoints(
+        ref.waypoint_times, np.asarray(ref.waypoints, dtype=float))
+
+
+def make_path(ref):
+    """The path P(s) of a path-following ReferenceConfig."""
+    if ref.curve == "paper":
+        p = ref.paper
+        return PaperPath(p.a, p.b, p.period_factor, p.z, s_range=tuple(ref.s_range))
+    return SplinePath(np.asarray(ref.waypoints, dtype=float))
+
+
 def make_reference(scenario: Scenario, period: float):
     """The reference block of the scenario's motion problem (section 3)."""
     ref = scenario.reference
-    if ref.problem == "point_stabilization":
-        return TrajectoryReference(ConstantPoint(ref.target))                 # sec. 3.1
-    if ref.problem == "trajectory_tracking":
-        if ref.curve == "paper":
-            p = ref.paper
-            traj = PaperTrajectory(p.a, p.b, p.period_factor, p.z)
-        else:
-            traj = PiecewisePolynomialTrajectory.from_waypoints(
-                ref.waypoint_times, np.asarray(ref.waypoints, dtype=float))
-        return TrajectoryReference(traj)                                      # sec. 3.2
-    if ref.curve == "paper":
-        p = ref.paper
-        path = PaperPath(p.a, p.b, p.period_factor, p.z, s_range=tuple(ref.s_range))
-        return PathReference(path, ref.v_P, ref.k1, period, window_back=1.0,
-                             window_fwd=2.0)                                  # sec. 3.3
-    path = SplinePath(np.asarray(ref.waypoints, dtype=float))
-    return PathReference(path, ref.v_P, ref.k1, period)
+    if ref.problem in ("point_stabilization", "trajectory_tracking"):
+        return TrajectoryReference(make_trajectory(ref))                      # sec. 3.1, 3.2
+    windows = dict(window_back=1.0, window_fwd=2.0) if ref.curve == "paper" else {}
+    return PathReference(make_path(ref), ref.v_P, ref.k1, period, **windows)  # sec. 3.3
 
 
 def build_station(scenario: Scenario, *, meshcat=None) -> Station:

@@ -450,15 +450,10 @@ def _check_reach(sc, z_range) -> None:
         raise _reach_error("reference.paper.z", ref.paper.z, ref.paper.z, z_range)
 
     if ref.problem == "trajectory_tracking":
-        from drake_mm.laws.trajectories import PaperTrajectory, PiecewisePolynomialTrajectory
+        from drake_mm.station import make_trajectory
 
         try:
-            if ref.curve == "paper":
-                p = ref.paper
-                traj = PaperTrajectory(p.a, p.b, p.period_factor, p.z)
-            else:
-                traj = PiecewisePolynomialTrajectory.from_waypoints(
-                    ref.waypoint_times, np.asarray(ref.waypoints, dtype=float))
+            traj = make_trajectory(ref)
         except ValueError as err:
             raise ScenarioError(f"reference ({ref.curve} trajectory): {err}") from err
         step = max(TRAJECTORY_SAMPLE_PERIOD, sc.duration / 200_000)
@@ -470,14 +465,10 @@ def _check_reach(sc, z_range) -> None:
                 raise _reach_error(f"{where} (trajectory at t = {t:.1f} s)", h, h[2],
                                    z_range)
     else:  # path following
-        from drake_mm.laws.paths import PaperPath, SplinePath
+        from drake_mm.station import make_path
 
         try:
-            if ref.curve == "paper":
-                p = ref.paper
-                path = PaperPath(p.a, p.b, p.period_factor, p.z, s_range=tuple(ref.s_range))
-            else:
-                path = SplinePath(np.asarray(ref.waypoints, dtype=float))
+            path = make_path(ref)
         except ValueError as err:
             raise ScenarioError(f"reference ({ref.curve} path): {err}") from err
         n = max(2001, 50 * len(ref.waypoints))

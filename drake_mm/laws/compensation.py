@@ -27,6 +27,7 @@ functions, so full mobile-manipulator vectors may be passed to them.
 from __future__ import annotations
 
 import numpy as np
+from drake_mm.laws._checks import positive_diagonal as _diagonal
 
 __all__ = [
     "N_CHI_PLATFORM",
@@ -58,22 +59,6 @@ def _vector(name, value, size=None, min_size=None):
         else:
             want = "a 1-D array"
         raise ValueError(f"{name} must be {want}, got shape {a.shape}: {value!r}")
-    return a
-
-
-def _diagonal(name, value, size, allow_zero=False):
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        a = np.full(size, float(a))
-    elif a.ndim != 1 or a.shape[0] != size:
-        raise ValueError(
-            f"{name} must be a scalar or the 1-D diagonal of length {size}, "
-            f"got shape {a.shape}: {value!r}"
-        )
-    bad = np.any(a < 0.0) if allow_zero else np.any(a <= 0.0)
-    if not np.all(np.isfinite(a)) or bad:
-        which = "non-negative" if allow_zero else "strictly positive"
-        raise ValueError(f"{name} must be finite and {which}, got {value!r}")
     return a
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from drake_mm.laws._checks import positive_diagonal as _diagonal
 
 __all__ = [
     "N_PLATFORM",
@@ -58,21 +59,6 @@ def _vector(name, value, size=None):
     if a.ndim != 1 or (size is not None and a.shape[0] != size):
         want = f"shape ({size},)" if size is not None else "a 1-D array"
         raise ValueError(f"{name} must be {want}, got shape {a.shape}: {value!r}")
-    return a
-
-
-def _diagonal(name, value, size):
-    """Diagonal of a positive definite diagonal matrix (scalar broadcast)."""
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        a = np.full(size, float(a))
-    elif a.ndim != 1 or a.shape[0] != size:
-        raise ValueError(
-            f"{name} must be a scalar or the 1-D diagonal of length {size}, "
-            f"got shape {a.shape}: {value!r}"
-        )
-    if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-        raise ValueError(f"{name} must be finite and strictly positive, got {value!r}")
     return a
 
 

@@ -73,6 +73,8 @@ from abc import ABC, abstractmethod
 from typing import Callable
 
 import numpy as np
+from drake_mm.laws._checks import finite_scalar as _finite_scalar
+from drake_mm.laws._checks import finite_vector as _finite_vector
 
 __all__ = [
     "Path",
@@ -90,16 +92,6 @@ __all__ = [
 # ----------------------------------------------------------------------------
 # validation helpers
 # ----------------------------------------------------------------------------
-def _finite_scalar(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real scalar, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x!r}")
-    return x
-
-
 def _positive_scalar(name: str, value) -> float:
     x = _finite_scalar(name, value)
     if x <= 0.0:
@@ -120,22 +112,6 @@ def _int_at_least(name: str, value, low: int) -> int:
     if value < low:
         raise ValueError(f"{name} must be >= {low}, got {value!r}")
     return int(value)
-
-
-def _finite_vector(name: str, value, dim: int | None = None) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real vector, got {value!r}") from None
-    if v.ndim == 2 and 1 in v.shape:
-        v = v.reshape(-1)
-    if v.ndim != 1 or v.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D vector, got shape {v.shape}")
-    if dim is not None and v.size != dim:
-        raise ValueError(f"{name} must have {dim} components, got {v.size}: {v!r}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite, got {v!r}")
-    return v
 
 
 def _point_array(name: str, points) -> np.ndarray:

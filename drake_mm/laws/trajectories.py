@@ -23,6 +23,8 @@ from abc import ABC, abstractmethod
 from typing import Callable
 
 import numpy as np
+from drake_mm.laws._checks import finite_scalar as _finite_scalar
+from drake_mm.laws._checks import finite_vector as _finite_vector
 
 __all__ = [
     "Trajectory",
@@ -33,36 +35,6 @@ __all__ = [
 ]
 
 
-# ----------------------------------------------------------------------------
-# validation helpers (shared in spirit with paths.py, kept local on purpose)
-# ----------------------------------------------------------------------------
-def _finite_scalar(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real scalar, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x!r}")
-    return x
-
-
-def _finite_vector(name: str, value, dim: int | None = None) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real vector, got {value!r}") from None
-    if v.ndim == 2 and 1 in v.shape:  # accept (m, 1) columns and (1, m) rows
-        v = v.reshape(-1)
-    if v.ndim != 1 or v.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D vector, got shape {v.shape}")
-    if dim is not None and v.size != dim:
-        raise ValueError(f"{name} must have {dim} components, got {v.size}: {v!r}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite, got {v!r}")
-    return v
-
-
-# ----------------------------------------------------------------------------
 class Trajectory(ABC):
     """A desired end-effector trajectory ``h_d(t)`` with exact ``v_hd(t)``.
 
