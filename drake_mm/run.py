@@ -130,7 +130,10 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
         meshcat = Meshcat(MeshcatParams(host="localhost"))
     station = build_station(scenario, meshcat=meshcat)
     save_text(run_dir / "scenario.yaml", dump_scenario(scenario))
-    write_diagram(station.diagram, run_dir / "diagram", max_depth=1)
+    # The block diagram of Fig. 4 (without the logger), and the whole diagram as run.
+    write_diagram(build_station(scenario, log=False).diagram, run_dir / "diagram",
+                  max_depth=1)
+    write_diagram(station.diagram, run_dir / "diagram_full", max_depth=1, quiet=True)
     if meshcat is not None:
         meshcat.StartRecording()
     context, wall, error = simulate(station, progress=progress)

@@ -108,13 +108,15 @@ def make_reference(scenario: Scenario, period: float):
     return PathReference(make_path(ref), ref.v_P, ref.k1, period, **windows)  # sec. 3.3
 
 
-def build_station(scenario: Scenario, *, meshcat=None) -> Station:
+def build_station(scenario: Scenario, *, meshcat=None, log: bool = True) -> Station:
     """Build the diagram of Fig. 4 for ``scenario`` (validated first).
 
     Parameters
     ----------
     scenario : the run.
     meshcat : a pydrake Meshcat to visualise in, or None.
+    log : add the logger of the signals of :data:`LOGGED` (False: the bare block
+        diagram, e.g. for its picture).
     """
     scenario.validate()
     builder = DiagramBuilder()
@@ -185,22 +187,24 @@ def build_station(scenario: Scenario, *, meshcat=None) -> Station:
         "kinematic_controller": controller, "range_sensor": sensor,
         "impedance_filter": impedance, "dynamic_compensator": compensator,
     }
-    logged = dict(LOGGED)
-    if scenario.reference.problem == "path_following":
-        logged["s"] = ("reference", "s")
-        logged["rho"] = ("reference", "rho")
-    # One logger for all signals (each logger costs the simulator a little at every
-    # step): the signals are stacked by a Multiplexer; ``log_columns`` says where.
-    ports = [systems[sys_name].GetOutputPort(port) for sys_name, port in logged.values()]
-    sizes = [p.size() for p in ports]
-    mux = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
-    for k, p in enumerate(ports):
-        builder.Connect(p, mux.get_input_port(k))
-    logger = LogVectorOutput(mux.get_output_port(), builder, scenario.log_period)
-    logger.set_name("logger")
-    starts = np.cumsum([0] + sizes)
-    log_columns = {name: slice(int(starts[k]), int(starts[k + 1]))
-                   for k, name in enumerate(logged)}
+    logger, log_columns = None, {}
+    if log:
+        logged = dict(LOGGED)
+        if scenario.reference.problem == "path_following":
+            logged["s"] = ("reference", "s")
+            logged["rho"] = ("reference", "rho")
+        # One logger for all signals (each logger costs the simulator a little at every
+        # step): the signals are stacked by a Multiplexer; ``log_columns`` says where.
+        ports = [systems[sys_name].GetOutputPort(port) for sys_name, port in logged.values()]
+        sizes = [p.size() for p in ports]
+        mux = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
+        for k, p in enumerate(ports):
+            builder.Connect(p, mux.get_input_port(k))
+        logger = LogVectorOutput(mux.get_output_port(), builder, scenario.log_period)
+        logger.set_name("logger")
+        starts = np.cumsum([0] + sizes)
+        log_columns = {name: slice(int(starts[k]), int(starts[k + 1]))
+                       for k, name in enumerate(logged)}
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
