@@ -133,6 +133,50 @@ def control_cycle_times(n: int = 10000) -> dict:
             "p99_us": round(1e6 * float(np.percentile(times, 99)), 1)}
 
 
+def cpp_block_costs(n: int = 20000) -> dict:
+    """us per call of the C++ blocks that run at plant rate, outside the Simulator.
+
+    Inside a run each is called about twice (outputs) and once (derivatives) per plant
+    step; the Simulator's own overhead per call is not included.
+    """
+    from drake_mm.systems.dynamic_compensator import make_dynamic_compensator_symbolic
+    from drake_mm.systems.impedance_filter import make_impedance_filter_fast
+
+    sc = load("trajectory_tracking", 60.0)
+    robot = make_robot(sc.robot)
+    _, law = make_dynamic_compensator_symbolic(sc.compensator,
+                                               sc.compensator.initial_chi_hat(sc.chi_true), 3)
+    _, z_inv = make_impedance_filter_fast(sc.obstacle_avoidance)
+    loops = robot.diagram.GetSubsystemByName("low_level_velocity_loops")
+    pi_loops = loops.GetSubsystemByName("pi_loops_and_grip")
+    gravity = loops.GetSubsystemByName("arm_gravity_feedforward")
+    rng = np.random.default_rng(0)
+    out = {}
+    for label, system in (("adaptive law (SymbolicVectorSystem)", law),
+                          ("impedance Z^-1 (LinearSystem)", z_inv),
+                          ("PI loops and grip (SymbolicVectorSystem)", pi_loops),
+                          ("gravity feed-forward (InverseDynamics)", gravity)):
+        ctx = system.CreateDefaultContext()
+        for i in range(system.num_input_ports()):
+            system.get_input_port(i).FixValue(ctx, rng.uniform(-0.5, 0.5,
+                                                               system.get_input_port(i).size()))
+        output = system.AllocateOutput()
+        start = time.perf_counter()
+        for _ in range(n):
+            system.CalcOutput(ctx, output)
+        t_out = (time.perf_counter() - start) / n
+        t_der = None
+        if ctx.num_continuous_states():
+            derivatives = system.AllocateTimeDerivatives()
+            start = time.perf_counter()
+            for _ in range(n):
+                system.CalcTimeDerivatives(ctx, derivatives)
+            t_der = (time.perf_counter() - start) / n
+        out[label] = {"output_us": round(1e6 * t_out, 2),
+                      "derivatives_us": None if t_der is None else round(1e6 * t_der, 2)}
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0)
@@ -177,6 +221,11 @@ def main(argv=None):
     obstacles = (by["(c) obstacle_avoidance, 10 obstacles"]["wall_s"]
                  / by["(b) obstacle_avoidance"]["wall_s"])
     cycle = control_cycle_times()
+    cpp = cpp_block_costs()
+    print("\nC++ blocks at plant rate (per call from Python, outside the Simulator):")
+    for label, st in cpp.items():
+        der = "" if st["derivatives_us"] is None else f", derivatives {st['derivatives_us']} us"
+        print(f"      {label:42s} output {st['output_us']} us{der}")
     print(f"\ntwice the simulated time costs {linear:.2f} x   (target <= 2.1)")
     print(f"ten obstacles instead of one cost {obstacles:.2f} x   (target <= 1.2)")
     print(f"one control cycle (reference + kinematic controller + compensator), "
@@ -190,7 +239,7 @@ def main(argv=None):
         "machine": {"machine": platform.machine(), "cpus": os.cpu_count(),
                     "python": platform.python_version(), "platform": platform.platform()},
         "duration_s": D, "repeats": R, "cases": rows, "twice_time_ratio": linear,
-        "ten_obstacles_ratio": obstacles, "control_cycle": cycle,
+        "ten_obstacles_ratio": obstacles, "control_cycle": cycle, "cpp_blocks": cpp,
         "worst_ratio_to_bare": worst, "lowest_real_time_factor": rtf,
     }
     if args.json:
