@@ -88,11 +88,6 @@ def load(name, duration):
     return sc
 
 
-def median_wall(fn, repeats):
-    walls = [fn() for _ in range(repeats)]
-    return statistics.median(walls), walls
-
-
 def control_cycle_times(n: int = 10000) -> dict:
     """Wall time of reference + kinematic controller + compensator, called directly."""
     sc = load("trajectory_tracking", 60.0)
@@ -184,37 +179,37 @@ def main(argv=None):
     parser.add_argument("--json", default=None, help="write the results here")
     args = parser.parse_args(argv)
     D, R = args.duration, args.repeats
-    rows = []
-
     base_sc = load("trajectory_tracking", D)
-    wall_a, walls_a = median_wall(lambda: bare_robot(D, base_sc), R)
-    rows.append({"case": "(a) robot alone, constant v_ref", "simulated_s": D,
-                 "wall_s": wall_a, "walls": walls_a})
-    print(f"{'case':42s} {'sim s':>6s} {'wall s':>8s} {'RTF':>6s} {'x (a)':>6s}", flush=True)
-
-    def report(row):
-        row["real_time_factor"] = row["simulated_s"] / row["wall_s"]
-        row["ratio_to_bare"] = row["wall_s"] / wall_a
-        print(f"{row['case']:42s} {row['simulated_s']:6.0f} {row['wall_s']:8.3f} "
-              f"{row['real_time_factor']:6.1f} {row['wall_s'] / wall_a:6.2f}", flush=True)
-
-    report(rows[0])
-    cases = [(f"(b) {n}", lambda n=n: load(n, D)) for n in PAPER]
-    cases += [("(c) trajectory_tracking, 2x time", lambda: load("trajectory_tracking", 2 * D)),
+    cases = [("(a) robot alone, constant v_ref", None, lambda: bare_robot(D, base_sc), D)]
+    cases += [(f"(b) {n}", lambda n=n: load(n, D), None, D) for n in PAPER]
+    cases += [("(c) trajectory_tracking, 2x time", lambda: load("trajectory_tracking", 2 * D),
+               None, 2 * D),
               ("(c) obstacle_avoidance, 10 obstacles",
-               lambda: ten_obstacles(load("obstacle_avoidance", D)))]
-    for label, make in cases:
-        wall, walls = median_wall(lambda: closed_loop(make()), R)
-        sc = make()
-        row = {"case": label, "simulated_s": sc.duration, "wall_s": wall, "walls": walls}
-        with SystemProfiler() as prof:
-            closed_loop(make())
-        row["python_systems"] = prof.table()
+               lambda: ten_obstacles(load("obstacle_avoidance", D)), None, D)]
+    # Repetitions are interleaved (every case once, then again ...): a slow spell of the
+    # shared machine then spreads over all cases instead of spoiling one case's median.
+    walls = {label: [] for label, *_ in cases}
+    for rep in range(R):
+        for label, make, direct, _ in cases:
+            walls[label].append(direct() if direct else closed_loop(make()))
+        print(f"repetition {rep + 1}/{R} done", file=sys.stderr, flush=True)
+    wall_a = statistics.median(walls[cases[0][0]])
+    print(f"{'case':42s} {'sim s':>6s} {'wall s':>8s} {'RTF':>6s} {'x (a)':>6s}", flush=True)
+    rows = []
+    for label, make, direct, simulated in cases:
+        wall = statistics.median(walls[label])
+        row = {"case": label, "simulated_s": simulated, "wall_s": wall, "walls": walls[label],
+               "real_time_factor": simulated / wall, "ratio_to_bare": wall / wall_a}
+        print(f"{label:42s} {simulated:6.0f} {wall:8.3f} {row['real_time_factor']:6.1f} "
+              f"{row['ratio_to_bare']:6.2f}", flush=True)
+        if make is not None:
+            with SystemProfiler() as prof:
+                closed_loop(make())
+            row["python_systems"] = prof.table()
+            for name, st in row["python_systems"].items():
+                print(f"      {name:28s} {st['calls']:8d} calls {st['seconds']:8.3f} s "
+                      f"({st['us_per_call']:.1f} us/call)", flush=True)
         rows.append(row)
-        report(row)
-        for name, st in row["python_systems"].items():
-            print(f"      {name:28s} {st['calls']:8d} calls {st['seconds']:8.3f} s "
-                  f"({st['us_per_call']:.1f} us/call)", flush=True)
 
     by = {r["case"]: r for r in rows}
     linear = by["(c) trajectory_tracking, 2x time"]["wall_s"] / by["(b) trajectory_tracking"]["wall_s"]
