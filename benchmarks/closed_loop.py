@@ -198,8 +198,11 @@ def main(argv=None):
     rows = []
     for label, make, direct, simulated in cases:
         wall = statistics.median(walls[label])
+        # Ratios from the repetitions run side by side (same round), then the median:
+        # robust to the machine slowing down for a while.
+        ratio = statistics.median(w / b for w, b in zip(walls[label], walls[cases[0][0]]))
         row = {"case": label, "simulated_s": simulated, "wall_s": wall, "walls": walls[label],
-               "real_time_factor": simulated / wall, "ratio_to_bare": wall / wall_a}
+               "real_time_factor": simulated / wall, "ratio_to_bare": ratio}
         print(f"{label:42s} {simulated:6.0f} {wall:8.3f} {row['real_time_factor']:6.1f} "
               f"{row['ratio_to_bare']:6.2f}", flush=True)
         if make is not None:
@@ -212,9 +215,12 @@ def main(argv=None):
         rows.append(row)
 
     by = {r["case"]: r for r in rows}
-    linear = by["(c) trajectory_tracking, 2x time"]["wall_s"] / by["(b) trajectory_tracking"]["wall_s"]
-    obstacles = (by["(c) obstacle_avoidance, 10 obstacles"]["wall_s"]
-                 / by["(b) obstacle_avoidance"]["wall_s"])
+
+    def paired(a, b):
+        return statistics.median(x / y for x, y in zip(by[a]["walls"], by[b]["walls"]))
+
+    linear = paired("(c) trajectory_tracking, 2x time", "(b) trajectory_tracking")
+    obstacles = paired("(c) obstacle_avoidance, 10 obstacles", "(b) obstacle_avoidance")
     cycle = control_cycle_times()
     cpp = cpp_block_costs()
     print("\nC++ blocks at plant rate (per call from Python, outside the Simulator):")
@@ -226,7 +232,7 @@ def main(argv=None):
     print(f"one control cycle (reference + kinematic controller + compensator), "
           f"{cycle['cycles']} cycles: median {cycle['median_us']} us, "
           f"p99 {cycle['p99_us']} us   (target median <= 200 us)")
-    worst = max(by[f"(b) {n}"]["wall_s"] / wall_a for n in PAPER)
+    worst = max(by[f"(b) {n}"]["ratio_to_bare"] for n in PAPER)
     rtf = min(by[f"(b) {n}"]["real_time_factor"] for n in PAPER)
     print(f"paper scenarios: worst ratio to the plant alone {worst:.2f} x (target <= 3), "
           f"lowest real-time factor {rtf:.1f} (target >= 15)")
