@@ -18,12 +18,15 @@ PAPER_EXPERIMENTS = ("point_stabilization", "trajectory_tracking", "path_followi
 
 def _print_summary(summary: dict) -> None:
     m = summary["metrics"]
-    line = (f"{summary['name']:>20}: |h~| final {1e3 * m['final_error_m']:7.2f} mm, "
-            f"RMS 2nd half {1e3 * m['rms_error_second_half_m']:7.2f} mm")
-    if "rms_rho_second_half_m" in m:
-        line += f", RMS rho 2nd half {1e3 * m['rms_rho_second_half_m']:6.2f} mm"
-    line += (f", peak |v_c|/limit {m['command_peak_ratio']:.2f}, scaled {m['scaling_count']}, "
-             f"RTF {summary['real_time_factor']}")
+    if "final_error_m" not in m:  # stopped before two samples were logged
+        line = f"{summary['name']:>20}: no metrics ({m.get('error', 'no samples')})"
+    else:
+        line = (f"{summary['name']:>20}: |h~| final {1e3 * m['final_error_m']:7.2f} mm, "
+                f"RMS 2nd half {1e3 * m['rms_error_second_half_m']:7.2f} mm")
+        if "rms_rho_second_half_m" in m:
+            line += f", RMS rho 2nd half {1e3 * m['rms_rho_second_half_m']:6.2f} mm"
+        line += (f", peak |v_c|/limit {m['command_peak_ratio']:.2f}, scaled "
+                 f"{m['scaling_count']}, RTF {summary['real_time_factor']}")
     if not summary["complete"]:
         line += f"  INCOMPLETE: {summary['stopped_because']}"
     print(line, flush=True)

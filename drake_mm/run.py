@@ -67,12 +67,12 @@ def simulate(station, *, progress: bool = True, chunk: float = 5.0):
     ApplySimulatorConfig(scenario.simulator, simulator)
     context = simulator.get_mutable_context()
     station.set_initial_state(context)
-    simulator.Initialize()
     start = time.perf_counter()
     error = None
     t = 0.0
     events = sorted(station.events, key=lambda e: e[0])
     try:
+        simulator.Initialize()  # the first samples are taken here: it may stop the run too
         while t < scenario.duration - 1e-12:
             t = min(t + chunk, scenario.duration)
             while events and events[0][0] <= t:

@@ -75,8 +75,12 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
 def test_divergence_stops_the_run_and_keeps_the_log(tmp_path):
     scenario = tmp_path / "tight.yaml"
     text = (EXPERIMENTS / "trajectory_tracking.yaml").read_text()
-    scenario.write_text(text.replace("name: trajectory_tracking", "name: tight")
-                        + "\nguards:\n  max_error: 0.05\n")
+    # Start on the trajectory (|h~(0)| = 19 mm); the error grows to ~36 mm at 6 s as the
+    # platform picks up speed, beyond the 30 mm allowed here.
+    text = text.replace("name: trajectory_tracking", "name: tight")
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("initial_q:"))
+    scenario.write_text(text + "\ninitial_q: [-0.43, 0.0, 0.0, 0.0, 0.6065, -1.2346]\n"
+                        "guards:\n  max_error: 0.03\n")
     res = subprocess.run([sys.executable, "-m", "drake_mm", "run", str(scenario), "--out",
                           str(tmp_path / "out"), "--no-figures"], capture_output=True,
                          text=True, timeout=300)
@@ -86,7 +90,7 @@ def test_divergence_stops_the_run_and_keeps_the_log(tmp_path):
     assert summary["complete"] is False
     assert "guards.max_error" in summary["stopped_because"]
     log = np.load(run_dir / "log.npz")
-    assert 0 < len(log["t"]) and log["t"][-1] < 60.0
+    assert 1.0 < log["t"][-1] < 10.0 and len(log["t"]) > 20
     assert not list(run_dir.glob("*.tmp"))
 
 

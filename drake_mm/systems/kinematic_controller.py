@@ -131,8 +131,12 @@ class KinematicController(LeafSystem):
             "damped_count": slice(2 * nv + 5, 2 * nv + 6),
         }
         self._started = 2 * nv + 6
-        self._state = self.DeclareDiscreteState(2 * nv + 7)
+        self._t_init = 2 * nv + 7          # time of the initialization sample (or -1)
+        self._state = self.DeclareDiscreteState(
+            np.concatenate([np.zeros(2 * nv + 7), [-1.0]]))
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._Update)
+        # The first sample is taken at initialization, so t = 0 already holds a command.
+        self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         deps = {self.discrete_state_ticket(self._state)}
         for name, sl in self._sl.items():
             self.DeclareVectorOutputPort(
@@ -153,9 +157,23 @@ class KinematicController(LeafSystem):
         v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7, 8, 9
         return v_c, h_tilde, w, scaled, damped
 
+    def _Initialize(self, context, discrete_state):
+        self._Update(context, discrete_state)
+        vector = discrete_state.get_mutable_vector(self._state)
+        x = vector.get_value().copy()
+        x[self._t_init] = context.get_time()
+        vector.SetFromVector(x)
+
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()
         t = context.get_time()
+        if x[self._t_init] == t:
+            # The periodic sample at the initialization instant: the same inputs, the same
+            # command; taken once, counted once.
+            x = x.copy()
+            x[self._t_init] = -1.0
+            discrete_state.get_mutable_vector(self._state).SetFromVector(x)
+            return
         inputs = [(port, port.Eval(context)) for port in self._inputs]
         for port, value in inputs:
             if not np.isfinite(value).all():
@@ -177,4 +195,5 @@ class KinematicController(LeafSystem):
         new[sl["scaling_count"]] += float(scaled)
         new[sl["damped_count"]] += float(damped)
         new[self._started] = 1.0
+        new[self._t_init] = -1.0
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)

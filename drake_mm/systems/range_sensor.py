@@ -80,6 +80,7 @@ class RangeSensor(LeafSystem):
         self._q = self.DeclareVectorInputPort("q", nq)
         self._state = self.DeclareDiscreteState(np.array([np.inf, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._Update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._Update)  # first scan at t = 0
         deps = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort("d", 1, self._CalcD, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("alpha", 1, self._CalcAlpha, prerequisites_of_calc=deps)
