@@ -111,12 +111,13 @@ def markdown(rows) -> str:
     """The table: one line per case, the three modes side by side."""
     by = {(r["case"], r["mode"]): r for r in rows}
     head = ("| case | RMS ‖h̃‖, 2nd half (mm) | RMS ‖ṽ‖, whole run (mm/s) | "
-            "peak \\|v_ref\\|/limit |\n|---|---|---|---|")
+            "RMS ‖ṽ‖, 2nd half (mm/s) | peak \\|v_ref\\|/limit |\n|---|---|---|---|---|")
     lines = [head]
     for name, _, _ in CASES:
         cells = []
         for key, scale, fmt in (("rms_error_second_half_m", 1e3, "{:.1f}"),
                                 ("rms_v_tilde", 1e3, "{:.1f}"),
+                                ("rms_v_tilde_second_half", 1e3, "{:.1f}"),
                                 ("peak_command_ratio", 1, "{:.2f}")):
             vals = []
             for mode in MODES:
