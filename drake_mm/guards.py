@@ -18,6 +18,8 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_mm.config_checks import require_positive
+
 
 class NonFiniteSignal(RuntimeError):
     """A NaN or inf reached a block's port."""
@@ -49,10 +51,7 @@ class GuardConfig:
     check_period: float = 0.05
 
     def validate(self, where: str = "guards") -> None:
-        for f in dataclasses.fields(self):
-            val = getattr(self, f.name)
-            if not (np.isfinite(val) and val > 0):
-                raise ValueError(f"{where}.{f.name} = {val}: must be > 0")
+        require_positive(self, [f.name for f in dataclasses.fields(self)], where)
 
 
 def check_finite(block: str, port: str, value, time: float) -> None:

@@ -19,6 +19,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Saturation
 
+from drake_mm.config_checks import require_positive
 from drake_mm.kinematics import MobileManipulatorKinematics
 from drake_mm.obstacles import register_obstacles
 from drake_mm.robot_model import DEFAULT_MODEL_URL, add_mobile_manipulator, finalize_indices
@@ -68,14 +69,9 @@ class RobotConfig:
 
     def validate(self, where: str = "robot") -> None:
         """Raise ValueError naming the field of a bad value."""
-        for name in ("time_step", "tau_u", "tau_omega", "tau_arm", "arm_integral_time"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise ValueError(f"{where}.{name} = {val}: must be > 0")
-        for name in ("rolling_resistance", "yaw_friction"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val >= 0):
-                raise ValueError(f"{where}.{name} = {val}: must be >= 0")
+        require_positive(
+            self, ("time_step", "tau_u", "tau_omega", "tau_arm", "arm_integral_time"), where)
+        require_positive(self, ("rolling_resistance", "yaw_friction"), where, allow_zero=True)
         if not (0 < self.lateral_grip <= 1.5):
             raise ValueError(
                 f"{where}.lateral_grip = {self.lateral_grip}: allowed (0, 1.5] "

@@ -136,11 +136,10 @@ class Scenario:
             raise ValueError(f"controller.period = {self.controller.period}: longer than "
                              f"the run ({self.duration} s)")
         self.obstacle_avoidance.validate()
-        if self.sensor.period > self.duration or not self.sensor.period > 0:
+        self.sensor.validate()
+        if self.sensor.period > self.duration:
             raise ValueError(f"sensor.period = {self.sensor.period}: must be in "
                              "(0, duration]")
-        if not self.sensor.max_range > 0:
-            raise ValueError(f"sensor.max_range = {self.sensor.max_range}: must be > 0")
         for i, obs in enumerate(self.obstacles):
             obs.validate(f"obstacles[{i}]")
         self.compensator.validate()

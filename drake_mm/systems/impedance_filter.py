@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.config_checks import require_positive
 from drake_mm.guards import check_finite
 from drake_mm.laws.impedance import impedance_derivatives, impedance_output, obstacle_force
 
@@ -34,10 +35,7 @@ class ObstacleAvoidanceParams:
     K: float = 1.0
 
     def validate(self, where: str = "obstacle_avoidance") -> None:
-        for name in ("r", "k_uobs", "k_wobs", "I", "B", "K"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise ValueError(f"{where}.{name} = {val}: must be > 0")
+        require_positive(self, ("r", "k_uobs", "k_wobs", "I", "B", "K"), where)
 
 
 class ImpedanceFilter(LeafSystem):

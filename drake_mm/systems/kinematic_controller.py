@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.config_checks import require_positive
 from drake_mm.guards import Divergence, NonFiniteSignal, check_finite
 from drake_mm.laws.kinematic_control import (
     DEFAULT_DAMPING,
@@ -67,12 +68,8 @@ class KinematicControllerParams:
             if name != "theta_d" and not np.all(val > 0):
                 raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be > 0 "
                                  "(a positive definite diagonal)")
-        for name in ("period", "damping"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise ValueError(f"{where}.{name} = {val}: must be > 0")
-        if not (np.isfinite(self.w_threshold) and self.w_threshold >= 0):
-            raise ValueError(f"{where}.w_threshold = {self.w_threshold}: must be >= 0")
+        require_positive(self, ("period", "damping"), where)
+        require_positive(self, ("w_threshold",), where, allow_zero=True)
 
 
 class KinematicController(LeafSystem):

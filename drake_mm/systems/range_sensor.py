@@ -13,6 +13,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.config_checks import require_positive
 from drake_mm.guards import check_finite
 
 
@@ -28,6 +29,9 @@ class RangeSensorParams:
 
     max_range: float = 2.0
     period: float = 0.02
+
+    def validate(self, where: str = "sensor") -> None:
+        require_positive(self, ("max_range", "period"), where)
 
 
 def incidence_angle(p_obstacle_world, x, y, psi) -> float:
@@ -66,10 +70,7 @@ class RangeSensor(LeafSystem):
     def __init__(self, platform_geometry_ids, obstacle_ids, params: RangeSensorParams,
                  appear_times=None, nq: int = 6):
         super().__init__()
-        if not (params.max_range > 0 and np.isfinite(params.max_range)):
-            raise ValueError(f"sensor.max_range = {params.max_range}: must be > 0")
-        if not (params.period > 0 and np.isfinite(params.period)):
-            raise ValueError(f"sensor.period = {params.period}: must be > 0")
+        params.validate()
         self._platform = list(platform_geometry_ids)
         self._obstacles = list(obstacle_ids)
         self._appear = (np.zeros(len(self._obstacles)) if appear_times is None
