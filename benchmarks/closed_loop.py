@@ -28,9 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from robot_alone import run_once  # benchmarks/robot_alone.py, beside this script
 
 from drake_mm.laws.compensation import (
     chi_hat_derivative,
@@ -51,19 +49,9 @@ PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstac
 
 
 def bare_robot(duration: float, scenario) -> float:
-    robot = make_robot(scenario.robot)
-    builder = DiagramBuilder()
-    r = builder.AddSystem(robot.diagram)
-    src = builder.AddSystem(ConstantVectorSource([0.2, 0.1, 0.0, 0.0, 0.0]))
-    builder.Connect(src.get_output_port(), r.GetInputPort("v_ref"))
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    ApplySimulatorConfig(scenario.simulator, sim)
-    robot.set_initial_state(sim.get_mutable_context(), scenario.initial_q)
-    sim.Initialize()
-    start = time.perf_counter()
-    sim.AdvanceTo(duration)
-    return time.perf_counter() - start
+    """The robot alone, with the scenario's plant, start and integrator."""
+    return run_once(duration, scenario.robot, v_ref=[0.2, 0.1, 0.0, 0.0, 0.0],
+                    q0=scenario.initial_q, simulator_config=scenario.simulator)
 
 
 def closed_loop(scenario) -> float:
@@ -193,7 +181,6 @@ def main(argv=None):
         for label, make, direct, _ in cases:
             walls[label].append(direct() if direct else closed_loop(make()))
         print(f"repetition {rep + 1}/{R} done", file=sys.stderr, flush=True)
-    wall_a = statistics.median(walls[cases[0][0]])
     print(f"{'case':42s} {'sim s':>6s} {'wall s':>8s} {'RTF':>6s} {'x (a)':>6s}", flush=True)
     rows = []
     for label, make, direct, simulated in cases:

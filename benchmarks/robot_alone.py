@@ -23,17 +23,21 @@ from drake_mm.robot import RobotConfig, make_robot
 from drake_mm.scenario import Scenario
 
 
-def run_once(duration: float, config: RobotConfig) -> float:
+def run_once(duration: float, config: RobotConfig, v_ref=(0.5, 0.3, 0.1, 0.0, 0.0),
+             q0=(0, 0, 0, 0, 0.6065, -1.2346), simulator_config=None) -> float:
+    """Wall seconds of ``duration`` simulated seconds of the robot under a constant v_ref.
+
+    ``simulator_config`` defaults to the experiments' (the scenario's default).
+    """
     robot = make_robot(config)
     builder = DiagramBuilder()
     r = builder.AddSystem(robot.diagram)
-    src = builder.AddSystem(ConstantVectorSource([0.5, 0.3, 0.1, 0.0, 0.0]))
+    src = builder.AddSystem(ConstantVectorSource(np.asarray(v_ref, dtype=float)))
     builder.Connect(src.get_output_port(), r.GetInputPort("v_ref"))
     diagram = builder.Build()
     sim = Simulator(diagram)
-    # The same integrator and step as the experiments (the scenario's default).
-    ApplySimulatorConfig(Scenario().simulator, sim)
-    robot.set_initial_state(sim.get_mutable_context(), [0, 0, 0, 0, 0.6065, -1.2346])
+    ApplySimulatorConfig(simulator_config or Scenario().simulator, sim)
+    robot.set_initial_state(sim.get_mutable_context(), np.asarray(q0, dtype=float))
     sim.Initialize()
     start = time.perf_counter()
     sim.AdvanceTo(duration)

@@ -115,7 +115,6 @@ def arm_height_range(kin) -> tuple[float, float]:
         return _HEIGHT_RANGE[key]
     plant = kin.plant
     lo, hi = _arm_limits(kin)
-    na = kin.na
     q0 = np.zeros(kin.nq)
     q0[3:] = np.clip(0.0, lo, hi)
 
