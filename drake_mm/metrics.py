@@ -64,13 +64,9 @@ def compute_metrics(log: dict, scenario) -> dict:
         "theta_d": [float(x) for x in theta_d],
         "min_obstacle_distance_m": float(np.min(log["d"])) if "d" in log else float("inf"),
     }
-    firmware = np.concatenate([np.asarray(scenario.robot.firmware_limits, dtype=float),
-                               np.full(v_ref.shape[1] - 2, np.nan)])
-    if "firmware_limits" in log:
-        firmware = np.asarray(log["firmware_limits"], dtype=float)
-    ratio = np.abs(v_ref) / firmware
-    m["v_ref_over_firmware_samples"] = int(np.sum(np.nanmax(ratio, axis=1) > 1.0))
-    m["v_ref_firmware_peak_ratio"] = float(np.nanmax(ratio))
+    ratio = np.abs(v_ref) / np.asarray(log["firmware_limits"], dtype=float)
+    m["v_ref_over_firmware_samples"] = int(np.sum(np.max(ratio, axis=1) > 1.0))
+    m["v_ref_firmware_peak_ratio"] = float(np.max(ratio))
     if scenario.reference.problem == "point_stabilization" and len(theta):
         start = log["q"][0, 3]
         m["theta1_fraction_of_way"] = float((theta[0] - start) / (theta_d[0] - start)) \
