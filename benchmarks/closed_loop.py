@@ -30,19 +30,19 @@ from pathlib import Path
 import numpy as np
 from robot_alone import run_once  # benchmarks/robot_alone.py, beside this script
 
-from drake_mm.laws.compensation import (
+from drake_mm.analysis.profiling import SystemProfiler
+from drake_mm.control.laws.compensation import (
     chi_hat_derivative,
     compensation_law,
     platform_regressor,
     sigma_term,
 )
-from drake_mm.obstacles import Obstacle
-from drake_mm.profiling import SystemProfiler
-from drake_mm.robot import make_robot
-from drake_mm.run import simulate
-from drake_mm.scenario import load_scenario
-from drake_mm.station import build_station, make_reference
-from drake_mm.systems.kinematic_controller import KinematicController
+from drake_mm.control.systems.kinematic_controller import KinematicController
+from drake_mm.pipeline.run import simulate
+from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.station import build_station, make_reference
+from drake_mm.robot.subsystem import make_robot
+from drake_mm.schema import Obstacle
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
@@ -122,8 +122,10 @@ def cpp_block_costs(n: int = 20000) -> dict:
     Inside a run each is called about twice (outputs) and once (derivatives) per plant
     step; the Simulator's own overhead per call is not included.
     """
-    from drake_mm.systems.dynamic_compensator import make_dynamic_compensator_symbolic
-    from drake_mm.systems.impedance_filter import make_impedance_filter_fast
+    from drake_mm.control.systems.dynamic_compensator import (
+        make_dynamic_compensator_symbolic,
+    )
+    from drake_mm.control.systems.impedance_filter import make_impedance_filter_fast
 
     sc = load("trajectory_tracking", 60.0)
     robot = make_robot(sc.robot)

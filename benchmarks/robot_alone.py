@@ -19,8 +19,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_mm.robot import RobotConfig, make_robot
-from drake_mm.scenario import Scenario
+from drake_mm.robot.subsystem import make_robot
+from drake_mm.schema import RobotConfig, Scenario
 
 
 def run_once(duration: float, config: RobotConfig, v_ref=(0.5, 0.3, 0.1, 0.0, 0.0),

@@ -33,9 +33,9 @@ def _print_summary(summary: dict) -> None:
 
 
 def _run_files(files, out: Path, html: bool, figures: bool, duration=None) -> int:
-    from drake_mm.run import run_scenario
-    from drake_mm.scenario import load_scenario
-    from drake_mm.validation import check_scenario
+    from drake_mm.pipeline.run import run_scenario
+    from drake_mm.pipeline.scenario import load_scenario
+    from drake_mm.pipeline.validation import check_scenario
 
     scenarios = []
     for f in files:
@@ -95,14 +95,14 @@ def main(argv=None) -> int:
     p_faults.add_argument("--duration", type=float, default=None)
     args = parser.parse_args(argv)
     if args.command == "fault-table":
-        from drake_mm.fault_study import main as fault_main
+        from drake_mm.cli import main as fault_main
 
         forwarded = ["--out", args.out, "--jobs", str(args.jobs)]
         if args.duration is not None:
             forwarded += ["--duration", str(args.duration)]
         return fault_main(forwarded)
     if args.command == "identify":
-        from drake_mm.identify import main as identify_main
+        from drake_mm.cli import main as identify_main
 
         identify_main(["--duration", str(args.duration), "--seed", str(args.seed),
                        "--payload-mass", str(args.payload_mass)])

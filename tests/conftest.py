@@ -1,6 +1,6 @@
 import pytest
 
-from drake_mm.kinematics import MobileManipulatorKinematics
+from drake_mm.robot.kinematics import MobileManipulatorKinematics
 
 
 @pytest.fixture(scope="session")

@@ -8,19 +8,21 @@ implementations.  Here both are evaluated at the same random inputs and states.
 import numpy as np
 import pytest
 
-from drake_mm.robot import RobotConfig, compute_low_level_gains, make_robot
-from drake_mm.systems.dynamic_compensator import (
+from drake_mm.control.systems.dynamic_compensator import (
     AdaptiveDynamicCompensator,
-    CompensatorParams,
     make_dynamic_compensator_symbolic,
 )
-from drake_mm.systems.impedance_filter import (
+from drake_mm.control.systems.impedance_filter import (
     ImpedanceFilter,
-    ObstacleAvoidanceParams,
     make_impedance_filter_fast,
 )
-from drake_mm.systems.low_level_loops import LowLevelVelocityLoops, make_low_level_loops_symbolic
-from drake_mm.systems.robot_sensors import OdometryAndEncoders, make_velocity_encoder_symbolic
+from drake_mm.robot.low_level_loops import (
+    LowLevelVelocityLoops,
+    make_low_level_loops_symbolic,
+)
+from drake_mm.robot.sensors import OdometryAndEncoders, make_velocity_encoder_symbolic
+from drake_mm.robot.subsystem import compute_low_level_gains, make_robot
+from drake_mm.schema import CompensatorParams, ObstacleAvoidanceParams, RobotConfig
 
 RNG = np.random.default_rng(7)
 

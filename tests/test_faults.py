@@ -6,11 +6,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_mm.fault_study import CASES, make_scenario, table_metrics
-from drake_mm.faults import add_noise, seed_noise
-from drake_mm.run import collect_log, simulate
-from drake_mm.scenario import load_scenario
-from drake_mm.station import build_station
+from drake_mm.pipeline.faults import add_noise, seed_noise
+from drake_mm.pipeline.run import collect_log, simulate
+from drake_mm.pipeline.station import build_station
+from drake_mm.studies.fault_table import CASES, make_scenario, table_metrics
 
 CASE = {name: case for name, *_ in CASES for case in [next(c for c in CASES if c[0] == name)]}
 

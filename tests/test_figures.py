@@ -1,4 +1,4 @@
-"""Tests for drake_mm.figures: files written, valid PNGs, input checking."""
+"""Tests for drake_mm.analysis.figures: files written, valid PNGs, input checking."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from drake_mm.figures import make_figures
+from drake_mm.analysis.figures import make_figures
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 BASE = ["stroboscopic", "errors", "platform_commands", "joint_commands",

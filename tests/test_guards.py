@@ -1,7 +1,6 @@
 """Run-time guards: NaN/inf and divergence stop a run cleanly; nothing is lost."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -12,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm.guards import NonFiniteSignal
-from drake_mm.laws.trajectories import CallableTrajectory
-from drake_mm.systems.kinematic_controller import KinematicController, KinematicControllerParams
-from drake_mm.systems.references import TrajectoryReference
+from drake_mm.common.errors import NonFiniteSignal
+from drake_mm.control.laws.trajectories import CallableTrajectory
+from drake_mm.control.systems.kinematic_controller import KinematicController
+from drake_mm.control.systems.references import TrajectoryReference
+from drake_mm.schema import KinematicControllerParams
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
 
@@ -54,9 +54,9 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
     """A NaN in the compensator's state: Drake refuses the force, we name the block."""
     res = _run(f"""
         import numpy as np
-        from drake_mm.scenario import load_scenario
-        from drake_mm.station import build_station
-        from drake_mm import run
+        from drake_mm.pipeline.scenario import load_scenario
+        from drake_mm.pipeline.station import build_station
+        from drake_mm.pipeline import run
         sc = load_scenario("{EXPERIMENTS / 'trajectory_tracking.yaml'}"); sc.duration = 1
         st = build_station(sc)
         orig = st.set_initial_state
@@ -118,9 +118,9 @@ def test_ctrl_c_keeps_the_log_and_says_why(tmp_path):
 
 
 def test_watchdog_stops_a_run_beyond_its_bounds():
-    from drake_mm.run import simulate
-    from drake_mm.scenario import load_scenario
-    from drake_mm.station import build_station
+    from drake_mm.pipeline.run import simulate
+    from drake_mm.pipeline.scenario import load_scenario
+    from drake_mm.pipeline.station import build_station
 
     sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
     sc.duration = 5.0
@@ -132,7 +132,8 @@ def test_watchdog_stops_a_run_beyond_its_bounds():
 
 
 def test_watchdog_flags_a_non_finite_state():
-    from drake_mm.guards import GuardConfig, plant_state_problem
+    from drake_mm.pipeline.guards import plant_state_problem
+    from drake_mm.schema import GuardConfig
 
     layout = (0, 1, 2, 6, 7, 8, np.array([9, 10, 11]), ["x", "y", "psi", "a", "b", "c"])
     x = np.zeros(12)

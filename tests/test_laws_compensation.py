@@ -1,10 +1,10 @@
-"""Tests of drake_mm.laws.compensation (eqs. 26-30, 34, platform model 3)."""
+"""Tests of drake_mm.control.laws.compensation (eqs. 26-30, 34, platform model 3)."""
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from drake_mm.laws.compensation import (
+from drake_mm.control.laws.compensation import (
     chi_hat_derivative,
     compensation_law,
     lyapunov,

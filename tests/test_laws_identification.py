@@ -1,11 +1,14 @@
-"""Tests of drake_mm.laws.identification."""
+"""Tests of drake_mm.control.laws.identification."""
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from drake_mm.laws.compensation import platform_model_derivative
-from drake_mm.laws.identification import excitation_signal, identify_platform_chi
+from drake_mm.control.laws.compensation import platform_model_derivative
+from drake_mm.control.laws.identification import (
+    excitation_signal,
+    identify_platform_chi,
+)
 
 # theta_3, theta_5 chosen larger than the published Pioneer values so that
 # they are identifiable with a 2 % relative tolerance

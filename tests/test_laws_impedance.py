@@ -1,4 +1,4 @@
-"""Tests of drake_mm.laws.impedance (eqs. 10, 11)."""
+"""Tests of drake_mm.control.laws.impedance (eqs. 10, 11)."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from drake_mm.laws.impedance import (
+from drake_mm.control.laws.impedance import (
     impedance_derivatives,
     impedance_output,
     impedance_step_response,

@@ -1,4 +1,4 @@
-"""Tests of drake_mm.laws.kinematic_control (eqs. 7, 8, 9, 12).
+"""Tests of drake_mm.control.laws.kinematic_control (eqs. 7, 8, 9, 12).
 
 The Jacobian used here is written in closed form in this file for a simple
 mobile manipulator (unicycle platform + 3-joint yaw/pitch/pitch arm) and is
@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_mm.laws.kinematic_control import (
+from drake_mm.control.laws.kinematic_control import (
     damped_weighted_pseudo_inverse,
     kinematic_control_law,
     manipulability,

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_mm.laws.paths import (
+from drake_mm.control.laws.paths import (
     ClosestPointTracker,
     PaperPath,
     ParametricPath,
@@ -22,7 +22,6 @@ from drake_mm.laws.paths import (
     closest_point_local,
     path_following_reference,
 )
-
 
 # ----------------------------------------------------------------------------
 # circle of radius R centred at c: closest point c + R (h-c)/|h-c|, s = atan2

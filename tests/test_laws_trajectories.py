@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_mm.laws.trajectories import (
+from drake_mm.control.laws.trajectories import (
     CallableTrajectory,
     ConstantPoint,
     PaperTrajectory,

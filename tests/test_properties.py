@@ -12,16 +12,18 @@ import pytest
 from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
-from drake_mm.laws.compensation import (
+from drake_mm.control.laws.compensation import (
     chi_hat_derivative,
     platform_regressor,
     sigma_term,
     velocity_error,
 )
-from drake_mm.laws.kinematic_control import kinematic_control_law, scale_to_limits, secondary_task
-from drake_mm.scenario import IDENTIFIED_CHI
-from drake_mm.systems.dynamic_compensator import CompensatorParams
-from drake_mm.systems.kinematic_controller import KinematicControllerParams
+from drake_mm.control.laws.kinematic_control import (
+    kinematic_control_law,
+    scale_to_limits,
+    secondary_task,
+)
+from drake_mm.schema import IDENTIFIED_CHI, CompensatorParams, KinematicControllerParams
 
 SETTINGS = settings(derandomize=True, max_examples=100, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])

@@ -6,7 +6,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_mm.robot import RobotConfig, make_robot
+from drake_mm.robot.subsystem import make_robot
+from drake_mm.schema import RobotConfig
 
 THETA_D = [0.0, 0.6065, -1.2346]
 

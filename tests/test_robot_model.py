@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from closed_form import A_MOUNT, L2, L3, Z_SHOULDER, J_closed_form, h_closed_form  # noqa: F401
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_mm.robot_model import DEFAULT_MODEL_URL, make_parser, models_dir
-
-from closed_form import A_MOUNT, L2, L3, Z_SHOULDER, J_closed_form, h_closed_form  # noqa: F401
+from drake_mm.robot.model import make_parser, models_dir
+from drake_mm.schema import DEFAULT_MODEL_URL
 
 
 def random_states(n, seed=0):

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from drake_mm.scenario import Scenario, dump_scenario, load_scenario
-from drake_mm.station import build_station
+from drake_mm.pipeline.scenario import dump_scenario, load_scenario
+from drake_mm.pipeline.station import build_station
+from drake_mm.schema import Scenario
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]

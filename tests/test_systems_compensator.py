@@ -6,7 +6,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_mm.systems.dynamic_compensator import AdaptiveDynamicCompensator, CompensatorParams
+from drake_mm.control.systems.dynamic_compensator import AdaptiveDynamicCompensator
+from drake_mm.schema import CompensatorParams
 
 NA = 3
 CHI_HAT0 = np.array([0.33, 0.31, -0.02, 0.75, 0.01, 0.8])

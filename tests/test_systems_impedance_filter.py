@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_mm.laws.impedance import impedance_step_response
-from drake_mm.systems.impedance_filter import ImpedanceFilter, ObstacleAvoidanceParams
+from drake_mm.control.laws.impedance import impedance_step_response
+from drake_mm.control.systems.impedance_filter import ImpedanceFilter
+from drake_mm.schema import ObstacleAvoidanceParams
 
 T_SAMPLES = np.linspace(0.0, 4.0, 41)
 

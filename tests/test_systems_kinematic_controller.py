@@ -2,19 +2,17 @@
 
 Every expected number here comes from the paper's equations evaluated with the
 closed-form geometry of our robot (tests/closed_form.py, derived by hand), never
-from drake_mm.laws.
+from drake_mm.control.laws.
 """
 
 import numpy as np
 import pytest
 
-from drake_mm.systems.kinematic_controller import (
-    KinematicController,
-    KinematicControllerParams,
-)
-
 # Closed-form geometry of models/urdf/mobile_manipulator.urdf.
 from closed_form import J_closed_form, h_closed_form  # hand-derived geometry
+
+from drake_mm.control.systems.kinematic_controller import KinematicController
+from drake_mm.schema import KinematicControllerParams
 
 # Paper section 5 gains (the defaults of KinematicControllerParams), W = I (ours).
 K = np.array([0.12, 0.12, 0.12])

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_mm.obstacles import Obstacle
-from drake_mm.robot import RobotConfig, make_robot
-from drake_mm.systems.range_sensor import RangeSensor, RangeSensorParams, incidence_angle
+from drake_mm.control.systems.range_sensor import RangeSensor, incidence_angle
+from drake_mm.robot.subsystem import make_robot
+from drake_mm.schema import Obstacle, RangeSensorParams, RobotConfig
 
 # Platform collision box 0.508 x 0.497 x 0.274 centred on the reference point (x, y).
 HALF_L, HALF_W = 0.508 / 2, 0.497 / 2

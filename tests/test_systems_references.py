@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from drake_mm.laws.paths import PaperPath
-from drake_mm.laws.trajectories import PaperTrajectory
-from drake_mm.systems.references import PathReference, TrajectoryReference
+from drake_mm.control.laws.paths import PaperPath
+from drake_mm.control.laws.trajectories import PaperTrajectory
+from drake_mm.control.systems.references import PathReference, TrajectoryReference
 
 W = math.pi / 17.0
 

@@ -1,4 +1,4 @@
-"""drake_mm.validation.check_scenario: every bad value is rejected before a run, naming
+"""drake_mm.pipeline.validation.check_scenario: every bad value is rejected before a run, naming
 the field and the value; the CLI exits 2 without writing a run."""
 
 import math
@@ -9,15 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm.obstacles import Obstacle
-from drake_mm.scenario import Scenario, load_scenario
-from drake_mm.validation import (
+from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.validation import (
     ScenarioError,
     arm_height_range,
     check_scenario,
     kinematics_for,
     platform_footprint,
 )
+from drake_mm.schema import Obstacle, Scenario
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
 

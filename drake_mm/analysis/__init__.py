@@ -1,0 +1,1 @@
+"""What a run leaves: log schema, metrics, figures, block diagrams, profiles."""

@@ -1,0 +1,670 @@
+"""PNG figures of one run's log, in the style of the paper's Figs. 9-28.
+
+Andaluz et al. (2012), section 5, show for every experiment: a stroboscopic
+view of the robot (Figs. 9, 14, 19, 25), the end-effector errors
+``h_tilde(t)`` (Figs. 10, 15, 26), the platform velocity commands (Figs. 11,
+16, 22, 28), the joint velocity commands (Figs. 12, 17, 23, 27) and the
+adaptive parameters (Figs. 13, 18, 24); path following adds ``rho(t)``
+(Fig. 20) and the desired vs. actual end-effector speed (Fig. 21).
+
+:func:`make_figures` writes these figures from a log dict (the arrays of
+``np.load("log.npz")``).  It uses matplotlib's object-oriented API with the
+Agg canvas only (no pyplot, no global backend switch, no screen needed), so
+it is safe to call from tests, scripts and worker processes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon
+from matplotlib.ticker import MaxNLocator
+from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers "3d")
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+__all__ = ["make_figures", "PROBLEMS", "MAX_LINE_POINTS"]
+
+from drake_mm.schema import PROBLEMS
+
+#: line plots are decimated (uniform stride) above this many samples
+MAX_LINE_POINTS = 4000
+
+#: arrays every log must hold: name -> (trailing shape, None = any width)
+_REQUIRED = {
+    "t": (),
+    "q": (None,),
+    "v": (None,),
+    "h": (3,),
+    "h_d": (3,),
+    "h_tilde": (3,),
+    "v_c": (None,),
+    "v_ref": (None,),
+    "chi_hat": (None,),
+    "arm_points": (None, 3),
+}
+#: arrays checked when present (and required by some figures)
+_OPTIONAL = {
+    "v_hd": (3,),
+    "v_obs": (2,),
+    "w": (),
+    "slip": (),
+    "rho": (),
+    "s": (),
+}
+
+_XYZ_COLORS = ("tab:red", "tab:green", "tab:blue")
+
+
+# --------------------------------------------------------------------------
+# input checking
+# --------------------------------------------------------------------------
+def _check_shape(key: str, arr: np.ndarray, trailing: tuple, n: int | None) -> None:
+    if arr.ndim != 1 + len(trailing):
+        raise ValueError(
+            f"log array {key!r} must have {1 + len(trailing)} dimension(s), "
+            f"got shape {arr.shape}"
+        )
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(
+            f"log array {key!r} has {arr.shape[0]} samples but 't' has {n}"
+        )
+    for axis, want in enumerate(trailing, start=1):
+        if want is not None and arr.shape[axis] != want:
+            raise ValueError(
+                f"log array {key!r} must have size {want} along axis {axis}, "
+                f"got shape {arr.shape}"
+            )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"log array {key!r} contains NaN or inf")
+
+
+def _validate(log: Mapping, problem: str, obstacles: Sequence, limits) -> dict:
+    if not isinstance(log, Mapping) and not hasattr(log, "files"):
+        raise ValueError("log must be a mapping of array name -> numpy array")
+    keys = list(log.files) if hasattr(log, "files") else list(log.keys())
+    needed = dict(_REQUIRED)
+    if problem == "path_following":
+        needed["rho"] = ()
+        needed["v_hd"] = (3,)
+    if len(obstacles) > 0:
+        needed["v_obs"] = (2,)
+    missing = [k for k in needed if k not in keys]
+    if missing:
+        raise ValueError(f"log is missing required array(s): {', '.join(missing)}")
+
+    d: dict[str, np.ndarray] = {}
+    for k in keys:
+        if k in needed or k in _OPTIONAL:
+            try:
+                d[k] = np.asarray(log[k], dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"log array {k!r} is not numeric: {exc}") from exc
+
+    t = d["t"]
+    _check_shape("t", t, (), None)
+    n = t.shape[0]
+    if n < 2:
+        raise ValueError(f"log array 't' needs at least 2 samples, got {n}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("log array 't' must be strictly increasing")
+    specs = {**_OPTIONAL, **needed}
+    for k, arr in d.items():
+        if k != "t":
+            _check_shape(k, arr, specs[k], n)
+
+    nq = d["q"].shape[1]
+    if nq < 3:
+        raise ValueError(f"log array 'q' needs >= 3 columns [x, y, psi, ...], got {nq}")
+    na = nq - 3
+    for k in ("v", "v_c", "v_ref"):
+        if d[k].shape[1] != 2 + na:
+            raise ValueError(
+                f"log array {k!r} must have 2 + na = {2 + na} columns "
+                f"(na = {na} from 'q'), got {d[k].shape[1]}"
+            )
+    if d["chi_hat"].shape[1] < 1:
+        raise ValueError("log array 'chi_hat' has no columns")
+    if d["arm_points"].shape[1] < 2:
+        raise ValueError("log array 'arm_points' needs at least 2 chain points")
+
+    if limits is not None:
+        lim = np.asarray(limits, dtype=float).reshape(-1)
+        if lim.shape[0] != 2 + na:
+            raise ValueError(
+                f"limits must have 2 + na = {2 + na} entries, got {lim.shape[0]}"
+            )
+        if np.any(~np.isfinite(lim)) or np.any(lim <= 0):
+            raise ValueError("limits must be finite and positive")
+        d["_limits"] = lim
+    return d
+
+
+def _check_obstacles(obstacles: Sequence) -> list[dict]:
+    out = []
+    for i, ob in enumerate(obstacles):
+        if not isinstance(ob, Mapping):
+            raise ValueError(f"obstacles[{i}] must be a dict")
+        shape = ob.get("shape")
+        try:
+            c = np.asarray(ob["center"], dtype=float).reshape(3)
+            if shape == "cylinder":
+                out.append(dict(shape=shape, center=c, radius=float(ob["radius"]),
+                                height=float(ob["height"])))
+            elif shape == "box":
+                out.append(dict(shape=shape, center=c,
+                                size=np.asarray(ob["size"], dtype=float).reshape(3),
+                                yaw=float(ob.get("yaw", 0.0))))
+            else:
+                raise ValueError(f"obstacles[{i}]: unknown shape {shape!r} "
+                                 "(expected 'cylinder' or 'box')")
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"obstacles[{i}] is malformed: {exc!r}") from exc
+    return out
+
+
+# --------------------------------------------------------------------------
+# small helpers
+# --------------------------------------------------------------------------
+def _new_figure(w: float, h: float) -> Figure:
+    fig = Figure(figsize=(w, h), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: Path, dpi: int) -> Path:
+    # Atomic: a temporary file, then rename (never a half-written PNG).
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, dpi=dpi, format="png")
+    fig.clear()
+    os.replace(tmp, path)
+    return path
+
+
+def _decimate_index(n: int) -> slice:
+    step = max(1, math.ceil(n / MAX_LINE_POINTS))
+    return slice(None, None, step)
+
+
+def _limit_lines(ax, lim: float | None, data: Sequence[np.ndarray], unit: str) -> None:
+    """Dashed +/- limit lines.  When the data stay far inside the limits
+    (peak below 40 % of the limit) the y-range is kept on the data, so the
+    curves are not squashed, and the legend says the limit is off scale."""
+    lo = min(float(np.min(a)) for a in data)
+    hi = max(float(np.max(a)) for a in data)
+    if lim is None:
+        return
+    peak = max(abs(lo), abs(hi))
+    on_scale = peak >= 0.4 * lim
+    label = f"limit ±{lim:g} {unit}" + ("" if on_scale else " (off scale)")
+    ax.axhline(lim, color="0.35", ls="--", lw=1.0, label=label)
+    ax.axhline(-lim, color="0.35", ls="--", lw=1.0)
+    if not on_scale:
+        span = max(hi - lo, 1e-3 * lim, 1e-12)
+        ax.set_ylim(lo - 0.08 * span, hi + 0.08 * span)
+
+
+def _platform_box(x: float, y: float, psi: float, size, z0: float) -> np.ndarray:
+    """(8, 3) corners of the platform box; first 4 bottom, last 4 top."""
+    lx, ly, lz = size
+    local = np.array([[lx / 2, ly / 2], [-lx / 2, ly / 2],
+                      [-lx / 2, -ly / 2], [lx / 2, -ly / 2]])
+    c, s = math.cos(psi), math.sin(psi)
+    xy = local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+    bottom = np.column_stack([xy, np.full(4, z0)])
+    top = np.column_stack([xy, np.full(4, z0 + lz)])
+    return np.vstack([bottom, top])
+
+
+def _box_faces(corners: np.ndarray) -> list[np.ndarray]:
+    b, t = corners[:4], corners[4:]
+    faces = [b, t]
+    for i in range(4):
+        j = (i + 1) % 4
+        faces.append(np.array([b[i], b[j], t[j], t[i]]))
+    return faces
+
+
+def _obstacle_box_corners(ob: dict) -> np.ndarray:
+    c, (lx, ly, lz) = ob["center"], ob["size"]
+    return _platform_box(c[0], c[1], ob["yaw"], (lx, ly, lz), c[2] - lz / 2)
+
+
+def _obstacle_extent_points(ob: dict) -> np.ndarray:
+    c = ob["center"]
+    if ob["shape"] == "cylinder":
+        r, hh = ob["radius"], ob["height"] / 2
+        return np.array([[c[0] - r, c[1] - r, c[2] - hh], [c[0] + r, c[1] + r, c[2] + hh]])
+    return _obstacle_box_corners(ob)
+
+
+def _planar_distance(xy: np.ndarray, ob: dict) -> np.ndarray:
+    """Horizontal distance from points (N, 2) to an obstacle's footprint."""
+    c = ob["center"][:2]
+    if ob["shape"] == "cylinder":
+        return np.linalg.norm(xy - c, axis=1) - ob["radius"]
+    cy, sy = math.cos(ob["yaw"]), math.sin(ob["yaw"])
+    rel = xy - c
+    local = np.column_stack([cy * rel[:, 0] + sy * rel[:, 1],
+                             -sy * rel[:, 0] + cy * rel[:, 1]])
+    half = ob["size"][:2] / 2
+    q = np.abs(local) - half
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    inside = np.minimum(np.max(q, axis=1), 0.0)
+    return outside + inside
+
+
+def _title(fig: Figure, what: str, problem: str) -> None:
+    fig.suptitle(f"{what} — {problem.replace('_', ' ')}", fontsize=12)
+
+
+# --------------------------------------------------------------------------
+# figures
+# --------------------------------------------------------------------------
+def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dpi):
+    q, h, h_d, arm = d["q"], d["h"], d["h_d"], d["arm_points"]
+    t = d["t"]
+    n = t.shape[0]
+    idx = np.unique(np.linspace(0, n - 1, max(1, n_snap)).round().astype(int))
+    dec = _decimate_index(n)
+    cmap = matplotlib.colormaps["viridis"]
+    colors = [cmap(v) for v in np.linspace(0.0, 0.85, len(idx))]
+
+    # --- extent of everything drawn -> equal-scale limits and layout ------
+    boxes = [_platform_box(q[i, 0], q[i, 1], q[i, 2], platform_size, z0) for i in idx]
+    ground = np.column_stack([q[:, :2], np.full(n, z0)])
+    ext = [h, h_d, arm.reshape(-1, 3), ground] + boxes
+    ext += [_obstacle_extent_points(ob) for ob in obstacles]
+    pts = np.vstack(ext)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = np.maximum(hi - lo, 1e-3)
+    pad = 0.04 * span.max()
+    lo, hi = lo - pad, hi + pad
+    span = hi - lo
+    # equal scale on all axes; keep the box from being a pancake by adding
+    # empty height (never by stretching z)
+    min_z = 0.15 * max(span[0], span[1])
+    if span[2] < min_z:
+        hi[2] = lo[2] + min_z
+        span[2] = min_z
+    elongation = max(span[0], span[1]) / max(min(span[0], span[1]), 1e-9)
+    if elongation > 2.0:   # long, narrow run: top view below the 3-D view
+        fig = _new_figure(12.0, 9.0)
+        gs = fig.add_gridspec(2, 1, height_ratios=[1.45, 1.0])
+        ax = fig.add_subplot(gs[0, 0], projection="3d")
+        ax2 = fig.add_subplot(gs[1, 0])
+    else:                  # compact run: side by side
+        fig = _new_figure(14.0, 6.4)
+        # the empty middle column keeps the 3-D z label clear of the top view
+        gs = fig.add_gridspec(1, 3, width_ratios=[1.5, 0.07, 1.0])
+        ax = fig.add_subplot(gs[0, 0], projection="3d")
+        ax2 = fig.add_subplot(gs[0, 2])
+
+    # --- 3-D panel -------------------------------------------------------
+    for k, i in enumerate(idx):
+        corners = boxes[k]
+        col = colors[k]
+        ax.add_collection3d(Poly3DCollection(
+            _box_faces(corners), facecolors=[(*col[:3], 0.18)],
+            edgecolors=[(*col[:3], 0.9)], linewidths=0.8))
+        # heading mark: a line from the box top centre towards the front
+        c, s = math.cos(q[i, 2]), math.sin(q[i, 2])
+        ztop = z0 + platform_size[2]
+        ax.plot([q[i, 0], q[i, 0] + 0.5 * platform_size[0] * c],
+                [q[i, 1], q[i, 1] + 0.5 * platform_size[0] * s],
+                [ztop, ztop], color=col, lw=1.2)
+        p = arm[i]
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=col, lw=3.2, solid_capstyle="round")
+        ax.scatter(p[:-1, 0], p[:-1, 1], p[:-1, 2], color=col, s=10, depthshade=False)
+        ax.scatter([p[-1, 0]], [p[-1, 1]], [p[-1, 2]], color=col, marker="o",
+                   s=34, edgecolors="k", linewidths=0.6, depthshade=False,
+                   label="end-effector (snapshots)" if k == 0 else None)
+    ax.plot(h_d[dec, 0], h_d[dec, 1], h_d[dec, 2], color="tab:red", ls="--", lw=1.5,
+            label=r"desired $h_d$")
+    ax.plot(h[dec, 0], h[dec, 1], h[dec, 2], color="k", lw=1.2, label=r"actual $h$")
+    ax.plot(q[dec, 0], q[dec, 1], np.full(q[dec].shape[0], z0), color="0.45", lw=0.9,
+            ls=":", label="platform (x, y)")
+    if problem == "point_stabilization":
+        ax.scatter([h_d[-1, 0]], [h_d[-1, 1]], [h_d[-1, 2]], marker="*", s=120,
+                   color="tab:red", depthshade=False)
+
+    for ob in obstacles:
+        c = ob["center"]
+        if ob["shape"] == "cylinder":
+            th = np.linspace(0, 2 * np.pi, 33)
+            zz = np.array([c[2] - ob["height"] / 2, c[2] + ob["height"] / 2])
+            TH, ZZ = np.meshgrid(th, zz)
+            ax.plot_surface(c[0] + ob["radius"] * np.cos(TH), c[1] + ob["radius"] * np.sin(TH),
+                            ZZ, color="tab:orange", alpha=0.35, linewidth=0, shade=False)
+            for z in zz:
+                ax.plot(c[0] + ob["radius"] * np.cos(th), c[1] + ob["radius"] * np.sin(th),
+                        np.full_like(th, z), color="tab:orange", lw=0.9)
+        else:
+            ax.add_collection3d(Poly3DCollection(
+                _box_faces(_obstacle_box_corners(ob)), facecolors=[(1.0, 0.5, 0.05, 0.3)],
+                edgecolors=[(0.8, 0.35, 0.0, 0.9)], linewidths=0.8))
+
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(span), zoom=1.3 if elongation > 2.0 else 1.15)
+    ax.zaxis.set_major_locator(MaxNLocator(4))
+    ax.view_init(elev=28, azim=-60)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"3-D view, {len(idx)} snapshots (colour = time, dark → light)")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+
+    # --- top view ----------------------------------------------------------
+    for k, i in enumerate(idx):
+        corners = boxes[k][:4, :2]
+        ax2.add_patch(Polygon(corners, closed=True, fc=(*colors[k][:3], 0.2),
+                              ec=colors[k], lw=1.0))
+        p = arm[i]
+        ax2.plot(p[:, 0], p[:, 1], color=colors[k], lw=2.2)
+        ax2.plot(p[-1, 0], p[-1, 1], "o", color=colors[k], mec="k", mew=0.6, ms=5)
+        ax2.annotate(f"{t[i]:.0f} s", (q[i, 0], q[i, 1]), textcoords="offset points",
+                     xytext=(4, -11), fontsize=7, color="0.25")
+    for ob in obstacles:
+        c = ob["center"]
+        if ob["shape"] == "cylinder":
+            ax2.add_patch(Circle(c[:2], ob["radius"], fc=(1.0, 0.5, 0.05, 0.35),
+                                 ec="tab:orange"))
+        else:
+            ax2.add_patch(Polygon(_obstacle_box_corners(ob)[:4, :2], closed=True,
+                                  fc=(1.0, 0.5, 0.05, 0.35), ec="tab:orange"))
+    ax2.plot(h_d[dec, 0], h_d[dec, 1], color="tab:red", ls="--", lw=1.5, label=r"desired $h_d$")
+    ax2.plot(h[dec, 0], h[dec, 1], color="k", lw=1.1, label=r"actual $h$")
+    ax2.plot(q[dec, 0], q[dec, 1], color="0.45", ls=":", lw=1.0, label="platform (x, y)")
+    if problem == "point_stabilization":
+        ax2.plot(h_d[-1, 0], h_d[-1, 1], "*", color="tab:red", ms=11, label="target")
+    ax2.set_aspect("equal", adjustable="box")
+    ax2.set_xlim(lo[0], hi[0])
+    ax2.set_ylim(lo[1], hi[1])
+    ax2.set_xlabel("x [m]")
+    ax2.set_ylabel("y [m]")
+    ax2.set_title("top view (x-y)")
+    ax2.grid(True, alpha=0.4)
+    ax2.legend(loc="best", fontsize=8, framealpha=0.85)
+    _title(fig, "Stroboscopic movement of the mobile manipulator", problem)
+    return _save(fig, path, dpi)
+
+
+def _fig_errors(d, problem, path, dpi):
+    t, e = d["t"], d["h_tilde"] * 1000.0
+    dec = _decimate_index(t.shape[0])
+    fig = _new_figure(9.0, 6.0)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    for j, lab in enumerate("xyz"):
+        ax1.plot(t[dec], e[dec, j], color=_XYZ_COLORS[j], lw=1.2,
+                 label=rf"$\tilde h_{lab}$")
+    ax1.axhline(0.0, color="0.2", lw=0.6)
+    ax1.set_ylabel("error [mm]")
+    ax1.set_title(r"components of $\tilde h = h_d - h$")
+    ax1.legend(loc="upper right", fontsize=9, ncols=3)
+    ax1.grid(True, alpha=0.4)
+    norm = np.linalg.norm(e, axis=1)
+    ax2.plot(t[dec], norm[dec], color="k", lw=1.2, label=r"$\|\tilde h\|$")
+    ax2.set_ylabel("norm [mm]")
+    ax2.set_xlabel("time [s]")
+    ax2.set_ylim(bottom=0.0)
+    ax2.legend(loc="upper right", fontsize=9)
+    ax2.grid(True, alpha=0.4)
+    ax2.set_title(f"final error {norm[-1]:.1f} mm, max {norm.max():.1f} mm", fontsize=9)
+    _title(fig, "End-effector control errors", problem)
+    return _save(fig, path, dpi)
+
+
+def _fig_platform(d, problem, path, dpi):
+    t = d["t"]
+    dec = _decimate_index(t.shape[0])
+    lim = d.get("_limits")
+    fig = _new_figure(9.0, 6.4)
+    axs = fig.subplots(2, 1, sharex=True)
+    names = [("u", "linear velocity", "m/s"), (r"\omega", "angular velocity", "rad/s")]
+    for j, (sym, what, unit) in enumerate(names):
+        ax = axs[j]
+        ax.plot(t[dec], d["v_c"][dec, j], color="tab:blue", lw=1.3, label=rf"${sym}_c$ (kinematic)")
+        ax.plot(t[dec], d["v_ref"][dec, j], color="tab:orange", lw=1.1,
+                label=rf"${sym}_{{ref}}$ (dyn. comp.)")
+        ax.plot(t[dec], d["v"][dec, j], color="k", lw=0.9, ls="-.", label=rf"${sym}$ (measured)")
+        _limit_lines(ax, None if lim is None else lim[j],
+                     [d["v_c"][:, j], d["v_ref"][:, j], d["v"][:, j]], unit)
+        ax.set_ylabel(f"{what} [{unit}]")
+        ax.grid(True, alpha=0.4)
+        ax.legend(loc="upper right", fontsize=8, ncols=4, framealpha=0.85)
+        _headroom(ax)
+    axs[0].set_title("linear velocity")
+    axs[1].set_title("angular velocity")
+    axs[1].set_xlabel("time [s]")
+    _title(fig, "Velocity commands to the mobile platform", problem)
+    return _save(fig, path, dpi)
+
+
+def _headroom(ax, frac: float = 0.28) -> None:
+    """Extend the y-range upward so a top legend does not hide the curves."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + frac * (hi - lo))
+
+
+def _fig_joints(d, problem, path, dpi):
+    t = d["t"]
+    dec = _decimate_index(t.shape[0])
+    lim = d.get("_limits")
+    na = d["q"].shape[1] - 3
+    fig = _new_figure(9.0, max(3.0, 2.1 * max(na, 1) + 0.8))
+    if na == 0:
+        ax = fig.subplots(1, 1)
+        ax.text(0.5, 0.5, "no arm joints in this log", ha="center", va="center",
+                transform=ax.transAxes)
+        ax.set_axis_off()
+    else:
+        axs = np.atleast_1d(fig.subplots(na, 1, sharex=True))
+        for j in range(na):
+            ax = axs[j]
+            c = 2 + j
+            ax.plot(t[dec], d["v_c"][dec, c], color="tab:blue", lw=1.3,
+                    label=rf"$\dot\theta_{{{j + 1},c}}$")
+            ax.plot(t[dec], d["v_ref"][dec, c], color="tab:orange", lw=0.9, ls="--",
+                    label=rf"$\dot\theta_{{{j + 1},ref}}$")
+            _limit_lines(ax, None if lim is None else lim[c],
+                         [d["v_c"][:, c], d["v_ref"][:, c]], "rad/s")
+            ax.set_ylabel(rf"$\dot\theta_{j + 1}$ [rad/s]")
+            ax.grid(True, alpha=0.4)
+            ax.legend(loc="upper right", fontsize=8, ncols=3, framealpha=0.85)
+            _headroom(ax)
+        axs[-1].set_xlabel("time [s]")
+    _title(fig, "Joint velocity commands for the robotic arm", problem)
+    return _save(fig, path, dpi)
+
+
+def _fig_chi(d, problem, path, dpi):
+    t, chi = d["t"], d["chi_hat"]
+    dec = _decimate_index(t.shape[0])
+    p = chi.shape[1]
+    ncols = min(3, p)
+    nrows = math.ceil(p / ncols)
+    fig = _new_figure(4.0 * ncols, 2.6 * nrows + 0.6)
+    axs = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True)).reshape(-1)
+    for j in range(p):
+        ax = axs[j]
+        ax.plot(t[dec], chi[dec, j], color="tab:purple", lw=1.3)
+        ax.set_title(rf"$\hat\chi_{{{j + 1}}}$: {chi[0, j]:.3g} → {chi[-1, j]:.3g}", fontsize=10)
+        ax.set_ylabel(rf"$\hat\chi_{{{j + 1}}}$ [-]")
+        ax.grid(True, alpha=0.4)
+        # tiny drifts should not look like huge swings: give a minimum span
+        lo, hi = chi[:, j].min(), chi[:, j].max()
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        half = max(half * 1.1, 0.02 * max(abs(mid), 1e-9), 1e-9)
+        ax.set_ylim(mid - half, mid + half)
+        if j >= p - ncols:
+            ax.set_xlabel("time [s]")
+    for ax in axs[p:]:
+        ax.set_axis_off()
+    _title(fig, "Adaptive parameters evolution", problem)
+    return _save(fig, path, dpi)
+
+
+def _fig_rho(d, problem, path, dpi):
+    t, rho = d["t"], d["rho"] * 1000.0
+    dec = _decimate_index(t.shape[0])
+    fig = _new_figure(9.0, 4.0)
+    ax = fig.subplots(1, 1)
+    ax.plot(t[dec], rho[dec], color="tab:blue", lw=1.3, label=r"$\rho(t)$")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(r"$\rho$ [mm]")
+    ax.set_ylim(bottom=min(0.0, rho.min()))
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="upper right")
+    ax.set_title("distance between the end-effector and the closest point on the path",
+                 fontsize=10)
+    _title(fig, "Distance to the path", problem)
+    return _save(fig, path, dpi)
+
+
+def _fig_speeds(d, problem, path, dpi):
+    t = d["t"]
+    dec = _decimate_index(t.shape[0])
+    vd = np.linalg.norm(d["v_hd"], axis=1)
+    va = np.linalg.norm(np.gradient(d["h"], t, axis=0, edge_order=2 if t.size > 2 else 1),
+                        axis=1)
+    fig = _new_figure(9.0, 4.0)
+    ax = fig.subplots(1, 1)
+    ax.plot(t[dec], vd[dec], color="tab:red", ls="--", lw=1.5, label=r"desired $|v_{hd}|$")
+    ax.plot(t[dec], va[dec], color="k", lw=1.1, label=r"actual $|\dot h|$")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="upper right")
+    _headroom(ax, 0.15)
+    ax.set_title("desired and actual end-effector speed", fontsize=10)
+    _title(fig, "End-effector velocities", problem)
+    return _save(fig, path, dpi)
+
+
+def _fig_obstacle(d, obstacles, platform_size, problem, path, dpi):
+    t = d["t"]
+    dec = _decimate_index(t.shape[0])
+    xy = d["q"][:, :2]
+    fig = _new_figure(9.0, 7.0)
+    axs = fig.subplots(3, 1, sharex=True)
+    ax = axs[0]
+    for i, ob in enumerate(obstacles):
+        dist = _planar_distance(xy, ob)
+        ax.plot(t[dec], dist[dec], lw=1.3, label=f"obstacle {i + 1} ({ob['shape']})")
+    half_diag = 0.5 * math.hypot(platform_size[0], platform_size[1])
+    ax.axhline(half_diag, color="0.35", ls="--", lw=1.0,
+               label=f"platform half-diagonal ({half_diag:.2f} m)")
+    ax.set_ylabel("distance [m]")
+    ax.set_title("horizontal distance, platform centre → obstacle surface", fontsize=10)
+    ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    _headroom(ax, 0.35)
+    for j, (sym, unit) in enumerate([(r"u_{obs}", "m/s"), (r"\omega_{obs}", "rad/s")]):
+        ax = axs[1 + j]
+        ax.plot(t[dec], d["v_obs"][dec, j], color="tab:brown", lw=1.3, label=rf"${sym}$")
+        ax.axhline(0.0, color="0.2", lw=0.6)
+        ax.set_ylabel(rf"${sym}$ [{unit}]")
+        ax.grid(True, alpha=0.4)
+        ax.legend(loc="upper right", fontsize=9)
+        _headroom(ax, 0.2)
+    axs[1].set_title("obstacle-avoidance velocity terms", fontsize=10)
+    axs[2].set_xlabel("time [s]")
+    _title(fig, "Obstacle avoidance", problem)
+    return _save(fig, path, dpi)
+
+
+# --------------------------------------------------------------------------
+# public API
+# --------------------------------------------------------------------------
+def make_figures(
+    log: Mapping,
+    out_dir,
+    name: str,
+    *,
+    platform_size=(0.508, 0.497, 0.277),
+    platform_height_offset: float = 0.0,
+    obstacles=(),
+    limits=None,
+    problem: str = "trajectory_tracking",
+    n_snapshots: int = 8,
+    dpi: int = 110,
+) -> list[Path]:
+    """Write the paper-style figures of one run as PNG files.
+
+    Parameters
+    ----------
+    log : mapping of str -> array (e.g. the result of ``np.load("log.npz")``)
+        N samples of ``t, q, v, h, h_d, h_tilde, v_c, v_ref, chi_hat,
+        arm_points`` (always required); ``v_hd`` and ``rho`` (required for
+        path following); ``v_obs`` (required when ``obstacles`` is given);
+        ``w, slip, s`` are checked if present.
+    out_dir : path-like, created if needed.
+    name : file-name prefix; files are ``f"{name}_<what>.png"``.
+    platform_size : (length, width, height) of the platform box [m];
+        length is along the heading psi.
+    platform_height_offset : z of the bottom of the platform box [m].
+    obstacles : sequence of dicts ``{"shape": "cylinder", "center": [x, y,
+        z_center], "radius": r, "height": h}`` or ``{"shape": "box",
+        "center": [...], "size": [lx, ly, lz], "yaw": yaw}``.
+    limits : None or (2 + na,) positive command limits per channel of ``v``;
+        drawn as dashed +/- lines on the command plots.
+    problem : "point_stabilization" | "trajectory_tracking" | "path_following".
+    n_snapshots : number of robot poses in the stroboscopic view.
+    dpi : PNG resolution.
+
+    Returns
+    -------
+    list of pathlib.Path, in the order: stroboscopic, errors,
+    platform_commands, joint_commands, adaptive_parameters, [rho, speeds],
+    [obstacle].
+
+    Raises
+    ------
+    ValueError
+        on an unknown problem, a missing or malformed log array (the message
+        names the array), mismatched sample counts, bad limits or obstacles.
+    """
+    if problem not in PROBLEMS:
+        raise ValueError(f"problem must be one of {PROBLEMS}, got {problem!r}")
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\"):
+        raise ValueError(f"name must be a non-empty file-name prefix, got {name!r}")
+    n_snapshots = int(n_snapshots)
+    if n_snapshots < 1:
+        raise ValueError("n_snapshots must be >= 1")
+    psize = np.asarray(platform_size, dtype=float).reshape(-1)
+    if psize.shape != (3,) or np.any(psize <= 0):
+        raise ValueError(f"platform_size must be 3 positive numbers, got {platform_size!r}")
+    obstacles = _check_obstacles(list(obstacles or ()))
+    d = _validate(log, problem, obstacles, limits)
+    z0 = float(platform_height_offset)
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def p(what: str) -> Path:
+        return out / f"{name}_{what}.png"
+
+    paths = [
+        _fig_stroboscopic(d, obstacles, tuple(psize), z0, n_snapshots, problem,
+                          p("stroboscopic"), dpi),
+        _fig_errors(d, problem, p("errors"), dpi),
+        _fig_platform(d, problem, p("platform_commands"), dpi),
+        _fig_joints(d, problem, p("joint_commands"), dpi),
+        _fig_chi(d, problem, p("adaptive_parameters"), dpi),
+    ]
+    if problem == "path_following":
+        paths.append(_fig_rho(d, problem, p("rho"), dpi))
+        paths.append(_fig_speeds(d, problem, p("speeds"), dpi))
+    if obstacles:
+        paths.append(_fig_obstacle(d, obstacles, tuple(psize), problem, p("obstacle"), dpi))
+    return paths

@@ -1,0 +1,1 @@
+"""Pieces every layer may use: argument checks, errors, plane geometry."""

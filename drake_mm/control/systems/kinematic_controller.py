@@ -1,0 +1,142 @@
+"""The minimum-norm kinematic controller with tanh saturation (paper eqs. 7, 8, 12).
+
+A sampled block, like the robot's own controller: every ``period`` it reads q,
+h_d, v_hd and v_obs, computes h(q) and J(q) from the plant
+(:class:`drake_mm.robot.kinematics.MobileManipulatorKinematics`), evaluates eq. (8)
+with the secondary task (12) and holds the command until the next sample.
+"""
+
+
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
+from drake_mm.control.laws.kinematic_control import (
+    KinematicControlLaw,
+)
+from drake_mm.schema import KinematicControllerParams
+
+
+class KinematicController(LeafSystem):
+    """Eq. (8) sampled every ``params.period``.
+
+    Input ports
+    -----------
+    q : (3 + na,) [x, y, psi, theta...]
+    h_d : (3,) desired end-effector position
+    v_hd : (3,) desired end-effector velocity
+    v_obs : (2,) [u_obs, omega_obs] from the impedance filter (eqs. 10-11)
+
+    Output ports
+    ------------
+    v_c : (2 + na,) the command [u_c, omega_c, theta_dot_c...], held between samples.
+    v_c_dot : (2 + na,) the command's rate: (v_c[k] - v_c[k-1]) / period, the
+        controller's own rate information (0 at the first sample), held.  The
+        compensator's sigma (eq. 28) uses it as v_c_dot.
+    h_tilde : (3,) h_d - h at the last sample.
+    w : (1,) manipulability (eq. 9) at the last sample.
+    scaling_count : (1,) number of samples at which the command was scaled down to the
+        limits (keeping its direction).
+    damped_count : (1,) number of samples at which the damped least-squares inverse
+        replaced J+ (w below ``w_threshold``).
+    """
+
+    def __init__(self, kinematics, params: KinematicControllerParams,
+                 max_error: float = np.inf):
+        super().__init__()
+        self._max_error = float(max_error)
+        na = kinematics.na
+        params.validate(na)
+        self._kin = kinematics
+        self._p = params
+        self._nv = 2 + na
+        f = lambda name: np.asarray(getattr(params, name), dtype=float)  # noqa: E731
+        self._K, self._L_K, self._D, self._L_D, self._W = (
+            f("K"), f("L_K"), f("D"), f("L_D"), f("W"))
+        self._k_v, self._theta_d, self._limits = f("k_v"), f("theta_d"), f("limits")
+        self._T = float(params.period)
+        self._law = KinematicControlLaw(self._K, self._L_K, self._D, self._L_D, self._W,
+                                        limits=self._limits, w_threshold=params.w_threshold,
+                                        damping=params.damping)
+        self._v0 = np.zeros(self._nv)
+        self._q = self.DeclareVectorInputPort("q", 3 + na)
+        self._h_d = self.DeclareVectorInputPort("h_d", 3)
+        self._v_hd = self.DeclareVectorInputPort("v_hd", 3)
+        self._v_obs = self.DeclareVectorInputPort("v_obs", 2)
+        self._inputs = (self._q, self._h_d, self._v_hd, self._v_obs)
+        nv = self._nv
+        # State layout: v_c | v_c_dot | h_tilde | w | scaling_count | damped_count | started
+        self._sl = {
+            "v_c": slice(0, nv), "v_c_dot": slice(nv, 2 * nv),
+            "h_tilde": slice(2 * nv, 2 * nv + 3), "w": slice(2 * nv + 3, 2 * nv + 4),
+            "scaling_count": slice(2 * nv + 4, 2 * nv + 5),
+            "damped_count": slice(2 * nv + 5, 2 * nv + 6),
+        }
+        self._started = 2 * nv + 6
+        self._t_init = 2 * nv + 7          # time of the initialization sample (or -1)
+        self._state = self.DeclareDiscreteState(
+            np.concatenate([np.zeros(2 * nv + 7), [-1.0]]))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._Update)
+        # The first sample is taken at initialization, so t = 0 already holds a command.
+        self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
+        deps = {self.discrete_state_ticket(self._state)}
+        for name, sl in self._sl.items():
+            self.DeclareVectorOutputPort(
+                name, sl.stop - sl.start, self._make_calc(sl), prerequisites_of_calc=deps)
+
+    def _make_calc(self, sl):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._state).get_value()[sl])
+        return calc
+
+    def compute(self, q, h_d, v_hd, v_obs):
+        """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped)."""
+        h, J = self._kin.h_and_J(q)
+        h_tilde = h_d - h
+        v0 = self._v0                                             # eq. 12
+        v0[0], v0[1] = -v_obs[0], v_obs[1]
+        v0[2:] = self._k_v * (self._theta_d - q[3:])
+        v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7, 8, 9
+        return v_c, h_tilde, w, scaled, damped
+
+    def _Initialize(self, context, discrete_state):
+        self._Update(context, discrete_state)
+        vector = discrete_state.get_mutable_vector(self._state)
+        x = vector.get_value().copy()
+        x[self._t_init] = context.get_time()
+        vector.SetFromVector(x)
+
+    def _Update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).get_value()
+        t = context.get_time()
+        if x[self._t_init] == t:
+            # The periodic sample at the initialization instant: the same inputs, the same
+            # command; taken once, counted once.
+            x = x.copy()
+            x[self._t_init] = -1.0
+            discrete_state.get_mutable_vector(self._state).SetFromVector(x)
+            return
+        inputs = [(port, port.Eval(context)) for port in self._inputs]
+        for port, value in inputs:
+            if not np.isfinite(value).all():
+                check_finite(self.get_name(), port.get_name(), value, t)
+        v_c, h_tilde, w, scaled, damped = self.compute(*(value for _, value in inputs))
+        if not np.isfinite(v_c).all():
+            raise NonFiniteSignal(f"{self.get_name()}: output 'v_c' = {v_c} is not finite "
+                                  f"at t = {t:.3f} s (w = {w:.3g})")
+        e = float(np.linalg.norm(h_tilde))
+        if e > self._max_error:
+            raise Divergence(f"{self.get_name()}: |h_tilde| = {e:.3f} m > guards.max_error = "
+                             f"{self._max_error} m at t = {t:.3f} s")
+        new = x.copy()
+        sl = self._sl
+        new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0
+        new[sl["v_c"]] = v_c
+        new[sl["h_tilde"]] = h_tilde
+        new[sl["w"]] = w
+        new[sl["scaling_count"]] += float(scaled)
+        new[sl["damped_count"]] += float(damped)
+        new[self._started] = 1.0
+        new[self._t_init] = -1.0
+        discrete_state.get_mutable_vector(self._state).SetFromVector(new)

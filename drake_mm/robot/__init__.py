@@ -1,0 +1,1 @@
+"""The simulated mobile manipulator: model, kinematics, low-level loops and sensors."""

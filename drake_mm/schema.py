@@ -1,0 +1,497 @@
+"""The schema of a run: every configuration dataclass and its checks, in one place.
+
+A scenario file is a YAML document of :class:`Scenario`, loaded with
+``pydrake.common.yaml.yaml_load_typed`` (a misspelt key is an error).  Each dataclass
+checks its own values in ``validate`` (a ``ValueError`` naming the field, the value
+and what is allowed); :meth:`Scenario.validate` is the one pass over all of them.
+Checks that need the robot model (reach, joint limits, the platform's footprint) are
+in :mod:`drake_mm.pipeline.validation`.
+
+Values marked (ours) are not given by the paper or the robot's data sheets.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_mm.common.checks import require_positive
+from drake_mm.control.laws.kinematic_control import DEFAULT_DAMPING, DEFAULT_W_THRESHOLD
+
+#: Package URL of the shipped robot model.
+DEFAULT_MODEL_URL = "package://drake_mm/urdf/mobile_manipulator.urdf"
+
+PROBLEMS = ("point_stabilization", "trajectory_tracking", "path_following")
+
+#: Modes of the dynamic compensator.
+MODES = ("adaptive", "fixed", "none")
+
+#: Implementations of the plant-rate blocks (one switch for the whole diagram).
+IMPLEMENTATIONS = ("symbolic", "python")
+
+#: chi of the default simulated robot, identified by ``drake-mm identify``
+#: (40 s of excitation, least squares with the compensator's regressor).
+IDENTIFIED_CHI = [0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848]
+
+
+@dataclasses.dataclass
+class Obstacle:
+    """A fixed obstacle standing on the floor.
+
+    Attributes
+    ----------
+    shape : "cylinder" or "box".
+    position : [x, y] of its centre on the floor (m).
+    radius : cylinder radius (m).
+    size : box [length_x, length_y] (m).
+    height : m; keep it below the arm (the paper's obstacles do not touch the arm).
+    yaw : box rotation about the vertical (rad).
+    appear_time : s; the obstacle is invisible to the range sensor before this time
+        (an obstacle that "appears late"); 0 = always there.
+    """
+
+    shape: str = "cylinder"
+    position: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+    radius: float = 0.15
+    size: list[float] = dataclasses.field(default_factory=lambda: [0.3, 0.3])
+    height: float = 0.3
+    yaw: float = 0.0
+    appear_time: float = 0.0
+
+    def validate(self, where: str = "obstacle") -> None:
+        """Raise ValueError naming the field for a malformed obstacle."""
+        if self.shape not in ("cylinder", "box"):
+            raise ValueError(f"{where}.shape = {self.shape!r}: allowed 'cylinder' or 'box'")
+        if len(self.position) != 2 or not np.all(np.isfinite(self.position)):
+            raise ValueError(f"{where}.position = {self.position}: need finite [x, y]")
+        if not (self.height > 0 and np.isfinite(self.height)):
+            raise ValueError(f"{where}.height = {self.height}: must be > 0")
+        if self.shape == "cylinder" and not (self.radius > 0 and np.isfinite(self.radius)):
+            raise ValueError(f"{where}.radius = {self.radius}: must be > 0")
+        if self.shape == "box" and (
+            len(self.size) != 2 or not all(np.isfinite(s) and s > 0 for s in self.size)
+        ):
+            raise ValueError(f"{where}.size = {self.size}: need [lx, ly], both > 0")
+
+    def drawing(self) -> dict:
+        """A plain description for figures (see :func:`drake_mm.analysis.figures.make_figures`)."""
+        center = [self.position[0], self.position[1], self.height / 2]
+        if self.shape == "cylinder":
+            return {"shape": "cylinder", "center": center, "radius": self.radius,
+                    "height": self.height}
+        return {"shape": "box", "center": center, "size": [*self.size, self.height],
+                "yaw": self.yaw}
+
+
+@dataclasses.dataclass
+class RobotConfig:
+    """The simulated robot: model, plant step and its low-level loops.
+
+    Values marked (ours) are not from the paper or the robot's data sheets.
+
+    Attributes
+    ----------
+    model_url : URDF of the mobile manipulator.
+    time_step : plant step (s) of the discrete MultibodyPlant (ours: 1 ms).
+    discrete_contact_approximation : "sap" (default), "lagged", "similar" or "tamsi" (deprecated in Drake).
+    tau_u, tau_omega : time constants (s) of the platform's forward-speed and yaw-rate
+        loops (identified Pioneers: about 0.25 s).
+    tau_arm : time constant (s) of the arm's joint-rate servo loops (ours).
+    arm_integral_time : integral time (s) of the arm's PI loops (ours); removes the
+        gravity droop.
+    rolling_resistance : N s/m, viscous resistance to forward motion (ours).
+    yaw_friction : N m s, viscous resistance to turning of a skid-steer (ours).
+    lateral_grip : the tyre-grip damping as a fraction of m/h (m the robot's mass, h the
+        plant step; explicit forces are stable below 2 m/h).  1.0 cancels a lateral
+        velocity in one step.  Lower it to model poor grip (more slip).
+    """
+
+    model_url: str = DEFAULT_MODEL_URL
+    time_step: float = 1e-3
+    discrete_contact_approximation: str = "sap"
+    tau_u: float = 0.25
+    tau_omega: float = 0.20
+    tau_arm: float = 0.03
+    arm_integral_time: float = 0.15
+    rolling_resistance: float = 10.0
+    yaw_friction: float = 2.0
+    lateral_grip: float = 0.9
+    firmware_limits: list[float] = dataclasses.field(default_factory=lambda: [1.2, 5.236])
+
+    def validate(self, where: str = "robot") -> None:
+        """Raise ValueError naming the field of a bad value."""
+        require_positive(
+            self, ("time_step", "tau_u", "tau_omega", "tau_arm", "arm_integral_time"), where)
+        require_positive(self, ("rolling_resistance", "yaw_friction"), where, allow_zero=True)
+        if not (0 < self.lateral_grip <= 1.5):
+            raise ValueError(
+                f"{where}.lateral_grip = {self.lateral_grip}: allowed (0, 1.5] "
+                "(fraction of m/h; above 2 the explicit grip force diverges)"
+            )
+        if len(self.firmware_limits) != 2 or not all(
+                np.isfinite(x) and x > 0 for x in self.firmware_limits):
+            raise ValueError(f"{where}.firmware_limits = {self.firmware_limits}: need "
+                             "[u_max, omega_max], both > 0")
+        allowed = ("tamsi", "sap", "lagged", "similar")
+        if self.discrete_contact_approximation not in allowed:
+            raise ValueError(
+                f"{where}.discrete_contact_approximation = "
+                f"{self.discrete_contact_approximation!r}: allowed {allowed}"
+            )
+
+
+@dataclasses.dataclass
+class KinematicControllerParams:
+    """Gains and limits of the kinematic controller (eq. 8); diagonals as lists.
+
+    Defaults are the paper's section 5 values where it gives them; W, the period,
+    the damping threshold are ours.
+
+    Attributes
+    ----------
+    K, L_K : (m,) gain and saturation of the primary task (paper: 0.12, 0.15).
+    D, L_D : (2 + na,) gain and saturation of the secondary task.
+    W : (2 + na,) weights of the control actions in J+ (eq. 7) (ours: all 1).
+    k_v : (na,) gains pulling the arm to theta_d (eq. 12) (paper: 1).
+    theta_d : (na,) desired arm configuration (paper: [0, 0.6065, -1.2346]).
+    limits : (2 + na,) command limits (paper: 1 m/s, 2 rad/s, 1.5 rad/s).
+    period : s, sampling period of the controller (ours: 0.01 s).
+    w_threshold : manipulability under which the damped least-squares inverse is used
+        (ours: 1e-4; regular configurations have w of order 0.1).
+    damping : damping factor of that fallback.
+    """
+
+    K: list[float] = dataclasses.field(default_factory=lambda: [0.12, 0.12, 0.12])
+    L_K: list[float] = dataclasses.field(default_factory=lambda: [0.15, 0.15, 0.15])
+    D: list[float] = dataclasses.field(default_factory=lambda: [0.14, 0.2, 0.02, 0.02, 0.02])
+    L_D: list[float] = dataclasses.field(default_factory=lambda: [0.7, 1.0, 0.1, 0.1, 0.1])
+    W: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0, 1.0])
+    k_v: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0, 1.0])
+    theta_d: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.6065, -1.2346])
+    limits: list[float] = dataclasses.field(default_factory=lambda: [1.0, 2.0, 1.5, 1.5, 1.5])
+    period: float = 0.01
+    w_threshold: float = DEFAULT_W_THRESHOLD
+    damping: float = DEFAULT_DAMPING
+
+    def validate(self, na: int, where: str = "controller") -> None:
+        """Raise ValueError naming the field for wrong sizes or non-positive values."""
+        sizes = {"K": 3, "L_K": 3, "D": 2 + na, "L_D": 2 + na, "W": 2 + na, "k_v": na,
+                 "theta_d": na, "limits": 2 + na}
+        for name, n in sizes.items():
+            val = np.asarray(getattr(self, name), dtype=float)
+            if val.shape != (n,):
+                raise ValueError(f"{where}.{name} = {val.tolist()}: needs {n} values "
+                                 f"(robot with {na} arm joints)")
+            if not np.all(np.isfinite(val)):
+                raise ValueError(f"{where}.{name} = {val.tolist()}: must be finite")
+            if name != "theta_d" and not np.all(val > 0):
+                raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be > 0 "
+                                 "(a positive definite diagonal)")
+        require_positive(self, ("period", "damping"), where)
+        require_positive(self, ("w_threshold",), where, allow_zero=True)
+
+
+@dataclasses.dataclass
+class CompensatorParams:
+    """The dynamic compensator (eqs. 27-30). H is the paper's; the rest ours.
+
+    Attributes
+    ----------
+    mode : "adaptive" (eq. 30), "fixed" (chi_hat held at its initial value) or
+        "none" (v_ref = v_c).
+    H : (2,) weights of the update law (paper: diag(33.4, 16.7)).
+    K_v, L_v : (2,) gain and saturation of the velocity-error term (eq. 28).
+    gamma : (6,) adaptation gains' inverse scale (eq. 30: chi_hat_dot = gamma^-1 ...).
+    Gamma : (6,) leakage (sigma-modification) gains.
+    initial_error : relative error of the initial chi_hat on the identified chi
+        (paper: 30 %): chi_hat(0) = (1 + initial_error * sign_pattern) * chi.
+    error_signs : (6,) sign of the error on each parameter (+1 over-, -1 under-estimate).
+    """
+
+    mode: str = "adaptive"
+    H: list[float] = dataclasses.field(default_factory=lambda: [33.4, 16.7])
+    K_v: list[float] = dataclasses.field(default_factory=lambda: [10.0, 10.0])
+    L_v: list[float] = dataclasses.field(default_factory=lambda: [1.0, 2.0])
+    gamma: list[float] = dataclasses.field(default_factory=lambda: [2.0] * 6)
+    Gamma: list[float] = dataclasses.field(default_factory=lambda: [1e-3] * 6)
+    initial_error: float = 0.3
+    error_signs: list[float] = dataclasses.field(
+        default_factory=lambda: [1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+
+    def validate(self, where: str = "compensator") -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"{where}.mode = {self.mode!r}: allowed {MODES}")
+        for name, n in (("H", 2), ("K_v", 2), ("L_v", 2), ("gamma", 6), ("Gamma", 6),
+                        ("error_signs", 6)):
+            val = np.asarray(getattr(self, name), dtype=float)
+            if val.shape != (n,) or not np.all(np.isfinite(val)):
+                raise ValueError(f"{where}.{name} = {getattr(self, name)}: needs {n} "
+                                 "finite values")
+            if name in ("H", "K_v", "L_v", "gamma") and not np.all(val > 0):
+                raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be > 0")
+            if name == "Gamma" and not np.all(val >= 0):
+                raise ValueError(f"{where}.Gamma = {val.tolist()}: every entry must be >= 0")
+        if not (np.isfinite(self.initial_error) and -1 < self.initial_error < 10):
+            raise ValueError(f"{where}.initial_error = {self.initial_error}: allowed (-1, 10)")
+
+    def initial_chi_hat(self, chi_true) -> np.ndarray:
+        """chi_hat(0) = chi * (1 + initial_error * error_signs)."""
+        chi_true = np.asarray(chi_true, dtype=float)
+        return chi_true * (1.0 + self.initial_error * np.asarray(self.error_signs, float))
+
+
+@dataclasses.dataclass
+class ObstacleAvoidanceParams:
+    """Obstacle avoidance (eqs. 10-11). k_uobs, k_wobs are the paper's; the rest ours.
+
+    Attributes
+    ----------
+    r : m, radius of the interaction zone.
+    k_uobs, k_wobs : gains of the repulsion (paper: 0.5, 0.9).
+    I, B, K : inertia, damping and stiffness of the impedance Z = I p^2 + B p + K.
+    """
+
+    r: float = 0.8
+    k_uobs: float = 0.5
+    k_wobs: float = 0.9
+    I: float = 0.05
+    B: float = 0.5
+    K: float = 1.0
+
+    def validate(self, where: str = "obstacle_avoidance") -> None:
+        require_positive(self, ("r", "k_uobs", "k_wobs", "I", "B", "K"), where)
+
+
+@dataclasses.dataclass
+class RangeSensorParams:
+    """The range sensor (ours: the paper does not give its settings).
+
+    Attributes
+    ----------
+    max_range : m; obstacles farther than this are not seen (d = inf).
+    period : s; scan period.
+    """
+
+    max_range: float = 2.0
+    period: float = 0.02
+
+    def validate(self, where: str = "sensor") -> None:
+        require_positive(self, ("max_range", "period"), where)
+
+
+@dataclasses.dataclass
+class GuardConfig:
+    """Bounds beyond which a run is stopped as diverged (ours).
+
+    Attributes
+    ----------
+    max_error : m, largest |h_tilde| allowed.
+    max_platform_speed : m/s, largest |u| of the platform.
+    max_yaw_rate : rad/s, largest |omega|.
+    max_joint_speed : rad/s, largest arm joint rate.
+    max_distance : m, largest distance of the platform from the world origin.
+    check_period : s between the watchdog's checks of the plant's state.
+    """
+
+    max_error: float = 3.0
+    max_platform_speed: float = 3.0
+    max_yaw_rate: float = 6.0
+    max_joint_speed: float = 6.0
+    max_distance: float = 1000.0
+    check_period: float = 0.05
+
+    def validate(self, where: str = "guards") -> None:
+        require_positive(self, [f.name for f in dataclasses.fields(self)], where)
+
+
+@dataclasses.dataclass
+class PayloadFault:
+    """A load put on the platform at ``on_time`` and taken off at ``off_time`` (ours).
+
+    Attributes
+    ----------
+    mass : kg (0 = no payload).
+    on_time, off_time : s; ``off_time`` <= ``on_time`` or beyond the run: it stays on.
+    position : [x, y, z] of the load in the platform frame (m), a point mass.
+    """
+
+    mass: float = 0.0
+    on_time: float = 0.0
+    off_time: float = float("inf")
+    position: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.30])
+
+
+@dataclasses.dataclass
+class SensorNoise:
+    """Gaussian noise on odometry and encoders, seeded (ours).
+
+    Attributes
+    ----------
+    q_sigma : (3 + na,) standard deviations on [x, y, psi, theta...] (m, rad); [] = none.
+    v_sigma : (2 + na,) on [u, omega, theta_dot...] (m/s, rad/s); [] = none.
+    period : s, a new sample every period (held in between).
+    seed : seed of the noise.
+    """
+
+    q_sigma: list[float] = dataclasses.field(default_factory=list)
+    v_sigma: list[float] = dataclasses.field(default_factory=list)
+    period: float = 0.01
+    seed: int = 0
+
+
+@dataclasses.dataclass
+class Faults:
+    """Faults injected into a run."""
+
+    payload: PayloadFault = dataclasses.field(default_factory=PayloadFault)
+    noise: SensorNoise = dataclasses.field(default_factory=SensorNoise)
+
+    def validate(self, nq: int, nv: int, where: str = "faults") -> None:
+        p = self.payload
+        if not (np.isfinite(p.mass) and p.mass >= 0):
+            raise ValueError(f"{where}.payload.mass = {p.mass}: must be >= 0")
+        if not (np.isfinite(p.on_time) and p.on_time >= 0):
+            raise ValueError(f"{where}.payload.on_time = {p.on_time}: must be >= 0")
+        if len(p.position) != 3 or not np.all(np.isfinite(p.position)):
+            raise ValueError(f"{where}.payload.position = {p.position}: need finite [x, y, z]")
+        n = self.noise
+        for name, size in (("q_sigma", nq), ("v_sigma", nv)):
+            val = np.asarray(getattr(n, name), dtype=float)
+            if len(val) and (val.shape != (size,) or not np.all(np.isfinite(val))
+                             or np.any(val < 0)):
+                raise ValueError(f"{where}.noise.{name} = {getattr(n, name)}: needs {size} "
+                                 "finite values >= 0, or [] for none")
+        if not (np.isfinite(n.period) and n.period > 0):
+            raise ValueError(f"{where}.noise.period = {n.period}: must be > 0")
+
+
+@dataclasses.dataclass
+class PaperCurve:
+    """h(s) = [a s, b sin(pi s / period_factor), z] (section 5, experiment 2)."""
+
+    a: float = 0.15
+    b: float = 1.0
+    period_factor: float = 17.0
+    z: float = 0.47
+
+
+@dataclasses.dataclass
+class ReferenceConfig:
+    """The motion problem and its reference (section 3).
+
+    Attributes
+    ----------
+    problem : "point_stabilization", "trajectory_tracking" or "path_following".
+    target : point stabilisation: the constant h_d (m).
+    curve : "paper" (the PaperCurve) or "waypoints" (a cubic spline through
+        ``waypoints``; for trajectories at ``waypoint_times``).
+    paper : parameters of the paper's curve.
+    waypoints : list of [x, y, z] points.
+    waypoint_times : trajectory tracking with waypoints: times of the points (s).
+    s_range : path following on the paper's curve: range of its parameter s.
+    v_P : path following: desired speed along the path (m/s) (ours).
+    k1 : path following: |v_hd| = v_P / (1 + k1 |h_tilde|) (ours).
+    """
+
+    problem: str = "trajectory_tracking"
+    target: list[float] = dataclasses.field(default_factory=lambda: [3.0, -2.0, 0.55])
+    curve: str = "paper"
+    paper: PaperCurve = dataclasses.field(default_factory=PaperCurve)
+    waypoints: list[list[float]] = dataclasses.field(default_factory=list)
+    waypoint_times: list[float] = dataclasses.field(default_factory=list)
+    s_range: list[float] = dataclasses.field(default_factory=lambda: [0.0, 68.0])
+    v_P: float = 0.2
+    k1: float = 5.0
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One run of the closed loop of the paper's Fig. 4.
+
+    Attributes
+    ----------
+    name : run name (output folder and figure prefix).
+    description : one line for reports.
+    duration : simulated seconds.
+    log_period : s between logged samples.
+    robot : the simulated robot.
+    initial_q : [x, y, psi, theta_1 ...] at t = 0.
+    reference : motion problem and reference.
+    controller : kinematic controller (eq. 8).
+    obstacle_avoidance : eqs. 10-11 and the impedance.
+    sensor : the range sensor.
+    obstacles : obstacles on the floor.
+    compensator : dynamic compensator (eqs. 27-30).
+    chi_true : identified chi of the simulated robot (the reference of the initial error).
+    simulator : pydrake SimulatorConfig (integrator of the continuous states).
+    implementation : the one switch for the blocks that run at every plant step
+        (dynamic compensator, impedance filter, low-level loops, odometry and
+        encoders): "symbolic" (default) builds them as C++ ``SymbolicVectorSystem``s
+        generated from the laws of :mod:`drake_mm.control.laws`; "python" runs the same
+        laws in LeafSystems.  Both give the same run (tests/test_implementations.py).
+    guards : bounds beyond which a run is stopped as diverged.
+    faults : a payload changed mid-run, sensor noise (see :mod:`drake_mm.pipeline.faults`).
+    """
+
+    name: str = "run"
+    description: str = ""
+    duration: float = 60.0
+    log_period: float = 0.05
+    robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
+    initial_q: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.6065, -1.2346])
+    reference: ReferenceConfig = dataclasses.field(default_factory=ReferenceConfig)
+    controller: KinematicControllerParams = dataclasses.field(
+        default_factory=KinematicControllerParams)
+    obstacle_avoidance: ObstacleAvoidanceParams = dataclasses.field(
+        default_factory=ObstacleAvoidanceParams)
+    sensor: RangeSensorParams = dataclasses.field(default_factory=RangeSensorParams)
+    obstacles: list[Obstacle] = dataclasses.field(default_factory=list)
+    compensator: CompensatorParams = dataclasses.field(default_factory=CompensatorParams)
+    chi_true: list[float] = dataclasses.field(default_factory=lambda: list(IDENTIFIED_CHI))
+    simulator: SimulatorConfig = dataclasses.field(
+        default_factory=lambda: SimulatorConfig(
+            integration_scheme="explicit_euler", max_step_size=1e-3,
+            use_error_control=False, accuracy=1e-3))
+    implementation: str = "symbolic"
+    guards: GuardConfig = dataclasses.field(default_factory=GuardConfig)
+    faults: Faults = dataclasses.field(default_factory=Faults)
+
+    def validate(self, na: int | None = None) -> None:
+        """Check every value before anything runs; raise ValueError naming the field."""
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration = {self.duration}: must be > 0")
+        if not (np.isfinite(self.log_period) and 0 < self.log_period <= self.duration):
+            raise ValueError(f"log_period = {self.log_period}: must be in (0, duration]")
+        self.robot.validate()
+        na = na if na is not None else len(self.initial_q) - 3
+        if len(self.initial_q) != 3 + na or not np.all(np.isfinite(self.initial_q)):
+            raise ValueError(f"initial_q = {self.initial_q}: needs {3 + na} finite values "
+                             "[x, y, psi, theta_1 ...]")
+        self.controller.validate(na)
+        if self.controller.period > self.duration:
+            raise ValueError(f"controller.period = {self.controller.period}: longer than "
+                             f"the run ({self.duration} s)")
+        self.obstacle_avoidance.validate()
+        self.sensor.validate()
+        if self.sensor.period > self.duration:
+            raise ValueError(f"sensor.period = {self.sensor.period}: must be in "
+                             "(0, duration]")
+        for i, obs in enumerate(self.obstacles):
+            obs.validate(f"obstacles[{i}]")
+        self.compensator.validate()
+        self.guards.validate()
+        self.faults.validate(3 + na, 2 + na)
+        chi = np.asarray(self.chi_true, dtype=float)
+        if chi.shape != (6,) or not np.all(np.isfinite(chi)):
+            raise ValueError(f"chi_true = {self.chi_true}: needs 6 finite values")
+        if self.implementation not in IMPLEMENTATIONS:
+            raise ValueError(f"implementation = {self.implementation!r}: allowed "
+                             f"{IMPLEMENTATIONS}")
+        ref = self.reference
+        if ref.problem not in PROBLEMS:
+            raise ValueError(f"reference.problem = {ref.problem!r}: allowed {PROBLEMS}")
+        if ref.curve not in ("paper", "waypoints"):
+            raise ValueError(f"reference.curve = {ref.curve!r}: allowed 'paper', 'waypoints'")
+        if len(ref.target) != 3 or not np.all(np.isfinite(ref.target)):
+            raise ValueError(f"reference.target = {ref.target}: needs finite [x, y, z]")

@@ -1,0 +1,1 @@
+"""Studies made of many runs: the fault table, the identification of chi."""
