@@ -27,7 +27,7 @@ PROBLEMS = ("point_stabilization", "trajectory_tracking", "path_following")
 MODES = ("adaptive", "fixed", "none")
 
 #: Implementations of the plant-rate blocks (one switch for the whole diagram).
-IMPLEMENTATIONS = ("symbolic", "python")
+from drake_mm.common.law_blocks import IMPLEMENTATIONS  # noqa: E402  (re-exported)
 
 #: chi of the default simulated robot, identified by ``drake-mm identify``
 #: (40 s of excitation, least squares with the compensator's regressor).

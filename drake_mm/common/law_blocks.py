@@ -1,0 +1,252 @@
+"""One law, two implementations: a block built from plain functions of its signals.
+
+A block of the diagram is described once by a :class:`LawBlock`: its input ports
+(name and size), an optional continuous state with its dynamics ``x_dot = f(x, u)``,
+and its output ports, each ``y = g(x, u)``.  The functions are written with numpy
+operations only (``np.tanh``, ``@``, indexing), so they run on float arrays *and* on
+arrays of ``pydrake.symbolic`` expressions.  From that one description
+
+- :func:`build_python` makes a pydrake ``LeafSystem`` that calls the functions on
+  numpy arrays (the reference implementation, readable in a debugger);
+- :func:`build_symbolic` calls the same functions once on symbolic variables and
+  makes C++ ``SymbolicVectorSystem``\\ s of the expressions (no Python at run time),
+  behind a Diagram with the same name and the same ports.
+
+:func:`build_block` picks one of them by the diagram's implementation switch.  Both
+are one box in the Graphviz picture of a diagram; a block's continuous state is set
+the same way in both (``block.GetMyMutableContextFromRoot(root).SetContinuousState``).
+A ``SymbolicVectorSystem``'s default state is zero: :func:`set_initial_state` puts a
+block's ``initial_state`` into a context (the LeafSystem has it by default), and
+:func:`default_context` makes a context of a block alone with it.
+
+A ``SymbolicVectorSystem`` without state aborts the process inside a diagram that
+integrates continuous states (``docs/symbolic_vector_system_without_state.md``): a
+stateless block's symbolic systems carry one constant state (derivative 0) that no
+output reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+from pydrake.symbolic import Expression, MakeVectorVariable
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
+
+from drake_mm.common.errors import check_finite
+
+IMPLEMENTATIONS = ("symbolic", "python")
+
+
+@dataclasses.dataclass
+class Output:
+    """One output port ``y = fn(x, **inputs)``.
+
+    Attributes
+    ----------
+    size : number of entries.
+    fn : ``fn(x, **u)`` returning ``size`` values; ``x`` is the state (an empty array for
+        a stateless block) and ``u`` holds the inputs named in ``reads``.
+    reads : names of the inputs the output depends on (its prerequisites; fewer
+        inputs mean fewer re-evaluations and no false algebraic loops).
+    """
+
+    size: int
+    fn: Callable
+    reads: tuple = ()
+
+
+@dataclasses.dataclass
+class LawBlock:
+    """A block's ports and laws, from which both implementations are built.
+
+    Attributes
+    ----------
+    name : the system's name in the diagram (the paper's block name).
+    inputs : input port name -> size, in port order.
+    outputs : output port name -> :class:`Output`, in port order.
+    initial_state : the default continuous state (empty: stateless).
+    dynamics : ``dynamics(x, **u)`` -> x_dot (all inputs passed), or None when stateless.
+    check_inputs : the Python implementation raises
+        :class:`~drake_mm.common.errors.NonFiniteSignal` naming the block and the port
+        when an input it reads is NaN or inf.
+    """
+
+    name: str
+    inputs: dict
+    outputs: dict
+    initial_state: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    dynamics: Callable | None = None
+    check_inputs: bool = True
+
+    def __post_init__(self):
+        self.initial_state = np.asarray(self.initial_state, dtype=float).reshape(-1)
+        assert (self.dynamics is None) == (self.initial_state.size == 0), self.name
+        for out in self.outputs.values():
+            assert set(out.reads) <= set(self.inputs), (self.name, out.reads)
+
+    @property
+    def num_states(self) -> int:
+        return int(self.initial_state.size)
+
+
+class PythonLawSystem(LeafSystem):
+    """The :class:`LawBlock` as a LeafSystem calling its functions on numpy arrays."""
+
+    def __init__(self, block: LawBlock):
+        super().__init__()
+        self.block = block
+        self._in = {name: self.DeclareVectorInputPort(name, n)
+                    for name, n in block.inputs.items()}
+        n = block.num_states
+        if n:
+            self.DeclareContinuousState(BasicVector(block.initial_state), 0, 0, n)
+        for name, out in block.outputs.items():
+            deps = {self._in[r].ticket() for r in out.reads}
+            if n:
+                deps.add(self.all_state_ticket())
+            if not deps:
+                deps = {self.nothing_ticket()}
+            self.DeclareVectorOutputPort(name, out.size, self._make_calc(out),
+                                         prerequisites_of_calc=deps)
+
+    def _eval(self, context, names):
+        u = {}
+        for name in names:
+            value = self._in[name].Eval(context)
+            if self.block.check_inputs and not np.isfinite(value).all():
+                check_finite(self.get_name(), name, value, context.get_time())
+            u[name] = value
+        return u
+
+    def _state(self, context):
+        if not self.block.num_states:
+            return np.zeros(0)
+        return context.get_continuous_state_vector().CopyToVector()
+
+    def _make_calc(self, out: Output):
+        def calc(context, output: BasicVector):
+            u = self._eval(context, out.reads)
+            output.SetFromVector(np.asarray(out.fn(self._state(context), **u), dtype=float))
+        return calc
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        if not self.block.num_states:
+            return
+        u = self._eval(context, self.block.inputs)
+        x_dot = self.block.dynamics(self._state(context), **u)
+        derivatives.get_mutable_vector().SetFromVector(np.asarray(x_dot, dtype=float))
+
+
+def _expressions(values, size: int, what: str) -> list:
+    values = list(np.asarray(values, dtype=object).reshape(-1))
+    assert len(values) == size, f"{what}: {len(values)} values, port has {size}"
+    return [v if isinstance(v, Expression) else Expression(v) for v in values]
+
+
+def build_python(block: LawBlock) -> PythonLawSystem:
+    """The LeafSystem implementation of ``block`` (named ``block.name``)."""
+    system = PythonLawSystem(block)
+    system.set_name(block.name)
+    return system
+
+
+def build_symbolic(block: LawBlock):
+    """The C++ implementation of ``block``: SymbolicVectorSystems of its expressions.
+
+    A stateful block is one ``SymbolicVectorSystem`` (named ``<name>_law``) holding the
+    state and every output; a stateless block has one per output port (named after
+    the port), so that an output is evaluated only when it is read.  Returns a
+    Diagram named ``block.name`` with the block's ports.
+    """
+    u = {name: MakeVectorVariable(n, name) for name, n in block.inputs.items()}
+    builder = DiagramBuilder()
+    exported = set()
+
+    def feed(system, names):
+        """Connect the inputs ``names`` (stacked in this order) to ``system``'s input."""
+        sizes = [block.inputs[n] for n in names]
+        if len(names) == 1:
+            ports = [system.get_input_port()]
+        else:
+            mux = builder.AddNamedSystem(f"{system.get_name()}_inputs", Multiplexer(sizes))
+            builder.Connect(mux.get_output_port(), system.get_input_port())
+            ports = [mux.get_input_port(k) for k in range(len(names))]
+        for name, port in zip(names, ports):
+            if name in exported:
+                builder.ConnectInput(name, port)
+            else:
+                builder.ExportInput(port, name)
+                exported.add(name)
+
+    def input_vector(names):
+        return np.concatenate([u[n] for n in names]) if names else np.zeros(0, dtype=object)
+
+    if block.num_states:
+        n = block.num_states
+        x = MakeVectorVariable(n, "x")
+        names = list(block.inputs)
+        dynamics = _expressions(block.dynamics(x, **u), n, f"{block.name} dynamics")
+        outputs = []
+        for name, out in block.outputs.items():
+            outputs += _expressions(out.fn(x, **{r: u[r] for r in out.reads}), out.size,
+                                    f"{block.name}.{name}")
+        law = builder.AddNamedSystem(
+            f"{block.name}_law",
+            SymbolicVectorSystem(state=x, input=input_vector(names), dynamics=dynamics,
+                                 output=outputs))
+        feed(law, names)
+        if len(block.outputs) == 1:
+            builder.ExportOutput(law.get_output_port(), next(iter(block.outputs)))
+        else:
+            from pydrake.systems.primitives import Demultiplexer
+
+            sizes = [out.size for out in block.outputs.values()]
+            demux = builder.AddNamedSystem(f"{block.name}_outputs", Demultiplexer(sizes))
+            builder.Connect(law.get_output_port(), demux.get_input_port())
+            for k, name in enumerate(block.outputs):
+                builder.ExportOutput(demux.get_output_port(k), name)
+    else:
+        for name, out in block.outputs.items():
+            names = list(out.reads)
+            constant = MakeVectorVariable(1, "unused")  # see the module docstring
+            expressions = _expressions(out.fn(np.zeros(0), **{r: u[r] for r in names}),
+                                       out.size, f"{block.name}.{name}")
+            system = builder.AddNamedSystem(
+                name, SymbolicVectorSystem(state=constant, input=input_vector(names),
+                                           dynamics=[0.0 * constant[0]], output=expressions))
+            if names:
+                feed(system, names)
+            builder.ExportOutput(system.get_output_port(), name)
+    for name in block.inputs:  # an input no law reads is still a port of the block
+        if name not in exported:
+            from pydrake.systems.primitives import PassThrough
+
+            sink = builder.AddNamedSystem(f"{name}_unused", PassThrough(block.inputs[name]))
+            builder.ExportInput(sink.get_input_port(), name)
+    diagram = builder.Build()
+    diagram.set_name(block.name)
+    diagram.block = block
+    return diagram
+
+
+def set_initial_state(system, root_context) -> None:
+    """Put the block's ``initial_state`` into its part of ``root_context``."""
+    if system.block.num_states:
+        system.GetMyMutableContextFromRoot(root_context).SetContinuousState(
+            system.block.initial_state)
+
+
+def default_context(system):
+    """A context of the block ``system`` alone, holding its initial state."""
+    context = system.CreateDefaultContext()
+    set_initial_state(system, context)
+    return context
+
+
+def build_block(block: LawBlock, implementation: str):
+    """``block`` as a LeafSystem (``"python"``) or as C++ symbolic systems (``"symbolic"``)."""
+    assert implementation in IMPLEMENTATIONS, implementation
+    return build_python(block) if implementation == "python" else build_symbolic(block)
