@@ -38,9 +38,9 @@ from drake_mm.control.laws.compensation import (
     sigma_term,
 )
 from drake_mm.control.systems.kinematic_controller import KinematicController
-from drake_mm.pipeline.run import simulate
+from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
-from drake_mm.pipeline.station import build_station, make_reference
+from drake_mm.pipeline.station import make_reference
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Obstacle
 
@@ -55,8 +55,7 @@ def bare_robot(duration: float, scenario) -> float:
 
 
 def closed_loop(scenario) -> float:
-    station = build_station(scenario)
-    _, wall, error = simulate(station, progress=False)
+    _, wall, error = simulate(prepare_run(scenario), progress=False)
     if error:
         raise RuntimeError(f"{scenario.name}: {error}")
     return wall

@@ -5,6 +5,7 @@ velocity loops and the sensors for a given simulated time (default 60 s).  This
 is the baseline the full closed loop is measured against.
 
     python benchmarks/robot_alone.py [--duration 60] [--repeats 3]
+                                     [--implementation symbolic|python|both]
 """
 
 from __future__ import annotations
@@ -19,17 +20,22 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from drake_mm.common.law_blocks import IMPLEMENTATIONS
+from drake_mm.robot.kinematics import MobileManipulatorKinematics
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import RobotConfig, Scenario
 
 
 def run_once(duration: float, config: RobotConfig, v_ref=(0.5, 0.3, 0.1, 0.0, 0.0),
-             q0=(0, 0, 0, 0, 0.6065, -1.2346), simulator_config=None) -> float:
+             q0=(0, 0, 0, 0, 0.6065, -1.2346), simulator_config=None, *,
+             implementation: str = "symbolic", kinematics=None) -> float:
     """Wall seconds of ``duration`` simulated seconds of the robot under a constant v_ref.
 
-    ``simulator_config`` defaults to the experiments' (the scenario's default).
+    ``simulator_config`` defaults to the experiments' (the scenario's default);
+    ``implementation`` of the robot's loops and encoders ("symbolic" or "python");
+    ``kinematics`` a shared MobileManipulatorKinematics of the model (or None).
     """
-    robot = make_robot(config)
+    robot = make_robot(config, implementation=implementation, kinematics=kinematics)
     builder = DiagramBuilder()
     r = builder.AddSystem(robot.diagram)
     src = builder.AddSystem(ConstantVectorSource(np.asarray(v_ref, dtype=float)))
@@ -48,31 +54,42 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--json", help="also write the figures to this JSON file")
+    parser.add_argument("--implementation", choices=(*IMPLEMENTATIONS, "both"),
+                        default="both", help="of the loops and encoders (default both)")
+    parser.add_argument("--json", help="also write the figures (a list, one entry per "
+                        "implementation) to this JSON file")
     args = parser.parse_args(argv)
     config = RobotConfig()
-    walls = [run_once(args.duration, config) for _ in range(args.repeats)]
-    wall = float(np.median(walls))
-    result = {
-        "case": "robot alone, constant v_ref",
-        "simulated_s": args.duration,
-        "plant_time_step_s": config.time_step,
-        "wall_s_median": round(wall, 3),
-        "wall_s_all": [round(w, 3) for w in walls],
-        "real_time_factor": round(args.duration / wall, 2),
-        "us_per_plant_step": round(1e6 * wall / (args.duration / config.time_step), 2),
-        "machine": f"{platform.machine()}, {platform.python_implementation()} "
-                   f"{platform.python_version()}",
-    }
+    kinematics = MobileManipulatorKinematics(config.model_url)
+    implementations = (IMPLEMENTATIONS if args.implementation == "both"
+                       else (args.implementation,))
     print(f"robot alone: {args.duration:.0f} s simulated, plant step "
           f"{config.time_step * 1e3:.1f} ms")
-    print(f"  wall (median of {args.repeats}): {wall:.3f} s   real-time factor: "
-          f"{result['real_time_factor']:.1f}   per plant step: "
-          f"{result['us_per_plant_step']:.1f} us")
+    results = []
+    for implementation in implementations:
+        walls = [run_once(args.duration, config, implementation=implementation,
+                          kinematics=kinematics) for _ in range(args.repeats)]
+        wall = float(np.median(walls))
+        result = {
+            "case": "robot alone, constant v_ref",
+            "implementation": implementation,
+            "simulated_s": args.duration,
+            "plant_time_step_s": config.time_step,
+            "wall_s_median": round(wall, 3),
+            "wall_s_all": [round(w, 3) for w in walls],
+            "real_time_factor": round(args.duration / wall, 2),
+            "us_per_plant_step": round(1e6 * wall / (args.duration / config.time_step), 2),
+            "machine": f"{platform.machine()}, {platform.python_implementation()} "
+                       f"{platform.python_version()}",
+        }
+        print(f"  {implementation:8s} wall (median of {args.repeats}): {wall:.3f} s   "
+              f"real-time factor: {result['real_time_factor']:.1f}   per plant step: "
+              f"{result['us_per_plant_step']:.1f} us", flush=True)
+        results.append(result)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(result, f, indent=2)
-    return result
+            json.dump(results, f, indent=2)
+    return results
 
 
 if __name__ == "__main__":

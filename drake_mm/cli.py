@@ -95,14 +95,14 @@ def main(argv=None) -> int:
     p_faults.add_argument("--duration", type=float, default=None)
     args = parser.parse_args(argv)
     if args.command == "fault-table":
-        from drake_mm.cli import main as fault_main
+        from drake_mm.studies.fault_table import main as fault_main
 
         forwarded = ["--out", args.out, "--jobs", str(args.jobs)]
         if args.duration is not None:
             forwarded += ["--duration", str(args.duration)]
         return fault_main(forwarded)
     if args.command == "identify":
-        from drake_mm.cli import main as identify_main
+        from drake_mm.studies.identify import main as identify_main
 
         identify_main(["--duration", str(args.duration), "--seed", str(args.seed),
                        "--payload-mass", str(args.payload_mass)])
@@ -116,6 +116,18 @@ def main(argv=None) -> int:
     else:
         files = [EXPERIMENTS_DIR / f"{name}.yaml" for name in PAPER_EXPERIMENTS]
     return _run_files(files, out, args.html, not args.no_figures, args.duration)
+
+
+def experiment_main(scenario_file, argv=None) -> int:
+    """``python experiments/NAME.py [--out DIR] [--html] [--duration S]``: run that scenario."""
+    parser = argparse.ArgumentParser(description=f"Run {Path(scenario_file).stem}")
+    parser.add_argument("--out", default="out")
+    parser.add_argument("--html", action="store_true", help="also write meshcat.html")
+    parser.add_argument("--no-figures", action="store_true")
+    parser.add_argument("--duration", type=float, default=None)
+    args = parser.parse_args(argv)
+    return _run_files([Path(scenario_file)], Path(args.out), args.html, not args.no_figures,
+                      args.duration)
 
 
 def console_main() -> int:

@@ -6,7 +6,7 @@
 import sys
 from pathlib import Path
 
-from drake_mm.cli import main
+from drake_mm.cli import experiment_main
 
 if __name__ == "__main__":
-    sys.exit(main(Path(__file__).with_suffix(".yaml")))
+    sys.exit(experiment_main(Path(__file__).with_suffix(".yaml")))

@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_mm.pipeline.faults import add_noise, seed_noise
-from drake_mm.pipeline.run import collect_log, simulate
+from drake_mm.pipeline.run import collect_log, prepare_run, simulate
 from drake_mm.pipeline.station import build_station
 from drake_mm.studies.fault_table import CASES, make_scenario, table_metrics
 
@@ -15,10 +15,10 @@ CASE = {name: case for name, *_ in CASES for case in [next(c for c in CASES if c
 
 
 def run(sc):
-    station = build_station(sc)
-    context, wall, error = simulate(station, progress=False)
+    prepared = prepare_run(sc)
+    context, wall, error = simulate(prepared, progress=False)
     assert error is None, error
-    return collect_log(station, context), station, context
+    return collect_log(prepared, context), prepared.station, context
 
 
 def test_payload_changes_the_plant_mass_at_its_times():

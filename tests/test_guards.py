@@ -55,17 +55,17 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
     res = _run(f"""
         import numpy as np
         from drake_mm.pipeline.scenario import load_scenario
-        from drake_mm.pipeline.station import build_station
         from drake_mm.pipeline import run
         sc = load_scenario("{EXPERIMENTS / 'trajectory_tracking.yaml'}"); sc.duration = 1
-        st = build_station(sc)
+        prepared = run.prepare_run(sc)
+        st = prepared.station
         orig = st.set_initial_state
         def poisoned(context):
             orig(context)
-            law = st.systems["dynamic_compensator"].GetSubsystemByName("adaptive_law")
-            law.GetMyMutableContextFromRoot(context).SetContinuousState(np.full(6, np.nan))
+            comp = st.system("dynamic_compensator")
+            comp.GetMyMutableContextFromRoot(context).SetContinuousState(np.full(6, np.nan))
         st.set_initial_state = poisoned
-        ctx, wall, err = run.simulate(st, progress=False)
+        ctx, wall, err = run.simulate(prepared, progress=False)
         print("ERROR:", err)
     """)
     assert res.returncode == 0, res.stderr[-2000:]
@@ -118,15 +118,13 @@ def test_ctrl_c_keeps_the_log_and_says_why(tmp_path):
 
 
 def test_watchdog_stops_a_run_beyond_its_bounds():
-    from drake_mm.pipeline.run import simulate
+    from drake_mm.pipeline.run import prepare_run, simulate
     from drake_mm.pipeline.scenario import load_scenario
-    from drake_mm.pipeline.station import build_station
 
     sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
     sc.duration = 5.0
     sc.guards.max_platform_speed = 0.1      # the run needs about 0.2 m/s
-    station = build_station(sc)
-    context, wall, error = simulate(station, progress=False)
+    context, wall, error = simulate(prepare_run(sc), progress=False)
     assert error is not None and "guards.max_platform_speed" in error
     assert 0.0 < context.get_time() < 5.0
 

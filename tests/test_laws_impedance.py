@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.symbolic import Evaluate, MakeVectorVariable
 from scipy.integrate import solve_ivp
 
 from drake_mm.control.laws.impedance import (
@@ -70,6 +71,26 @@ def test_nearly_critical_is_continuous():
 def test_broadcast_shapes():
     y = impedance_step_response(np.array([[0.5], [1.0]]), np.array([1.0, 2.0, 3.0]), 1.0, 3.0, 2.0)
     assert y.shape == (2, 3)
+
+
+def test_filter_laws_on_symbolic_signals():
+    # The same functions build the C++ filter: on symbolic x and f they return
+    # expressions of I y'' + B y' + K y = f (I = 2, B = 3, K = 5), checked at a point.
+    x, f = MakeVectorVariable(4, "x"), MakeVectorVariable(2, "f")
+    xdot = impedance_derivatives(x, f, 2.0, 3.0, 5.0)
+    y = impedance_output(x)
+    assert xdot.dtype == object and xdot.shape == (4,)
+    assert y.dtype == object and y.shape == (2,)
+    x0, f0 = [0.1, -0.2, 0.3, 0.4], [1.0, -0.5]
+    env = dict(zip(list(x) + list(f), x0 + f0))
+    np.testing.assert_allclose(
+        Evaluate(xdot, env).ravel(),
+        [-0.2, (1.0 + 0.6 - 0.5) / 2, 0.4, (-0.5 - 1.2 - 1.5) / 2], rtol=1e-15)
+    np.testing.assert_array_equal(Evaluate(y, env).ravel(), [0.1, 0.3])
+    # Mixed: a float state with a symbolic input, and plain floats stay floats.
+    assert impedance_derivatives(np.array(x0), f, 2.0, 3.0, 5.0).dtype == object
+    assert impedance_derivatives(x0, f0, 2.0, 3.0, 5.0).dtype == float
+    assert impedance_output(x0).dtype == float
 
 
 def test_obstacle_force_values():

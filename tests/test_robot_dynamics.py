@@ -6,16 +6,18 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from drake_mm.common.law_blocks import IMPLEMENTATIONS
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import RobotConfig
 
 THETA_D = [0.0, 0.6065, -1.2346]
 
 
-@pytest.fixture
-def robot():
-    # A Diagram belongs to one parent: every test builds its own robot.
-    return make_robot(RobotConfig())
+@pytest.fixture(params=IMPLEMENTATIONS)
+def robot(request, kinematics):
+    # A Diagram belongs to one parent: every test builds its own robot (both
+    # implementations of the loops and encoders; the kinematics is shared).
+    return make_robot(RobotConfig(), implementation=request.param, kinematics=kinematics)
 
 
 def simulate(robot, v_ref, duration, q0=(0, 0, 0, *THETA_D), period=None):

@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
-from closed_form import A_MOUNT, L2, L3, Z_SHOULDER, J_closed_form, h_closed_form  # noqa: F401
+from closed_form import A_MOUNT, L2, L3, Z_SHOULDER, J_closed_form, h_closed_form
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.symbolic import MakeVectorVariable
 
 from drake_mm.robot.model import make_parser, models_dir
 from drake_mm.schema import DEFAULT_MODEL_URL
@@ -46,6 +47,18 @@ def test_h_matches_hand_geometry(kinematics):
     # The paper's start pose: arm straight ahead, horizontal.
     np.testing.assert_allclose(kinematics.h([0, -0.5, 0, 0, 0, 0]),
                                [A_MOUNT + L2 + L3, -0.5, Z_SHOULDER], atol=1e-12)
+
+
+def test_symbolic_h_is_the_float_h(kinematics):
+    """h of a symbolic q (the model's symbolic plant) evaluates to h of a float q."""
+    q_sym = MakeVectorVariable(6, "q")
+    h_sym = kinematics.h(q_sym)
+    assert h_sym.dtype == object and h_sym.shape == (3,)
+    for q in random_states(20, seed=5):
+        env = dict(zip(q_sym, q))
+        h = np.array([e.Evaluate(env) for e in h_sym])
+        np.testing.assert_allclose(h, kinematics.h(q), atol=1e-12)
+        np.testing.assert_allclose(h, h_closed_form(q), atol=1e-12)
 
 
 def test_J_against_finite_differences_along_T(kinematics):

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from drake_mm.pipeline.scenario import dump_scenario, load_scenario
-from drake_mm.pipeline.station import build_station
+from drake_mm.pipeline.station import BLOCKS, build_station
 from drake_mm.schema import Scenario
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
@@ -57,7 +57,7 @@ def test_diagram_names_every_block_and_the_connections_of_fig4():
         assert f"name={name}" in dot
     d = station.diagram
     # Fig. 4: reference -> controller -> compensator -> robot -> (q, v) back.
-    sys_of = station.systems
+    sys_of = {name: station.system(name) for name in BLOCKS}
     connections = d.connection_map()
     found = {(src[0].get_name(), int(src[1]), dst[0].get_name(), int(dst[1]))
              for dst, src in connections.items()}

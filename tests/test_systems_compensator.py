@@ -1,4 +1,5 @@
-"""AdaptiveDynamicCompensator (eqs. 26-30) against hand evaluations and Lyapunov (eq. 34)."""
+"""make_dynamic_compensator (eqs. 26-30), both implementations, against hand evaluations
+of the paper's equations and the Lyapunov function (eq. 34)."""
 
 import numpy as np
 import pytest
@@ -6,15 +7,23 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_mm.control.systems.dynamic_compensator import AdaptiveDynamicCompensator
+from drake_mm.common.law_blocks import default_context, set_initial_state
+from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
 from drake_mm.schema import CompensatorParams
 
+IMPLEMENTATIONS = ["python", "symbolic"]
 NA = 3
 CHI_HAT0 = np.array([0.33, 0.31, -0.02, 0.75, 0.01, 0.8])
 V_C = np.array([0.4, -0.3, 0.2, -0.1, 0.05])
 V_C_DOT = np.array([0.5, 0.2, 1.0, 1.0, 1.0])
 V = np.array([0.3, -0.1, 0.15, -0.12, 0.0])
 Q = np.array([0.1, 0.2, 0.3, 0.0, 0.6, -1.2])
+RNG = np.random.default_rng(7)
+
+
+@pytest.fixture(params=IMPLEMENTATIONS)
+def impl(request):
+    return request.param
 
 
 def hand_phi(v, v_c, v_c_dot, K_v, L_v):
@@ -26,13 +35,47 @@ def hand_phi(v, v_c, v_c_dot, K_v, L_v):
     return Phi, v_tilde
 
 
-def make(mode="adaptive", **kw):
+def hand_chi_hat_dot(p, Phi, v_tilde, chi_hat):
+    """eq. 30 with the diagonal matrices written out."""
+    return np.linalg.inv(np.diag(p.gamma)) @ (Phi.T @ np.diag(p.H) @ v_tilde
+                                              - np.diag(p.Gamma) @ chi_hat)
+
+
+def make(impl, mode="adaptive", inputs=None, **kw):
     p = CompensatorParams(mode=mode, **kw)
-    comp = AdaptiveDynamicCompensator(p, CHI_HAT0, NA)
-    ctx = comp.CreateDefaultContext()
-    for name, val in (("v_c", V_C), ("v_c_dot", V_C_DOT), ("v", V), ("q", Q)):
+    comp = make_dynamic_compensator(p, CHI_HAT0, NA, impl)
+    ctx = default_context(comp)
+    inputs = inputs or {"v_c": V_C, "v_c_dot": V_C_DOT, "v": V, "q": Q}
+    for name, val in inputs.items():
         comp.GetInputPort(name).FixValue(ctx, val)
     return comp, ctx, p
+
+
+def gains(p):
+    return np.asarray(p.K_v, float), np.asarray(p.L_v, float)
+
+
+def test_ports_names_and_initial_state(impl):
+    comp, ctx, _ = make(impl)
+    assert comp.get_name() == "dynamic_compensator"
+    assert [(comp.get_input_port(i).get_name(), comp.get_input_port(i).size())
+            for i in range(comp.num_input_ports())] == [("v_c", 5), ("v_c_dot", 5), ("v", 5),
+                                                         ("q", 6)]
+    assert [(comp.get_output_port(i).get_name(), comp.get_output_port(i).size())
+            for i in range(comp.num_output_ports())] == [("v_ref", 5), ("chi_hat", 6)]
+    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), CHI_HAT0)
+    # v_ref feeds through from the velocities (eqs. 26-29).
+    v_ref = comp.GetOutputPort("v_ref").get_index()
+    for name in ("v_c", "v_c_dot", "v"):
+        assert comp.HasDirectFeedthrough(comp.GetInputPort(name).get_index(), v_ref)
+    if impl == "python":
+        # Exactly what the laws read: not q (the platform regressor does not use it) and
+        # nothing into chi_hat.  (The symbolic block stacks all inputs into one port of
+        # one SymbolicVectorSystem, so Drake sees every input feed every output.)
+        q = comp.GetInputPort("q").get_index()
+        chi_hat = comp.GetOutputPort("chi_hat").get_index()
+        assert not comp.HasDirectFeedthrough(q, v_ref)
+        assert not any(comp.HasDirectFeedthrough(i, chi_hat) for i in range(4))
 
 
 def test_hand_sigma_numbers():
@@ -47,19 +90,17 @@ def test_hand_sigma_numbers():
 @pytest.mark.parametrize("extra", [{}, {"Gamma": [0.0] * 6},
                                    {"gamma": [1, 2, 3, 4, 5, 6], "Gamma": [0.1] * 6,
                                     "K_v": [2.0, 3.0], "L_v": [0.5, 0.7]}])
-def test_time_derivatives_are_eq30(extra):
-    comp, ctx, p = make(**extra)
-    Phi, v_tilde = hand_phi(V, V_C, V_C_DOT, np.asarray(p.K_v, float), np.asarray(p.L_v, float))
-    H = np.diag(p.H)
-    expected = np.linalg.inv(np.diag(p.gamma)) @ (Phi.T @ H @ v_tilde
-                                                  - np.diag(p.Gamma) @ CHI_HAT0)
-    np.testing.assert_allclose(comp.EvalTimeDerivatives(ctx).CopyToVector(), expected,
+def test_time_derivatives_are_eq30(extra, impl):
+    comp, ctx, p = make(impl, **extra)
+    Phi, v_tilde = hand_phi(V, V_C, V_C_DOT, *gains(p))
+    np.testing.assert_allclose(comp.EvalTimeDerivatives(ctx).CopyToVector(),
+                               hand_chi_hat_dot(p, Phi, v_tilde, CHI_HAT0),
                                rtol=1e-12, atol=1e-14)
 
 
-def test_v_ref_is_phi_chi_hat_on_the_platform_and_v_c_on_the_arm():
-    comp, ctx, p = make()
-    Phi, _ = hand_phi(V, V_C, V_C_DOT, np.asarray(p.K_v, float), np.asarray(p.L_v, float))
+def test_v_ref_is_phi_chi_hat_on_the_platform_and_v_c_on_the_arm(impl):
+    comp, ctx, p = make(impl)
+    Phi, _ = hand_phi(V, V_C, V_C_DOT, *gains(p))
     v_ref = comp.GetOutputPort("v_ref").Eval(ctx)
     np.testing.assert_allclose(v_ref[:2], Phi @ CHI_HAT0, rtol=1e-12)
     np.testing.assert_array_equal(v_ref[2:], V_C[2:])
@@ -69,29 +110,53 @@ def test_v_ref_is_phi_chi_hat_on_the_platform_and_v_c_on_the_arm():
     ctx.SetContinuousState(chi)
     np.testing.assert_allclose(comp.GetOutputPort("v_ref").Eval(ctx)[:2], Phi @ chi,
                                rtol=1e-12)
+    np.testing.assert_array_equal(comp.GetOutputPort("chi_hat").Eval(ctx), chi)
 
 
-def test_fixed_mode():
-    comp, ctx, p = make("fixed")
+def test_fixed_mode(impl):
+    comp, ctx, p = make(impl, "fixed")
     np.testing.assert_array_equal(comp.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(6))
-    Phi, _ = hand_phi(V, V_C, V_C_DOT, np.asarray(p.K_v, float), np.asarray(p.L_v, float))
+    Phi, _ = hand_phi(V, V_C, V_C_DOT, *gains(p))
     np.testing.assert_allclose(comp.GetOutputPort("v_ref").Eval(ctx)[:2], Phi @ CHI_HAT0,
                                rtol=1e-12)
 
 
-def test_none_mode():
-    comp, ctx, _ = make("none")
+def test_none_mode(impl):
+    comp, ctx, _ = make(impl, "none")
     np.testing.assert_array_equal(comp.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(6))
     np.testing.assert_array_equal(comp.GetOutputPort("v_ref").Eval(ctx), V_C)
 
 
-def test_validation():
+@pytest.mark.parametrize("mode", ["adaptive", "fixed", "none"])
+def test_random_inputs_and_states_by_hand(mode, impl):
+    for _ in range(20):
+        inputs = {"v_c": RNG.uniform(-1, 1, 5), "v_c_dot": RNG.uniform(-2, 2, 5),
+                  "v": RNG.uniform(-1, 1, 5), "q": RNG.uniform(-1, 1, 6)}
+        chi = RNG.uniform(-1, 1, 6)
+        comp, ctx, p = make(impl, mode, inputs)
+        ctx.SetContinuousState(chi)
+        v_c = inputs["v_c"]
+        Phi, v_tilde = hand_phi(inputs["v"], v_c, inputs["v_c_dot"], *gains(p))
+        v_ref = v_c if mode == "none" else np.concatenate([Phi @ chi, v_c[2:]])
+        chi_dot = hand_chi_hat_dot(p, Phi, v_tilde, chi) if mode == "adaptive" else np.zeros(6)
+        np.testing.assert_allclose(comp.GetOutputPort("v_ref").Eval(ctx), v_ref,
+                                   rtol=1e-12, atol=1e-14)
+        np.testing.assert_array_equal(comp.GetOutputPort("chi_hat").Eval(ctx), chi)
+        np.testing.assert_allclose(comp.EvalTimeDerivatives(ctx).CopyToVector(), chi_dot,
+                                   rtol=1e-12, atol=1e-14)
+
+
+def test_validation(impl):
+    # The parameters are validated by the schema; the constructor only asserts.
     with pytest.raises(ValueError, match="mode"):
-        AdaptiveDynamicCompensator(CompensatorParams(mode="bogus"), CHI_HAT0, NA)
+        CompensatorParams(mode="bogus").validate()
     with pytest.raises(ValueError, match=r"\bH\b"):
-        AdaptiveDynamicCompensator(CompensatorParams(H=[33.4]), CHI_HAT0, NA)
-    with pytest.raises(ValueError, match="chi_hat0"):
-        AdaptiveDynamicCompensator(CompensatorParams(), CHI_HAT0[:5], NA)
+        CompensatorParams(H=[33.4]).validate()
+    for chi_hat0 in (CHI_HAT0[:5], np.full(6, np.nan)):
+        with pytest.raises(AssertionError):
+            make_dynamic_compensator(CompensatorParams(), chi_hat0, NA, impl)
+    with pytest.raises(AssertionError):
+        make_dynamic_compensator(CompensatorParams(), CHI_HAT0, NA, "bogus")
 
 
 # ----------------------------------------------------------------------------
@@ -151,12 +216,12 @@ class TruePlatform(LeafSystem):
             (w_ref - th5 * u * w - th6 * w) / th2])
 
 
-def test_lyapunov_function_is_non_increasing():
+def test_lyapunov_function_is_non_increasing(impl):
     params = CompensatorParams(mode="adaptive", Gamma=[0.0] * 6)
     chi_hat0 = params.initial_chi_hat(CHI_TRUE) + [0.0, 0.0, 0.05, 0.0, -0.05, 0.0]
     b = DiagramBuilder()
     src = b.AddSystem(VcSource())
-    comp = b.AddSystem(AdaptiveDynamicCompensator(params, chi_hat0, NA))
+    comp = b.AddSystem(make_dynamic_compensator(params, chi_hat0, NA, impl))
     plant = b.AddSystem(TruePlatform(CHI_TRUE))
     q = b.AddSystem(ConstantVectorSource(np.zeros(6)))
     b.Connect(src.GetOutputPort("v_c"), comp.GetInputPort("v_c"))
@@ -167,6 +232,7 @@ def test_lyapunov_function_is_non_increasing():
     b.Connect(comp.GetOutputPort("v_ref"), plant.GetInputPort("v_ref"))
     diagram = b.Build()
     ctx = diagram.CreateDefaultContext()
+    set_initial_state(comp, ctx)
     plant_ctx = plant.GetMyMutableContextFromRoot(ctx)
     plant_ctx.SetContinuousState([0.0, 0.0])  # v~(0) = v_c(0) = [0.2, 0.3]
     comp_ctx = comp.GetMyContextFromRoot(ctx)

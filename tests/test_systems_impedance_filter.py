@@ -1,23 +1,41 @@
-"""ImpedanceFilter (Z^-1 of eqs. 10-11) against analytic second-order responses."""
+"""make_impedance_filter (Z^-1 of eqs. 10-11), both implementations, against hand values
+and analytic second-order responses (never against the code's own output)."""
 
 import math
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
+import drake_mm.control.systems.impedance_filter as impedance_filter_module
+from drake_mm.common.errors import NonFiniteSignal
 from drake_mm.control.laws.impedance import impedance_step_response
-from drake_mm.control.systems.impedance_filter import ImpedanceFilter
+from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.schema import ObstacleAvoidanceParams
 
+IMPLEMENTATIONS = ["python", "symbolic"]
 T_SAMPLES = np.linspace(0.0, 4.0, 41)
+RNG = np.random.default_rng(7)
 
 
-def simulate(params, d, alpha, times=T_SAMPLES):
-    filt = ImpedanceFilter(params)
+@pytest.fixture(params=IMPLEMENTATIONS)
+def impl(request):
+    return request.param
+
+
+def fixed(filt, d, alpha):
+    """A context of the filter alone with d and alpha fixed (state at its initial zeros)."""
     ctx = filt.CreateDefaultContext()
     filt.GetInputPort("d").FixValue(ctx, [d])
     filt.GetInputPort("alpha").FixValue(ctx, [alpha])
+    return ctx
+
+
+def simulate(params, d, alpha, impl, times=T_SAMPLES):
+    filt = make_impedance_filter(params, impl)
+    ctx = fixed(filt, d, alpha)
     sim = Simulator(filt, ctx)
     integ = sim.get_mutable_integrator()
     integ.set_target_accuracy(1e-10)
@@ -36,13 +54,46 @@ def repulsion(p, d, alpha):
     return p.k_uobs * g, p.k_wobs * sgn * g
 
 
-def test_step_response_default_params_matches_analytic():
+def hand_derivatives(p, x, f_u, f_w):
+    """I y'' + B y' + K y = f for each channel, state [y_u, y_u', y_w, y_w']."""
+    return [x[1], (f_u - p.B * x[1] - p.K * x[0]) / p.I,
+            x[3], (f_w - p.B * x[3] - p.K * x[2]) / p.I]
+
+
+def test_one_diagram_with_the_ports_and_the_state(impl):
+    filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
+    assert filt.get_name() == "impedance_filter"
+    assert [(filt.get_input_port(i).get_name(), filt.get_input_port(i).size())
+            for i in range(filt.num_input_ports())] == [("d", 1), ("alpha", 1)]
+    assert [(filt.get_output_port(i).get_name(), filt.get_output_port(i).size())
+            for i in range(filt.num_output_ports())] == [("v_obs", 2)]
+    assert {s.get_name() for s in filt.GetSystems()} == {"obstacle_repulsion",
+                                                         "impedance_Z_inverse"}
+    ctx = filt.CreateDefaultContext()
+    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), np.zeros(4))
+    assert ctx.num_discrete_state_groups() == 0 and ctx.num_abstract_states() == 0
+    # v_obs is the filter's state: no direct feedthrough from d or alpha.
+    assert not filt.HasAnyDirectFeedthrough()
+
+
+def test_one_box_in_the_picture_of_a_parent_diagram(impl):
+    b = DiagramBuilder()
+    filt = b.AddSystem(make_impedance_filter(ObstacleAvoidanceParams(), impl))
+    for name, value in (("d", 0.5), ("alpha", 0.1)):
+        src = b.AddNamedSystem(f"{name}_source", ConstantVectorSource([value]))
+        b.Connect(src.get_output_port(), filt.GetInputPort(name))
+    dot = b.Build().GetGraphvizString(max_depth=1)
+    assert "impedance_filter" in dot
+    assert "obstacle_repulsion" not in dot and "impedance_Z_inverse" not in dot
+
+
+def test_step_response_default_params_matches_analytic(impl):
     p = ObstacleAvoidanceParams()
     d, alpha = p.r - 0.3, 0.2
     f_u, f_w = repulsion(p, d, alpha)
     # Hand numbers: 0.3 * (pi/2 - 0.2) = 0.41124; f_u = 0.20562, f_w = 0.37012.
     assert f_u == pytest.approx(0.5 * 0.3 * (math.pi / 2 - 0.2))
-    y = simulate(p, d, alpha)
+    y = simulate(p, d, alpha, impl)
     np.testing.assert_allclose(y[:, 0], impedance_step_response(T_SAMPLES, f_u, p.I, p.B, p.K),
                                atol=1e-7)
     np.testing.assert_allclose(y[:, 1], impedance_step_response(T_SAMPLES, f_w, p.I, p.B, p.K),
@@ -55,7 +106,7 @@ def test_step_response_default_params_matches_analytic():
     assert s1 == pytest.approx(-2.7639, abs=1e-4)
 
 
-def test_step_response_underdamped_hand_solution():
+def test_step_response_underdamped_hand_solution(impl):
     # I y'' + B y' + K y = f with I = 1, B = 1, K = 4: poles -1/2 +- j wd, wd = sqrt(15)/2.
     # y = f/4 + e^{-t/2} (A cos wd t + C sin wd t), y(0) = 0 -> A = -f/4,
     # y'(0) = -A/2 + wd C = 0 -> C = A / (2 wd) = -f / (8 wd).
@@ -69,33 +120,49 @@ def test_step_response_underdamped_hand_solution():
     def hand(f):
         return f / 4 + np.exp(-t / 2) * (-f / 4 * np.cos(wd * t) - f / (8 * wd) * np.sin(wd * t))
 
-    y = simulate(p, d, alpha)
+    y = simulate(p, d, alpha, impl)
     np.testing.assert_allclose(y[:, 0], hand(f_u), atol=1e-7)
     np.testing.assert_allclose(y[:, 1], hand(f_w), atol=1e-7)
     # The under-damped response overshoots f/K: first peak at t = pi / wd.
     t_peak = math.pi / wd
-    y_peak = simulate(p, d, alpha, times=[t_peak])[0, 0]
+    y_peak = simulate(p, d, alpha, impl, times=[t_peak])[0, 0]
     assert y_peak == pytest.approx(f_u / 4 * (1 + math.exp(-t_peak / 2)), rel=1e-6)
 
 
+def test_obstacle_leaving_the_zone_superposes_two_steps(impl):
+    # d = 0.4 for t < 1, then 1.5 > r: f(t) = f1 (H(t) - H(t - 1)), so by linearity
+    # y(t) = step(t) - step(t - 1) with the analytic step response of f1.
+    p = ObstacleAvoidanceParams()
+    alpha = -0.3
+    f_u, f_w = repulsion(p, 0.4, alpha)
+    filt = make_impedance_filter(p, impl)
+    ctx = fixed(filt, 0.4, alpha)
+    sim = Simulator(filt, ctx)
+    sim.get_mutable_integrator().set_target_accuracy(1e-10)
+    sim.get_mutable_integrator().set_maximum_step_size(1e-2)
+    sim.AdvanceTo(1.0)
+    filt.GetInputPort("d").FixValue(ctx, [1.5])
+    for t in (1.0, 1.25, 1.5, 2.0, 3.0):
+        sim.AdvanceTo(t)
+        expected = [impedance_step_response(t, f, p.I, p.B, p.K)
+                    - impedance_step_response(t - 1.0, f, p.I, p.B, p.K) for f in (f_u, f_w)]
+        np.testing.assert_allclose(filt.GetOutputPort("v_obs").Eval(ctx), expected, atol=1e-7)
+
+
 @pytest.mark.parametrize("d", [0.8, 0.8000001, 1.5, math.inf])
-def test_no_input_outside_the_interaction_zone(d):
+def test_no_input_outside_the_interaction_zone(d, impl):
     p = ObstacleAvoidanceParams()  # r = 0.8
-    filt = ImpedanceFilter(p)
-    ctx = filt.CreateDefaultContext()
-    filt.GetInputPort("d").FixValue(ctx, [d])
-    filt.GetInputPort("alpha").FixValue(ctx, [0.3])
+    filt = make_impedance_filter(p, impl)
+    ctx = fixed(filt, d, 0.3)
     np.testing.assert_array_equal(filt.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(4))
     np.testing.assert_array_equal(filt.GetOutputPort("v_obs").Eval(ctx), [0.0, 0.0])
 
 
-def test_derivatives_at_a_state_by_hand():
+def test_derivatives_at_a_state_by_hand(impl):
     p = ObstacleAvoidanceParams()  # I = 0.05, B = 0.5, K = 1
-    filt = ImpedanceFilter(p)
-    ctx = filt.CreateDefaultContext()
+    filt = make_impedance_filter(p, impl)
     d, alpha = 0.5, 0.4
-    filt.GetInputPort("d").FixValue(ctx, [d])
-    filt.GetInputPort("alpha").FixValue(ctx, [alpha])
+    ctx = fixed(filt, d, alpha)
     x = np.array([0.1, -0.2, 0.3, 0.05])
     ctx.SetContinuousState(x)
     f_u, f_w = repulsion(p, d, alpha)
@@ -111,18 +178,68 @@ def test_derivatives_at_a_state_by_hand():
                                rtol=1e-12, atol=1e-14)
 
 
+def test_random_states_and_readings_by_hand(impl):
+    p = ObstacleAvoidanceParams()
+    filt = make_impedance_filter(p, impl)
+    cases = [(0.4, 0.3), (0.4, 0.0), (0.1, -1.2), (p.r, 0.2), (2.0, 0.1), (np.inf, 0.0)]
+    for d, alpha in cases:
+        x = RNG.uniform(-1, 1, 4)
+        ctx = fixed(filt, d, alpha)
+        ctx.SetContinuousState(x)
+        f_u, f_w = repulsion(p, d, alpha) if d < p.r else (0.0, 0.0)
+        np.testing.assert_allclose(filt.EvalTimeDerivatives(ctx).CopyToVector(),
+                                   hand_derivatives(p, x, f_u, f_w), rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(filt.GetOutputPort("v_obs").Eval(ctx), [x[0], x[2]])
+
+
 @pytest.mark.parametrize("alpha, sign", [(0.0, 1.0), (0.3, 1.0), (-1e-9, -1.0), (-0.3, -1.0)])
-def test_sign_convention(alpha, sign):
+def test_sign_convention(alpha, sign, impl):
     # sign(0) = +1: an obstacle dead ahead is passed turning left (omega_obs > 0).
     p = ObstacleAvoidanceParams()
-    y = simulate(p, 0.4, alpha, times=[0.0, 0.2, 0.5])
+    y = simulate(p, 0.4, alpha, impl, times=[0.0, 0.2, 0.5])
     assert np.all(np.diff(y[:, 1]) * sign > 0)        # omega_obs grows with that sign
     assert np.all(np.diff(y[:, 0]) > 0)               # u_obs >= 0 either side
     assert np.sign(y[-1, 1]) == sign
 
 
-def test_validation():
+@pytest.mark.parametrize("d, alpha, port", [(math.nan, 0.1, "d"), (0.5, math.nan, "alpha"),
+                                            (0.5, math.inf, "alpha"), (0.5, -math.inf, "alpha")])
+def test_non_finite_reading_raises(d, alpha, port, impl):
+    filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
+    ctx = fixed(filt, d, alpha)
+    with pytest.raises(NonFiniteSignal, match=rf"obstacle_repulsion: input port '{port}'"):
+        filt.EvalTimeDerivatives(ctx)
+
+
+def test_repulsion_runs_only_when_the_reading_changes(impl, monkeypatch):
+    calls = []
+    force = impedance_filter_module.obstacle_force
+
+    def counting(*args):
+        calls.append(args[:2])
+        return force(*args)
+
+    monkeypatch.setattr(impedance_filter_module, "obstacle_force", counting)
+    filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
+    ctx = fixed(filt, 0.4, 0.2)
+    sim = Simulator(filt, ctx)
+    sim.get_mutable_integrator().set_maximum_step_size(1e-2)
+    sim.AdvanceTo(1.0)   # at least 100 steps of the integrator
+    assert calls == [(0.4, 0.2)]
+    filt.GetInputPort("d").FixValue(ctx, [0.6])
+    sim.AdvanceTo(2.0)
+    assert calls == [(0.4, 0.2), (0.6, 0.2)]
+
+
+def test_validation(impl):
+    # The parameters are validated by the schema; the constructor only asserts.
     with pytest.raises(ValueError, match=r"\bB\b"):
-        ImpedanceFilter(ObstacleAvoidanceParams(B=0.0))
+        ObstacleAvoidanceParams(B=0.0).validate()
     with pytest.raises(ValueError, match=r"\br\b"):
-        ImpedanceFilter(ObstacleAvoidanceParams(r=-1.0))
+        ObstacleAvoidanceParams(r=-1.0).validate()
+    for bad in (ObstacleAvoidanceParams(B=0.0), ObstacleAvoidanceParams(r=-1.0),
+                ObstacleAvoidanceParams(K=math.nan)):
+        with pytest.raises(AssertionError):
+            make_impedance_filter(bad, impl)
+    with pytest.raises(AssertionError):
+        make_impedance_filter(ObstacleAvoidanceParams(), "bogus")

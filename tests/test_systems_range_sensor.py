@@ -109,7 +109,10 @@ def test_appear_time_in_the_future_hides_the_obstacle(robot):
 
 
 def test_validation():
-    with pytest.raises(ValueError, match="max_range"):
+    # The schema checks the values (once per run); the block only asserts them.
+    with pytest.raises(ValueError, match="sensor.max_range"):
+        RangeSensorParams(max_range=0.0).validate()
+    with pytest.raises(ValueError, match="sensor.period"):
+        RangeSensorParams(period=-1.0).validate()
+    with pytest.raises(AssertionError):
         RangeSensor([], [], RangeSensorParams(max_range=0.0))
-    with pytest.raises(ValueError, match="period"):
-        RangeSensor([], [], RangeSensorParams(period=-1.0))

@@ -3,32 +3,48 @@
 ``with SystemProfiler() as prof: ...build and simulate...`` wraps the calc, update
 and derivative methods of drake_mm's LeafSystem classes (the wrapping must be in
 place when the systems are built: ports keep the bound methods they were declared
-with), then ``prof.table()`` gives, per system class, the number of calls and the
-wall time spent inside them.  C++ blocks are not seen here.
+with), then ``prof.table()`` gives, per system, the number of calls and the wall
+time spent inside them.  Hand-written LeafSystems are labelled by their class; the
+Python implementation of a law block (``PythonLawSystem``, one class for all blocks)
+by its block's name, e.g. ``low_level_velocity_loops``.  C++ blocks (the "symbolic"
+implementation) are not seen here.
 """
 
 import collections
 import functools
 import time
 
-from drake_mm.control.systems.dynamic_compensator import AdaptiveDynamicCompensator
-from drake_mm.control.systems.impedance_filter import ImpedanceFilter, ObstacleRepulsion
+from drake_mm.common.law_blocks import PythonLawSystem
+from drake_mm.control.systems.impedance_filter import ObstacleRepulsion
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.range_sensor import RangeSensor
 from drake_mm.control.systems.references import PathReference, TrajectoryReference
-from drake_mm.robot.low_level_loops import LowLevelVelocityLoops
-from drake_mm.robot.sensors import OdometryAndEncoders
 
-CLASSES = (KinematicController, AdaptiveDynamicCompensator, ImpedanceFilter, ObstacleRepulsion,
-           RangeSensor, TrajectoryReference, PathReference, LowLevelVelocityLoops,
-           OdometryAndEncoders)
+#: The hand-written LeafSystems, and the one class of every law block's Python
+#: implementation (the dynamic compensator, the impedance filter, the robot's
+#: low-level loops and odometry/encoders when built with implementation="python").
+CLASSES = (KinematicController, ObstacleRepulsion, RangeSensor, TrajectoryReference,
+           PathReference, PythonLawSystem)
+
+#: Methods that return a calc callback at construction (the callback is what is timed).
+FACTORIES = ("_make_calc",)
 
 
 def _callbacks(cls):
+    """(name, method, is_factory) of the callbacks of ``cls`` to time."""
     for name, fn in vars(cls).items():
-        if callable(fn) and (name.startswith("_Calc") or name.startswith("_Update")
-                             or name == "DoCalcTimeDerivatives"):
-            yield name, fn
+        if not callable(fn):
+            continue
+        if name.startswith(("_Calc", "_Update")) or name == "DoCalcTimeDerivatives":
+            yield name, fn, False
+        elif name in FACTORIES:
+            yield name, fn, True
+
+
+def _label(system) -> str:
+    if isinstance(system, PythonLawSystem):
+        return system.block.name
+    return type(system).__name__
 
 
 class SystemProfiler:
@@ -42,9 +58,10 @@ class SystemProfiler:
 
     def __enter__(self):
         for cls in self._classes:
-            for name, fn in list(_callbacks(cls)):
+            for name, fn, factory in list(_callbacks(cls)):
                 self._saved.append((cls, name, fn))
-                setattr(cls, name, self._wrap(cls.__name__, fn))
+                wrapped = self._wrap_factory(fn) if factory else self._wrap_method(fn)
+                setattr(cls, name, wrapped)
         return self
 
     def __exit__(self, *exc):
@@ -53,7 +70,8 @@ class SystemProfiler:
         self._saved.clear()
         return False
 
-    def _wrap(self, label, fn):
+    def _timed(self, label, fn):
+        """``fn`` counted and timed under ``label`` (or the label of its first argument)."""
         calls, seconds = self.calls, self.seconds
         clock = time.perf_counter
 
@@ -63,12 +81,24 @@ class SystemProfiler:
             try:
                 return fn(*args, **kwargs)
             finally:
-                seconds[label] += clock() - start
-                calls[label] += 1
+                key = label if label is not None else _label(args[0])
+                seconds[key] += clock() - start
+                calls[key] += 1
         return wrapper
 
+    def _wrap_method(self, fn):
+        """A callback method ``fn(system, ...)``, timed under the system's label."""
+        return self._timed(None, fn)
+
+    def _wrap_factory(self, fn):
+        """A method returning a callback: the callback it returns is timed."""
+        @functools.wraps(fn)
+        def factory(system, *args, **kwargs):
+            return self._timed(_label(system), fn(system, *args, **kwargs))
+        return factory
+
     def table(self) -> dict:
-        """{class name: {"calls": n, "seconds": s, "us_per_call": ...}}."""
+        """{label: {"calls": n, "seconds": s, "us_per_call": ...}} (label: see the module)."""
         return {k: {"calls": self.calls[k], "seconds": round(self.seconds[k], 4),
                     "us_per_call": round(1e6 * self.seconds[k] / self.calls[k], 1)}
                 for k in sorted(self.calls, key=lambda k: -self.seconds[k])}

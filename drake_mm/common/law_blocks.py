@@ -19,10 +19,10 @@ A ``SymbolicVectorSystem``'s default state is zero: :func:`set_initial_state` pu
 block's ``initial_state`` into a context (the LeafSystem has it by default), and
 :func:`default_context` makes a context of a block alone with it.
 
-A ``SymbolicVectorSystem`` without state aborts the process inside a diagram that
-integrates continuous states (``docs/symbolic_vector_system_without_state.md``): a
-stateless block's symbolic systems carry one constant state (derivative 0) that no
-output reads.
+A ``SymbolicVectorSystem`` without state ends the process (a failed ``DRAKE_DEMAND``,
+``SystemExit`` in pydrake) inside a diagram that integrates continuous states
+(``docs/symbolic_vector_system_without_state.md``): a stateless block's symbolic
+systems carry one constant state (derivative 0) that no output reads.
 """
 
 from __future__ import annotations
@@ -146,6 +146,18 @@ def _expressions(values, size: int, what: str) -> list:
     return [v if isinstance(v, Expression) else Expression(v) for v in values]
 
 
+def _trace(fn, *args, **kwargs):
+    """``fn`` called on arrays of symbolic variables.
+
+    Drake's ``Expression`` holds a non-constant as a NaN-boxed pointer and does its
+    arithmetic speculatively in floating point, which raises the FPU's "invalid" flag;
+    numpy's loops over object arrays report that flag as a (false) ``RuntimeWarning:
+    invalid value encountered``.  It is silenced while tracing.
+    """
+    with np.errstate(invalid="ignore"):
+        return fn(*args, **kwargs)
+
+
 def build_python(block: LawBlock) -> PythonLawSystem:
     """The LeafSystem implementation of ``block`` (named ``block.name``)."""
     system = PythonLawSystem(block)
@@ -188,16 +200,17 @@ def build_symbolic(block: LawBlock):
         n = block.num_states
         x = MakeVectorVariable(n, "x")
         names = list(block.inputs)
-        dynamics = _expressions(block.dynamics(x, **u), n, f"{block.name} dynamics")
+        dynamics = _expressions(_trace(block.dynamics, x, **u), n, f"{block.name} dynamics")
         outputs = []
         for name, out in block.outputs.items():
-            outputs += _expressions(out.fn(x, **{r: u[r] for r in out.reads}), out.size,
+            outputs += _expressions(_trace(out.fn, x, **{r: u[r] for r in out.reads}), out.size,
                                     f"{block.name}.{name}")
         law = builder.AddNamedSystem(
             f"{block.name}_law",
             SymbolicVectorSystem(state=x, input=input_vector(names), dynamics=dynamics,
                                  output=outputs))
-        feed(law, names)
+        if names:  # a SymbolicVectorSystem without input has no input port
+            feed(law, names)
         if len(block.outputs) == 1:
             builder.ExportOutput(law.get_output_port(), next(iter(block.outputs)))
         else:
@@ -212,7 +225,7 @@ def build_symbolic(block: LawBlock):
         for name, out in block.outputs.items():
             names = list(out.reads)
             constant = MakeVectorVariable(1, "unused")  # see the module docstring
-            expressions = _expressions(out.fn(np.zeros(0), **{r: u[r] for r in names}),
+            expressions = _expressions(_trace(out.fn, np.zeros(0), **{r: u[r] for r in names}),
                                        out.size, f"{block.name}.{name}")
             system = builder.AddNamedSystem(
                 name, SymbolicVectorSystem(state=constant, input=input_vector(names),

@@ -64,7 +64,7 @@ class Watchdog(LeafSystem):
     def __init__(self, indices, nq_plant: int, nv_plant: int, guards: GuardConfig,
                  period: float):
         super().__init__()
-        guards.validate()
+        assert guards.check_period > 0, guards
         self._guards = guards
         q, qd = indices.q_index, indices.qd_index
         self._layout = (int(q[0]), int(q[1]), int(q[2]), nq_plant + int(qd[0]),
@@ -104,7 +104,7 @@ def diagnose_nonfinite(station, context) -> str:
         return "mobile_manipulator plant state (non-finite entries " \
                f"{np.nonzero(~np.isfinite(x))[0].tolist()})"
     for sys_name, port in DIAGNOSED:
-        system = station.systems[sys_name]
+        system = station.system(sys_name)
         try:
             value = system.GetOutputPort(port).Eval(system.GetMyContextFromRoot(context))
         except Exception:  # noqa: BLE001 - a diagnostic must not raise

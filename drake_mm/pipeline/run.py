@@ -8,6 +8,7 @@ figures (PNG) and, on request, ``meshcat.html``.  Files are written atomically.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -17,13 +18,16 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_mm import __version__
 from drake_mm.analysis.diagrams import write_diagram
+from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.analysis.metrics import compute_metrics
-from drake_mm.pipeline.guards import diagnose_nonfinite
+from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite
 from drake_mm.pipeline.scenario import dump_scenario
-from drake_mm.pipeline.station import build_station
+from drake_mm.pipeline.station import Station, build_station
 from drake_mm.robot.subsystem import robot_velocity_limits
 from drake_mm.schema import Scenario
 
@@ -46,25 +50,90 @@ def save_text(path: Path, text: str) -> None:
     _atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
-def collect_log(station, context) -> dict:
+@dataclasses.dataclass
+class RunDiagram:
+    """The station with what a run adds around it: logger, watchdog, Meshcat.
+
+    Attributes
+    ----------
+    station : the :class:`~drake_mm.pipeline.station.Station` (the Fig. 4 loop).
+    diagram : the Diagram that is simulated (the station is its subsystem).
+    logger : the one VectorLogSink of the logged signals.
+    log_columns : log name -> slice of the logger's rows.
+    """
+
+    station: Station
+    diagram: object
+    logger: object
+    log_columns: dict
+
+    @property
+    def scenario(self):
+        return self.station.scenario
+
+
+def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
+    """Wrap the station in the run's diagram: the logger of its logged signals (one
+    Multiplexer and one logger at ``scenario.log_period``), the watchdog on the plant's
+    state and, if given, a Meshcat visualizer."""
+    scenario = station.scenario
+    builder = DiagramBuilder()
+    st = builder.AddSystem(station.diagram)
+    names = [s.name for s in logged_signals(scenario.reference.problem)]
+    ports = [st.GetOutputPort(name) for name in names]
+    sizes = [p.size() for p in ports]
+    # One logger for all signals (each logger costs the simulator a little at every
+    # step): the signals are stacked by a Multiplexer; ``log_columns`` says where.
+    mux = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
+    for k, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(k))
+    logger = LogVectorOutput(mux.get_output_port(), builder, scenario.log_period)
+    logger.set_name("logger")
+    starts = np.cumsum([0] + sizes)
+    log_columns = {name: slice(int(starts[k]), int(starts[k + 1]))
+                   for k, name in enumerate(names)}
+    plant = station.robot.plant
+    watchdog = builder.AddNamedSystem(
+        "watchdog", Watchdog(station.robot.indices, plant.num_positions(),
+                             plant.num_velocities(), scenario.guards,
+                             scenario.guards.check_period))
+    builder.Connect(st.GetOutputPort("plant_state"), watchdog.GetInputPort("plant_state"))
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+
+        MeshcatVisualizer.AddToBuilder(
+            builder, st.GetOutputPort("query"), meshcat,
+            MeshcatVisualizerParams(publish_period=max(scenario.log_period, 0.04)))
+    diagram = builder.Build()
+    diagram.set_name(f"run_{scenario.name}")
+    return RunDiagram(station=station, diagram=diagram, logger=logger,
+                      log_columns=log_columns)
+
+
+def prepare_run(scenario: Scenario, *, meshcat=None) -> RunDiagram:
+    """The scenario's station (checked, built once) with the run's systems around it."""
+    return add_run_systems(build_station(scenario), meshcat=meshcat)
+
+
+def collect_log(run: RunDiagram, context) -> dict:
     """The logged signals as arrays of shape (N, ...) (scalars as (N,))."""
-    log = station.logger.FindLog(context)
+    log = run.logger.FindLog(context)
     data = log.data().T
     out = {"t": log.sample_times().copy()}
-    for name, cols in station.log_columns.items():
+    for name, cols in run.log_columns.items():
         block = data[:, cols]
         out[name] = block[:, 0].copy() if block.shape[1] == 1 else block.copy()
-    kin = station.robot.kinematics
-    out["firmware_limits"] = robot_velocity_limits(station.scenario.robot, kin)
+    kin = run.station.kinematics
+    out["firmware_limits"] = robot_velocity_limits(run.scenario.robot, kin)
     out["arm_points"] = np.array([kin.arm_points(q) for q in out["q"]]).reshape(
         len(out["t"]), kin.na + 1, 3)
     return out
 
 
-def simulate(station, *, progress: bool = True, chunk: float = 5.0):
-    """Simulate the station's scenario; returns (context, wall seconds, error or None)."""
-    scenario = station.scenario
-    simulator = Simulator(station.diagram)
+def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
+    """Simulate the run's scenario; returns (context, wall seconds, error or None)."""
+    station, scenario = run.station, run.scenario
+    simulator = Simulator(run.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     context = simulator.get_mutable_context()
     station.set_initial_state(context)
@@ -129,16 +198,15 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
         from pydrake.geometry import Meshcat, MeshcatParams
 
         meshcat = Meshcat(MeshcatParams(host="localhost"))
-    station = build_station(scenario, meshcat=meshcat)
+    run = prepare_run(scenario, meshcat=meshcat)
     save_text(run_dir / "scenario.yaml", dump_scenario(scenario))
-    # The block diagram of Fig. 4 (without the logger), and the whole diagram as run.
-    write_diagram(build_station(scenario, log=False).diagram, run_dir / "diagram",
-                  max_depth=1)
-    write_diagram(station.diagram, run_dir / "diagram_full", max_depth=1, quiet=True)
+    # The block diagram of Fig. 4 (the station), and the whole diagram as run.
+    write_diagram(run.station.diagram, run_dir / "diagram", max_depth=1)
+    write_diagram(run.diagram, run_dir / "diagram_full", max_depth=2, quiet=True)
     if meshcat is not None:
         meshcat.StartRecording()
-    context, wall, error = simulate(station, progress=progress)
-    log = collect_log(station, context)
+    context, wall, error = simulate(run, progress=progress)
+    log = collect_log(run, context)
     save_npz(run_dir / "log.npz", log)
     t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
     summary = {

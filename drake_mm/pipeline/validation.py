@@ -33,6 +33,9 @@ import re
 
 import numpy as np
 
+from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
+from drake_mm.pipeline.scenario import dump_scenario
+
 __all__ = [
     "ScenarioError",
     "check_scenario",
@@ -174,35 +177,6 @@ def arm_height_range(kin) -> tuple[float, float]:
     return z_range
 
 
-def _convex_hull(points) -> np.ndarray:
-    """Counter-clockwise convex hull of 2-D points (monotone chain)."""
-    pts = sorted(set((round(float(p[0]), 12), round(float(p[1]), 12)) for p in points))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _rect(center, size, yaw) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    R = np.array([[c, -s], [s, c]])
-    hx, hy = size[0] / 2, size[1] / 2
-    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-    return np.asarray(center, dtype=float) + corners @ R.T
-
-
 def platform_footprint(model_url: str):
     """The platform's footprint on the floor in its own frame, from the model.
 
@@ -241,7 +215,7 @@ def platform_footprint(model_url: str):
             corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
                                 for sz in (-1, 1)]) * size / 2
             xy = (corners @ R.T + p)[:, :2]
-            shapes.append(("poly", _convex_hull(xy)))
+            shapes.append(("poly", convex_hull(xy)))
             names.append(f"{_fmt(size[0])} x {_fmt(size[1])} m box")
         elif isinstance(shape, Sphere):
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
@@ -250,7 +224,7 @@ def platform_footprint(model_url: str):
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
             names.append(f"cylinder of radius {_fmt(shape.radius())} m")
     if not shapes:
-        shapes = [("poly", _rect([0.0, 0.0], FALLBACK_FOOTPRINT, 0.0))]
+        shapes = [("poly", rectangle([0.0, 0.0], FALLBACK_FOOTPRINT, 0.0))]
         names = [f"{_fmt(FALLBACK_FOOTPRINT[0])} x {_fmt(FALLBACK_FOOTPRINT[1])} m box "
                  "(fallback: no collision geometry on the platform)"]
     result = (shapes, " + ".join(names))
@@ -258,59 +232,10 @@ def platform_footprint(model_url: str):
     return result
 
 
-# ----------------------------------------------------------------------------
-# 2-D overlap (strict: touching is not an overlap)
-# ----------------------------------------------------------------------------
-_EPS = 1e-12
-
-
-def _poly_poly(a, b) -> bool:
-    for poly in (a, b):
-        for i in range(len(poly)):
-            e = poly[(i + 1) % len(poly)] - poly[i]
-            nrm = np.array([-e[1], e[0]])
-            pa, pb = a @ nrm, b @ nrm
-            if pa.max() <= pb.min() + _EPS or pb.max() <= pa.min() + _EPS:
-                return False  # a separating axis
-    return True
-
-
-def _poly_circle(poly, c, r) -> bool:
-    c = np.asarray(c, dtype=float)
-    inside = True
-    dmin = math.inf
-    for i in range(len(poly)):
-        p0, p1 = poly[i], poly[(i + 1) % len(poly)]
-        e = p1 - p0
-        t = np.clip(np.dot(c - p0, e) / max(np.dot(e, e), 1e-300), 0.0, 1.0)
-        dmin = min(dmin, float(np.linalg.norm(c - (p0 + t * e))))
-        if e[0] * (c[1] - p0[1]) - e[1] * (c[0] - p0[0]) < 0:  # CCW polygon: right of edge
-            inside = False
-    return inside or dmin < r - _EPS
-
-
-def _overlap(s1, s2) -> bool:
-    if s1[0] == "poly" and s2[0] == "poly":
-        return _poly_poly(s1[1], s2[1])
-    if s1[0] == "circle" and s2[0] == "circle":
-        return float(np.linalg.norm(np.subtract(s1[1], s2[1]))) < s1[2] + s2[2] - _EPS
-    poly, circ = (s1, s2) if s1[0] == "poly" else (s2, s1)
-    return _poly_circle(poly[1], circ[1], circ[2])
-
-
-def _place(shape, x, y, psi):
-    c, s = math.cos(psi), math.sin(psi)
-    R = np.array([[c, -s], [s, c]])
-    t = np.array([x, y])
-    if shape[0] == "poly":
-        return ("poly", shape[1] @ R.T + t)
-    return ("circle", R @ shape[1] + t, shape[2])
-
-
 def _obstacle_shape(obs):
     if obs.shape == "cylinder":
         return ("circle", np.asarray(obs.position, dtype=float), float(obs.radius))
-    return ("poly", _rect(obs.position, obs.size, obs.yaw))
+    return ("poly", rectangle(obs.position, obs.size, obs.yaw))
 
 
 # ----------------------------------------------------------------------------
@@ -449,7 +374,7 @@ def _check_reach(sc, z_range) -> None:
         raise _reach_error("reference.paper.z", ref.paper.z, ref.paper.z, z_range)
 
     if ref.problem == "trajectory_tracking":
-        from drake_mm.pipeline.station import make_trajectory
+        from drake_mm.pipeline.curves import make_trajectory
 
         try:
             traj = make_trajectory(ref)
@@ -464,7 +389,7 @@ def _check_reach(sc, z_range) -> None:
                 raise _reach_error(f"{where} (trajectory at t = {t:.1f} s)", h, h[2],
                                    z_range)
     else:  # path following
-        from drake_mm.pipeline.station import make_path
+        from drake_mm.pipeline.curves import make_path
 
         try:
             path = make_path(ref)
@@ -492,10 +417,10 @@ def _check_obstacles(sc, model_url) -> None:
                                 "must be >= 0")
     shapes, desc = platform_footprint(model_url)
     x, y, psi = (float(v) for v in sc.initial_q[:3])
-    placed = [_place(s, x, y, psi) for s in shapes]
+    placed = [place(s, x, y, psi) for s in shapes]
     for i, obs in enumerate(sc.obstacles):
         o = _obstacle_shape(obs)
-        if any(_overlap(o, p) for p in placed):
+        if any(overlap(o, p) for p in placed):
             what = (f"cylinder of radius {_fmt(obs.radius)} m" if obs.shape == "cylinder"
                     else f"{_fmt(obs.size[0])} x {_fmt(obs.size[1])} m box, yaw "
                          f"{_fmt(obs.yaw)} rad")
@@ -506,8 +431,16 @@ def _check_obstacles(sc, model_url) -> None:
                 "allowed: obstacles clear of the platform at t = 0")
 
 
+#: The YAML text of the scenarios already checked in this process (a check runs once
+#: per distinct scenario, however many callers ask: CLI, station, studies).
+_CHECKED: set = set()
+
+
 def check_scenario(scenario, kinematics=None) -> None:
     """Check ``scenario`` against its robot model before anything is simulated.
+
+    Runs once per distinct scenario content: a scenario whose YAML text was already
+    checked in this process passes at once (a changed value is a new text).
 
     Parameters
     ----------
@@ -520,6 +453,12 @@ def check_scenario(scenario, kinematics=None) -> None:
     ScenarioError
         Naming the field (dotted path), its value and what is allowed.
     """
+    try:
+        key = dump_scenario(scenario)
+    except Exception:  # noqa: BLE001 - a value yaml cannot write: check it, do not memoise
+        key = None
+    if key is not None and key in _CHECKED:
+        return
     kin = kinematics if kinematics is not None else kinematics_for(scenario.robot.model_url)
     # The existing checks, with the number of arm joints of the model (not the one
     # implied by len(initial_q), which gives misleading size messages).
@@ -536,3 +475,5 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
     _check_obstacles(scenario, kin.model_url)
+    if key is not None:
+        _CHECKED.add(key)

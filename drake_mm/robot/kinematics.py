@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.symbolic import Expression
 
 from drake_mm.robot.model import (
     N_P,
@@ -46,6 +47,9 @@ class MobileManipulatorKinematics:
         self._context = plant.CreateDefaultContext()
         self._q_full = plant.GetPositions(self._context).copy()
         self._q_last = None
+        self._q_default = self._q_full.copy()
+        self._symbolic_plant = None  # made on the first symbolic h
+        self._optimal_arm = {}       # optimal_arm_configuration results by arguments
         self.na = self.indices.na
         self.nq = self.indices.nq
         self.nv = self.indices.nv
@@ -65,13 +69,39 @@ class MobileManipulatorKinematics:
         self.plant.SetPositions(self._context, self._q_full)
         self._q_last = q.copy()
 
+    def _symbolic(self):
+        """The model as a ``MultibodyPlant_[Expression]`` and a context of it (made once)."""
+        if self._symbolic_plant is None:
+            plant = self.plant.ToSymbolic()
+            self._symbolic_plant = (plant, plant.CreateDefaultContext(),
+                                    plant.get_frame(self._ee.index()), plant.world_frame())
+        return self._symbolic_plant
+
     # -- kinematics -----------------------------------------------------------
     def h(self, q) -> np.ndarray:
-        """End-effector position in the world frame, shape (3,)."""
+        """End-effector position in the world frame, shape (3,).
+
+        ``q`` of floats: evaluated on the plant (float array).  ``q`` of
+        ``pydrake.symbolic`` variables or expressions: the same forward kinematics on
+        the model's symbolic plant (array of Expressions), e.g. for a
+        SymbolicVectorSystem.
+        """
+        q_array = np.asarray(q)
+        if q_array.dtype == object:
+            return self._h_symbolic(q_array)
         self._set_q(q)
         return self.plant.CalcPointsPositions(
             self._context, self._ee, np.zeros(3), self._world
         ).ravel()
+
+    def _h_symbolic(self, q) -> np.ndarray:
+        if q.shape != (self.nq,):
+            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        plant, context, ee, world = self._symbolic()
+        q_full = np.array([Expression(v) for v in self._q_default], dtype=object)
+        q_full[self.indices.q_index] = [Expression(v) for v in q]
+        plant.SetPositions(context, q_full)
+        return plant.CalcPointsPositions(context, ee, np.zeros(3), world).ravel()
 
     def T(self, q) -> np.ndarray:
         """T(q) of q_dot = T(q) v, shape (3 + na, 2 + na)."""
@@ -154,14 +184,23 @@ class MobileManipulatorKinematics:
         -------
         theta_opt : np.ndarray of shape (na,)
         w_opt : float, the arm manipulability there.
-        """
-        from scipy.optimize import minimize
 
+        The result is computed once per set of arguments and kept on this object.
+        """
         if theta0 is None:
             theta0 = np.zeros(self.na)
             if self.na >= 3:
                 theta0[1], theta0[2] = 0.6, -1.2
         theta0 = np.asarray(theta0, dtype=float)
+        key = (tuple(theta0), tuple(fixed), float(tol))
+        if key not in self._optimal_arm:
+            self._optimal_arm[key] = self._optimize_arm(theta0, fixed, tol)
+        theta, w = self._optimal_arm[key]
+        return theta.copy(), w
+
+    def _optimize_arm(self, theta0, fixed, tol):
+        from scipy.optimize import minimize
+
         free = [i for i in range(self.na) if i not in set(fixed)]
         lo, hi = self.joint_limits()
 
@@ -175,11 +214,11 @@ class MobileManipulatorKinematics:
             theta0[free],
             method="L-BFGS-B",
             bounds=list(zip(lo[free], hi[free])),
-            options=dict(ftol=tol * 1e-3, gtol=tol),
+            options={"ftol": tol * 1e-3, "gtol": tol},
         )
         # Polish with Nelder-Mead: the optimum is flat, gradient-free polishing is robust.
         res = minimize(
-            cost, res.x, method="Nelder-Mead", options=dict(xatol=1e-9, fatol=1e-15)
+            cost, res.x, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-15}
         )
         theta = theta0.copy()
         theta[free] = res.x

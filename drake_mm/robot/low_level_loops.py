@@ -6,6 +6,23 @@ them on the simulated plant: it turns ``v_ref`` into the platform's forward forc
 yaw torque (as generalized forces on the planar base) and the arm's joint torques, and
 applies the tyre grip: a stiff lateral damping force at the platform's reference
 point, which keeps the non-holonomic constraint (no sideways slip).
+
+The law is written once, as the plain functions below (numpy operations only, so they
+run on float arrays and on arrays of ``pydrake.symbolic`` expressions), and
+:func:`low_level_loops_block` describes the block from them; ``build_block`` makes
+the LeafSystem or the C++ SymbolicVectorSystem implementation of it.  The arm's gravity
+feed-forward is the model's own computation: Drake's ``InverseDynamics`` in
+gravity-compensation mode (:func:`make_arm_gravity_feedforward`), a separate block
+feeding the loops' ``tau_g`` input in both implementations.
+
+Block ``low_level_velocity_loops``
+----------------------------------
+Inputs: ``v_ref`` (2 + na) [u_ref, omega_ref, theta_dot_ref ...]; ``plant_state``
+(nq_plant + nv_plant); ``tau_g`` (na) the arm torque holding it against gravity.
+Output: ``generalized_force`` (nv_plant) for the plant's ``applied_generalized_force``
+port: [f_x, f_y, tau_psi] on the planar joint and the arm's joint torques (the arm
+motors act on their joints directly; the actuators carry the reflected rotor inertia).
+Continuous state: the integral of (v_ref - v) per channel, zero at the start.
 """
 
 from __future__ import annotations
@@ -13,7 +30,16 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
+
+from drake_mm.common.law_blocks import LawBlock, Output, build_block
+from drake_mm.robot.sensors import (
+    encoder_velocities,
+    platform_body_velocities,
+    split_plant_state,
+)
 
 
 @dataclasses.dataclass
@@ -36,9 +62,22 @@ class LowLevelGains:
     gravity_compensation: bool = True
 
 
-def low_level_generalized_forces(qd, psi, v_ref, integral, gains: LowLevelGains,
-                                 tau_gravity=None):
-    """Generalized forces of the platform and the arm torques (plain function).
+def pi_effort(v_ref, v, integral, gains: LowLevelGains):
+    """Per-channel PI effort ``kp (v_ref - v) + ki integral``."""
+    return np.asarray(gains.kp) * (v_ref - v) + np.asarray(gains.ki) * integral
+
+
+def platform_generalized_force(psi, f_forward, f_lateral, tau_yaw):
+    """Body-frame forward/lateral forces and the yaw torque as planar-joint forces.
+
+    Returns [f_x, f_y, tau_psi] (world frame).
+    """
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array([c * f_forward - s * f_lateral, s * f_forward + c * f_lateral, tau_yaw])
+
+
+def low_level_generalized_forces(qd, psi, v_ref, integral, gains: LowLevelGains, tau_gravity):
+    """Generalized forces of the platform and the arm torques (the loops' law).
 
     Parameters
     ----------
@@ -47,8 +86,7 @@ def low_level_generalized_forces(qd, psi, v_ref, integral, gains: LowLevelGains,
     v_ref : [u_ref, omega_ref, theta_dot_ref ...].
     integral : integral of (v_ref - v) per channel.
     gains : :class:`LowLevelGains`.
-    tau_gravity : (na,) arm torque that holds the arm against gravity (feed-forward),
-        or None.
+    tau_gravity : (na,) arm torque that holds the arm against gravity (feed-forward).
 
     Returns
     -------
@@ -56,178 +94,76 @@ def low_level_generalized_forces(qd, psi, v_ref, integral, gains: LowLevelGains,
     arm_torque : (na,) joint torques.
     v : [u, omega, theta_dot ...] the measured velocities.
     """
-    c, s = np.cos(psi), np.sin(psi)
-    u = c * qd[0] + s * qd[1]
-    v_lat = -s * qd[0] + c * qd[1]
-    v = np.empty(len(qd) - 1)
-    v[0] = u
-    v[1:] = qd[2:]
-    effort = gains.kp * (v_ref - v) + gains.ki * integral
-    if tau_gravity is not None:
-        effort[2:] += tau_gravity
-    f_fwd = effort[0]
-    f_lat = -gains.lateral_damping * v_lat
-    base = np.array([c * f_fwd - s * f_lat, s * f_fwd + c * f_lat, effort[1]])
-    return base, effort[2:], v
+    v = encoder_velocities(qd, psi)
+    _, v_lateral = platform_body_velocities(qd, psi)
+    effort = pi_effort(v_ref, v, integral, gains)
+    f_lateral = -gains.lateral_damping * v_lateral                  # tyre grip
+    base = platform_generalized_force(psi, effort[0], f_lateral, effort[1])
+    return base, effort[2:] + tau_gravity, v
 
 
-class LowLevelVelocityLoops(LeafSystem):
-    """PI velocity loops of the platform and the arm servos, with the tyre grip.
+def low_level_loops_block(gains: LowLevelGains, indices, nq_plant: int,
+                          nv_plant: int) -> LawBlock:
+    """The ports and laws of ``low_level_velocity_loops`` (see the module docstring)."""
+    nv, na = indices.nv, indices.na
+    dof = np.asarray(indices.qd_index)  # plant velocity index of each qd entry
 
-    Input ports
-    -----------
-    v_ref : (2 + na,) [u_ref, omega_ref, theta_dot_ref ...]
-    plant_state : the MultibodyPlant's state [positions, velocities].
+    def generalized_force(integral, v_ref, plant_state, tau_g):
+        q, qd = split_plant_state(plant_state, indices, nq_plant)
+        base, arm, _ = low_level_generalized_forces(qd, q[2], v_ref, integral, gains, tau_g)
+        out = np.full(nv_plant, 0.0, dtype=np.result_type(base, arm))
+        out[dof[:3]] = base
+        out[dof[3:]] = arm
+        return out
 
-    Output ports
-    ------------
-    generalized_force : (nv_plant,) the platform's forces on the planar joint
-        [f_x, f_y, tau_psi] and the arm's joint torques, for the plant's
-        ``applied_generalized_force`` port (the arm motors' torques act on their
-        joints directly; the actuators carry the reflected rotor inertia).
+    def dynamics(integral, v_ref, plant_state, tau_g):
+        q, qd = split_plant_state(plant_state, indices, nq_plant)
+        return v_ref - encoder_velocities(qd, q[2])                 # d/dt integral
 
-    State
-    -----
-    Discrete, updated every ``period`` (the plant's step): the integral of
-    (v_ref - v) per channel (forward Euler) and the arm's gravity torque at the
-    current configuration (used as feed-forward during the next step).
+    return LawBlock(
+        name="low_level_velocity_loops",
+        inputs={"v_ref": nv, "plant_state": nq_plant + nv_plant, "tau_g": na},
+        outputs={"generalized_force": Output(
+            nv_plant, generalized_force, ("v_ref", "plant_state", "tau_g"))},
+        initial_state=np.zeros(nv), dynamics=dynamics)
+
+
+def make_low_level_loops(gains: LowLevelGains, indices, nq_plant: int, nv_plant: int,
+                         implementation: str = "symbolic"):
+    """The loops as a system named ``low_level_velocity_loops`` ("symbolic" or "python")."""
+    return build_block(low_level_loops_block(gains, indices, nq_plant, nv_plant),
+                       implementation)
+
+
+def make_arm_gravity_feedforward(kinematics, enabled: bool = True):
+    """The arm's gravity torque from the plant's state: a Diagram ``arm_gravity_feedforward``.
+
+    Input ``plant_state`` (the robot plant's state, same layout as ``kinematics.plant``);
+    output ``tau_g`` (na): Drake's ``InverseDynamics`` in gravity-compensation mode on the
+    kinematics' plant (-tau_gravity(q)), its arm entries selected by a MatrixGain.  With
+    ``enabled`` False the output is zero (a constant source; the input is not read).
     """
-
-    def __init__(self, gains: LowLevelGains, indices, nq_plant: int, nv_plant: int,
-                 period: float, gravity=None):
-        super().__init__()
-        self._gains = gains
-        self._gravity = gravity if gains.gravity_compensation else None
-        self._nv = indices.nv
-        self._na = indices.na
-        self._psi = int(indices.q_index[2])
-        self._q_arm = np.asarray(indices.q_index[3:])
-        self._qd = nq_plant + np.asarray(indices.qd_index)
-        self._dof = np.asarray(indices.qd_index)  # plant velocity index of each channel
-        self._nv_plant = nv_plant
-        self._period = period
-        self._v_ref = self.DeclareVectorInputPort("v_ref", self._nv)
-        self._state = self.DeclareVectorInputPort("plant_state", nq_plant + nv_plant)
-        self._integral = self.DeclareDiscreteState(self._nv)
-        self._tau_g = self.DeclareDiscreteState(self._na)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._UpdateIntegral)
-        self.DeclareVectorOutputPort(
-            "generalized_force", nv_plant, self._CalcGeneralizedForce,
-            prerequisites_of_calc={self.all_input_ports_ticket(), self.all_state_ticket()},
-        )
-
-    @property
-    def integral_group(self):
-        """Discrete-state group index of the integrals."""
-        return self._integral
-
-    @property
-    def gravity_group(self):
-        """Discrete-state group index of the gravity feed-forward torques."""
-        return self._tau_g
-
-    def _UpdateIntegral(self, context, discrete_state):
-        x = self._state.Eval(context)
-        qd = x[self._qd]
-        psi = x[self._psi]
-        v = qd[1:].copy()
-        v[0] = np.cos(psi) * qd[0] + np.sin(psi) * qd[1]
-        integral = context.get_discrete_state(self._integral).get_value()
-        discrete_state.get_mutable_vector(self._integral).SetFromVector(
-            integral + self._period * (self._v_ref.Eval(context) - v)
-        )
-        if self._gravity is not None:
-            discrete_state.get_mutable_vector(self._tau_g).SetFromVector(
-                self._gravity(x[self._q_arm]))
-
-    def _CalcGeneralizedForce(self, context, output: BasicVector):
-        x = self._state.Eval(context)
-        integral = context.get_discrete_state(self._integral).get_value()
-        tau_g = context.get_discrete_state(self._tau_g).get_value()
-        base, arm, _ = low_level_generalized_forces(
-            x[self._qd], x[self._psi], self._v_ref.Eval(context), integral, self._gains,
-            tau_g if self._gravity is not None else None,
-        )
-        out = np.zeros(self._nv_plant)
-        out[self._dof[:3]] = base
-        out[self._dof[3:]] = arm
-        output.SetFromVector(out)
-
-
-def make_low_level_loops_symbolic(gains: LowLevelGains, indices, nq_plant: int,
-                                  nv_plant: int, gravity_plant=None):
-    """The same loops built from C++ blocks (no Python at plant rate).
-
-    A ``SymbolicVectorSystem`` holds the PI loops and the tyre grip (the integrals
-    are continuous state, integrated by the simulator at the plant step, which is the
-    forward-Euler update of :class:`LowLevelVelocityLoops`); the arm's gravity
-    feed-forward is Drake's ``InverseDynamics`` in gravity-compensation mode on
-    ``gravity_plant`` (a plant of the same model, e.g. the kinematics' plant).
-    Unlike the LeafSystem the feed-forward is evaluated at the current state
-    instead of one plant step late.
-
-    Returns a Diagram named ``low_level_velocity_loops`` with the ports of
-    :class:`LowLevelVelocityLoops`: inputs ``v_ref``, ``plant_state``; output
-    ``generalized_force``.
-    """
-    from pydrake.symbolic import MakeVectorVariable, cos, sin
-    from pydrake.systems.controllers import InverseDynamics
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
-
-    nv = indices.nv
-    nx = nq_plant + nv_plant
-    x = MakeVectorVariable(nx, "x")
-    v_ref = MakeVectorVariable(nv, "v_ref")
-    tau_g = MakeVectorVariable(nv_plant, "tau_g")
-    integral = MakeVectorVariable(nv, "integral")
-    psi = x[int(indices.q_index[2])]
-    qd = [x[nq_plant + int(i)] for i in indices.qd_index]
-    c, s = cos(psi), sin(psi)
-    u = c * qd[0] + s * qd[1]
-    v_lat = -s * qd[0] + c * qd[1]
-    v = [u] + qd[2:]
-    error = [v_ref[k] - v[k] for k in range(nv)]
-    effort = [gains.kp[k] * error[k] + gains.ki[k] * integral[k] for k in range(nv)]
-    f_lat = -gains.lateral_damping * v_lat
-    out = [0.0 * x[0]] * nv_plant
-    dof = [int(i) for i in indices.qd_index]
-    out[dof[0]] = c * effort[0] - s * f_lat
-    out[dof[1]] = s * effort[0] + c * f_lat
-    out[dof[2]] = effort[1]
-    use_gravity = gains.gravity_compensation and gravity_plant is not None
-    for k in range(2, nv):
-        out[dof[k + 1]] = effort[k] + (tau_g[dof[k + 1]] if use_gravity else 0.0)
-    loops = SymbolicVectorSystem(
-        state=integral, input=np.concatenate([x, v_ref, tau_g]), dynamics=error, output=out)
-    loops.set_name("pi_loops_and_grip")
-
+    plant, idx = kinematics.plant, kinematics.indices
+    nx, nv_plant = plant.num_multibody_states(), plant.num_velocities()
     builder = DiagramBuilder()
-    builder.AddSystem(loops)
-    mux = builder.AddNamedSystem("loops_inputs", Multiplexer([nx, nv, nv_plant]))
-    builder.Connect(mux.get_output_port(), loops.get_input_port())
-    if use_gravity:
+    if enabled:
         gravity = builder.AddNamedSystem(
-            "arm_gravity_feedforward",
-            InverseDynamics(gravity_plant,
-                            InverseDynamics.InverseDynamicsMode.kGravityCompensation))
-        builder.Connect(gravity.get_output_port(), mux.get_input_port(2))
-        # The state goes to both the loops and the gravity model.
+            "inverse_dynamics",
+            InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
+        select = np.zeros((idx.na, nv_plant))
+        select[np.arange(idx.na), np.asarray(idx.qd_index[3:])] = 1.0
+        arm = builder.AddNamedSystem("arm_entries", MatrixGain(select))
+        builder.Connect(gravity.get_output_port_generalized_force(), arm.get_input_port())
+        builder.ExportInput(gravity.get_input_port_estimated_state(), "plant_state")
+        builder.ExportOutput(arm.get_output_port(), "tau_g")
+    else:
         from pydrake.systems.primitives import PassThrough
 
-        state_in = builder.AddNamedSystem("plant_state_in", PassThrough(nx))
-        builder.Connect(state_in.get_output_port(), mux.get_input_port(0))
-        builder.Connect(state_in.get_output_port(), gravity.get_input_port())
-        builder.ExportInput(state_in.get_input_port(), "plant_state")
-    else:
-        from pydrake.systems.primitives import ConstantVectorSource
-
+        sink = builder.AddNamedSystem("plant_state_unused", PassThrough(nx))
+        builder.ExportInput(sink.get_input_port(), "plant_state")
         zero = builder.AddNamedSystem("no_gravity_feedforward",
-                                      ConstantVectorSource(np.zeros(nv_plant)))
-        builder.Connect(zero.get_output_port(), mux.get_input_port(2))
-        builder.ExportInput(mux.get_input_port(0), "plant_state")
-    builder.ExportInput(mux.get_input_port(1), "v_ref")
-    builder.ExportOutput(loops.get_output_port(), "generalized_force")
+                                      ConstantVectorSource(np.zeros(idx.na)))
+        builder.ExportOutput(zero.get_output_port(), "tau_g")
     diagram = builder.Build()
-    diagram.set_name("low_level_velocity_loops")
+    diagram.set_name("arm_gravity_feedforward")
     return diagram

@@ -32,7 +32,6 @@ def register_obstacles(plant, obstacles) -> list:
     ids = []
     friction = CoulombFriction(0.6, 0.5)
     for i, obs in enumerate(obstacles):
-        obs.validate(f"obstacles[{i}]")
         name = f"obstacle_{i}"
         X = obstacle_pose(obs)
         ids.append(plant.RegisterCollisionGeometry(

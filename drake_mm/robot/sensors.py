@@ -3,12 +3,40 @@
 The paper's experiments compute the control errors from the robot's internal
 sensors (odometry for the platform pose, encoders for the joints).  This block
 gives the controller those signals in the paper's coordinates.
+
+The block is described once (:func:`odometry_and_encoders_block`) from the plain
+functions below, which run on float arrays and on arrays of ``pydrake.symbolic``
+expressions, and is built as a LeafSystem or as C++ SymbolicVectorSystems by
+:func:`drake_mm.common.law_blocks.build_block`.  ``h`` is the model's own forward
+kinematics (:meth:`MobileManipulatorKinematics.h`, symbolic on a symbolic q).
+
+Input ports
+-----------
+plant_state : the MultibodyPlant's state [positions, velocities].
+
+Output ports
+------------
+q : (3 + na,) [x, y, psi, theta_1 ...] (m, m, rad, rad)
+v : (2 + na,) [u, omega, theta_dot_1 ...] (m/s, rad/s, rad/s)
+h : (3,) end-effector position in the world (m)
+slip : (1,) lateral speed of the platform's reference point (m/s)
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_mm.common.law_blocks import LawBlock, Output, build_block
+
+
+def split_plant_state(x, indices, nq_plant: int):
+    """``(q, qd)`` from the plant's state ``x`` = [positions, velocities].
+
+    q = [x, y, psi, theta ...]; qd = [x_dot, y_dot, psi_dot, theta_dot ...] (world-frame
+    platform velocities).
+    """
+    x = np.asarray(x)
+    return x[np.asarray(indices.q_index)], x[nq_plant + np.asarray(indices.qd_index)]
 
 
 def platform_body_velocities(qd_base, psi):
@@ -20,71 +48,47 @@ def platform_body_velocities(qd_base, psi):
     return c * qd_base[0] + s * qd_base[1], -s * qd_base[0] + c * qd_base[1]
 
 
-class OdometryAndEncoders(LeafSystem):
-    """q, v, h and the platform slip from the plant's state.
+def encoder_velocities(qd, psi):
+    """v = [u, omega, theta_dot ...] from qd = [x_dot, y_dot, psi_dot, theta_dot ...]."""
+    u, _ = platform_body_velocities(qd, psi)
+    return np.concatenate([[u], qd[2:]])
 
-    Input ports
-    -----------
-    plant_state : the MultibodyPlant's state.
 
-    Output ports
-    ------------
-    q : (3 + na,) [x, y, psi, theta_1 ...] (m, m, rad, rad)
-    v : (2 + na,) [u, omega, theta_dot_1 ...] (m/s, rad/s, rad/s)
-    h : (3,) end-effector position in the world (m)
-    slip : (1,) lateral speed of the platform's reference point (m/s)
+def odometry_and_encoders_block(kinematics, nq_plant: int, nv_plant: int) -> LawBlock:
+    """The ports and laws of the odometry and encoders (see the module docstring).
+
+    ``kinematics`` : :class:`~drake_mm.robot.kinematics.MobileManipulatorKinematics` of
+    the plant's model (gives the indices and h).
     """
+    idx = kinematics.indices
 
-    def __init__(self, kinematics, nq_plant: int, nv_plant: int):
-        super().__init__()
-        self._kin = kinematics
-        idx = kinematics.indices
-        self._qi = np.asarray(idx.q_index)
-        self._vi = nq_plant + np.asarray(idx.qd_index)
-        self._state = self.DeclareVectorInputPort("plant_state", nq_plant + nv_plant)
-        deps = {self.input_port_ticket(self._state.get_index())}
-        self.DeclareVectorOutputPort("q", idx.nq, self._CalcQ, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("v", idx.nv, self._CalcV, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("h", 3, self._CalcH, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("slip", 1, self._CalcSlip, prerequisites_of_calc=deps)
+    def split(plant_state):
+        return split_plant_state(plant_state, idx, nq_plant)
 
-    def _CalcQ(self, context, output: BasicVector):
-        output.SetFromVector(self._state.Eval(context)[self._qi])
+    def q(_, plant_state):
+        return split(plant_state)[0]
 
-    def _CalcV(self, context, output: BasicVector):
-        x = self._state.Eval(context)
-        qd = x[self._vi]
-        u, _ = platform_body_velocities(qd, x[self._qi[2]])
-        out = np.empty(len(qd) - 1)
-        out[0] = u
-        out[1:] = qd[2:]
-        output.SetFromVector(out)
+    def v(_, plant_state):
+        q_, qd = split(plant_state)
+        return encoder_velocities(qd, q_[2])
 
-    def _CalcH(self, context, output: BasicVector):
-        output.SetFromVector(self._kin.h(self._state.Eval(context)[self._qi]))
+    def h(_, plant_state):
+        return kinematics.h(split(plant_state)[0])
 
-    def _CalcSlip(self, context, output: BasicVector):
-        x = self._state.Eval(context)
-        _, lat = platform_body_velocities(x[self._vi], x[self._qi[2]])
-        output.SetFromVector([lat])
+    def slip(_, plant_state):
+        q_, qd = split(plant_state)
+        return np.array([platform_body_velocities(qd, q_[2])[1]])
+
+    reads = ("plant_state",)
+    return LawBlock(
+        name="odometry_and_encoders",
+        inputs={"plant_state": nq_plant + nv_plant},
+        outputs={"q": Output(idx.nq, q, reads), "v": Output(idx.nv, v, reads),
+                 "h": Output(3, h, reads), "slip": Output(1, slip, reads)})
 
 
-def make_velocity_encoder_symbolic(indices, nq_plant: int, nv_plant: int):
-    """v = [u, omega, theta_dot...] from the plant's state as a C++ SymbolicVectorSystem.
-
-    The same as :class:`OdometryAndEncoders`' ``v`` output, without Python at plant
-    rate.  It carries one constant continuous state: a SymbolicVectorSystem without
-    state cannot sit in a diagram that integrates continuous states.
-    """
-    from pydrake.symbolic import MakeVectorVariable, cos, sin
-    from pydrake.systems.primitives import SymbolicVectorSystem
-
-    x = MakeVectorVariable(nq_plant + nv_plant, "x")
-    dummy = MakeVectorVariable(1, "unused")
-    psi = x[int(indices.q_index[2])]
-    qd = [x[nq_plant + int(i)] for i in indices.qd_index]
-    u = cos(psi) * qd[0] + sin(psi) * qd[1]
-    system = SymbolicVectorSystem(state=dummy, input=x, dynamics=[0.0 * dummy[0]],
-                                  output=[u] + qd[2:])
-    system.set_name("velocity_encoders")
-    return system
+def make_odometry_and_encoders(kinematics, nq_plant: int, nv_plant: int,
+                               implementation: str = "symbolic"):
+    """The block as a system named ``odometry_and_encoders`` ("symbolic" or "python")."""
+    return build_block(odometry_and_encoders_block(kinematics, nq_plant, nv_plant),
+                       implementation)

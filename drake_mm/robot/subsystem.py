@@ -19,15 +19,16 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Saturation
 
+from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.robot.kinematics import MobileManipulatorKinematics
 from drake_mm.robot.low_level_loops import (
     LowLevelGains,
-    LowLevelVelocityLoops,
-    make_low_level_loops_symbolic,
+    make_arm_gravity_feedforward,
+    make_low_level_loops,
 )
 from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
 from drake_mm.robot.obstacles import register_obstacles
-from drake_mm.robot.sensors import OdometryAndEncoders, make_velocity_encoder_symbolic
+from drake_mm.robot.sensors import make_odometry_and_encoders
 from drake_mm.schema import RobotConfig
 
 
@@ -76,15 +77,8 @@ class Robot:
             qd[self.indices.qd_index[1]] = v0[0] * np.sin(q0[2])
             qd[self.indices.qd_index[2:]] = v0[1:]
         self.plant.SetVelocities(plant_ctx, qd)
-        loops = self.diagram.GetSubsystemByName("low_level_velocity_loops")
-        loops_ctx = loops.GetMyMutableContextFromRoot(context)
-        if isinstance(loops, LowLevelVelocityLoops):
-            # The servos are already holding the arm against gravity at t = 0.
-            loops_ctx.SetDiscreteState(loops.integral_group, np.zeros(self.indices.nv))
-            loops_ctx.SetDiscreteState(loops.gravity_group,
-                                       self.kinematics.arm_gravity_torque(q0[3:]))
-        else:
-            loops_ctx.SetContinuousState(np.zeros(self.indices.nv))
+        # The loops' integrals start at zero (both implementations).
+        set_initial_state(self.diagram.GetSubsystemByName("low_level_velocity_loops"), context)
 
 
 def compute_low_level_gains(plant, plant_context, indices, config: RobotConfig,
@@ -122,7 +116,8 @@ def robot_velocity_limits(config: RobotConfig, kinematics) -> np.ndarray:
 
 
 def make_robot(config: RobotConfig | None = None, obstacles=(), *,
-               implementation: str = "symbolic") -> Robot:
+               implementation: str = "symbolic",
+               kinematics: MobileManipulatorKinematics | None = None) -> Robot:
     """Build the robot subsystem Diagram (see the module docstring for its ports).
 
     Parameters
@@ -132,9 +127,18 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
         and visual geometry on the world.
     implementation : "symbolic" (C++ blocks generated from the laws) or "python"
         (LeafSystems running the same laws) for the loops and the encoders.
+    kinematics : a :class:`MobileManipulatorKinematics` of ``config.model_url`` to use
+        (and share, e.g. one per model per process); made here if None.  Its plant
+        also computes the arm's gravity feed-forward and its optimal arm posture sets
+        the arm loops' gains.
     """
     config = config or RobotConfig()
     config.validate()
+    if kinematics is None:
+        kinematics = MobileManipulatorKinematics(config.model_url)
+    elif kinematics.model_url != config.model_url:
+        raise ValueError(f"kinematics of {kinematics.model_url!r} given for a robot of "
+                         f"{config.model_url!r}")
     builder = DiagramBuilder()
     plant_config = MultibodyPlantConfig(
         time_step=config.time_step,
@@ -161,27 +165,30 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
         act = plant.get_joint_actuator(plant.GetJointActuatorIndices()[k])
         if act.joint().index() != joint.index():
             raise ValueError(f"actuator {k} drives {act.joint().name()}, expected {joint.name()}")
+    nq_p, nv_p = plant.num_positions(), plant.num_velocities()
+    # The kinematics' plant stands for this one in h and the gravity feed-forward.
+    kp = kinematics.plant
+    if ((kp.num_positions(), kp.num_velocities()) != (nq_p, nv_p)
+            or not np.array_equal(kinematics.indices.q_index, indices.q_index)
+            or not np.array_equal(kinematics.indices.qd_index, indices.qd_index)):
+        raise ValueError("the kinematics' plant does not have the robot plant's layout")
 
-    kinematics = MobileManipulatorKinematics(config.model_url)
+    # The arm loops are tuned at the posture the controller holds the arm in (theta_d).
     q_nominal = np.zeros(indices.nq)
-    if indices.na >= 3:
-        q_nominal[4:6] = [0.6065, -1.2346]
+    q_nominal[3:] = kinematics.optimal_arm_configuration()[0]
     gains = compute_low_level_gains(
         plant, plant.CreateDefaultContext(), indices, config, q_nominal)
 
-    nq_p, nv_p = plant.num_positions(), plant.num_velocities()
-    if implementation == "python":
-        loops = builder.AddNamedSystem(
-            "low_level_velocity_loops",
-            LowLevelVelocityLoops(gains, indices, nq_p, nv_p, config.time_step,
-                                  gravity=kinematics.arm_gravity_torque))
-    else:
-        loops = builder.AddSystem(make_low_level_loops_symbolic(
-            gains, indices, nq_p, nv_p, gravity_plant=kinematics.plant))
-    sensors = builder.AddNamedSystem(
-        "odometry_and_encoders", OdometryAndEncoders(kinematics, nq_p, nv_p))
-    builder.Connect(plant.get_state_output_port(), loops.GetInputPort("plant_state"))
-    builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
+    loops = builder.AddSystem(make_low_level_loops(gains, indices, nq_p, nv_p, implementation))
+    gravity = builder.AddSystem(
+        make_arm_gravity_feedforward(kinematics, enabled=gains.gravity_compensation))
+    sensors = builder.AddSystem(
+        make_odometry_and_encoders(kinematics, nq_p, nv_p, implementation))
+    state = plant.get_state_output_port()
+    builder.Connect(state, loops.GetInputPort("plant_state"))
+    builder.Connect(state, gravity.GetInputPort("plant_state"))
+    builder.Connect(state, sensors.GetInputPort("plant_state"))
+    builder.Connect(gravity.GetOutputPort("tau_g"), loops.GetInputPort("tau_g"))
     builder.Connect(loops.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
     # The firmware's clamp of the velocity references (a C++ Saturation).
@@ -189,17 +196,9 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
     firmware = builder.AddNamedSystem("firmware_limits", Saturation(-limits, limits))
     builder.Connect(firmware.get_output_port(), loops.GetInputPort("v_ref"))
     builder.ExportInput(firmware.get_input_port(), "v_ref")
-    if implementation == "python":
-        v_port = sensors.GetOutputPort("v")
-    else:
-        encoders = builder.AddSystem(make_velocity_encoder_symbolic(indices, nq_p, nv_p))
-        builder.Connect(plant.get_state_output_port(), encoders.get_input_port())
-        v_port = encoders.get_output_port()
-    builder.ExportOutput(sensors.GetOutputPort("q"), "q")
-    builder.ExportOutput(v_port, "v")
-    for name in ("h", "slip"):
+    for name in ("q", "v", "h", "slip"):
         builder.ExportOutput(sensors.GetOutputPort(name), name)
-    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(state, "plant_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query")
     diagram = builder.Build()
     diagram.set_name("mobile_manipulator")

@@ -1,9 +1,22 @@
 """Minimal-norm kinematic controller of a mobile manipulator (paper section 4.1-4.3).
 
-Implements eqs. (7), (8), (9) and (12) of Andaluz et al. (2012) as plain numpy
-functions, plus two numerical safeguards the paper does not spell out: a damped
-least-squares pseudo-inverse used only at (near-)singular configurations, and a
-direction-preserving scaling of the command to the robot's velocity limits.
+Eqs. (7), (8), (9) and (12) of Andaluz et al. (2012), plus two numerical safeguards
+the paper does not spell out: a damped least-squares pseudo-inverse used only at
+(near-)singular configurations, and a direction-preserving scaling of the command to
+the robot's velocity limits.
+
+One implementation
+------------------
+:class:`KinematicControlLaw` (eqs. 7, 8, 9 and the limit scaling) and
+:class:`SecondaryTask` (eq. 12) hold their gains, checked once at construction; their
+``__call__`` is *the* law, the one the loop's
+:class:`~drake_mm.control.systems.kinematic_controller.KinematicController` calls at
+every sample, without re-checking anything.  The functions
+:func:`kinematic_control_law`, :func:`secondary_task`, :func:`weighted_pseudo_inverse`,
+:func:`damped_weighted_pseudo_inverse`, :func:`manipulability` and
+:func:`scale_to_limits` are thin checked wrappers: they validate their arguments and
+then run the same bodies (:func:`_pinv`, :func:`_manipulability`,
+:func:`_scale_to_limits`, the two ``__call__``).
 
 Conventions
 -----------
@@ -19,6 +32,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -30,6 +44,8 @@ __all__ = [
     "DEFAULT_W_THRESHOLD",
     "DEFAULT_DAMPING",
     "KinematicControlResult",
+    "KinematicControlLaw",
+    "SecondaryTask",
     "weighted_pseudo_inverse",
     "damped_weighted_pseudo_inverse",
     "manipulability",
@@ -41,10 +57,10 @@ __all__ = [
 #: Number of platform velocities ``[u, omega]`` at the front of ``v``.
 N_PLATFORM = 2
 
-#: Default manipulability below which :func:`kinematic_control_law` switches to
-#: the damped pseudo-inverse.  It is far below the manipulability of the
-#: configurations the robot normally works in (of order 1e-2 .. 1 for
-#: sub-metre arms), so in regular operation the exact eq. (7) is used.
+#: Default manipulability below which the damped pseudo-inverse replaces eq. (7).
+#: It is far below the manipulability of the configurations the robot normally works
+#: in (of order 1e-2 .. 1 for sub-metre arms), so in regular operation the exact
+#: eq. (7) is used.
 DEFAULT_W_THRESHOLD = 1e-4
 
 #: Default damping factor (same units as the entries of ``J``) of the damped
@@ -53,7 +69,7 @@ DEFAULT_DAMPING = 0.05
 
 
 # ----------------------------------------------------------------------------
-# argument checking
+# argument checking (the checked wrappers only)
 # ----------------------------------------------------------------------------
 def _vector(name, value, size=None):
     a = np.asarray(value, dtype=float)
@@ -72,8 +88,43 @@ def _jacobian(J):
     return J
 
 
+def _positive_scalar(name, value):
+    x = float(value)
+    if not (math.isfinite(x) and x > 0.0):
+        raise ValueError(f"{name} must be finite and strictly positive, got {value!r}")
+    return x
+
+
 # ----------------------------------------------------------------------------
-# pseudo-inverses and manipulability
+# the bodies (no checks: float arrays of the right sizes)
+# ----------------------------------------------------------------------------
+def _pinv(J, W_inv, damping2):
+    """``W^-1 J^T (J W^-1 J^T + damping2 I)^-1``: eq. (7) for ``damping2 = 0``, else
+    the damped least-squares inverse.  ``W_inv`` is the diagonal of ``W^-1`` as an
+    ``(n, 1)`` column."""
+    Winv_JT = J.T * W_inv  # W^-1 J^T
+    A = J @ Winv_JT  # J W^-1 J^T (symmetric)
+    if damping2:
+        A[np.diag_indices_from(A)] += damping2
+    return np.linalg.solve(A, Winv_JT.T).T  # eq. (7)
+
+
+def _manipulability(J):
+    """``sqrt(det(J J^T))`` (eq. 9); round-off negative determinants give 0."""
+    return math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))  # eq. (9)
+
+
+def _scale_to_limits(v_c, inv_limits):
+    """``(v_c / r, True)`` with ``r = max_i |v_c[i]| / limits[i]`` if ``r > 1``, else
+    ``(v_c, False)`` (the same array); ``inv_limits = 1 / limits``."""
+    ratio = float((np.abs(v_c) * inv_limits).max())
+    if ratio > 1.0:
+        return v_c / ratio, True  # 1/ratio = min(limits / |v_c|)
+    return v_c, False
+
+
+# ----------------------------------------------------------------------------
+# pseudo-inverses and manipulability (checked wrappers)
 # ----------------------------------------------------------------------------
 def weighted_pseudo_inverse(J, W):
     """Weighted right pseudo-inverse of the Jacobian (eq. 7).
@@ -99,10 +150,7 @@ def weighted_pseudo_inverse(J, W):
         If ``J W^-1 J^T`` is exactly singular.
     """
     J = _jacobian(J)
-    W = _diagonal("W", W, J.shape[1])
-    Winv_JT = J.T / W[:, None]  # W^-1 J^T
-    A = J @ Winv_JT  # J W^-1 J^T (symmetric)
-    return np.linalg.solve(A, Winv_JT.T).T  # eq. (7)
+    return _pinv(J, 1.0 / _diagonal("W", W, J.shape[1])[:, None], 0.0)
 
 
 def damped_weighted_pseudo_inverse(J, W, damping):
@@ -127,13 +175,7 @@ def damped_weighted_pseudo_inverse(J, W, damping):
     """
     J = _jacobian(J)
     W = _diagonal("W", W, J.shape[1])
-    damping = float(damping)
-    if not np.isfinite(damping) or damping <= 0.0:
-        raise ValueError(f"damping must be finite and strictly positive, got {damping!r}")
-    Winv_JT = J.T / W[:, None]
-    A = J @ Winv_JT
-    A[np.diag_indices_from(A)] += damping * damping
-    return np.linalg.solve(A, Winv_JT.T).T
+    return _pinv(J, 1.0 / W[:, None], _positive_scalar("damping", damping) ** 2)
 
 
 def manipulability(J):
@@ -150,141 +192,7 @@ def manipulability(J):
         Non-negative manipulability (0 at singular configurations; tiny
         negative determinants from round-off are clamped to 0).
     """
-    J = _jacobian(J)
-    return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))  # eq. (9)
-
-
-# ----------------------------------------------------------------------------
-# control law
-# ----------------------------------------------------------------------------
-def secondary_task(theta, theta_d, k_v, u_obs, omega_obs):
-    """Secondary-objective velocity vector ``v0`` (eq. 12).
-
-    Parameters
-    ----------
-    theta : array_like, shape (n_a,)
-        Current arm joint angles.
-    theta_d : array_like, shape (n_a,)
-        Desired joint angles (those maximising manipulability).
-    k_v : array_like, shape (n_a,) or scalar
-        Positive joint gains ``k_v1 .. k_vna`` (diagonal).
-    u_obs, omega_obs : float
-        Obstacle-avoidance velocities of eqs. (10), (11) (outputs of the
-        impedance filter, see :mod:`drake_mm.control.laws.impedance`).
-
-    Returns
-    -------
-    v0 : ndarray, shape (2 + n_a,)
-        ``[-u_obs, omega_obs, k_v1 (theta_1d - theta_1), ...]``.
-    """
-    theta = _vector("theta", theta)
-    theta_d = _vector("theta_d", theta_d, theta.shape[0])
-    k_v = _diagonal("k_v", k_v, theta.shape[0])
-    v0 = np.empty(N_PLATFORM + theta.shape[0])
-    v0[0] = -float(u_obs)  # eq. (12): -u_obs slows the platform down
-    v0[1] = float(omega_obs)
-    v0[N_PLATFORM:] = k_v * (theta_d - theta)  # eq. (12)
-    return v0
-
-
-class KinematicControlResult(NamedTuple):
-    """Output of :func:`kinematic_control_law`.
-
-    Attributes
-    ----------
-    v_c : ndarray, shape (n,)
-        Commanded velocities ``[u_c, omega_c, theta_1c_dot, ...]`` (eq. 8).
-    w : float
-        Manipulability ``sqrt(det(J J^T))`` at this configuration (eq. 9).
-    damped : bool
-        True when ``w < w_threshold`` and the damped pseudo-inverse replaced
-        eq. (7).  False in regular operation.
-    """
-
-    v_c: np.ndarray
-    w: float
-    damped: bool
-
-
-def kinematic_control_law(
-    J,
-    h_tilde,
-    v_hd,
-    v0,
-    K,
-    L_K,
-    D,
-    L_D,
-    W,
-    w_threshold=DEFAULT_W_THRESHOLD,
-    damping=DEFAULT_DAMPING,
-):
-    """Minimal-norm kinematic controller with null-space secondary task (eq. 8).
-
-    ``v_c = J+ (v_hd + L_K tanh(L_K^-1 K h_tilde)) + (I - J+ J) L_D tanh(L_D^-1 D v0)``
-
-    with ``J+`` the weighted pseudo-inverse of eq. (7) and ``tanh``
-    component-wise.
-
-    Parameters
-    ----------
-    J : array_like, shape (m, n)
-        Task Jacobian at the current configuration, ``h_dot = J v``.
-    h_tilde : array_like, shape (m,)
-        Control error ``h_d - h``.
-    v_hd : array_like, shape (m,)
-        Desired end-effector velocity.
-    v0 : array_like, shape (n,)
-        Secondary-task velocities (eq. 12, see :func:`secondary_task`).
-    K, L_K : array_like, shape (m,) or scalar
-        Diagonals of the positive gain and saturation matrices of the primary
-        task.
-    D, L_D : array_like, shape (n,) or scalar
-        Diagonals of the positive gain and saturation matrices of the
-        secondary task (``D`` is the controller gain of eq. (8), not the
-        derivative-gain matrix of the dynamic model).
-    W : array_like, shape (n,) or scalar
-        Diagonal of the positive weighting matrix of eq. (7).
-    w_threshold : float, optional
-        Manipulability below which the damped pseudo-inverse
-        :func:`damped_weighted_pseudo_inverse` is used instead of eq. (7).
-        The default, 1e-4, is far below the manipulability of normal working
-        configurations, so the safeguard is off in regular operation and only
-        prevents a division by (almost) zero at singularities.  Use 0 to
-        disable it.
-    damping : float, optional
-        Damping factor of the fallback (default 0.05).
-
-    Returns
-    -------
-    KinematicControlResult
-        Named tuple ``(v_c, w, damped)``.
-    """
-    J = _jacobian(J)
-    m, n = J.shape
-    h_tilde = _vector("h_tilde", h_tilde, m)
-    v_hd = _vector("v_hd", v_hd, m)
-    v0 = _vector("v0", v0, n)
-    K = _diagonal("K", K, m)
-    L_K = _diagonal("L_K", L_K, m)
-    D = _diagonal("D", D, n)
-    L_D = _diagonal("L_D", L_D, n)
-    w_threshold = float(w_threshold)
-    if not w_threshold >= 0.0:
-        raise ValueError(f"w_threshold must be >= 0, got {w_threshold!r}")
-
-    w = manipulability(J)  # eq. (9)
-    damped = w < w_threshold
-    if damped:
-        J_plus = damped_weighted_pseudo_inverse(J, W, damping)
-    else:
-        J_plus = weighted_pseudo_inverse(J, W)  # eq. (7)
-
-    primary = v_hd + L_K * np.tanh(K * h_tilde / L_K)  # eq. (8), first term
-    secondary = L_D * np.tanh(D * v0 / L_D)  # eq. (8), L_D tanh(L_D^-1 D v0)
-    # (I - J+ J) secondary without forming the n x n projector
-    v_c = J_plus @ (primary - J @ secondary) + secondary  # eq. (8)
-    return KinematicControlResult(v_c=v_c, w=w, damped=bool(damped))
+    return _manipulability(_jacobian(J))
 
 
 def scale_to_limits(v_c, limits):
@@ -294,6 +202,7 @@ def scale_to_limits(v_c, limits):
     single factor ``min_i(limits[i] / |v_c[i]|) < 1``; otherwise it is returned
     unchanged.  The command is never clipped component-wise (which would
     change its direction and hence the end-effector motion).
+    :class:`KinematicControlLaw` built with ``limits`` applies the same body.
 
     Parameters
     ----------
@@ -314,56 +223,216 @@ def scale_to_limits(v_c, limits):
     limits = _diagonal("limits", limits, v_c.shape[0])
     if not np.all(np.isfinite(v_c)):
         raise ValueError(f"v_c must be finite, got {v_c!r}")
-    ratio = float(np.max(np.abs(v_c) / limits))
-    if ratio <= 1.0:
-        return v_c, False
-    return v_c / ratio, True  # 1/ratio = min(limits / |v_c|)
+    return _scale_to_limits(v_c, 1.0 / limits)
+
+
+# ----------------------------------------------------------------------------
+# secondary task (eq. 12)
+# ----------------------------------------------------------------------------
+class SecondaryTask:
+    """Eq. (12) with ``theta_d`` and ``k_v`` checked once.
+
+    ``task(theta, u_obs, omega_obs)`` returns
+    ``v0 = [-u_obs, omega_obs, k_v1 (theta_1d - theta_1), ...]``, shape ``(2 + n_a,)``:
+    the obstacle-avoidance velocities of eqs. (10), (11) (outputs of the impedance
+    filter, :mod:`drake_mm.control.laws.impedance`) for the platform, ``-u_obs``
+    slowing it down, and the pull of the arm towards ``theta_d`` (the configuration
+    of maximum manipulability).  ``theta`` must be a float array of ``n_a`` entries
+    (not checked).
+
+    Parameters
+    ----------
+    theta_d : array_like, shape (n_a,)
+        Desired joint angles.
+    k_v : array_like, shape (n_a,) or scalar
+        Positive joint gains ``k_v1 .. k_vna`` (diagonal).
+    """
+
+    def __init__(self, theta_d, k_v):
+        self.theta_d = _vector("theta_d", theta_d)
+        if not np.all(np.isfinite(self.theta_d)):
+            raise ValueError(f"theta_d must be finite, got {theta_d!r}")
+        self.k_v = _diagonal("k_v", k_v, self.theta_d.shape[0])
+        self.n = N_PLATFORM + self.theta_d.shape[0]
+
+    def __call__(self, theta, u_obs, omega_obs):
+        v0 = np.empty(self.n)
+        v0[0] = -u_obs  # eq. (12): -u_obs slows the platform down
+        v0[1] = omega_obs
+        v0[N_PLATFORM:] = self.k_v * (self.theta_d - theta)  # eq. (12)
+        return v0
+
+
+def secondary_task(theta, theta_d, k_v, u_obs, omega_obs):
+    """Secondary-objective velocity vector ``v0`` (eq. 12); checked :class:`SecondaryTask`.
+
+    Parameters
+    ----------
+    theta : array_like, shape (n_a,)
+        Current arm joint angles.
+    theta_d : array_like, shape (n_a,)
+        Desired joint angles (those maximising manipulability).
+    k_v : array_like, shape (n_a,) or scalar
+        Positive joint gains ``k_v1 .. k_vna`` (diagonal).
+    u_obs, omega_obs : float
+        Obstacle-avoidance velocities of eqs. (10), (11).
+
+    Returns
+    -------
+    v0 : ndarray, shape (2 + n_a,)
+        ``[-u_obs, omega_obs, k_v1 (theta_1d - theta_1), ...]``.
+    """
+    theta = _vector("theta", theta)
+    task = SecondaryTask(_vector("theta_d", theta_d, theta.shape[0]), k_v)
+    return task(theta, float(u_obs), float(omega_obs))
+
+
+# ----------------------------------------------------------------------------
+# control law (eqs. 7, 8, 9)
+# ----------------------------------------------------------------------------
+class KinematicControlResult(NamedTuple):
+    """Output of :class:`KinematicControlLaw` (and :func:`kinematic_control_law`).
+
+    Attributes
+    ----------
+    v_c : ndarray, shape (n,)
+        Commanded velocities ``[u_c, omega_c, theta_1c_dot, ...]`` (eq. 8), scaled
+        into the limits when the law has limits.
+    w : float
+        Manipulability ``sqrt(det(J J^T))`` at this configuration (eq. 9).
+    damped : bool
+        True when ``w < w_threshold`` and the damped pseudo-inverse replaced
+        eq. (7).  False in regular operation.
+    scaled : bool
+        True when the command was scaled down to the limits (always False for a
+        law without limits).
+    """
+
+    v_c: np.ndarray
+    w: float
+    damped: bool
+    scaled: bool = False
 
 
 class KinematicControlLaw:
-    """Eq. (8) with its gains validated once, for repeated evaluation in a loop.
+    """Minimal-norm kinematic controller with null-space secondary task (eq. 8).
 
-    ``law(J, h_tilde, v_hd, v0)`` returns the same as :func:`kinematic_control_law`
-    with these gains (without re-checking the gains on every call); the inputs must be
-    arrays of the right sizes.  ``limits`` adds :func:`scale_to_limits`.
+    ``v_c = J+ (v_hd + L_K tanh(L_K^-1 K h_tilde)) + (I - J+ J) L_D tanh(L_D^-1 D v0)``
+
+    with ``J+`` the weighted pseudo-inverse of eq. (7) and ``tanh`` component-wise;
+    then, with ``limits``, the direction-preserving scaling of :func:`scale_to_limits`.
+
+    The gains are checked once here; ``law(J, h_tilde, v_hd, v0)`` checks nothing:
+    ``J`` must be an ``m x n`` float array and ``h_tilde``, ``v_hd`` (``m``) and ``v0``
+    (``n``, eq. 12, :class:`SecondaryTask`) float vectors.
+
+    Parameters
+    ----------
+    K, L_K : array_like, shape (m,) or scalar
+        Diagonals of the positive gain and saturation matrices of the primary task.
+    D, L_D : array_like, shape (n,) or scalar
+        Diagonals of the positive gain and saturation matrices of the secondary task
+        (``D`` is the controller gain of eq. (8), not the derivative-gain matrix of the
+        dynamic model).
+    W : array_like, shape (n,) or scalar
+        Diagonal of the positive weighting matrix of eq. (7).
+    limits : array_like, shape (n,) or scalar, optional
+        Strictly positive command limits; None (default): no scaling.
+    w_threshold : float, optional
+        Manipulability below which the damped pseudo-inverse
+        (:func:`damped_weighted_pseudo_inverse`) is used instead of eq. (7).  The
+        default, 1e-4, is far below the manipulability of normal working
+        configurations, so the safeguard is off in regular operation and only
+        prevents a division by (almost) zero at singularities.  0 disables it.
+    damping : float, optional
+        Damping factor of the fallback (default 0.05), > 0.
+    sizes : (int, int), optional
+        ``(m, n)``; by default the lengths of ``K`` and ``D`` (which must then be
+        1-D).  Needed only to broadcast scalar ``K`` or ``D``.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, for wrong sizes or non-positive values.
     """
 
     def __init__(self, K, L_K, D, L_D, W, limits=None, w_threshold=DEFAULT_W_THRESHOLD,
-                 damping=DEFAULT_DAMPING):
-        K = np.asarray(K, dtype=float)
-        D = np.asarray(D, dtype=float)
-        m, n = K.shape[0], D.shape[0]
-        self._L_K = _diagonal("L_K", L_K, m)
-        self._K_over_L = _diagonal("K", K, m) / self._L_K
-        self._L_D = _diagonal("L_D", L_D, n)
-        self._D_over_L = _diagonal("D", D, n) / self._L_D
-        self._W_inv = 1.0 / _diagonal("W", W, n)
-        self._limits = None if limits is None else _diagonal("limits", limits, n)
-        self._w_threshold = float(w_threshold)
-        if not self._w_threshold >= 0.0:
+                 damping=DEFAULT_DAMPING, sizes=None):
+        if sizes is None:
+            if np.ndim(K) != 1 or np.ndim(D) != 1:
+                raise ValueError(f"K and D must be 1-D diagonals unless sizes is given, "
+                                 f"got K={K!r}, D={D!r}")
+            sizes = (len(K), len(D))
+        m, n = self.m, self.n = int(sizes[0]), int(sizes[1])
+        self.L_K = _diagonal("L_K", L_K, m)
+        self.K = _diagonal("K", K, m)
+        self.L_D = _diagonal("L_D", L_D, n)
+        self.D = _diagonal("D", D, n)
+        self.W = _diagonal("W", W, n)
+        self.limits = None if limits is None else _diagonal("limits", limits, n)
+        self.w_threshold = float(w_threshold)
+        if not self.w_threshold >= 0.0:
             raise ValueError(f"w_threshold must be >= 0, got {w_threshold!r}")
-        self._damping2 = float(damping) ** 2
-        if not self._damping2 > 0.0:
-            raise ValueError(f"damping must be > 0, got {damping!r}")
-        self._eye = np.eye(m)
+        self.damping = _positive_scalar("damping", damping)
+        # precomputed for __call__
+        self._K_over_L = self.K / self.L_K
+        self._D_over_L = self.D / self.L_D
+        self._W_inv = (1.0 / self.W)[:, None]
+        self._inv_limits = None if limits is None else 1.0 / self.limits
+        self._damping2 = self.damping * self.damping
 
-    def __call__(self, J, h_tilde, v_hd, v0):
-        """Returns (v_c, w, damped, scaled); v_c already scaled when limits were given."""
-        Winv_JT = J.T * self._W_inv[:, None]                     # W^-1 J^T
-        JJt = J @ J.T
-        w = float(np.sqrt(max(np.linalg.det(JJt), 0.0)))         # eq. (9)
-        A = J @ Winv_JT                                          # J W^-1 J^T
-        damped = w < self._w_threshold
-        if damped:
-            A = A + self._damping2 * self._eye                   # damped least squares
-        J_plus = np.linalg.solve(A, Winv_JT.T).T                 # eq. (7)
-        primary = v_hd + self._L_K * np.tanh(self._K_over_L * h_tilde)
-        secondary = self._L_D * np.tanh(self._D_over_L * v0)
-        v_c = J_plus @ (primary - J @ secondary) + secondary     # eq. (8)
+    def __call__(self, J, h_tilde, v_hd, v0) -> KinematicControlResult:
+        w = _manipulability(J)  # eq. (9)
+        damped = w < self.w_threshold
+        J_plus = _pinv(J, self._W_inv, self._damping2 if damped else 0.0)  # eq. (7)
+        primary = v_hd + self.L_K * np.tanh(self._K_over_L * h_tilde)  # eq. (8), first term
+        secondary = self.L_D * np.tanh(self._D_over_L * v0)  # L_D tanh(L_D^-1 D v0)
+        # (I - J+ J) secondary without forming the n x n projector
+        v_c = J_plus @ (primary - J @ secondary) + secondary  # eq. (8)
         scaled = False
-        if self._limits is not None:
-            ratio = float(np.max(np.abs(v_c) / self._limits))
-            if ratio > 1.0:
-                v_c = v_c / ratio
-                scaled = True
-        return v_c, w, damped, scaled
+        if self._inv_limits is not None:
+            v_c, scaled = _scale_to_limits(v_c, self._inv_limits)
+        return KinematicControlResult(v_c, w, damped, scaled)
+
+
+def kinematic_control_law(
+    J,
+    h_tilde,
+    v_hd,
+    v0,
+    K,
+    L_K,
+    D,
+    L_D,
+    W,
+    w_threshold=DEFAULT_W_THRESHOLD,
+    damping=DEFAULT_DAMPING,
+):
+    """Eq. (8) once, all arguments checked: ``KinematicControlLaw(...)(J, h_tilde, v_hd, v0)``.
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Task Jacobian at the current configuration, ``h_dot = J v``.
+    h_tilde : array_like, shape (m,)
+        Control error ``h_d - h``.
+    v_hd : array_like, shape (m,)
+        Desired end-effector velocity.
+    v0 : array_like, shape (n,)
+        Secondary-task velocities (eq. 12, see :func:`secondary_task`).
+    K, L_K, D, L_D, W, w_threshold, damping
+        As in :class:`KinematicControlLaw` (scalars are broadcast).
+
+    Returns
+    -------
+    KinematicControlResult
+        Named tuple ``(v_c, w, damped, scaled)``, ``scaled`` always False (no limits).
+    """
+    J = _jacobian(J)
+    m, n = J.shape
+    h_tilde = _vector("h_tilde", h_tilde, m)
+    v_hd = _vector("v_hd", v_hd, m)
+    v0 = _vector("v0", v0, n)
+    law = KinematicControlLaw(K, L_K, D, L_D, W, w_threshold=w_threshold, damping=damping,
+                              sizes=(m, n))
+    return law(J, h_tilde, v_hd, v0)

@@ -1,16 +1,42 @@
 """The impedance filter Z^-1 of the obstacle-avoidance velocities (paper eqs. 10, 11).
 
-Z = I p^2 + B p + K is a mechanical impedance (p = d/dt); Z^-1 is a second-order
-filter whose state is continuous.  Its input is the fictitious repulsion of the
-obstacle, zero outside the interaction zone of radius r.
+v_obs = [u_obs, omega_obs] = Z^-1 f(d, alpha) with the mechanical impedance
+Z = I p^2 + B p + K (p = d/dt), a second-order filter of continuous state
+[y_u, y_u', y_w, y_w'] (zero at the start), and the fictitious repulsion
+
+    f = [k_uobs (r - d)(pi/2 - |alpha|), k_wobs (r - d) sign(alpha)(pi/2 - |alpha|)]
+
+inside the interaction zone d < r, zero outside it (d = inf: no obstacle seen);
+sign(0) = +1.  The laws are those of :mod:`drake_mm.control.laws.impedance`.
+
+The filter is one Diagram named ``impedance_filter`` of two blocks:
+
+- ``obstacle_repulsion`` (:class:`ObstacleRepulsion`), the piecewise f as a small
+  stateless Python LeafSystem whose output Drake caches on d and alpha: it runs only
+  when the range sensor's reading changes;
+- ``impedance_Z_inverse`` (:func:`impedance_inverse_block`), the linear Z^-1 as a
+  :class:`~drake_mm.common.law_blocks.LawBlock`, built as a LeafSystem ("python") or
+  as a C++ SymbolicVectorSystem ("symbolic") from the same functions.
+
+Input ports
+-----------
+d : (1,) distance to the closest obstacle (m; inf: none).
+alpha : (1,) its incidence angle (rad).
+
+Output ports
+------------
+v_obs : (2,) [u_obs, omega_obs].
+
+State
+-----
+Continuous [y_u, y_u', y_w, y_w'] (in ``impedance_Z_inverse``), initially zero.
 """
 
-
-
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from drake_mm.common.errors import check_finite
+from drake_mm.common.law_blocks import LawBlock, Output, build_block
 from drake_mm.control.laws.impedance import (
     impedance_derivatives,
     impedance_output,
@@ -19,53 +45,26 @@ from drake_mm.control.laws.impedance import (
 from drake_mm.schema import ObstacleAvoidanceParams
 
 
-class ImpedanceFilter(LeafSystem):
-    """v_obs = Z^-1 (repulsion(d, alpha)), continuous state [y_u, y_u', y_w, y_w'].
-
-    Input ports
-    -----------
-    d : (1,) distance to the closest obstacle (inf: none).
-    alpha : (1,) its incidence angle.
-
-    Output ports
-    ------------
-    v_obs : (2,) [u_obs, omega_obs].
-    """
-
-    def __init__(self, params: ObstacleAvoidanceParams):
-        super().__init__()
-        params.validate()
-        self._p = params
-        self._d = self.DeclareVectorInputPort("d", 1)
-        self._alpha = self.DeclareVectorInputPort("alpha", 1)
-        self.DeclareContinuousState(4)
-        self.DeclareVectorOutputPort(
-            "v_obs", 2, self._CalcOutput,
-            prerequisites_of_calc={self.all_state_ticket()})
-
-    def _CalcOutput(self, context, output: BasicVector):
-        output.SetFromVector(impedance_output(context.get_continuous_state_vector().CopyToVector()))
-
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        p = self._p
-        f = obstacle_force(self._d.Eval(context)[0], self._alpha.Eval(context)[0],
-                           p.r, p.k_uobs, p.k_wobs)  # eqs. 10-11, input of Z^-1
-        x = context.get_continuous_state_vector().CopyToVector()
-        derivatives.get_mutable_vector().SetFromVector(
-            impedance_derivatives(x, f, p.I, p.B, p.K))
+def _assert_valid(params: ObstacleAvoidanceParams) -> None:
+    """The parameters are checked by ``ObstacleAvoidanceParams.validate``; this only asserts."""
+    p = params
+    values = np.array([p.r, p.k_uobs, p.k_wobs, p.I, p.B, p.K], dtype=float)
+    assert np.all(np.isfinite(values) & (values > 0.0)), params
 
 
 class ObstacleRepulsion(LeafSystem):
-    """The input of Z^-1 in eqs. (10)-(11): f = [k_uobs (r-d)(pi/2-|alpha|),
-    k_wobs (r-d) sign(alpha)(pi/2-|alpha|)], zero outside the interaction zone.
+    """The input of Z^-1 in eqs. (10)-(11), f(d, alpha), zero outside the zone d < r.
 
+    Input ports ``d``, ``alpha`` (1 each); output port ``f`` (2,) = [f_u, f_w].
     Stateless; its output is cached by Drake until d or alpha change (the range
-    sensor holds them between scans), so it runs at the sensor's rate.
+    sensor holds them between scans), so it runs at the sensor's rate.  A NaN d or a
+    non-finite alpha raises :class:`~drake_mm.common.errors.NonFiniteSignal`
+    (d = inf is allowed: no obstacle).
     """
 
     def __init__(self, params: ObstacleAvoidanceParams):
         super().__init__()
-        params.validate()
+        _assert_valid(params)
         self._p = params
         self._d = self.DeclareVectorInputPort("d", 1)
         self._alpha = self.DeclareVectorInputPort("alpha", 1)
@@ -82,37 +81,31 @@ class ObstacleRepulsion(LeafSystem):
         output.SetFromVector(obstacle_force(d, alpha, p.r, p.k_uobs, p.k_wobs))  # eqs. 10-11
 
 
-def impedance_state_space(params: ObstacleAvoidanceParams):
-    """(A, B, C, D) of Z^-1 for both channels, state [y_u, y_u', y_w, y_w']."""
-    p = params
-    a = np.array([[0.0, 1.0], [-p.K / p.I, -p.B / p.I]])
-    b = np.array([[0.0], [1.0 / p.I]])
-    A = np.block([[a, np.zeros((2, 2))], [np.zeros((2, 2)), a]])
-    B = np.block([[b, np.zeros((2, 1))], [np.zeros((2, 1)), b]])
-    C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
-    return A, B, C, np.zeros((2, 2))
+def impedance_inverse_block(params: ObstacleAvoidanceParams) -> LawBlock:
+    """Z^-1 of both channels: input ``f`` (2), state [y_u, y_u', y_w, y_w'], output ``v_obs``."""
+    I, B, K = params.I, params.B, params.K
+    return LawBlock(
+        name="impedance_Z_inverse",
+        inputs={"f": 2},
+        outputs={"v_obs": Output(2, impedance_output)},               # [u_obs, omega_obs]
+        initial_state=np.zeros(4),
+        dynamics=lambda x, f: impedance_derivatives(x, f, I, B, K))  # Z y = f, eqs. 10-11
 
 
-def make_impedance_filter_fast(params: ObstacleAvoidanceParams):
-    """The impedance filter as [ObstacleRepulsion -> Z^-1 as a C++ LinearSystem].
+def make_impedance_filter(params: ObstacleAvoidanceParams, implementation: str = "symbolic"):
+    """The impedance filter as a Diagram named ``impedance_filter`` (see the module docstring).
 
-    The same math as :class:`ImpedanceFilter` (ports ``d``, ``alpha`` -> ``v_obs``,
-    continuous state [y_u, y_u', y_w, y_w']); the linear part runs in C++ and the
-    repulsion only when the sensor's reading changes.
-
-    Returns ``(diagram, linear_system)``.
+    ``implementation``: "symbolic" (Z^-1 as a C++ SymbolicVectorSystem) or "python"
+    (a LeafSystem); the repulsion is the Python :class:`ObstacleRepulsion` in both.
     """
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import LinearSystem
-
+    _assert_valid(params)
     builder = DiagramBuilder()
     repulsion = builder.AddNamedSystem("obstacle_repulsion", ObstacleRepulsion(params))
-    A, B, C, D = impedance_state_space(params)
-    z_inv = builder.AddNamedSystem("impedance_Z_inverse", LinearSystem(A, B, C, D))
-    builder.Connect(repulsion.GetOutputPort("f"), z_inv.get_input_port())
+    z_inv = builder.AddSystem(build_block(impedance_inverse_block(params), implementation))
+    builder.Connect(repulsion.GetOutputPort("f"), z_inv.GetInputPort("f"))
     builder.ExportInput(repulsion.GetInputPort("d"), "d")
     builder.ExportInput(repulsion.GetInputPort("alpha"), "alpha")
-    builder.ExportOutput(z_inv.get_output_port(), "v_obs")
+    builder.ExportOutput(z_inv.GetOutputPort("v_obs"), "v_obs")
     diagram = builder.Build()
     diagram.set_name("impedance_filter")
-    return diagram, z_inv
+    return diagram

@@ -1,20 +1,21 @@
-"""The minimum-norm kinematic controller with tanh saturation (paper eqs. 7, 8, 12).
+"""The minimum-norm kinematic controller with tanh saturation (paper eqs. 7, 8, 9, 12).
 
 A sampled block, like the robot's own controller: every ``period`` it reads q,
 h_d, v_hd and v_obs, computes h(q) and J(q) from the plant
-(:class:`drake_mm.robot.kinematics.MobileManipulatorKinematics`), evaluates eq. (8)
-with the secondary task (12) and holds the command until the next sample.
+(:class:`drake_mm.robot.kinematics.MobileManipulatorKinematics`), evaluates the
+secondary task (12) and eq. (8) with the limit scaling, and holds the command until
+the next sample.  The equations are those of
+:mod:`drake_mm.control.laws.kinematic_control`: one
+:class:`~drake_mm.control.laws.kinematic_control.SecondaryTask` and one
+:class:`~drake_mm.control.laws.kinematic_control.KinematicControlLaw`, built once from
+the parameters, are called at every sample (see :meth:`KinematicController.compute`).
 """
-
-
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
-from drake_mm.control.laws.kinematic_control import (
-    KinematicControlLaw,
-)
+from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
 from drake_mm.schema import KinematicControllerParams
 
 
@@ -44,22 +45,25 @@ class KinematicController(LeafSystem):
 
     def __init__(self, kinematics, params: KinematicControllerParams,
                  max_error: float = np.inf):
+        """``params`` must be valid for the robot (``params.validate(kinematics.na)``,
+        done once per run by the scenario's validation); only asserted here."""
         super().__init__()
         self._max_error = float(max_error)
         na = kinematics.na
-        params.validate(na)
+        for name, size in (("K", 3), ("L_K", 3), ("D", 2 + na), ("L_D", 2 + na),
+                           ("W", 2 + na), ("k_v", na), ("theta_d", na), ("limits", 2 + na)):
+            assert np.shape(getattr(params, name)) == (size,), \
+                f"controller.{name} = {getattr(params, name)}: needs {size} values"
+        assert params.period > 0, f"controller.period = {params.period}: must be > 0"
         self._kin = kinematics
         self._p = params
         self._nv = 2 + na
-        f = lambda name: np.asarray(getattr(params, name), dtype=float)  # noqa: E731
-        self._K, self._L_K, self._D, self._L_D, self._W = (
-            f("K"), f("L_K"), f("D"), f("L_D"), f("W"))
-        self._k_v, self._theta_d, self._limits = f("k_v"), f("theta_d"), f("limits")
         self._T = float(params.period)
-        self._law = KinematicControlLaw(self._K, self._L_K, self._D, self._L_D, self._W,
-                                        limits=self._limits, w_threshold=params.w_threshold,
-                                        damping=params.damping)
-        self._v0 = np.zeros(self._nv)
+        self._secondary = SecondaryTask(params.theta_d, params.k_v)               # eq. 12
+        self._law = KinematicControlLaw(params.K, params.L_K, params.D, params.L_D,
+                                        params.W, limits=params.limits,
+                                        w_threshold=params.w_threshold,
+                                        damping=params.damping)                   # eqs. 7-9
         self._q = self.DeclareVectorInputPort("q", 3 + na)
         self._h_d = self.DeclareVectorInputPort("h_d", 3)
         self._v_hd = self.DeclareVectorInputPort("v_hd", 3)
@@ -91,13 +95,14 @@ class KinematicController(LeafSystem):
         return calc
 
     def compute(self, q, h_d, v_hd, v_obs):
-        """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped)."""
+        """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped).
+
+        ``q`` (3 + na), ``h_d``, ``v_hd`` (3) and ``v_obs`` (2) are float arrays.
+        """
         h, J = self._kin.h_and_J(q)
         h_tilde = h_d - h
-        v0 = self._v0                                             # eq. 12
-        v0[0], v0[1] = -v_obs[0], v_obs[1]
-        v0[2:] = self._k_v * (self._theta_d - q[3:])
-        v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7, 8, 9
+        v0 = self._secondary(q[3:], v_obs[0], v_obs[1])          # eq. 12
+        v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7, 8, 9 + limits
         return v_c, h_tilde, w, scaled, damped
 
     def _Initialize(self, context, discrete_state):

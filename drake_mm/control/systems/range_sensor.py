@@ -52,7 +52,7 @@ class RangeSensor(LeafSystem):
     def __init__(self, platform_geometry_ids, obstacle_ids, params: RangeSensorParams,
                  appear_times=None, nq: int = 6):
         super().__init__()
-        params.validate()
+        assert params.max_range > 0 and params.period > 0, params
         self._platform = list(platform_geometry_ids)
         self._obstacles = list(obstacle_ids)
         self._appear = (np.zeros(len(self._obstacles)) if appear_times is None

@@ -1,0 +1,111 @@
+"""The one description of a run's log (``log.npz``): name, source port, shape, unit.
+
+The station exports each logged signal as an output port of the same name
+(:func:`drake_mm.pipeline.station.build_station`), the run's logger records them,
+the figures take their units from here, and the README's table of ``log.npz`` is
+:func:`markdown_table` (``python -m drake_mm.analysis.log_schema`` prints it; a test
+checks the README against it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+#: Units of the entries of chi_hat = [theta_1 ... theta_6] (platform model, eq. 3).
+CHI_UNITS = ("s", "s", "m·s/rad²", "1", "s/m", "1")
+
+
+@dataclasses.dataclass(frozen=True)
+class Signal:
+    """One array of ``log.npz``.
+
+    Attributes
+    ----------
+    name : key in log.npz (and the station's output port, for logged signals).
+    source : ``"system.port"`` inside the station, or None for arrays the run adds
+        (time, drawing points, constants).
+    shape : as printed in the table (N samples, na arm joints).
+    unit : SI units, per entry where they differ.
+    meaning : one line.
+    problems : the motion problems that log it (empty: all).
+    """
+
+    name: str
+    source: str | None
+    shape: str
+    unit: str
+    meaning: str
+    problems: tuple = ()
+
+    @property
+    def system(self) -> str:
+        return self.source.split(".")[0]
+
+    @property
+    def port(self) -> str:
+        return self.source.split(".")[1]
+
+    def logged_in(self, problem: str) -> bool:
+        return self.source is not None and (not self.problems or problem in self.problems)
+
+
+SIGNALS = (
+    Signal("t", None, "(N,)", "s", "time"),
+    Signal("q", "mobile_manipulator.q", "(N, 3+na)", "m, m, rad, rad…",
+           "[x, y, ψ, θ1…]; x, y: the platform's reference point (whose velocity is u)"),
+    Signal("v", "mobile_manipulator.v", "(N, 2+na)", "m/s, rad/s…", "[u, ω, θ̇1…] measured"),
+    Signal("h", "mobile_manipulator.h", "(N, 3)", "m", "end-effector position"),
+    Signal("h_d", "reference.h_d", "(N, 3)", "m", "desired end-effector position"),
+    Signal("v_hd", "reference.v_hd", "(N, 3)", "m/s", "desired end-effector velocity"),
+    Signal("h_tilde", "kinematic_controller.h_tilde", "(N, 3)", "m",
+           "h_d − h (at the controller's last sample)"),
+    Signal("v_c", "kinematic_controller.v_c", "(N, 2+na)", "m/s, rad/s",
+           "kinematic controller command (eq. 8)"),
+    Signal("v_ref", "dynamic_compensator.v_ref", "(N, 2+na)", "m/s, rad/s",
+           "command to the robot after dynamic compensation (eq. 27)"),
+    Signal("v_obs", "impedance_filter.v_obs", "(N, 2)", "m/s, rad/s",
+           "[u_obs, ω_obs] (eqs. 10–11)"),
+    Signal("chi_hat", "dynamic_compensator.chi_hat", "(N, 6)", ", ".join(CHI_UNITS),
+           "χ̂ = [θ̂1 … θ̂6]"),
+    Signal("w", "kinematic_controller.w", "(N,)", "–",
+           "manipulability √det(J Jᵀ) (eq. 9; J's columns mix units: m and m/rad)"),
+    Signal("slip", "mobile_manipulator.slip", "(N,)", "m/s",
+           "lateral speed of the platform's reference point"),
+    Signal("d", "range_sensor.d", "(N,)", "m",
+           "sensed distance to the closest obstacle (inf: none in range)"),
+    Signal("scaling_count", "kinematic_controller.scaling_count", "(N,)", "–",
+           "cumulative samples scaled to the limits"),
+    Signal("damped_count", "kinematic_controller.damped_count", "(N,)", "–",
+           "cumulative samples using the damped inverse"),
+    Signal("rho", "reference.rho", "(N,)", "m", "path following only: distance to the path",
+           ("path_following",)),
+    Signal("s", "reference.s", "(N,)", "–", "path following only: path parameter",
+           ("path_following",)),
+    Signal("arm_points", None, "(N, na+1, 3)", "m",
+           "world positions of the arm joints and h (for drawing)"),
+    Signal("firmware_limits", None, "(2+na,)", "m/s, rad/s", "the robot's clamp of v_ref"),
+)
+
+BY_NAME = {s.name: s for s in SIGNALS}
+
+
+def logged_signals(problem: str) -> list[Signal]:
+    """The signals the logger records for a motion problem, in log order."""
+    return [s for s in SIGNALS if s.logged_in(problem)]
+
+
+def unit(name: str) -> str:
+    """The unit text of a log array (e.g. for an axis label)."""
+    return BY_NAME[name].unit
+
+
+def markdown_table() -> str:
+    """The README's table of ``log.npz``."""
+    rows = ["| array | shape | units | meaning |", "|---|---|---|---|"]
+    for s in SIGNALS:
+        rows.append(f"| `{s.name}` | {s.shape} | {s.unit} | {s.meaning} |")
+    return "\n".join(rows) + "\n"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(markdown_table(), end="")

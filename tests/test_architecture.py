@@ -1,0 +1,84 @@
+"""The package's layers: imports only run downward, and never in a circle.
+
+Layers, lowest first (a module may import its own layer and the ones below):
+common -> control.laws -> schema -> robot -> control.systems -> analysis -> pipeline ->
+studies -> cli.  Function-level imports count too.
+"""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "drake_mm"
+
+LAYERS = [
+    "drake_mm",                 # the package itself (__version__)
+    "drake_mm.common",
+    "drake_mm.control.laws",
+    "drake_mm.schema",
+    "drake_mm.robot",
+    "drake_mm.control.systems",
+    "drake_mm.analysis",
+    "drake_mm.pipeline",
+    "drake_mm.studies",
+    "drake_mm.cli",
+    "drake_mm.__main__",
+]
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _layer(module: str) -> int:
+    best = max((p for p in LAYERS if module == p or module.startswith(p + ".")), key=len)
+    return LAYERS.index(best)
+
+
+def _imports():
+    graph = {}
+    for path in PACKAGE.rglob("*.py"):
+        name = _module_name(path)
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module \
+                    and node.module.startswith("drake_mm"):
+                deps.add(node.module)
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name.startswith("drake_mm")}
+        graph[name] = deps - {name}
+    return graph
+
+
+def test_every_module_has_a_layer_and_imports_only_downward():
+    graph = _imports()
+    assert len(graph) > 30
+    upward = [(m, d) for m, deps in graph.items() for d in deps if _layer(d) > _layer(m)]
+    assert upward == [], "imports that run up a layer: " + ", ".join(
+        f"{m} -> {d}" for m, d in upward)
+
+
+def test_no_import_cycle():
+    graph = _imports()
+    state = {}
+
+    def visit(m, stack):
+        state[m] = "open"
+        for d in graph.get(m, ()):
+            if d not in graph:
+                continue
+            if state.get(d) == "open":
+                raise AssertionError("import cycle: " + " -> ".join(stack + [m, d]))
+            if d not in state:
+                visit(d, stack + [m])
+        state[m] = "done"
+
+    for m in graph:
+        if m not in state:
+            visit(m, [])
+
+
+def test_the_checker_catches_an_upward_import():
+    assert _layer("drake_mm.pipeline.run") > _layer("drake_mm.analysis.metrics")
+    assert _layer("drake_mm.control.laws.paths") < _layer("drake_mm.schema")
+    assert _layer("drake_mm.control.systems.references") > _layer("drake_mm.robot.model")
