@@ -4,6 +4,10 @@ The Jacobian used here is written in closed form in this file for a simple
 mobile manipulator (unicycle platform + 3-joint yaw/pitch/pitch arm) and is
 itself checked against finite differences of the forward kinematics, so the
 controller is compared with numbers that do not come from the code under test.
+
+:class:`KinematicControlLaw` and :class:`SecondaryTask` are the objects the loop's
+KinematicController calls at every sample; the checked functions
+(:func:`kinematic_control_law`, :func:`secondary_task`, ...) run the same bodies.
 """
 
 import numpy as np
@@ -12,6 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_mm.control.laws.kinematic_control import (
+    KinematicControlLaw,
+    SecondaryTask,
     damped_weighted_pseudo_inverse,
     kinematic_control_law,
     manipulability,
@@ -162,6 +168,73 @@ def test_manipulability_hand_value():
 def test_secondary_task_eq12():
     v0 = secondary_task([0.1, 0.2, 0.3, 0.4], [0.0, 0.5, 0.3, -0.6], [1.0, 2.0, 3.0, 0.5], 0.3, -0.2)
     np.testing.assert_allclose(v0, [-0.3, -0.2, -0.1, 0.6, 0.0, -0.5])
+    # the object the loop calls, gains given once
+    task = SecondaryTask([0.0, 0.5, 0.3, -0.6], [1.0, 2.0, 3.0, 0.5])
+    np.testing.assert_allclose(task(np.array([0.1, 0.2, 0.3, 0.4]), 0.3, -0.2),
+                               [-0.3, -0.2, -0.1, 0.6, 0.0, -0.5])
+    np.testing.assert_allclose(SecondaryTask([1.0, -1.0], 2.0)(np.zeros(2), 0.0, 0.0),
+                               [0.0, 0.0, 2.0, -2.0])  # scalar k_v broadcast
+
+
+def _hand_eq8(J, h_tilde, v_hd, v0, W):
+    """Eq. (8) with the paper gains, J+ = W^-1/2 pinv(J W^-1/2), component by component."""
+    Wm12 = np.diag(1.0 / np.sqrt(W))
+    Jp = Wm12 @ np.linalg.pinv(J @ Wm12)
+    prim = np.array([v_hd[i] + LK_PAPER * np.tanh(K_PAPER * h_tilde[i] / LK_PAPER) for i in range(3)])
+    sec = np.array([LD_PAPER[i] * np.tanh(D_PAPER[i] * v0[i] / LD_PAPER[i]) for i in range(5)])
+    return Jp @ prim + (np.eye(5) - Jp @ J) @ sec
+
+
+def test_law_object_with_limits_is_eq8_then_scaled():
+    """KinematicControlLaw(..., limits) as the loop builds it: eq. (8), then v_c / ratio."""
+    W = np.array([1.0, 2.0, 0.5, 3.0, 1.5])
+    law = KinematicControlLaw([K_PAPER] * 3, [LK_PAPER] * 3, D_PAPER, LD_PAPER, W, limits=LIMITS)
+    rng = np.random.default_rng(7)
+    n_scaled = 0
+    for _ in range(100):
+        J = jac(*_random_state(rng))
+        h_tilde, v_hd, v0 = rng.uniform(-1, 1, 3), rng.uniform(-0.6, 0.6, 3), rng.uniform(-5, 5, 5)
+        raw = _hand_eq8(J, h_tilde, v_hd, v0, W)
+        ratio = np.max(np.abs(raw) / LIMITS)
+        res = law(J, h_tilde, v_hd, v0)
+        assert res.damped is False
+        assert res.w == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-12)
+        if ratio > 1:
+            n_scaled += 1
+            assert res.scaled is True
+            np.testing.assert_allclose(res.v_c, raw / ratio, rtol=1e-10, atol=1e-12)
+            assert np.max(np.abs(res.v_c) / LIMITS) == pytest.approx(1.0, rel=1e-12)
+        else:
+            assert res.scaled is False
+            np.testing.assert_allclose(res.v_c, raw, atol=1e-12)
+    assert 10 < n_scaled < 90, n_scaled  # both branches exercised
+
+
+def test_law_object_without_limits_is_the_checked_function():
+    """The same numbers with and without the argument checks (one body)."""
+    J = jac(*Q_REGULAR)
+    W = np.array([1.0, 2.0, 0.5, 3.0, 1.5])
+    h_tilde, v_hd, v0 = np.array([0.3, -0.1, 0.2]), np.array([0.1, 0.0, 0.05]), np.ones(5)
+    law = KinematicControlLaw(K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W, sizes=(3, 5))
+    a = law(J, h_tilde, v_hd, v0)
+    b = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W)
+    np.testing.assert_allclose(a.v_c, _hand_eq8(J, h_tilde, v_hd, v0, W), atol=1e-12)
+    np.testing.assert_array_equal(a.v_c, b.v_c)
+    assert a.scaled is False and b.scaled is False
+
+
+def test_law_object_damped_at_singularity_matches_damped_formula():
+    """Below w_threshold the loop's law uses W^-1 J^T (J W^-1 J^T + lambda^2 I)^-1."""
+    J = jac(*Q_SINGULAR)
+    lam = 0.05
+    law = KinematicControlLaw([K_PAPER] * 3, [LK_PAPER] * 3, D_PAPER, LD_PAPER, np.ones(5),
+                              damping=lam)
+    h_tilde, v_hd, v0 = np.array([0.1, 0.0, -0.5]), np.array([0.0, 0.0, -0.2]), np.zeros(5)
+    res = law(J, h_tilde, v_hd, v0)
+    assert res.damped is True and res.w < 1e-12
+    Jd = J.T @ np.linalg.inv(J @ J.T + lam**2 * np.eye(3))
+    prim = v_hd + LK_PAPER * np.tanh(K_PAPER * h_tilde / LK_PAPER)
+    np.testing.assert_allclose(res.v_c, Jd @ prim, atol=1e-12)  # v0 = 0: no secondary term
 
 
 @settings(derandomize=True, max_examples=300, deadline=None)
@@ -257,3 +330,26 @@ def test_bad_arguments_other_functions():
         secondary_task([0.0, 0.0], [0.0], 1.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="W"):
         weighted_pseudo_inverse(np.eye(2, 3), [1.0, 1.0])
+    with pytest.raises(ValueError, match="damping"):
+        damped_weighted_pseudo_inverse(np.eye(2, 3), 1.0, 0.0)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(K=[0.1, -0.1, 0.1]), "K"),
+    (dict(L_K=[0.1, 0.1]), "L_K"),
+    (dict(D=[0.1] * 4 + [0.0]), "D"),
+    (dict(W=[1.0] * 4), "W"),
+    (dict(limits=[1.0, 2.0, 1.5, 1.5, -1.5]), "limits"),
+    (dict(w_threshold=-1.0), "w_threshold"),
+    (dict(damping=np.nan), "damping"),
+    (dict(K=0.12), "K and D must be 1-D"),
+])
+def test_law_object_checks_its_gains_once(kwargs, name):
+    args = dict(K=[K_PAPER] * 3, L_K=LK_PAPER, D=D_PAPER, L_D=LD_PAPER, W=1.0, limits=LIMITS)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=name):
+        KinematicControlLaw(**args)
+    with pytest.raises(ValueError, match="k_v"):
+        SecondaryTask([0.0, 0.0], [1.0, 0.0])
+    with pytest.raises(ValueError, match="theta_d"):
+        SecondaryTask([0.0, np.inf], 1.0)

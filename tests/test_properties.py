@@ -1,8 +1,11 @@
 """Seeded property tests (hypothesis) of the kinematic controller and the update law.
 
-- eq. (8) + scale_to_limits: a finite command inside the limits for any configuration
-  within the joint limits, any error in a +-5 m box, any |v_hd| < 1, any v_obs;
-- eq. (8): the secondary task lives in the null space of J (h_dot does not depend on v0);
+- eq. (8) + the limit scaling, as the loop runs them (KinematicController.compute: J(q)
+  of the plant, eq. 12, eq. 8, scaling): a finite command inside the limits for any
+  configuration within the joint limits, any error in a +-5 m box, any |v_hd| < 1, any
+  v_obs;
+- eq. (8) (the loop's KinematicControlLaw, without limits): the secondary task lives in
+  the null space of J (h_dot does not depend on v0);
 - eq. (30): with sigma-modification (Gamma > 0) chi_hat stays inside the bound the
   leakage gives, for bounded inputs over 500 s.
 """
@@ -18,11 +21,8 @@ from drake_mm.control.laws.compensation import (
     sigma_term,
     velocity_error,
 )
-from drake_mm.control.laws.kinematic_control import (
-    kinematic_control_law,
-    scale_to_limits,
-    secondary_task,
-)
+from drake_mm.control.laws.kinematic_control import KinematicControlLaw
+from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.schema import IDENTIFIED_CHI, CompensatorParams, KinematicControllerParams
 
 SETTINGS = settings(derandomize=True, max_examples=100, deadline=None,
@@ -59,9 +59,15 @@ def kin(kinematics):
     return kinematics
 
 
-def law(J, h_tilde, v_hd, v0):
-    return kinematic_control_law(J, h_tilde, v_hd, v0, CTRL.K, CTRL.L_K, CTRL.D, CTRL.L_D,
-                                 CTRL.W, CTRL.w_threshold, CTRL.damping)
+@pytest.fixture(scope="module")
+def controller(kin):
+    return KinematicController(kin, CTRL)
+
+
+#: eq. (8) with the controller's gains, without the limits (the scaling would break
+#: the null-space property by design).
+law = KinematicControlLaw(CTRL.K, CTRL.L_K, CTRL.D, CTRL.L_D, CTRL.W,
+                          w_threshold=CTRL.w_threshold, damping=CTRL.damping)
 
 
 # ----------------------------------------------------------------------------
@@ -72,14 +78,13 @@ def law(J, h_tilde, v_hd, v0):
 # The arm straight up: J has rank 2 (w = 0), the damped inverse is used.
 @example(q=np.array([0.0, 0.0, 0.0, 0.0, np.pi / 2, 0.0]), h_tilde=np.array([5.0, -5.0, 5.0]),
          v_hd=np.array([0.0, 0.0, 0.999]), v_obs=(5.0, -5.0))
-def test_command_is_finite_and_inside_the_limits(kin, q, h_tilde, v_hd, v_obs):
-    J = kin.J(q)
-    v0 = secondary_task(q[3:], CTRL.theta_d, CTRL.k_v, *v_obs)
-    res = law(J, h_tilde, v_hd, v0)
-    assert np.all(np.isfinite(res.v_c))
-    v, scaled = scale_to_limits(res.v_c, CTRL.limits)
+def test_command_is_finite_and_inside_the_limits(kin, controller, q, h_tilde, v_hd, v_obs):
+    h_d = kin.h(q) + h_tilde
+    v, h_tilde_out, w, scaled, damped = controller.compute(q, h_d, v_hd, np.array(v_obs))
+    np.testing.assert_allclose(h_tilde_out, h_tilde, atol=1e-12)
     event(f"scaled to the limits: {scaled}")
-    event(f"damped inverse: {res.damped}")
+    event(f"damped inverse: {damped}")
+    assert damped == (w < CTRL.w_threshold)
     assert np.all(np.isfinite(v))
     assert np.all(np.abs(v) <= LIMITS * (1 + 1e-12)), (v, LIMITS)
 

@@ -234,11 +234,30 @@ def test_singular_configuration_gives_a_finite_damped_command(controller):
     ("limits", [1.0, 2.0, 1.5, 1.5, -1.5]),
 ])
 def test_validation_names_the_field(kinematics, field, value):
+    # The parameters are validated once per run (scenario validation); the block
+    # does not re-validate, it refuses invalid ones (an assertion for wrong sizes,
+    # the law's own gain check for non-positive gains), naming the field.
     params = KinematicControllerParams(**{field: value})
     with pytest.raises(ValueError, match=rf"\b{field}\b"):
+        params.validate(kinematics.na)
+    with pytest.raises((AssertionError, ValueError), match=rf"\b{field}\b"):
         KinematicController(kinematics, params)
 
 
 def test_validation_of_period(kinematics):
+    params = KinematicControllerParams(period=0.0)
     with pytest.raises(ValueError, match=r"\bperiod\b"):
-        KinematicController(kinematics, KinematicControllerParams(period=0.0))
+        params.validate(kinematics.na)
+    with pytest.raises(AssertionError, match=r"\bperiod\b"):
+        KinematicController(kinematics, params)
+
+
+def test_the_block_runs_the_law_objects(controller):
+    """The block's sample is SecondaryTask (eq. 12) then KinematicControlLaw (eqs. 7-9,
+    limits): the objects tests/test_laws_kinematic_control.py checks by hand."""
+    from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
+
+    assert isinstance(controller._law, KinematicControlLaw)
+    assert isinstance(controller._secondary, SecondaryTask)
+    np.testing.assert_array_equal(controller._law.limits, LIMITS)
+    np.testing.assert_array_equal(controller._secondary.theta_d, THETA_D)

@@ -88,8 +88,8 @@ def test_height_range_comes_from_the_model(kinematics):
     assert z_max == pytest.approx(0.49 + 0.405, abs=1e-9)
 
 
-def test_footprint_comes_from_the_collision_geometry():
-    shapes, desc = platform_footprint(Scenario().robot.model_url)
+def test_footprint_comes_from_the_collision_geometry(kinematics):
+    shapes, desc = platform_footprint(kinematics)
     assert desc == "0.508 x 0.497 m box"
     (kind, poly), = shapes
     assert kind == "poly"

@@ -15,6 +15,7 @@ it is safe to call from tests, scripts and worker processes.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -31,6 +32,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 __all__ = ["make_figures", "PROBLEMS", "MAX_LINE_POINTS"]
 
+from drake_mm.analysis.log_schema import CHI_UNITS
 from drake_mm.schema import PROBLEMS
 
 #: line plots are decimated (uniform stride) above this many samples
@@ -65,6 +67,14 @@ _XYZ_COLORS = ("tab:red", "tab:green", "tab:blue")
 # --------------------------------------------------------------------------
 # input checking
 # --------------------------------------------------------------------------
+@functools.lru_cache(maxsize=1)
+def _default_platform_box():
+    """The platform box of the shipped model (read once)."""
+    from drake_mm.robot.kinematics import MobileManipulatorKinematics
+
+    return MobileManipulatorKinematics().platform_box()
+
+
 def _check_shape(key: str, arr: np.ndarray, trailing: tuple, n: int | None) -> None:
     if arr.ndim != 1 + len(trailing):
         raise ValueError(
@@ -497,7 +507,7 @@ def _fig_chi(d, problem, path, dpi):
         ax = axs[j]
         ax.plot(t[dec], chi[dec, j], color="tab:purple", lw=1.3)
         ax.set_title(rf"$\hat\chi_{{{j + 1}}}$: {chi[0, j]:.3g} → {chi[-1, j]:.3g}", fontsize=10)
-        ax.set_ylabel(rf"$\hat\chi_{{{j + 1}}}$ [-]")
+        ax.set_ylabel(rf"$\hat\chi_{{{j + 1}}}$ [{CHI_UNITS[j] if j < len(CHI_UNITS) else '-'}]")
         ax.grid(True, alpha=0.4)
         # tiny drifts should not look like huge swings: give a minimum span
         lo, hi = chi[:, j].min(), chi[:, j].max()
@@ -591,7 +601,7 @@ def make_figures(
     out_dir,
     name: str,
     *,
-    platform_size=(0.508, 0.497, 0.277),
+    platform_size=None,
     platform_height_offset: float = 0.0,
     obstacles=(),
     limits=None,
@@ -611,7 +621,8 @@ def make_figures(
     out_dir : path-like, created if needed.
     name : file-name prefix; files are ``f"{name}_<what>.png"``.
     platform_size : (length, width, height) of the platform box [m];
-        length is along the heading psi.
+        length is along the heading psi.  Default: the box of the shipped model's
+        platform (``MobileManipulatorKinematics.platform_box``).
     platform_height_offset : z of the bottom of the platform box [m].
     obstacles : sequence of dicts ``{"shape": "cylinder", "center": [x, y,
         z_center], "radius": r, "height": h}`` or ``{"shape": "box",
@@ -641,6 +652,8 @@ def make_figures(
     n_snapshots = int(n_snapshots)
     if n_snapshots < 1:
         raise ValueError("n_snapshots must be >= 1")
+    if platform_size is None:
+        platform_size = _default_platform_box()[:3]
     psize = np.asarray(platform_size, dtype=float).reshape(-1)
     if psize.shape != (3,) or np.any(psize <= 0):
         raise ValueError(f"platform_size must be 3 positive numbers, got {platform_size!r}")

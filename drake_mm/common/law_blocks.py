@@ -132,9 +132,16 @@ class PythonLawSystem(LeafSystem):
             output.SetFromVector(np.asarray(out.fn(self._state(context), **u), dtype=float))
         return calc
 
+
+
+class StatefulPythonLawSystem(PythonLawSystem):
+    """A :class:`PythonLawSystem` with continuous state: its dynamics run in Python.
+
+    (A stateless block has no ``DoCalcTimeDerivatives`` at all, so the integrator does
+    not call into Python for it at every step.)
+    """
+
     def DoCalcTimeDerivatives(self, context, derivatives):
-        if not self.block.num_states:
-            return
         u = self._eval(context, self.block.inputs)
         x_dot = self.block.dynamics(self._state(context), **u)
         derivatives.get_mutable_vector().SetFromVector(np.asarray(x_dot, dtype=float))
@@ -160,7 +167,7 @@ def _trace(fn, *args, **kwargs):
 
 def build_python(block: LawBlock) -> PythonLawSystem:
     """The LeafSystem implementation of ``block`` (named ``block.name``)."""
-    system = PythonLawSystem(block)
+    system = (StatefulPythonLawSystem if block.num_states else PythonLawSystem)(block)
     system.set_name(block.name)
     return system
 

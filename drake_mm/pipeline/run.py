@@ -231,8 +231,11 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
             from drake_mm.analysis.figures import make_figures
 
             fig_start = time.perf_counter()
+            box = run.station.kinematics.platform_box()
             make_figures(
                 log, run_dir, scenario.name,
+                platform_size=None if box is None else box[:3],
+                platform_height_offset=0.0 if box is None else box[3],
                 obstacles=[o.drawing() for o in scenario.obstacles],
                 limits=np.asarray(scenario.controller.limits),
                 problem=scenario.reference.problem)

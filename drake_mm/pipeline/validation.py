@@ -49,9 +49,6 @@ __all__ = [
 TRAJECTORY_SAMPLE_PERIOD = 0.1
 #: Tolerance (m) of the reach check.
 REACH_TOLERANCE = 1e-6
-#: Fallback footprint (m) when the model's platform has no usable collision geometry:
-#: the Pioneer 3-AT-like platform of models/urdf/mobile_manipulator.urdf.
-FALLBACK_FOOTPRINT = (0.508, 0.497)
 
 
 class ScenarioError(ValueError):
@@ -77,7 +74,6 @@ def _fmt(value) -> str:
 # ----------------------------------------------------------------------------
 _KINEMATICS: dict = {}
 _HEIGHT_RANGE: dict = {}
-_FOOTPRINT: dict = {}
 
 
 def kinematics_for(model_url: str):
@@ -177,38 +173,20 @@ def arm_height_range(kin) -> tuple[float, float]:
     return z_range
 
 
-def platform_footprint(model_url: str):
+def platform_footprint(kin):
     """The platform's footprint on the floor in its own frame, from the model.
 
     Returns ``(shapes, description)``: shapes is a list of ``("poly", (N, 2) array)``
     (a box's projected corners, convex) or ``("circle", centre, radius)`` (a vertical
-    cylinder or a sphere), from ``plant.GetCollisionGeometriesForBody(platform)``;
-    description is e.g. ``"0.508 x 0.497 m box"``.  If the platform has no box, cylinder
-    or sphere collision geometry the fallback is a 0.508 x 0.497 m box centred on the
-    reference point (the default platform).  Cached per ``model_url``.
+    cylinder or a sphere), from the platform's collision geometry in the model
+    (``kin``: its :class:`MobileManipulatorKinematics`); description is e.g.
+    ``"0.508 x 0.497 m box"``.  A platform without box, cylinder or sphere collision
+    geometry is an error.
     """
-    if model_url in _FOOTPRINT:
-        return _FOOTPRINT[model_url]
     from pydrake.geometry import Box, Cylinder, Sphere
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import DiagramBuilder
 
-    from drake_mm.robot.model import add_mobile_manipulator
-
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    try:
-        _, instance = add_mobile_manipulator(plant, model_url)
-    except (RuntimeError, ValueError, FileNotFoundError, OSError) as err:
-        raise ScenarioError(
-            f"robot.model_url = {model_url!r}: cannot load the robot model ({err})") from err
-    plant.Finalize()
-    body = plant.GetBodyByName("platform", instance)
-    inspector = scene_graph.model_inspector()
     shapes, names = [], []
-    for gid in plant.GetCollisionGeometriesForBody(body):
-        shape = inspector.GetShape(gid)
-        X_BG = inspector.GetPoseInFrame(gid)
+    for shape, X_BG in kin.platform_collision_shapes():
         R, p = X_BG.rotation().matrix(), X_BG.translation()
         if isinstance(shape, Box):
             size = np.array([shape.width(), shape.depth(), shape.height()])
@@ -224,12 +202,11 @@ def platform_footprint(model_url: str):
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
             names.append(f"cylinder of radius {_fmt(shape.radius())} m")
     if not shapes:
-        shapes = [("poly", rectangle([0.0, 0.0], FALLBACK_FOOTPRINT, 0.0))]
-        names = [f"{_fmt(FALLBACK_FOOTPRINT[0])} x {_fmt(FALLBACK_FOOTPRINT[1])} m box "
-                 "(fallback: no collision geometry on the platform)"]
-    result = (shapes, " + ".join(names))
-    _FOOTPRINT[model_url] = result
-    return result
+        raise ScenarioError(
+            f"robot.model_url = {kin.model_url!r}: the platform link has no box, vertical "
+            "cylinder or sphere collision geometry (needed for the obstacle checks and "
+            "the range sensor)")
+    return shapes, " + ".join(names)
 
 
 def _obstacle_shape(obs):
@@ -406,7 +383,7 @@ def _check_reach(sc, z_range) -> None:
                                z_range)
 
 
-def _check_obstacles(sc, model_url) -> None:
+def _check_obstacles(sc, kin) -> None:
     if not sc.obstacles:
         return
     for i, obs in enumerate(sc.obstacles):
@@ -415,7 +392,7 @@ def _check_obstacles(sc, model_url) -> None:
         if not (np.isfinite(obs.appear_time) and obs.appear_time >= 0):
             raise ScenarioError(f"obstacles[{i}].appear_time = {_fmt(obs.appear_time)}: "
                                 "must be >= 0")
-    shapes, desc = platform_footprint(model_url)
+    shapes, desc = platform_footprint(kin)
     x, y, psi = (float(v) for v in sc.initial_q[:3])
     placed = [place(s, x, y, psi) for s in shapes]
     for i, obs in enumerate(sc.obstacles):
@@ -474,6 +451,6 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_joint_limits(scenario, kin)
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
-    _check_obstacles(scenario, kin.model_url)
+    _check_obstacles(scenario, kin)
     if key is not None:
         _CHECKED.add(key)

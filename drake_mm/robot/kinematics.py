@@ -11,6 +11,7 @@ serves the controller, tests and post-processing without a diagram.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.geometry import Box, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.symbolic import Expression
@@ -40,6 +41,10 @@ class MobileManipulatorKinematics:
     def __init__(self, model_url: str = DEFAULT_MODEL_URL):
         self.model_url = model_url
         plant = MultibodyPlant(0.0)
+        # The geometry of the model too (the platform's footprint for the checks and the
+        # figures); the plant is never simulated, so no diagram is built.
+        self.scene_graph = SceneGraph()
+        plant.RegisterAsSourceForSceneGraph(self.scene_graph)
         base, instance = add_mobile_manipulator(plant, model_url)
         plant.Finalize()
         self.plant = plant
@@ -76,6 +81,22 @@ class MobileManipulatorKinematics:
             self._symbolic_plant = (plant, plant.CreateDefaultContext(),
                                     plant.get_frame(self._ee.index()), plant.world_frame())
         return self._symbolic_plant
+
+    # -- geometry ---------------------------------------------------------------
+    def platform_collision_shapes(self) -> list:
+        """[(shape, X_PG)] of the platform's collision geometry, poses in its body frame."""
+        inspector = self.scene_graph.model_inspector()
+        return [(inspector.GetShape(gid), inspector.GetPoseInFrame(gid))
+                for gid in self.plant.GetCollisionGeometriesForBody(self.indices.platform_body)]
+
+    def platform_box(self):
+        """(length, width, height, z_bottom) of the platform's box collision geometry (m),
+        or None if it has none (the figures draw the platform as this box)."""
+        for shape, X in self.platform_collision_shapes():
+            if isinstance(shape, Box):
+                return (shape.width(), shape.depth(), shape.height(),
+                        float(X.translation()[2] - shape.height() / 2))
+        return None
 
     # -- kinematics -----------------------------------------------------------
     def h(self, q) -> np.ndarray:

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .compensation import N_CHI_PLATFORM
+from .compensation import platform_regressor
 
 __all__ = [
     "PlatformIdentification",
@@ -113,15 +113,10 @@ def identify_platform_chi(t, v, v_ref, smoothing=0.05, polyorder=3):
     v_s = savgol_filter(vp, window, polyorder, deriv=0, axis=0, mode="interp")
     v_dot = savgol_filter(vp, window, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
 
-    u, w = v_s[:, 0], v_s[:, 1]
-    # Phi(v, v, v_dot) for every sample, rows stacked: [u rows; omega rows]
-    A = np.zeros((2 * N, N_CHI_PLATFORM))
-    A[:N, 0] = v_dot[:, 0]
-    A[:N, 2] = -w * w
-    A[:N, 3] = u
-    A[N:, 1] = v_dot[:, 1]
-    A[N:, 4] = w * u
-    A[N:, 5] = w
+    # The compensator's regressor Phi(v, v_c = v, sigma = v') at every sample, rows
+    # stacked: [u rows; omega rows]
+    Phi = np.array([platform_regressor(v_s[k], v_s[k], v_dot[k]) for k in range(N)])
+    A = np.concatenate([Phi[:, 0, :], Phi[:, 1, :]])
     b = np.concatenate([v_ref[:, 0], v_ref[:, 1]])
     chi, *_ = np.linalg.lstsq(A, b, rcond=None)
 

@@ -12,31 +12,37 @@ Note that here ``v_hd != dh_d/dt`` unless ``h_tilde = 0`` (sec. 3.3), so
 
 Contents
 --------
-- :class:`Path` and the concrete :class:`ParametricPath`, :class:`PolylinePath`,
-  :class:`SplinePath`, :class:`PaperPath`;
-- :func:`closest_point_local` (pure; a Drake system can keep ``s`` in its own
-  state and call it), :func:`closest_point_global`, and the stateful
-  :class:`ClosestPointTracker`;
+- :class:`Path` and the concrete :class:`SplinePath` (waypoints) and
+  :class:`PaperPath` (the experiment's curve);
+- :func:`closest_point_global` (the whole path: the first sample) and
+  :func:`closest_point_local` (near the previous parameter, re-centring its window
+  when needed), both pure functions: the loop's
+  :class:`~drake_mm.control.systems.references.PathReference` keeps ``s`` in its
+  Drake state and calls them;
 - :func:`path_following_reference` returning ``(h_d, v_hd, rho)``.
 
 The closest-point search
 ------------------------
 ``f(s) = |P(s) - h|^2`` is sampled densely on an interval, and the best sample
 is refined by a safeguarded Newton iteration on ``g(s) = f'(s)/2 = (P - h).P'``
-(``g' = |P'|^2 + (P - h).P''``; when the path has no second derivative, a
-Gauss-Newton first step with ``g' ~ |P'|^2`` and secant slopes after it), kept
-inside the bracket of the two neighbouring samples, with bisection when a step
-leaves it. The result is always clamped to ``[s_min, s_max]``.
+(``g' = |P'|^2 + (P - h).P''``), kept inside the bracket of the two neighbouring
+samples, with bisection when a step leaves it. The result is always clamped to
+``[s_min, s_max]``.
 
-The *global* search samples the whole path and is meant for the first call
+The *global* search samples the whole path and is meant for the first sample
 only. Afterwards the *local* search uses the window
 ``[s_prev - window_back, s_prev + window_fwd]`` so that ``s`` moves
 continuously along the path and never jumps to another branch of a path that
-passes near itself (a hairpin, a spiral, a self-approaching curve).
+passes near itself (a hairpin, a spiral, a self-approaching curve). When the best
+point is on an edge of the window that is not an end of the path (``f`` still
+decreasing there), the window is re-centred on that point and the search repeated,
+at most ``max_extensions`` times: a window that turned out too short for one
+sample is not fatal, and ``s`` can advance at most
+``(1 + max_extensions) window_fwd`` per call.
 
 Choosing the window (parameter units, i.e. the units of ``s``):
 
-- ``window_fwd`` must exceed the largest advance of the closest point between
+- ``window_fwd`` should exceed the largest advance of the closest point between
   two calls: ``Delta s ~ |h_dot|_max * dt / min|P'|`` (with a safety factor of 2-5;
   it grows near the centre of curvature, where ``1 - kappa rho`` is small);
 - ``window_back + window_fwd`` must be smaller than the parameter distance
@@ -46,23 +52,16 @@ Choosing the window (parameter units, i.e. the units of ``s``):
 - ``n_samples`` must make the sample spacing smaller than about the radius of
   curvature divided by ``|P'|`` so that ``f`` is unimodal between samples.
 
-When the best point is at a window edge that is not an end of the path the
-tracker re-centres and searches again (at most ``max_extensions`` times), so
-a window that turned out too short is not fatal.
-
 For :class:`PaperPath` (``|P'|`` between 0.15 and 0.24 per unit of ``s``,
-radius of curvature >= 0.65 m, no nearby branches) ``window=2.0``,
+radius of curvature >= 0.65 m, no nearby branches) ``window_fwd=2.0``,
 ``window_back=1.0``, ``n_samples=33`` (about 0.3-0.5 m of path ahead, samples
-every 0.014-0.022 m) suits control periods up to ~0.5 s. For arc-length paths
-(:class:`PolylinePath`, roughly :class:`SplinePath`) the window is in metres:
-e.g. ``window = 3 |h_dot|_max dt`` but below the closest-approach arc distance
-between branches.
+every 0.014-0.022 m) suits control periods up to ~0.5 s. For :class:`SplinePath`
+(roughly arc length) the window is in metres: e.g. ``window_fwd = 3 |h_dot|_max dt``
+but below the closest-approach arc distance between branches.
 
-Cost (CPython 3.11, numpy 2, one ``update`` with 33 samples): about 40 us on
-:class:`PaperPath` and :class:`PolylinePath`, 60-110 us on :class:`SplinePath`
-and :class:`ParametricPath` (user callables are evaluated one by one); the
-global search with 2001 samples is ~0.1 ms for the vectorised paths and ~2 ms
-for a :class:`ParametricPath`.
+Cost (CPython 3.11, numpy 2, one local search with 33 samples, no re-centring):
+about 40-70 us on :class:`PaperPath` and :class:`SplinePath`; the global search
+with 2001 samples is ~0.1 ms.
 """
 
 from __future__ import annotations
@@ -70,7 +69,6 @@ from __future__ import annotations
 import bisect
 import math
 from abc import ABC, abstractmethod
-from typing import Callable
 
 import numpy as np
 
@@ -78,16 +76,17 @@ from drake_mm.common.checks import finite_scalar as _finite_scalar
 from drake_mm.common.checks import finite_vector as _finite_vector
 
 __all__ = [
+    "DEFAULT_MAX_EXTENSIONS",
     "Path",
-    "ParametricPath",
-    "PolylinePath",
     "SplinePath",
     "PaperPath",
     "closest_point_local",
     "closest_point_global",
-    "ClosestPointTracker",
     "path_following_reference",
 ]
+
+#: Re-centrings of the local search's window allowed per call.
+DEFAULT_MAX_EXTENSIONS = 8
 
 
 # ----------------------------------------------------------------------------
@@ -141,10 +140,9 @@ def _point_array(name: str, points) -> np.ndarray:
 class Path(ABC):
     """A path ``P(s)``, ``s in [s_min, s_max]``, in an ``m``-dimensional space.
 
-    Subclasses implement :meth:`_point` and :meth:`_tangent` (``dP/ds``) and
-    may implement :meth:`_second_derivative` (``d2P/ds2``, used by the Newton
-    refinement; set ``has_second_derivative``). The vectorised
-    :meth:`points` defaults to a loop and is overridden where cheap.
+    Subclasses implement :meth:`_eval` (``P``, ``dP/ds`` and ``d2P/ds2`` at an
+    in-range float ``s``; the Newton refinement of the closest-point search uses all
+    three) and the vectorised :meth:`points` (the dense sampling of the search).
 
     Attributes
     ----------
@@ -152,22 +150,24 @@ class Path(ABC):
         Dimension ``m``.
     s_min, s_max : float
         Parameter range, ``s_min < s_max``.
-    has_second_derivative : bool
     """
 
     dim: int
     s_min: float
     s_max: float
-    has_second_derivative: bool = False
 
     # -- public, validated ---------------------------------------------------
     def point(self, s: float) -> np.ndarray:
         """``P(s)``, shape ``(m,)``; ``s`` is clamped to ``[s_min, s_max]``."""
-        return np.asarray(self._point(self._clamp(s)), dtype=float).reshape(self.dim)
+        return self._eval(self._clamp(s))[0]
 
     def tangent(self, s: float) -> np.ndarray:
         """``dP/ds (s)``, shape ``(m,)`` (not normalised)."""
-        return np.asarray(self._tangent(self._clamp(s)), dtype=float).reshape(self.dim)
+        return self._eval(self._clamp(s))[1]
+
+    def second_derivative(self, s: float) -> np.ndarray:
+        """``d2P/ds2 (s)``, shape ``(m,)``."""
+        return self._eval(self._clamp(s))[2]
 
     def unit_tangent(self, s: float) -> np.ndarray:
         """``dP/ds / |dP/ds|``; raises ValueError where ``dP/ds = 0``."""
@@ -177,39 +177,17 @@ class Path(ABC):
             raise ValueError(f"path tangent dP/ds is zero at s={s!r}: no direction for v_hd")
         return d / n
 
-    def second_derivative(self, s: float) -> np.ndarray:
-        """``d2P/ds2 (s)``, shape ``(m,)``; NotImplementedError if unavailable."""
-        if not self.has_second_derivative:
-            raise NotImplementedError(f"{type(self).__name__} has no second derivative")
-        return np.asarray(self._second_derivative(self._clamp(s)), dtype=float).reshape(self.dim)
-
-    def points(self, s) -> np.ndarray:
-        """``P`` at an array of parameters, shape ``(N, m)``."""
-        s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
-        return np.array([np.asarray(self._point(si), dtype=float).reshape(self.dim) for si in s])
-
-    @property
-    def s_range(self) -> tuple[float, float]:
-        return (self.s_min, self.s_max)
-
     # -- to implement ----------------------------------------------------------
     @abstractmethod
-    def _point(self, s: float) -> np.ndarray: ...
+    def _eval(self, s: float):
+        """``(P, dP/ds, d2P/ds2)``, each of shape ``(m,)``, at an in-range float ``s``
+        (no checks)."""
 
     @abstractmethod
-    def _tangent(self, s: float) -> np.ndarray: ...
-
-    def _second_derivative(self, s: float) -> np.ndarray:  # pragma: no cover
-        raise NotImplementedError
+    def points(self, s) -> np.ndarray:
+        """``P`` at an array of parameters (clamped to the range), shape ``(N, m)``."""
 
     # -- helpers ---------------------------------------------------------------
-    def _eval(self, s: float):
-        """``(P, dP/ds, d2P/ds2 or None)`` at an in-range float ``s`` (no checks)."""
-        d2 = (np.asarray(self._second_derivative(s), dtype=float).reshape(self.dim)
-              if self.has_second_derivative else None)
-        return (np.asarray(self._point(s), dtype=float).reshape(self.dim),
-                np.asarray(self._tangent(s), dtype=float).reshape(self.dim), d2)
-
     def _clamp(self, s) -> float:
         s = _finite_scalar("s", s)
         return min(max(s, self.s_min), self.s_max)
@@ -220,124 +198,6 @@ class Path(ABC):
         if not s_max > s_min:
             raise ValueError(f"s_range must have s_min < s_max, got ({s_min!r}, {s_max!r})")
         self.s_min, self.s_max = s_min, s_max
-
-
-class ParametricPath(Path):
-    """Path from user callables ``s -> P(s)``, ``s -> dP/ds``, optionally ``d2P/ds2``.
-
-    Parameters
-    ----------
-    P, dP : callable
-        ``s -> (m,)``; ``dP`` must be the exact derivative of ``P``.
-    s_range : (float, float)
-        ``(s_min, s_max)`` with ``s_min < s_max``.
-    d2P : callable, optional
-        ``s -> (m,)`` second derivative, enables full Newton refinement.
-    n_check : int
-        Number of parameters at which the callables are probed at construction
-        (finite values, consistent shape, at least two distinct points).
-
-    Raises
-    ------
-    ValueError
-        Bad ``s_range``, a callable returning NaN/inf or the wrong shape, or a
-        path that is a single point.
-    """
-
-    def __init__(self, P: Callable, dP: Callable, s_range, d2P: Callable | None = None,
-                 n_check: int = 17):
-        for name, f in (("P", P), ("dP", dP)):
-            if not callable(f):
-                raise ValueError(f"{name} must be callable, got {f!r}")
-        if d2P is not None and not callable(d2P):
-            raise ValueError(f"d2P must be callable or None, got {d2P!r}")
-        try:
-            s_min, s_max = s_range
-        except (TypeError, ValueError):
-            raise ValueError(f"s_range must be a pair (s_min, s_max), got {s_range!r}") from None
-        self._set_range(s_min, s_max)
-        self._P, self._dP, self._d2P = P, dP, d2P
-        self.has_second_derivative = d2P is not None
-        n_check = _int_at_least("n_check", n_check, 2)
-        ss = np.linspace(self.s_min, self.s_max, n_check)
-        self.dim = _finite_vector(f"P(s={ss[0]!r})", P(ss[0])).size
-        pts = []
-        for si in ss:
-            pts.append(_finite_vector(f"P(s={si!r})", P(si), self.dim))
-            _finite_vector(f"dP(s={si!r})", dP(si), self.dim)
-            if d2P is not None:
-                _finite_vector(f"d2P(s={si!r})", d2P(si), self.dim)
-        pts = np.array(pts)
-        if not np.any(np.linalg.norm(pts - pts[0], axis=1) > 0.0):
-            raise ValueError(f"P must trace at least two distinct points on s_range={s_range!r}")
-
-    def _point(self, s):
-        return self._P(s)
-
-    def _tangent(self, s):
-        return self._dP(s)
-
-    def _second_derivative(self, s):
-        return self._d2P(s)
-
-
-class PolylinePath(Path):
-    """Arc-length-parameterised polyline through ``points``, ``s in [0, length]``.
-
-    Consecutive duplicate points are dropped. The tangent is the unit direction
-    of the segment; at an interior vertex the following segment's (at
-    ``s = length`` the last one's). ``d2P/ds2 = 0`` on every segment, so the
-    Newton refinement is exact on a segment and bisection handles the vertices.
-
-    Parameters
-    ----------
-    points : array_like, shape (N, m)
-
-    Raises
-    ------
-    ValueError
-        Non-finite points or fewer than two distinct points (zero length).
-    """
-
-    has_second_derivative = True
-
-    def __init__(self, points):
-        self.vertices = _point_array("points", points)
-        self.dim = self.vertices.shape[1]
-        seg = np.diff(self.vertices, axis=0)
-        self._seg_len = np.linalg.norm(seg, axis=1)
-        self._dirs = seg / self._seg_len[:, None]
-        self.s_vertices = np.concatenate([[0.0], np.cumsum(self._seg_len)])
-        self.length = float(self.s_vertices[-1])
-        self._set_range(0.0, self.length)
-        self._s_list = self.s_vertices.tolist()
-        self._n_seg = len(self._seg_len)
-        self._zero = np.zeros(self.dim)
-        self._zero.setflags(write=False)
-
-    def _segment(self, s: float) -> int:
-        i = bisect.bisect_right(self._s_list, s) - 1
-        return min(max(i, 0), self._n_seg - 1)
-
-    def _point(self, s):
-        i = self._segment(s)
-        return self.vertices[i] + (s - self._s_list[i]) * self._dirs[i]
-
-    def _tangent(self, s):
-        return self._dirs[self._segment(s)].copy()
-
-    def _second_derivative(self, s):
-        return np.zeros(self.dim)
-
-    def _eval(self, s):
-        i = self._segment(s)
-        d = self._dirs[i]
-        return self.vertices[i] + (s - self._s_list[i]) * d, d, self._zero
-
-    def points(self, s):
-        s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
-        i = np.clip(np.searchsorted(self.s_vertices, s, side="right") - 1, 0, self._n_seg - 1)
-        return self.vertices[i] + (s - self.s_vertices[i])[:, None] * self._dirs[i]
 
 
 class SplinePath(Path):
@@ -359,8 +219,6 @@ class SplinePath(Path):
     ValueError
         Non-finite points or fewer than two distinct points.
     """
-
-    has_second_derivative = True
 
     def __init__(self, points):
         y = _point_array("points", points)
@@ -398,48 +256,40 @@ class SplinePath(Path):
         self._knot_list = self.knots.tolist()
 
     def _coef(self, s):
+        """Segment ``i``, its length and the distances ``u = s - s_i``, ``w = s_(i+1) - s``
+        (floats for a float ``s``; ``(N, 1)`` columns for an array)."""
         if np.ndim(s) == 0:
             i = min(max(bisect.bisect_right(self._knot_list, s) - 1, 0), len(self._h) - 1)
             return i, self._h_list[i], s - self._knot_list[i], self._knot_list[i + 1] - s
         i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, len(self._h) - 1)
-        return i, self._h[i], s - self.knots[i], self.knots[i + 1] - s
+        return (i, self._h[i][:, None], (s - self.knots[i])[:, None],
+                (self.knots[i + 1] - s)[:, None])
+
+    def _cubic(self, i, h, u, w):
+        """``P`` on segment ``i`` (the cubic through the waypoints with second
+        derivatives ``M``); float or column ``h``, ``u``, ``w`` (see :meth:`_coef`)."""
+        y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
+        return (M0 * w**3 + M1 * u**3) / (6 * h) + (y0 / h - M0 * h / 6) * w + (y1 / h - M1 * h / 6) * u
 
     def _eval(self, s):
         i, h, u, w = self._coef(s)
         y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
-        P = (M0 * w**3 + M1 * u**3) / (6 * h) + (y0 / h - M0 * h / 6) * w + (y1 / h - M1 * h / 6) * u
         dP = (-M0 * w**2 + M1 * u**2) / (2 * h) + (y1 - y0) / h - (M1 - M0) * h / 6
-        return P, dP, (M0 * w + M1 * u) / h
-
-    def _point(self, s):
-        i, h, u, w = self._coef(s)
-        y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
-        return (M0 * w**3 + M1 * u**3) / (6 * h) + (y0 / h - M0 * h / 6) * w + (y1 / h - M1 * h / 6) * u
-
-    def _tangent(self, s):
-        i, h, u, w = self._coef(s)
-        y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
-        return (-M0 * w**2 + M1 * u**2) / (2 * h) + (y1 - y0) / h - (M1 - M0) * h / 6
-
-    def _second_derivative(self, s):
-        i, h, u, w = self._coef(s)
-        return (self._M[i] * w + self._M[i + 1] * u) / h
+        return self._cubic(i, h, u, w), dP, (M0 * w + M1 * u) / h
 
     def points(self, s):
         s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
-        i, h, u, w = self._coef(s)
-        h, u, w = h[:, None], u[:, None], w[:, None]
-        y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
-        return (M0 * w**3 + M1 * u**3) / (6 * h) + (y0 / h - M0 * h / 6) * w + (y1 / h - M1 * h / 6) * u
+        return self._cubic(*self._coef(s))
 
 
 class PaperPath(Path):
     """A path like experiment 2's trajectory (sec. 5, path-following experiment).
 
     ``P(s) = [a s, b sin(pi s / T), z]`` with the defaults
-    ``[0.15 s, sin(pi s / 17), 0.47]`` m: the curve of :class:`PaperTrajectory`
-    with the time ``t`` replaced by the path parameter ``s`` (which has no time
-    meaning here: the progress along the path is set by ``v_P`` and ``k1`` of
+    ``[0.15 s, sin(pi s / 17), 0.47]`` m: the curve of
+    :class:`~drake_mm.control.laws.trajectories.PaperTrajectory` with the time ``t``
+    replaced by the path parameter ``s`` (which has no time meaning here: the
+    progress along the path is set by ``v_P`` and ``k1`` of
     :func:`path_following_reference`). ``s`` is *not* arc length:
     ``|dP/ds| = sqrt(a^2 + (b pi/T)^2 cos^2(pi s/T))``, between 0.15 and 0.238
     with the defaults.
@@ -447,13 +297,12 @@ class PaperPath(Path):
     Parameters
     ----------
     a, b, period_factor, z : float
-        As in :class:`PaperTrajectory` (0.15, 1.0, 17.0, 0.47).
+        As in :class:`~drake_mm.control.laws.trajectories.PaperTrajectory`
+        (0.15, 1.0, 17.0, 0.47).
     s_range : (float, float)
         Parameter range; the default ``(0, 68)`` is two periods of the sinusoid,
         x from 0 to 10.2 m (the paper does not give the path's length).
     """
-
-    has_second_derivative = True
 
     def __init__(self, a: float = 0.15, b: float = 1.0, period_factor: float = 17.0,
                  z: float = 0.47, s_range=(0.0, 68.0)):
@@ -471,15 +320,6 @@ class PaperPath(Path):
         self.dim = 3
         self._w = math.pi / self.period_factor
 
-    def _point(self, s):
-        return np.array([self.a * s, self.b * math.sin(self._w * s), self.z])
-
-    def _tangent(self, s):
-        return np.array([self.a, self.b * self._w * math.cos(self._w * s), 0.0])
-
-    def _second_derivative(self, s):
-        return np.array([0.0, -self.b * self._w**2 * math.sin(self._w * s), 0.0])
-
     def _eval(self, s):
         sn, cs = math.sin(self._w * s), math.cos(self._w * s)
         bw = self.b * self._w
@@ -487,6 +327,7 @@ class PaperPath(Path):
                 np.array([0.0, -bw * self._w * sn, 0.0]))
 
     def points(self, s):
+        # the P of _eval, vectorised (the dense sampling of the search)
         s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
         return np.stack([self.a * s, self.b * np.sin(self._w * s), np.full_like(s, self.z)], axis=1)
 
@@ -501,13 +342,10 @@ def _newton_in_bracket(path: Path, h: np.ndarray, lo: float, hi: float, s: float
     """Root of g(s) = (P(s) - h).P'(s) in [lo, hi], f = |P - h|^2 decreasing at lo
     and increasing at hi; safeguarded Newton starting at s.
 
-    Newton with g' = |P'|^2 + (P - h).P''; without P'' a Gauss-Newton first step
-    (g' ~ |P'|^2) and secant slopes after it. Bisection whenever a step leaves
-    the current bracket. Returns (s, f(s)).
+    Newton with g' = |P'|^2 + (P - h).P''; bisection whenever a step leaves the
+    current bracket (or g' <= 0). Returns (s, f(s)).
     """
-    use_d2 = path.has_second_derivative
     tol = 1e-13 * max(1.0, hi - lo, abs(lo), abs(hi))
-    s_old = g_old = None
     s_f, f = s, math.inf  # last evaluated point and its f
     for _ in range(_MAX_ITER):
         p, d, d2 = path._eval(s)
@@ -522,13 +360,7 @@ def _newton_in_bracket(path: Path, h: np.ndarray, lo: float, hi: float, s: float
             hi = s
         if hi - lo <= tol:
             break
-        gp = float(d @ d)  # Gauss-Newton part of g'
-        if use_d2:
-            gp += float(e @ d2)
-        elif s_old is not None:
-            secant = (g - g_old) / (s - s_old)  # secant slope: superlinear without P''
-            if secant > 0.0:
-                gp = secant
+        gp = float(d @ d) + float(e @ d2)  # g'
         if gp > 0.0:
             step = g / gp
             if abs(step) <= tol:
@@ -539,7 +371,6 @@ def _newton_in_bracket(path: Path, h: np.ndarray, lo: float, hi: float, s: float
             s_new = 0.5 * (lo + hi)
         if not (lo < s_new < hi):
             s_new = 0.5 * (lo + hi)  # safeguard: bisection inside the bracket
-        s_old, g_old = s, g
         s = s_new
     return s_f, f
 
@@ -575,13 +406,20 @@ def _check_h(path: Path, h) -> np.ndarray:
 
 
 def closest_point_local(path: Path, h, s_prev: float, window_back: float,
-                        window_fwd: float, n_samples: int = 33) -> float:
+                        window_fwd: float, n_samples: int = 33,
+                        max_extensions: int = DEFAULT_MAX_EXTENSIONS) -> float:
     """Closest point of ``path`` to ``h`` near ``s_prev`` (pure function).
 
     Searches ``[max(s_min, s_prev - window_back), min(s_max, s_prev + window_fwd)]``:
     ``n_samples`` equally spaced samples of ``f(s) = |P(s) - h|^2``, then a
-    safeguarded Newton refinement around the best one. See the module
+    safeguarded Newton refinement around the best one.  If the answer is on an edge
+    of the window that is not an end of the path, the window is re-centred there and
+    the search repeated, at most ``max_extensions`` times.  See the module
     docstring for the choice of the window.
+
+    This is the search the loop's
+    :class:`~drake_mm.control.systems.references.PathReference` runs at every sample,
+    with its ``s`` (Drake state) as ``s_prev``.
 
     Parameters
     ----------
@@ -595,6 +433,8 @@ def closest_point_local(path: Path, h, s_prev: float, window_back: float,
         units of ``s``; not both zero.
     n_samples : int
         Samples on the window, >= 3.
+    max_extensions : int
+        Re-centrings allowed, >= 0 (0: the window only).
 
     Returns
     -------
@@ -602,21 +442,31 @@ def closest_point_local(path: Path, h, s_prev: float, window_back: float,
         ``s`` in ``[s_min, s_max]``; ``h_d = path.point(s)``.
     """
     h = _check_h(path, h)
-    s_prev = min(max(_finite_scalar("s_prev", s_prev), path.s_min), path.s_max)
+    s = min(max(_finite_scalar("s_prev", s_prev), path.s_min), path.s_max)
     wb = _nonnegative_scalar("window_back", window_back)
     wf = _nonnegative_scalar("window_fwd", window_fwd)
     if wb + wf <= 0.0:
         raise ValueError(f"window_back + window_fwd must be > 0, got {wb!r} + {wf!r}")
     n = _int_at_least("n_samples", n_samples, 3)
-    lo = max(path.s_min, s_prev - wb)
-    hi = min(path.s_max, s_prev + wf)
-    if hi <= lo:  # window collapsed onto an end of the path
-        return lo
-    return _closest_on_interval(path, h, lo, hi, n)
+    extensions = _int_at_least("max_extensions", max_extensions, 0)
+    s_min, s_max = path.s_min, path.s_max
+    for _ in range(extensions + 1):
+        lo = max(s_min, s - wb)
+        hi = min(s_max, s + wf)
+        if hi <= lo:  # window collapsed onto an end of the path
+            return lo
+        s_new = _closest_on_interval(path, h, lo, hi, n)
+        # f still decreasing past an inner edge of the window: re-centre there
+        at_inner_edge = ((s_new >= hi and hi < s_max and s_new > s)
+                         or (s_new <= lo and lo > s_min and s_new < s))
+        s = s_new
+        if not at_inner_edge:
+            break
+    return s
 
 
 def closest_point_global(path: Path, h, n_samples: int = 2001) -> float:
-    """Closest point of ``path`` to ``h`` over the whole path (first call only).
+    """Closest point of ``path`` to ``h`` over the whole path (first sample only).
 
     Dense sampling of ``[s_min, s_max]`` with ``n_samples`` points, then the same
     Newton refinement as :func:`closest_point_local`. On a path passing near
@@ -631,89 +481,6 @@ def closest_point_global(path: Path, h, n_samples: int = 2001) -> float:
     h = _check_h(path, h)
     n = _int_at_least("n_samples", n_samples, 3)
     return _closest_on_interval(path, h, path.s_min, path.s_max, n)
-
-
-class ClosestPointTracker:
-    """Keeps the path parameter ``s`` of the closest point as its state.
-
-    ``initialize(h)`` does the global search; each ``update(h)`` then does a
-    local search on ``[s - window_back, s + window_fwd]`` (clamped to the path),
-    so ``s`` follows the path continuously, does not jump between nearby
-    branches, and never goes below ``s_min`` (nor above ``s_max``). If the best
-    point lies on a window edge that is not a path end, the window is moved
-    there and the search repeated, at most ``max_extensions`` times.
-
-    Parameters
-    ----------
-    path : Path
-    window : float, optional
-        ``window_fwd`` in units of ``s``. Default: 5 % of ``s_max - s_min``.
-        See the module docstring for how to choose it.
-    window_back : float, optional
-        Default: ``window / 2``.
-    n_samples : int
-        Samples per local window (default 33).
-    n_global : int
-        Samples of the global search (default 2001).
-    max_extensions : int
-        Re-centrings allowed per update (default 8).
-    """
-
-    def __init__(self, path: Path, window: float | None = None, window_back: float | None = None,
-                 n_samples: int = 33, n_global: int = 2001, max_extensions: int = 8):
-        if not isinstance(path, Path):
-            raise ValueError(f"path must be a drake_mm.control.laws.paths.Path, got {type(path).__name__}")
-        self.path = path
-        span = path.s_max - path.s_min
-        self.window_fwd = 0.05 * span if window is None else _positive_scalar("window", window)
-        self.window_back = (0.5 * self.window_fwd if window_back is None
-                            else _nonnegative_scalar("window_back", window_back))
-        self.n_samples = _int_at_least("n_samples", n_samples, 3)
-        self.n_global = _int_at_least("n_global", n_global, 3)
-        self.max_extensions = _int_at_least("max_extensions", max_extensions, 0)
-        self._s: float | None = None
-
-    @property
-    def s(self) -> float | None:
-        """Current path parameter, ``None`` before the first call."""
-        return self._s
-
-    @property
-    def initialized(self) -> bool:
-        return self._s is not None
-
-    def reset(self, s: float | None = None) -> None:
-        """Set the state to ``s`` (clamped), or forget it (``None``)."""
-        if s is None:
-            self._s = None
-        else:
-            self._s = min(max(_finite_scalar("s", s), self.path.s_min), self.path.s_max)
-
-    def initialize(self, h) -> float:
-        """Global search (dense sampling + Newton); sets and returns ``s``."""
-        self._s = closest_point_global(self.path, h, self.n_global)
-        return self._s
-
-    def update(self, h) -> float:
-        """Local search around the current ``s``; sets and returns the new ``s``.
-
-        Calls :meth:`initialize` if the tracker has no state yet.
-        """
-        if self._s is None:
-            return self.initialize(h)
-        p = self.path
-        s = self._s
-        for _ in range(self.max_extensions + 1):
-            s_new = closest_point_local(p, h, s, self.window_back, self.window_fwd, self.n_samples)
-            lo = max(p.s_min, s - self.window_back)
-            hi = min(p.s_max, s + self.window_fwd)
-            at_inner_edge = ((s_new >= hi and hi < p.s_max and s_new > s)
-                             or (s_new <= lo and lo > p.s_min and s_new < s))
-            s = s_new
-            if not at_inner_edge:
-                break
-        self._s = s
-        return s
 
 
 # ----------------------------------------------------------------------------
@@ -732,8 +499,8 @@ def path_following_reference(path: Path, s: float, h, v_P: float, k1: float
     ----------
     path : Path
     s : float
-        Path parameter of the closest point (from :class:`ClosestPointTracker`
-        or :func:`closest_point_local`).
+        Path parameter of the closest point (from :func:`closest_point_local` or
+        :func:`closest_point_global`).
     h : array_like, shape (m,)
         Current end-effector position.
     v_P : float

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Callable
 
 import numpy as np
 
@@ -29,7 +28,6 @@ from drake_mm.common.checks import finite_vector as _finite_vector
 
 __all__ = [
     "Trajectory",
-    "CallableTrajectory",
     "PaperTrajectory",
     "PiecewisePolynomialTrajectory",
     "ConstantPoint",
@@ -60,55 +58,11 @@ class Trajectory(ABC):
         t = _finite_scalar("t", t)
         return _finite_vector(f"v_hd(t={t!r})", self._derivative(t), self.dim)
 
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(h_d(t), v_hd(t))``."""
-        return self.value(t), self.derivative(t)
-
     @abstractmethod
     def _value(self, t: float) -> np.ndarray: ...
 
     @abstractmethod
     def _derivative(self, t: float) -> np.ndarray: ...
-
-
-class CallableTrajectory(Trajectory):
-    """Trajectory from two user callables ``h_d(t)`` and ``v_hd(t)``.
-
-    Parameters
-    ----------
-    h_d : callable
-        ``t -> (m,)`` desired position.
-    v_hd : callable
-        ``t -> (m,)`` its exact time derivative. It is the caller's job that
-        ``v_hd`` really is ``dh_d/dt``; nothing is differentiated numerically.
-    t0 : float, optional
-        Time at which both callables are probed once at construction to fix
-        ``m`` and check that they agree in shape (default 0).
-
-    Raises
-    ------
-    ValueError
-        If a callable is not callable, or returns a non-finite value or a
-        vector of the wrong shape.
-    """
-
-    def __init__(self, h_d: Callable[[float], np.ndarray],
-                 v_hd: Callable[[float], np.ndarray], t0: float = 0.0):
-        if not callable(h_d):
-            raise ValueError(f"h_d must be callable, got {h_d!r}")
-        if not callable(v_hd):
-            raise ValueError(f"v_hd must be callable, got {v_hd!r}")
-        self._h_d = h_d
-        self._v_hd = v_hd
-        t0 = _finite_scalar("t0", t0)
-        self.dim = _finite_vector(f"h_d(t0={t0!r})", h_d(t0)).size
-        _finite_vector(f"v_hd(t0={t0!r})", v_hd(t0), self.dim)
-
-    def _value(self, t):
-        return self._h_d(t)
-
-    def _derivative(self, t):
-        return self._v_hd(t)
 
 
 class PaperTrajectory(Trajectory):
@@ -181,26 +135,16 @@ class PiecewisePolynomialTrajectory(Trajectory):
         self.end_time = float(pp.end_time())
 
     @classmethod
-    def from_waypoints(cls, times, points, method: str = "cubic_c2",
-                       v_start=None, v_end=None) -> "PiecewisePolynomialTrajectory":
-        """Cubic spline through waypoints.
+    def from_waypoints(cls, times, points) -> "PiecewisePolynomialTrajectory":
+        """C2 cubic spline through waypoints, not-a-knot ends
+        (``PiecewisePolynomial.CubicWithContinuousSecondDerivatives``).
 
         Parameters
         ----------
         times : array_like, shape (N,)
-            Strictly increasing, finite break times.
+            Strictly increasing, finite break times, N >= 3.
         points : array_like, shape (N, m)
             One waypoint ``h_d(times[k])`` per row.
-        method : {"cubic_c2", "cubic_shape_preserving"}
-            ``"cubic_c2"``: ``PiecewisePolynomial.CubicWithContinuousSecondDerivatives``
-            (not-a-knot ends, N >= 3; with ``v_start`` and ``v_end`` given the end
-            velocities are clamped instead, N >= 2).
-            ``"cubic_shape_preserving"``: ``PiecewisePolynomial.CubicShapePreserving``
-            (C1, no overshoot between waypoints, N >= 3).
-        v_start, v_end : array_like, shape (m,), optional
-            End velocities, both or neither. ``"cubic_c2"``: any values.
-            ``"cubic_shape_preserving"``: only zeros (Drake's
-            ``zero_end_point_derivatives=True``); omitted, Drake picks them.
 
         Returns
         -------
@@ -215,6 +159,8 @@ class PiecewisePolynomialTrajectory(Trajectory):
             raise ValueError(f"times must be finite, got {times!r}")
         if times.size < 2 or np.any(np.diff(times) <= 0.0):
             raise ValueError(f"times must be strictly increasing with at least 2 entries, got {times!r}")
+        if times.size < 3:
+            raise ValueError(f"a not-a-knot cubic spline needs >= 3 waypoints, got {times.size}")
         pts = np.asarray(points, dtype=float)
         if pts.ndim == 1:
             pts = pts[:, None]
@@ -222,41 +168,8 @@ class PiecewisePolynomialTrajectory(Trajectory):
             raise ValueError(f"points must have shape (len(times)={times.size}, m), got {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise ValueError(f"points must be finite, got {pts!r}")
-        m = pts.shape[1]
-        if (v_start is None) != (v_end is None):
-            raise ValueError("v_start and v_end must be given together")
-        samples = pts.T.copy()  # Drake: one column per break
-        if method == "cubic_c2":
-            if v_start is not None:
-                v0 = _finite_vector("v_start", v_start, m).reshape(m, 1)
-                v1 = _finite_vector("v_end", v_end, m).reshape(m, 1)
-                pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-                    times, samples, v0, v1)
-            else:
-                if times.size < 3:
-                    raise ValueError(
-                        f"method='cubic_c2' without end velocities needs >= 3 waypoints, got {times.size}")
-                pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-                    times, samples, periodic_end_condition=False)
-        elif method == "cubic_shape_preserving":
-            if times.size < 3:
-                raise ValueError(
-                    f"method='cubic_shape_preserving' needs >= 3 waypoints, got {times.size}")
-            zero_ends = False
-            if v_start is not None:
-                v0 = _finite_vector("v_start", v_start, m)
-                v1 = _finite_vector("v_end", v_end, m)
-                if np.any(v0 != 0.0) or np.any(v1 != 0.0):
-                    raise ValueError(
-                        "method='cubic_shape_preserving' supports only zero end velocities, "
-                        f"got v_start={v0!r}, v_end={v1!r}")
-                zero_ends = True
-            pp = PiecewisePolynomial.CubicShapePreserving(
-                times, samples, zero_end_point_derivatives=zero_ends)
-        else:
-            raise ValueError(
-                f"method must be 'cubic_c2' or 'cubic_shape_preserving', got {method!r}")
-        return cls(pp)
+        return cls(PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+            times, pts.T.copy(), periodic_end_condition=False))  # one column per break
 
     def _value(self, t):
         t = min(max(t, self.start_time), self.end_time)

@@ -6,17 +6,21 @@ path following; only these blocks differ.
 - :class:`TrajectoryReference`: h_d(t) and v_hd = dh_d/dt (exact) from a
   :class:`drake_mm.control.laws.trajectories.Trajectory`; a constant point
   (:class:`~drake_mm.control.laws.trajectories.ConstantPoint`) is point stabilisation.
-- :class:`PathReference`: h_d = the closest point of the path to h,
+- :class:`PathReference`: h_d = the closest point of the path to h (searched near
+  the last sample's, :func:`drake_mm.control.laws.paths.closest_point_local`),
   v_hd tangent there with |v_hd| = v_P / (1 + k1 |h_tilde|).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from drake_mm.common.errors import NonFiniteSignal, check_finite
 from drake_mm.control.laws.paths import (
+    DEFAULT_MAX_EXTENSIONS,
+    Path,
     closest_point_global,
     closest_point_local,
     path_following_reference,
@@ -66,11 +70,19 @@ class TrajectoryReference(LeafSystem):
 class PathReference(LeafSystem):
     """Closest-point path reference for path following (section 3.3).
 
-    The path parameter s of the last closest point is discrete state, updated
-    every ``period``; each evaluation searches only near it (window
-    [s - window_back, s + window_fwd]), so the reference never jumps to another
-    branch of a path that passes near itself, and never goes back past the start.
-    The very first evaluation (s not yet set) searches the whole path.
+    The path parameter s of the last closest point is discrete state, updated every
+    ``period``.  Each evaluation searches near it with
+    :func:`~drake_mm.control.laws.paths.closest_point_local` (window
+    [s - window_back, s + window_fwd], re-centred up to ``max_extensions`` times when
+    the closest point lies on an inner edge of the window), so the reference never
+    jumps to another branch of a path that passes near itself, and never goes back
+    past the start.  Before the first update (state not initialized) the whole path
+    is searched (:func:`~drake_mm.control.laws.paths.closest_point_global`).  The
+    references are those of :func:`~drake_mm.control.laws.paths.path_following_reference`.
+
+    The outputs are a function of the context alone (the input h and the state s):
+    they share one Drake cache entry (prerequisites: h and the state), so the search
+    runs once per sample however many ports ask.
 
     Input ports
     -----------
@@ -82,82 +94,86 @@ class PathReference(LeafSystem):
     v_hd : tangent at P(s), |v_hd| = v_P / (1 + k1 |h_tilde|).
     s : (1,) path parameter of h_d.
     rho : (1,) distance from h to the path.
+
+    Parameters
+    ----------
+    path : drake_mm.control.laws.paths.Path
+    v_P : m/s, > 0; k1 : 1/m, >= 0 (validated with the scenario, asserted here).
+    period : s, the sampling period of the update of s.
+    window_back, window_fwd : extent of the search window in units of s.  Default:
+        ``d = max(20 period v_P / |P'(s_min)|, 0.02 (s_max - s_min))`` back and ``2 d``
+        ahead (a few controller periods of travel at v_P, at least 2 % of the path).
+    n_samples : samples per window (>= 3).
+    max_extensions : re-centrings of the window per search (>= 0).
     """
 
     def __init__(self, path, v_P: float, k1: float, period: float,
                  window_back: float | None = None, window_fwd: float | None = None,
-                 n_samples: int = 33):
+                 n_samples: int = 33, max_extensions: int = DEFAULT_MAX_EXTENSIONS):
         super().__init__()
-        if not (v_P > 0 and np.isfinite(v_P)):
-            raise ValueError(f"v_P = {v_P}: must be > 0")
-        if not (k1 >= 0 and np.isfinite(k1)):
-            raise ValueError(f"k1 = {k1}: must be >= 0")
+        assert isinstance(path, Path), f"path = {path!r}: must be a Path"
+        assert np.isfinite(v_P) and v_P > 0, f"v_P = {v_P}: must be > 0"
+        assert np.isfinite(k1) and k1 >= 0, f"k1 = {k1}: must be >= 0"
+        assert np.isfinite(period) and period > 0, f"period = {period}: must be > 0"
         self._path = path
         self._v_P = float(v_P)
         self._k1 = float(k1)
         span = path.s_max - path.s_min
-        # Default window: a few controller periods of travel at v_P, at least 2 % of
-        # the path, measured in the parameter s through |P'(s)| at the start.
         speed = max(np.linalg.norm(path.tangent(path.s_min)), 1e-9)
         default = max(20 * period * v_P / speed, 0.02 * span)
-        self._back = window_back if window_back is not None else default
-        self._fwd = window_fwd if window_fwd is not None else 2 * default
+        self._back = float(window_back if window_back is not None else default)
+        self._fwd = float(window_fwd if window_fwd is not None else 2 * default)
+        assert self._back >= 0 and self._fwd >= 0 and self._back + self._fwd > 0, \
+            (self._back, self._fwd)
         self._n = int(n_samples)
-        self._memo_key, self._memo = None, None
-        self._last_h, self._last_s_prev, self._last_s = None, None, None
-        m = len(path.point(path.s_min))
+        self._max_extensions = int(max_extensions)
+        assert self._n >= 3 and self._max_extensions >= 0, (n_samples, max_extensions)
+        m = path.dim
         self._h = self.DeclareVectorInputPort("h", m)
         # [s, initialized]
         self._s_state = self.DeclareDiscreteState(np.array([path.s_min, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._UpdateS)
-        deps = {self._h.ticket(), self.discrete_state_ticket(self._s_state)}
+        self._reference = self.DeclareCacheEntry(
+            "closest point s and the references (s, h_d, v_hd, rho)",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None),
+                          calc=self._CalcReference),
+            {self._h.ticket(), self.discrete_state_ticket(self._s_state)})
+        deps = {self._reference.ticket()}
         self.DeclareVectorOutputPort("h_d", m, self._CalcHd, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("v_hd", m, self._CalcVhd, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("s", 1, self._CalcS, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("rho", 1, self._CalcRho, prerequisites_of_calc=deps)
 
-    def closest_s(self, context) -> float:
-        """The closest-point parameter s for the current input h."""
+    @property
+    def windows(self) -> tuple[float, float]:
+        """``(window_back, window_fwd)`` of the local search, in units of s."""
+        return self._back, self._fwd
+
+    def _CalcReference(self, context, value):
         h = self._h.Eval(context)
         if not np.isfinite(h).all():
             check_finite(self.get_name(), "h", h, context.get_time())
         s_prev, initialized = context.get_discrete_state(self._s_state).get_value()
-        key = h.tobytes()
-        if initialized and key == self._last_h:
-            # The same search as the last one, or a search from the point it found
-            # (which finds that point again): reuse it, so the search runs once per
-            # sample however many ports ask.
-            if s_prev == self._last_s_prev or s_prev == self._last_s:
-                return self._last_s
-        if not initialized:
-            s = closest_point_global(self._path, h)
+        if initialized:
+            s = closest_point_local(self._path, h, s_prev, self._back, self._fwd, self._n,
+                                    self._max_extensions)
         else:
-            s = closest_point_local(self._path, h, s_prev, self._back, self._fwd, self._n)
-        self._last_h, self._last_s_prev, self._last_s = key, s_prev, s
-        return s
-
-    def _reference(self, context):
-        # The four outputs share one closest-point search: memoised on its inputs.
-        h = self._h.Eval(context)
-        key = (h.tobytes(), context.get_discrete_state(self._s_state).get_value().tobytes())
-        if key != self._memo_key:
-            s = self.closest_s(context)
-            h_d, v_hd, rho = path_following_reference(self._path, s, h, self._v_P, self._k1)
-            self._memo_key, self._memo = key, (s, h_d, v_hd, rho)
-        return self._memo
+            s = closest_point_global(self._path, h)
+        h_d, v_hd, rho = path_following_reference(self._path, s, h, self._v_P, self._k1)
+        value.set_value((s, h_d, v_hd, rho))
 
     def _UpdateS(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._s_state).SetFromVector(
-            [self.closest_s(context), 1.0])
+            [self._reference.Eval(context)[0], 1.0])
 
     def _CalcHd(self, context, output):
-        output.SetFromVector(self._reference(context)[1])
+        output.SetFromVector(self._reference.Eval(context)[1])
 
     def _CalcVhd(self, context, output):
-        output.SetFromVector(self._reference(context)[2])
+        output.SetFromVector(self._reference.Eval(context)[2])
 
     def _CalcS(self, context, output):
-        output.SetFromVector([self._reference(context)[0]])
+        output.SetFromVector([self._reference.Eval(context)[0]])
 
     def _CalcRho(self, context, output):
-        output.SetFromVector([self._reference(context)[3]])
+        output.SetFromVector([self._reference.Eval(context)[3]])

@@ -1,0 +1,21 @@
+"""The log schema is the one description of log.npz: station, logger, README."""
+
+from pathlib import Path
+
+from drake_mm.analysis.log_schema import SIGNALS, logged_signals, markdown_table
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_table_is_the_schema():
+    assert markdown_table() in README.read_text(), \
+        "README's log.npz table differs from python -m drake_mm.analysis.log_schema"
+
+
+def test_path_signals_only_for_path_following():
+    names = {s.name for s in logged_signals("trajectory_tracking")}
+    assert {"rho", "s"} & names == set()
+    assert {"rho", "s"} <= {s.name for s in logged_signals("path_following")}
+    # Arrays the run adds are not logged signals.
+    assert {"t", "arm_points", "firmware_limits"} & names == set()
+    assert len({s.name for s in SIGNALS}) == len(SIGNALS)
