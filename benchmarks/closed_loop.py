@@ -121,23 +121,23 @@ def cpp_block_costs(n: int = 20000) -> dict:
     Inside a run each is called about twice (outputs) and once (derivatives) per plant
     step; the Simulator's own overhead per call is not included.
     """
-    from drake_mm.control.systems.dynamic_compensator import (
-        make_dynamic_compensator_symbolic,
-    )
-    from drake_mm.control.systems.impedance_filter import make_impedance_filter_fast
+    from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
+    from drake_mm.control.systems.impedance_filter import make_impedance_filter
 
     sc = load("trajectory_tracking", 60.0)
     robot = make_robot(sc.robot)
-    _, law = make_dynamic_compensator_symbolic(sc.compensator,
-                                               sc.compensator.initial_chi_hat(sc.chi_true), 3)
-    _, z_inv = make_impedance_filter_fast(sc.obstacle_avoidance)
+    comp = make_dynamic_compensator(sc.compensator,
+                                    sc.compensator.initial_chi_hat(sc.chi_true), 3)
+    law = comp.GetSubsystemByName("dynamic_compensator_law")
+    z_inv = make_impedance_filter(sc.obstacle_avoidance).GetSubsystemByName(
+        "impedance_Z_inverse").GetSubsystemByName("impedance_Z_inverse_law")
     loops = robot.diagram.GetSubsystemByName("low_level_velocity_loops")
-    pi_loops = loops.GetSubsystemByName("pi_loops_and_grip")
-    gravity = loops.GetSubsystemByName("arm_gravity_feedforward")
+    pi_loops = loops.GetSubsystemByName("low_level_velocity_loops_law")
+    gravity = robot.diagram.GetSubsystemByName("arm_gravity_feedforward")
     rng = np.random.default_rng(0)
     out = {}
     for label, system in (("adaptive law (SymbolicVectorSystem)", law),
-                          ("impedance Z^-1 (LinearSystem)", z_inv),
+                          ("impedance Z^-1 (SymbolicVectorSystem)", z_inv),
                           ("PI loops and grip (SymbolicVectorSystem)", pi_loops),
                           ("gravity feed-forward (InverseDynamics)", gravity)):
         ctx = system.CreateDefaultContext()

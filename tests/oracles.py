@@ -11,12 +11,15 @@ identification) with curves and data whose answers are known by hand; nothing in
 - :class:`CallableTrajectory`: a :class:`drake_mm.control.laws.trajectories.Trajectory`
   from callables ``h_d(t)``, ``v_hd(t)``;
 - :func:`platform_model_derivative`: the accelerations of the platform model (3) of
-  the paper, as a simulated plant for the identification tests.
+  the paper, as a simulated plant for the identification tests;
+- :func:`lyapunov`: V of eq. (34), for the stability tests of the compensator;
+- :func:`impedance_step_response`: the closed-form step response of Z^-1 (eqs. 10-11).
 """
 
 from __future__ import annotations
 
 import bisect
+import math
 
 import numpy as np
 
@@ -117,3 +120,99 @@ def platform_model_derivative(v, v_ref, chi):
     assert th1 > 0 and th2 > 0, chi
     return np.array([(v_ref[0] + th3 * w * w - th4 * u) / th1,
                      (v_ref[1] - th5 * u * w - th6 * w) / th2])
+
+
+def _as_vector(name, value):
+    a = np.asarray(value, dtype=float)
+    assert a.ndim == 1, (name, a.shape)
+    return a
+
+
+def lyapunov(v_tilde, HM, chi_tilde, gamma):
+    """Lyapunov function of the adaptive compensation (eq. 34).
+
+    ``V = 1/2 v_tilde^T HM v_tilde + 1/2 chi_tilde^T gamma chi_tilde``.
+
+    Parameters
+    ----------
+    v_tilde : array_like, shape (m,)
+        Velocity error.
+    HM : array_like, shape (m, m) or (m,)
+        Symmetric positive definite matrix ``H M`` (full matrix or its
+        diagonal).
+    chi_tilde : array_like, shape (l,)
+        Parameter error ``chi_hat - chi``.
+    gamma : array_like, shape (l,), (l, l) or scalar
+        Adaptation-gain matrix (diagonal or full).
+
+    Returns
+    -------
+    V : float
+    """
+    v_tilde = _as_vector("v_tilde", v_tilde)
+    chi_tilde = _as_vector("chi_tilde", chi_tilde)
+    m, l = v_tilde.shape[0], chi_tilde.shape[0]
+    HM = np.asarray(HM, dtype=float)
+    if HM.shape == (m, m):
+        Vv = v_tilde @ HM @ v_tilde
+    elif HM.shape == (m,):
+        Vv = v_tilde @ (HM * v_tilde)
+    else:
+        raise ValueError(f"HM must have shape ({m}, {m}) or ({m},), got shape {HM.shape}")
+    gamma = np.asarray(gamma, dtype=float)
+    if gamma.shape == (l, l):
+        Vc = chi_tilde @ gamma @ chi_tilde
+    else:
+        Vc = chi_tilde @ (np.broadcast_to(gamma, (l,)).astype(float) * chi_tilde)
+    return 0.5 * float(Vv) + 0.5 * float(Vc)  # eq. (34)
+
+
+def impedance_step_response(t, f, I, B, K):
+    """Analytic response of ``Z^-1`` from rest to a constant input applied at t = 0.
+
+    Solves ``I y'' + B y' + K y = f`` with ``y(0) = y'(0) = 0``.  With
+    ``w_n = sqrt(K / I)`` and ``zeta = B / (2 sqrt(K I))``:
+
+    * under-damped (``zeta < 1``), ``w_d = w_n sqrt(1 - zeta^2)``:
+      ``y = f/K [1 - e^{-zeta w_n t} (cos w_d t + zeta/sqrt(1-zeta^2) sin w_d t)]``
+    * critically damped (``zeta = 1``, within 1e-9):
+      ``y = f/K [1 - (1 + w_n t) e^{-w_n t}]``
+    * over-damped (``zeta > 1``), poles ``s_{1,2} = -w_n (zeta -+ sqrt(zeta^2 - 1))``:
+      ``y = f/K [1 + (s_2 e^{s_1 t} - s_1 e^{s_2 t}) / (s_1 - s_2)]``
+
+    Intended as an independent reference for numerical integrations.
+
+    Parameters
+    ----------
+    t : float or array_like
+        Time(s) since the step (``y = 0`` for ``t < 0``).
+    f : float or array_like
+        Constant input(s), broadcast against ``t``.
+    I, B, K : float
+        Positive impedance constants.
+
+    Returns
+    -------
+    y : float or ndarray
+        Output, with the broadcast shape of ``t`` and ``f``.
+    """
+    I = float(I)
+    B = float(B)
+    K = float(K)
+    t = np.asarray(t, dtype=float)
+    tp = np.maximum(t, 0.0)
+    wn = math.sqrt(K / I)
+    zeta = B / (2.0 * math.sqrt(K * I))
+    if abs(zeta - 1.0) <= 1e-9:
+        s = 1.0 - (1.0 + wn * tp) * np.exp(-wn * tp)
+    elif zeta < 1.0:
+        root = math.sqrt(1.0 - zeta * zeta)
+        wd = wn * root
+        s = 1.0 - np.exp(-zeta * wn * tp) * (np.cos(wd * tp) + zeta / root * np.sin(wd * tp))
+    else:
+        root = math.sqrt(zeta * zeta - 1.0)
+        s1 = -wn * (zeta - root)
+        s2 = -wn * (zeta + root)
+        s = 1.0 + (s2 * np.exp(s1 * tp) - s1 * np.exp(s2 * tp)) / (s1 - s2)
+    y = np.asarray(f, dtype=float) / K * np.where(t < 0.0, 0.0, s)
+    return y[()] if y.ndim == 0 else y

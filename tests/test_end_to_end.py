@@ -1,7 +1,7 @@
 """End to end: the paper's four experiments through the CLI, metrics asserted.
 
-Runs ``drake-mm run-paper`` once in a subprocess (about two minutes on a 2-core
-machine) and checks each run's summary.json and log.npz against what the paper's
+Runs the four experiments of ``drake-mm run-paper`` through ``drake-mm run``, two
+subprocesses side by side (one per core; about 25 s on a 2-core machine), and checks each run's summary.json and log.npz against what the paper's
 experiments must show on our plant (30 % initial parameter error, adaptive
 compensation).
 """
@@ -13,15 +13,23 @@ import sys
 import numpy as np
 import pytest
 
+from drake_mm.cli import EXPERIMENTS_DIR, PAPER_EXPERIMENTS
+
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 
 
 @pytest.fixture(scope="module")
 def paper_runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    res = subprocess.run([sys.executable, "-m", "drake_mm", "run-paper", "--out", str(out)],
-                         capture_output=True, text=True, timeout=1200)
-    assert res.returncode == 0, res.stdout + res.stderr
+    assert PAPER == list(PAPER_EXPERIMENTS)  # what run-paper runs
+    halves = [PAPER[:2], PAPER[2:]]
+    procs = [subprocess.Popen([sys.executable, "-m", "drake_mm", "run",
+                               *[str(EXPERIMENTS_DIR / f"{n}.yaml") for n in half],
+                               "--out", str(out)], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for half in halves]
+    for proc in procs:
+        stdout, stderr = proc.communicate(timeout=1200)
+        assert proc.returncode == 0, stdout + stderr
     runs = {}
     for name in PAPER:
         d = out / name
@@ -105,3 +113,13 @@ def test_obstacle_avoidance(paper_runs):
     assert e[seen].max() <= e[first] + 0.02
     after = t > t[np.nonzero(seen)[0][-1]] + 10.0
     assert np.sqrt(np.mean(e[after] ** 2)) <= 0.010
+
+
+def test_run_paper_runs_the_four_experiments(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "drake_mm", "run-paper", "--out",
+                          str(tmp_path), "--duration", "0.2", "--no-figures"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    for name in PAPER:
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert summary["complete"] and summary["simulated_s"] == pytest.approx(0.2)

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from oracles import CallableTrajectory  # test-only trajectory
 
 from drake_mm.common.errors import NonFiniteSignal
-from drake_mm.control.laws.trajectories import CallableTrajectory
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.references import TrajectoryReference
 from drake_mm.schema import KinematicControllerParams

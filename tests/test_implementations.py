@@ -20,13 +20,12 @@ pose can move the sensed incidence angle by 1e-4 rad; measured, v_obs then diffe
 the robot first enters an obstacle's interaction zone (d < r) to 1e-9.
 """
 
+import multiprocessing
 from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import Diagram
 
-from drake_mm.common.law_blocks import PythonLawSystem
 from drake_mm.pipeline.run import collect_log, prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.station import BLOCKS
@@ -38,23 +37,33 @@ TOLERANCE = 1e-9
 TOLERANCE_NEAR_OBSTACLES = 1e-4
 
 
-def _run(name, implementation):
+def _run(job):
+    """20 s of a paper scenario in one implementation: (log, compensator's class name)."""
+    name, implementation = job
     sc = load_scenario(EXPERIMENTS / f"{name}.yaml")
     sc.duration = 20.0
     sc.implementation = implementation
     prepared = prepare_run(sc)
     context, _, error = simulate(prepared, progress=False)
     assert error is None, error
-    return prepared, collect_log(prepared, context)
+    kind = type(prepared.station.system("dynamic_compensator")).__name__
+    return collect_log(prepared, context), kind, sc.obstacle_avoidance.r
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """The eight runs, two at a time (one process per core)."""
+    jobs = [(name, impl) for name in PAPER for impl in ("symbolic", "python")]
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        return dict(zip(jobs, pool.map(_run, jobs, chunksize=1)))
 
 
 @pytest.mark.parametrize("name", PAPER)
-def test_both_implementations_give_the_same_run(name):
-    runs = {impl: _run(name, impl) for impl in ("symbolic", "python")}
-    (st_s, log_s), (st_p, log_p) = runs["symbolic"], runs["python"]
+def test_both_implementations_give_the_same_run(runs, name):
+    (log_s, kind_s, r), (log_p, kind_p, _) = runs[name, "symbolic"], runs[name, "python"]
     np.testing.assert_array_equal(log_s["t"], log_p["t"])
     assert len(log_s["t"]) == 401
-    zone = log_s["d"] < runs["symbolic"][0].scenario.obstacle_avoidance.r   # d < r
+    zone = log_s["d"] < r                         # inside an interaction zone
     first = int(np.argmax(zone)) if zone.any() else len(zone)
     for part, tol in ((slice(0, first), TOLERANCE),
                       (slice(first, None), TOLERANCE_NEAR_OBSTACLES)):
@@ -67,9 +76,7 @@ def test_both_implementations_give_the_same_run(name):
     assert np.ptp(log_s["q"][:, 0]) > 0.1 or np.ptp(log_s["q"][:, 3]) > 0.1
     assert np.max(np.abs(log_s["chi_hat"][-1] - log_s["chi_hat"][0])) > 1e-4
     # And they really ran different code: C++ diagrams against Python LeafSystems.
-    comp_s = st_s.station.system("dynamic_compensator")
-    comp_p = st_p.station.system("dynamic_compensator")
-    assert isinstance(comp_s, Diagram) and isinstance(comp_p, PythonLawSystem)
+    assert (kind_s, kind_p) == ("Diagram", "StatefulPythonLawSystem")
 
 
 def test_the_station_picture_has_one_box_per_block_in_both():

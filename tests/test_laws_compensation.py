@@ -2,13 +2,15 @@
 
 import numpy as np
 import pytest
+from oracles import (
+    lyapunov,  # test-only: not in the product
+    platform_model_derivative,  # test-only: not in the product
+)
 from scipy.integrate import solve_ivp
 
 from drake_mm.control.laws.compensation import (
     chi_hat_derivative,
     compensation_law,
-    lyapunov,
-    platform_model_derivative,
     platform_regressor,
     sigma_term,
     velocity_error,
@@ -177,9 +179,6 @@ def test_lyapunov_non_increasing_closed_loop(case):
         (lambda: chi_hat_derivative(np.zeros((2, 6)), 1.0, np.zeros(2), np.zeros(6), 0.0, np.zeros(6)), "gamma"),
         (lambda: chi_hat_derivative(np.zeros((2, 6)), 1.0, np.zeros(2), 1.0, -1.0, np.zeros(6)), "Gamma"),
         (lambda: chi_hat_derivative(np.zeros((2, 6)), 1.0, np.zeros(3), 1.0, 0.0, np.zeros(6)), "v_tilde"),
-        (lambda: lyapunov(np.zeros(2), np.zeros(3), np.zeros(6), 1.0), "HM"),
-        (lambda: platform_model_derivative(np.zeros(2), np.zeros(2), np.zeros(6)), "chi"),
-        (lambda: platform_model_derivative(np.zeros(2), np.zeros(2), np.ones(5)), "chi"),
     ],
 )
 def test_bad_arguments(call, name):

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from oracles import platform_model_derivative  # the true platform, model (3)
 from scipy.integrate import solve_ivp
 
-from drake_mm.control.laws.compensation import platform_model_derivative
 from drake_mm.control.laws.identification import (
     excitation_signal,
     identify_platform_chi,

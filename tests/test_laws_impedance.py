@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from oracles import impedance_step_response  # test-only: not in the product
 from pydrake.symbolic import Evaluate, MakeVectorVariable
 from scipy.integrate import solve_ivp
 
 from drake_mm.control.laws.impedance import (
     impedance_derivatives,
     impedance_output,
-    impedance_step_response,
     obstacle_force,
 )
 
@@ -129,7 +129,6 @@ def test_obstacle_force_zero_outside_zone():
         (lambda: impedance_derivatives(np.zeros(4), np.zeros(3), 1, 1, 1), "f"),
         (lambda: impedance_derivatives(np.zeros(4), np.zeros(2), 0, 1, 1), "I"),
         (lambda: impedance_derivatives(np.zeros(4), np.zeros(2), 1, -1, 1), "B"),
-        (lambda: impedance_step_response(1.0, 1.0, 1, 1, 0), "K"),
         (lambda: impedance_output(np.zeros(2)), "x"),
     ],
 )

@@ -1,7 +1,10 @@
 """Paths, closest-point search and path-following references (sec. 3.3).
 
 Every expected answer below is worked out by hand (geometry), not taken from
-the code's own output.
+the code's own output.  The search is :func:`closest_point_local` (with its
+re-centring of the window) and :func:`closest_point_global`, the functions the loop's
+:class:`PathReference` calls; the no-branch-jumping tests drive that block itself.
+The circles, sinusoids, spirals and polylines are test paths (tests/oracles.py).
 """
 
 import math
@@ -10,18 +13,22 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracles import ParametricPath, PolylinePath  # test paths
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_mm.control.laws.paths import (
-    ClosestPointTracker,
+    DEFAULT_MAX_EXTENSIONS,
     PaperPath,
-    ParametricPath,
     Path,
-    PolylinePath,
     SplinePath,
     closest_point_global,
     closest_point_local,
     path_following_reference,
 )
+from drake_mm.control.systems.references import PathReference
 
 # ----------------------------------------------------------------------------
 # circle of radius R centred at c: closest point c + R (h-c)/|h-c|, s = atan2
@@ -30,20 +37,19 @@ C = np.array([1.0, -2.0, 0.5])
 R = 0.8
 
 
-def circle(with_d2=True):
+def circle():
     P = lambda s: C + R * np.array([math.cos(s), math.sin(s), 0.0])
     dP = lambda s: R * np.array([-math.sin(s), math.cos(s), 0.0])
-    d2P = (lambda s: -R * np.array([math.cos(s), math.sin(s), 0.0])) if with_d2 else None
+    d2P = lambda s: -R * np.array([math.cos(s), math.sin(s), 0.0])
     return ParametricPath(P, dP, (-math.pi, math.pi), d2P)
 
 
-@pytest.mark.parametrize("with_d2", [True, False])
 @pytest.mark.parametrize(
     "dx, dy",
     [(1.0, 0.0), (0.3, 0.4), (-0.5, 0.2), (0.0, -2.0), (-1.0, -1.0), (0.2, 0.05), (2.5, 1.5)],
 )
-def test_circle_closest_point(with_d2, dx, dy):
-    path = circle(with_d2)
+def test_circle_closest_point(dx, dy):
+    path = circle()
     h = C + np.array([dx, dy, 0.0])
     r = math.hypot(dx, dy)
     s_hand = math.atan2(dy, dx)
@@ -86,10 +92,10 @@ def test_circle_property(theta, r):
 Z0 = 0.47
 
 
-def sinusoid(with_d2=True):
+def sinusoid():
     P = lambda x: np.array([x, math.sin(x), Z0])
     dP = lambda x: np.array([1.0, math.cos(x), 0.0])
-    d2P = (lambda x: np.array([0.0, -math.sin(x), 0.0])) if with_d2 else None
+    d2P = lambda x: np.array([0.0, -math.sin(x), 0.0])
     return ParametricPath(P, dP, (0.0, 4 * math.pi), d2P)
 
 
@@ -98,11 +104,10 @@ def sin_normal(x0):
     return n / np.linalg.norm(n)
 
 
-@pytest.mark.parametrize("with_d2", [True, False])
 @pytest.mark.parametrize("x0", [0.3, 1.0, math.pi / 2, 2.5, math.pi, 4.0, 3 * math.pi / 2, 8.0])
 @pytest.mark.parametrize("d", [0.3, 0.1, 0.01, -0.01, -0.1, -0.3])
-def test_sinusoid_normal_offset(with_d2, x0, d):
-    path = sinusoid(with_d2)
+def test_sinusoid_normal_offset(x0, d):
+    path = sinusoid()
     p0 = np.array([x0, math.sin(x0), Z0])
     h = p0 + d * sin_normal(x0)
     s = closest_point_global(path, h)
@@ -144,14 +149,13 @@ def test_paper_path_normal_offset(s0, d):
     assert s == pytest.approx(s0, abs=1e-7)
     np.testing.assert_allclose(path.point(s), p0, atol=1e-9)
     np.testing.assert_allclose(path.tangent(s), t, atol=1e-9)
-    tracker = ClosestPointTracker(path, window=2.0, window_back=1.0)
-    tracker.reset(s0 - 0.7)
-    assert tracker.update(h) == pytest.approx(s0, abs=1e-7)
+    # the station's windows for the paper curve: back 1.0, forward 2.0
+    assert closest_point_local(path, h, s0 - 0.7, 1.0, 2.0) == pytest.approx(s0, abs=1e-7)
 
 
 def test_paper_path_hand_values():
     path = PaperPath()
-    assert path.s_range == (0.0, 68.0)
+    assert (path.s_min, path.s_max) == (0.0, 68.0)
     np.testing.assert_allclose(path.point(8.5), [1.275, 1.0, 0.47], atol=1e-14)
     np.testing.assert_allclose(path.tangent(17.0), [0.15, -W, 0.0], atol=1e-14)
     np.testing.assert_allclose(path.second_derivative(8.5), [0.0, -W**2, 0.0], atol=1e-14)
@@ -185,16 +189,16 @@ L_PTS = [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 3.0, 0.0]]
 )
 def test_polyline_closest_point(h, s_hand, p_hand):
     path = PolylinePath(L_PTS)
-    assert path.length == 5.0 and path.s_range == (0.0, 5.0)
+    assert path.length == 5.0 and (path.s_min, path.s_max) == (0.0, 5.0)
     s = closest_point_global(path, h)
     assert s == pytest.approx(s_hand, abs=1e-9)
     np.testing.assert_allclose(path.point(s), p_hand, atol=1e-9)
-    tr = ClosestPointTracker(path, window=1.0, window_back=0.5)
-    tr.reset(min(max(s_hand - 0.3, 0.0), 5.0))
-    assert tr.update(h) == pytest.approx(s_hand, abs=1e-9)
+    s_prev = min(max(s_hand - 0.3, 0.0), 5.0)
+    assert closest_point_local(path, h, s_prev, 0.5, 1.0) == pytest.approx(s_hand, abs=1e-9)
 
 
 def test_polyline_tangents_and_duplicates():
+    # the test path itself (tests/oracles.py)
     path = PolylinePath([[0, 0, 0], [0, 0, 0], [2, 0, 0], [2, 3, 0], [2, 3, 0]])
     assert path.vertices.shape == (3, 3)  # consecutive duplicates dropped
     np.testing.assert_array_equal(path.tangent(1.0), [1, 0, 0])
@@ -205,30 +209,72 @@ def test_polyline_tangents_and_duplicates():
 
 def test_never_backwards_past_start():
     path = PolylinePath(L_PTS)
-    tr = ClosestPointTracker(path, window=0.5, window_back=0.5)
-    tr.reset(0.1)
-    assert tr.update([-2.0, 0.1, 0.0]) == 0.0
+    assert closest_point_local(path, [-2.0, 0.1, 0.0], 0.1, 0.5, 0.5) == 0.0
     assert closest_point_local(path, [-2.0, 0.1, 0.0], 0.2, 1.0, 1.0, 9) == 0.0
     pp = PaperPath()
     assert closest_point_global(pp, [-1.0, 0.0, 0.47]) == 0.0
     assert closest_point_local(pp, [-1.0, -0.3, 0.47], 0.5, 3.0, 3.0, 33) == 0.0
 
 
-def test_tracker_catches_up_through_window_extensions():
+def test_local_search_catches_up_through_window_extensions():
     # h jumps 3 m ahead with a 0.5 m window: re-centring reaches it
     path = PolylinePath([[0, 0, 0], [10, 0, 0]])
-    tr = ClosestPointTracker(path, window=0.5, window_back=0.25, max_extensions=8)
-    assert tr.initialize([1.0, 0.2, 0.0]) == pytest.approx(1.0)
-    assert tr.update([4.0, 0.2, 0.0]) == pytest.approx(4.0, abs=1e-9)
-    assert tr.s == pytest.approx(4.0, abs=1e-9)
+    assert closest_point_global(path, [1.0, 0.2, 0.0]) == pytest.approx(1.0)
+    assert DEFAULT_MAX_EXTENSIONS == 8
+    assert closest_point_local(path, [4.0, 0.2, 0.0], 1.0, 0.25, 0.5) == pytest.approx(4.0, abs=1e-9)
+    # each re-centring moves the window by window_fwd = 0.5: the window only ends at
+    # 1.5, two re-centrings at 2.5
+    assert closest_point_local(path, [4.0, 0.2, 0.0], 1.0, 0.25, 0.5, max_extensions=0) == 1.5
+    assert closest_point_local(path, [4.0, 0.2, 0.0], 1.0, 0.25, 0.5,
+                               max_extensions=2) == pytest.approx(2.5, abs=1e-12)
+    # and backwards, by window_back = 0.25
+    assert closest_point_local(path, [4.0, 0.2, 0.0], 6.0, 0.25, 0.5,
+                               max_extensions=3) == pytest.approx(5.0, abs=1e-12)
+    assert closest_point_local(path, [4.0, 0.2, 0.0], 6.0, 0.25, 0.5) == pytest.approx(4.0, abs=1e-9)
+    # ... but not past the path's ends: h beyond the end gives s_max
+    assert closest_point_local(path, [12.0, 0.2, 0.0], 9.0, 0.25, 0.5) == 10.0
 
 
-def test_tracker_auto_initializes_with_global_search():
+PERIOD = 0.01
+
+
+def periodic_update(ref, ctx):
+    """One sample of the block's periodic update of s."""
+    ctx.SetDiscreteState(ref.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector())
+
+
+def block_s(ref, ctx, h):
+    """The block's output s for the input h (from its state s)."""
+    ref.GetInputPort("h").FixValue(ctx, np.asarray(h, dtype=float))
+    return ref.GetOutputPort("s").Eval(ctx)[0]
+
+
+def test_block_catches_up_through_window_extensions():
     path = PolylinePath([[0, 0, 0], [10, 0, 0]])
-    tr = ClosestPointTracker(path, window=0.5)
-    assert not tr.initialized and tr.s is None
-    assert tr.update([7.0, 1.0, 0.0]) == pytest.approx(7.0, abs=1e-9)
-    assert tr.initialized
+    ref = PathReference(path, v_P=0.2, k1=1.0, period=PERIOD, window_back=0.25, window_fwd=0.5)
+    ctx = ref.CreateDefaultContext()
+    assert block_s(ref, ctx, [1.0, 0.2, 0.0]) == pytest.approx(1.0)  # global: first sample
+    periodic_update(ref, ctx)
+    assert block_s(ref, ctx, [4.0, 0.2, 0.0]) == pytest.approx(4.0, abs=1e-9)
+    periodic_update(ref, ctx)
+    assert ctx.get_discrete_state_vector().GetAtIndex(0) == pytest.approx(4.0, abs=1e-9)
+    ref0 = PathReference(path, v_P=0.2, k1=1.0, period=PERIOD, window_back=0.25,
+                         window_fwd=0.5, max_extensions=0)
+    ctx0 = ref0.CreateDefaultContext()
+    block_s(ref0, ctx0, [1.0, 0.2, 0.0])
+    periodic_update(ref0, ctx0)
+    assert block_s(ref0, ctx0, [4.0, 0.2, 0.0]) == 1.5  # the window's edge only
+
+
+def test_block_first_sample_searches_the_whole_path():
+    path = PolylinePath([[0, 0, 0], [10, 0, 0]])
+    ref = PathReference(path, v_P=0.2, k1=1.0, period=PERIOD, window_back=0.25, window_fwd=0.5)
+    ctx = ref.CreateDefaultContext()
+    assert ctx.get_discrete_state_vector().GetAtIndex(1) == 0.0  # not initialized
+    assert block_s(ref, ctx, [7.0, 1.0, 0.0]) == pytest.approx(7.0, abs=1e-9)
+    periodic_update(ref, ctx)
+    np.testing.assert_allclose(ctx.get_discrete_state_vector().CopyToVector(), [7.0, 1.0],
+                               atol=1e-9)
 
 
 # ----------------------------------------------------------------------------
@@ -285,44 +331,81 @@ def hairpin(L=3.0, gap=0.1, n_arc=40):
 
 
 def test_hairpin_no_branch_jumping():
+    """The loop's PathReference in a diagram, h(t) from a TrajectorySource.
+
+    h walks along branch 1 (y = 0) offset 0.065 m towards branch 2 (y = 0.1): it is
+    nearer to branch 2 (0.035 m), so a global search jumps to branch 2 (s > 3), while
+    the block must stay on branch 1, where s = x, rho = 0.065 and v_hd points along +x.
+    """
     path = hairpin()
-    # h walks along branch 1 (y = 0) offset 0.065 m towards branch 2 (y = 0.1):
-    # it is nearer to branch 2 (0.035 m), so a global search jumps to branch 2
-    # (s > 3), while the tracker must stay on branch 1, where s = x.
-    h0 = np.array([0.2, -0.02, 0.0])
-    tr = ClosestPointTracker(path, window=0.1, window_back=0.05)
-    assert tr.initialize(h0) == pytest.approx(0.2, abs=1e-9)
-    s_prev = tr.s
-    for x in np.arange(0.2, 2.5, 0.01):
-        h = np.array([x, 0.065, 0.0])
-        s = tr.update(h)
-        assert s == pytest.approx(x, abs=1e-9)  # on branch 1: projection onto y = 0
-        assert s >= s_prev - 1e-12  # monotone
-        s_prev = s
-        # the pure function with the same state agrees
-        assert closest_point_local(path, h, s, 0.05, 0.1, 33) == pytest.approx(x, abs=1e-9)
+    v_P, k1 = 0.2, 2.0
+    ref_builder = DiagramBuilder()
+    ref = ref_builder.AddSystem(PathReference(path, v_P, k1, PERIOD, window_back=0.05,
+                                              window_fwd=0.1))
+    # h(0) = [0.2, -0.02, 0] (nearer branch 1: the global first search finds s = 0.2),
+    # then h(t) = [0.2 + t, 0.065, 0] for t >= 0.01 (1 m/s, 0.01 m per sample)
+    t_end = 2.3
+    times = np.array([0.0, PERIOD, t_end])
+    pts = np.array([[0.2, -0.02, 0.0], [0.2 + PERIOD, 0.065, 0.0], [0.2 + t_end, 0.065, 0.0]])
+    src = ref_builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, pts.T)))
+    ref_builder.Connect(src.get_output_port(), ref.GetInputPort("h"))
+    logs = {name: LogVectorOutput(ref.GetOutputPort(name), ref_builder, PERIOD)
+            for name in ("s", "rho", "v_hd")}
+    diagram = ref_builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(t_end)
+    ctx = sim.get_context()
+    t = logs["s"].FindLog(ctx).sample_times()
+    s = logs["s"].FindLog(ctx).data()[0]
+    rho = logs["rho"].FindLog(ctx).data()[0]
+    v_hd = logs["v_hd"].FindLog(ctx).data().T
+    assert len(t) > 200
+    after = t >= PERIOD - 1e-12
+    x = 0.2 + t[after]
+    np.testing.assert_allclose(s[after], x, atol=1e-9)  # on branch 1: projection onto y = 0
+    assert np.all(np.diff(s) >= -1e-12)  # monotone
+    np.testing.assert_allclose(rho[after], 0.065, atol=1e-9)
+    np.testing.assert_allclose(v_hd[after], np.tile([v_P / (1 + k1 * 0.065), 0.0, 0.0],
+                                                    (after.sum(), 1)), atol=1e-9)
+    # the state s of the block is the last sample's closest point (AdvanceTo(t_end)
+    # stops before the sample at t_end: the last one is at t_end - PERIOD)
+    ref_ctx = ref.GetMyContextFromRoot(ctx)
+    np.testing.assert_allclose(ref_ctx.get_discrete_state_vector().CopyToVector(),
+                               [0.2 + t_end - PERIOD, 1.0], atol=1e-9)
+    # the pure function with the same state agrees
+    for xk in (0.5, 1.3, 2.0):
+        h = np.array([xk, 0.065, 0.0])
+        assert closest_point_local(path, h, xk - 0.01, 0.05, 0.1) == pytest.approx(xk, abs=1e-9)
     assert closest_point_global(path, np.array([2.0, 0.065, 0.0])) > 3.0  # global jumps
 
 
 def test_spiral_no_branch_jumping():
     # Archimedean spiral r = k theta with turns 0.1 m apart (k = 0.1/(2 pi))
     k = 0.1 / (2 * math.pi)
+    # The loop's PathReference, stepped through its periodic update with fixed inputs.
     P = lambda t: np.array([k * t * math.cos(t), k * t * math.sin(t), 0.5])
     dP = lambda t: np.array([k * (math.cos(t) - t * math.sin(t)), k * (math.sin(t) + t * math.cos(t)), 0.0])
     d2P = lambda t: np.array([k * (-2 * math.sin(t) - t * math.cos(t)),
                               k * (2 * math.cos(t) - t * math.sin(t)), 0.0])
     path = ParametricPath(P, dP, (2 * math.pi, 8 * math.pi), d2P)
-    tr = ClosestPointTracker(path, window=0.4, window_back=0.2, n_samples=33)
+    ref = PathReference(path, v_P=0.1, k1=1.0, period=PERIOD, window_back=0.2, window_fwd=0.4,
+                        n_samples=33)
+    ctx = ref.CreateDefaultContext()
     theta0 = 2 * math.pi + 0.5
-    assert tr.initialize(P(theta0)) == pytest.approx(theta0, abs=1e-8)
+    assert block_s(ref, ctx, P(theta0)) == pytest.approx(theta0, abs=1e-8)
+    periodic_update(ref, ctx)
     jumped_globally = 0
     for theta in np.arange(theta0, 6 * math.pi, 0.05):
         t = dP(theta)
         n_out = np.array([t[1], -t[0], 0.0]) / np.linalg.norm(t)  # outward normal (CCW spiral)
         assert n_out @ (P(theta) - np.array([0, 0, 0.5])) > 0
         h = P(theta) + 0.065 * n_out  # 0.065 m out, ~0.035 m from the next turn
-        s = tr.update(h)
+        s = block_s(ref, ctx, h)
         assert s == pytest.approx(theta, abs=1e-7)
+        assert ref.GetOutputPort("rho").Eval(ctx)[0] == pytest.approx(0.065, abs=1e-9)
+        np.testing.assert_allclose(ref.GetOutputPort("h_d").Eval(ctx), P(theta), atol=1e-8)
+        periodic_update(ref, ctx)
+        assert ctx.get_discrete_state_vector().GetAtIndex(0) == pytest.approx(theta, abs=1e-7)
         if closest_point_global(path, h) > theta + 3.0:
             jumped_globally += 1
     assert jumped_globally > 0  # the test really has a nearer branch
@@ -377,29 +460,31 @@ def test_reference_zero_at_end_of_path():
 # ----------------------------------------------------------------------------
 # bad input
 # ----------------------------------------------------------------------------
+def test_spline_drops_duplicate_waypoints():
+    path = SplinePath([[0, 0, 0], [0, 0, 0], [2, 0, 0], [2, 3, 0], [2, 3, 0]])
+    assert path.waypoints.shape == (3, 3)  # consecutive duplicates dropped
+    np.testing.assert_allclose(path.knots, [0.0, 2.0, 5.0])  # chord lengths 2 and 3
+
+
 def test_bad_paths():
     with pytest.raises(ValueError, match="points must be finite"):
-        PolylinePath([[0, 0, 0], [1, np.nan, 0]])
+        SplinePath([[0, 0, 0], [1, np.nan, 0]])
     with pytest.raises(ValueError, match="at least two distinct points"):
-        PolylinePath([[1, 2, 3]])
+        SplinePath([[1, 2, 3]])
     with pytest.raises(ValueError, match="at least two distinct points"):
-        PolylinePath([[1, 2, 3], [1, 2, 3], [1, 2, 3]])
+        SplinePath([[1, 2, 3], [1, 2, 3], [1, 2, 3]])
     with pytest.raises(ValueError, match="shape"):
-        PolylinePath([1.0, 2.0, 3.0])
+        SplinePath([1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="points must be finite"):
         SplinePath([[0, 0, 0], [1, 1, np.inf]])
     with pytest.raises(ValueError, match="at least two distinct points"):
         SplinePath([[0, 0, 0], [0, 0, 0]])
     with pytest.raises(ValueError, match=r"s_min < s_max, got \(1.0, 1.0\)"):
-        ParametricPath(lambda s: [s, 0, 0], lambda s: [1, 0, 0], (1.0, 1.0))
+        PaperPath(s_range=(1.0, 1.0))
     with pytest.raises(ValueError, match="s_range.*finite"):
-        ParametricPath(lambda s: [s, 0, 0], lambda s: [1, 0, 0], (0.0, np.inf))
-    with pytest.raises(ValueError, match="two distinct points"):
-        ParametricPath(lambda s: [1, 0, 0], lambda s: [0, 0, 0], (0.0, 1.0))
-    with pytest.raises(ValueError, match=r"P\(s=.*\) must be finite"):
-        ParametricPath(lambda s: [s, math.nan if s > 0.5 else 0.0, 0], lambda s: [1, 0, 0], (0.0, 1.0))
-    with pytest.raises(ValueError, match=r"dP\(s=.*\) must have 3 components"):
-        ParametricPath(lambda s: [s, 0, 0], lambda s: [1, 0], (0.0, 1.0))
+        PaperPath(s_range=(0.0, np.inf))
+    with pytest.raises(ValueError, match="s_range must be a pair"):
+        PaperPath(s_range=3.0)
     with pytest.raises(ValueError, match="period_factor must be > 0"):
         PaperPath(period_factor=-1.0)
     with pytest.raises(ValueError, match="single point"):
@@ -422,8 +507,10 @@ def test_bad_queries():
         closest_point_local(path, [0, 0, 0.47], 0.0, 1.0, 1.0, 2)
     with pytest.raises(ValueError, match="path must be"):
         closest_point_global("not a path", [0, 0, 0])
-    with pytest.raises(ValueError, match="window must be > 0, got 0.0"):
-        ClosestPointTracker(path, window=0.0)
+    with pytest.raises(ValueError, match="max_extensions must be >= 0, got -1"):
+        closest_point_local(path, [0, 0, 0.47], 0.0, 1.0, 1.0, 33, -1)
+    with pytest.raises(ValueError, match="max_extensions must be an integer"):
+        closest_point_local(path, [0, 0, 0.47], 0.0, 1.0, 1.0, 33, 1.5)
     with pytest.raises(ValueError, match="s must be finite"):
         path.point(np.nan)
 
@@ -447,7 +534,8 @@ def test_bad_reference_state():
     with pytest.raises(ValueError, match="h must be finite"):
         path_following_reference(PaperPath(), 1.0, [np.inf, 0.0, 0.47], 0.1, 1.0)
     # zero tangent: no direction for v_hd
-    cusp = ParametricPath(lambda s: [s**3, 0, 0], lambda s: [3 * s**2, 0, 0], (-1.0, 1.0))
+    cusp = ParametricPath(lambda s: [s**3, 0, 0], lambda s: [3 * s**2, 0, 0], (-1.0, 1.0),
+                          lambda s: [6 * s, 0, 0])
     with pytest.raises(ValueError, match="tangent dP/ds is zero at s=0.0"):
         path_following_reference(cusp, 0.0, [0.0, 0.1, 0.0], 0.1, 1.0)
 
@@ -471,6 +559,5 @@ def test_paper_path_never_worse_than_brute_force(s0, dy, dz):
     brute = np.min(np.linalg.norm(path.points(ss) - h, axis=1))
     s = closest_point_global(path, h)
     assert np.linalg.norm(path.point(s) - h) <= brute + 1e-12
-    tr = ClosestPointTracker(path, window=3.0, window_back=1.5)
-    tr.reset(min(max(s + 0.8, 0.0), 68.0))
-    assert tr.update(h) == pytest.approx(s, abs=1e-7)
+    s_prev = min(max(s + 0.8, 0.0), 68.0)
+    assert closest_point_local(path, h, s_prev, 1.5, 3.0) == pytest.approx(s, abs=1e-7)

@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from oracles import CallableTrajectory  # test trajectory
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_mm.control.laws.trajectories import (
-    CallableTrajectory,
     ConstantPoint,
     PaperTrajectory,
     PiecewisePolynomialTrajectory,
@@ -33,9 +33,6 @@ def test_paper_trajectory_hand_values(t, h_d, v_hd):
     tr = PaperTrajectory()
     np.testing.assert_allclose(tr.value(t), h_d, atol=1e-12)
     np.testing.assert_allclose(tr.derivative(t), v_hd, atol=1e-12)
-    h, v = tr(t)
-    np.testing.assert_allclose(h, h_d, atol=1e-12)
-    np.testing.assert_allclose(v, v_hd, atol=1e-12)
 
 
 def test_paper_trajectory_derivative_formula_many_times():
@@ -71,19 +68,18 @@ def test_constant_point_dimension_from_data():
     np.testing.assert_array_equal(cp.derivative(0.0), [0.0, 0.0])
 
 
-# --- CallableTrajectory -------------------------------------------------------------
-def test_callable_trajectory():
+# --- Trajectory's checks of t and of the results (a test trajectory from callables) --
+def test_trajectory_value_and_derivative():
     tr = CallableTrajectory(lambda t: [t**2, 1.0, -t], lambda t: [2 * t, 0.0, -1.0])
     np.testing.assert_allclose(tr.value(3.0), [9.0, 1.0, -3.0])
     np.testing.assert_allclose(tr.derivative(3.0), [6.0, 0.0, -1.0])
     assert tr.dim == 3
 
 
-def test_callable_trajectory_bad():
-    with pytest.raises(ValueError, match="h_d must be callable"):
-        CallableTrajectory(3.0, lambda t: [0.0])
-    with pytest.raises(ValueError, match="v_hd.*components"):
-        CallableTrajectory(lambda t: [0.0, 0.0, 0.0], lambda t: [0.0, 0.0])
+def test_trajectory_checks_its_results():
+    tr = CallableTrajectory(lambda t: [0.0, 0.0, 0.0], lambda t: [0.0, 0.0])
+    with pytest.raises(ValueError, match=r"v_hd\(t=0.0\) must have 3 components"):
+        tr.derivative(0.0)
     tr = CallableTrajectory(lambda t: [t, math.nan if t > 0.5 else 0.0, 0.0],
                             lambda t: [1.0, math.inf if t > 0.5 else 0.0, 0.0])
     with pytest.raises(ValueError, match=r"h_d\(t=1.0\) must be finite"):
@@ -121,25 +117,26 @@ def test_pp_adapter_hermite_exact_cubic():
 def test_pp_from_waypoints_not_a_knot_reproduces_cubic():
     # a not-a-knot C2 spline through samples of a cubic is that cubic
     pts = np.array([_cubic(t) for t in BREAKS])
-    tr = PiecewisePolynomialTrajectory.from_waypoints(BREAKS, pts, method="cubic_c2")
+    tr = PiecewisePolynomialTrajectory.from_waypoints(BREAKS, pts)
     for t in np.linspace(0.0, 3.2, 17):
         np.testing.assert_allclose(tr.derivative(t), _cubic_dot(t), atol=1e-9)
         np.testing.assert_allclose(tr.value(t), _cubic(t), atol=1e-10)
 
 
-def test_pp_from_waypoints_clamped_ends_reproduces_cubic():
-    pts = np.array([_cubic(t) for t in BREAKS[:2]])
-    tr = PiecewisePolynomialTrajectory.from_waypoints(
-        BREAKS[:2], pts, v_start=_cubic_dot(0.0), v_end=_cubic_dot(0.7))
+def test_pp_adapter_clamped_ends_reproduces_cubic():
+    samples = np.stack([_cubic(t) for t in BREAKS[:2]], axis=1)
+    pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        BREAKS[:2], samples, _cubic_dot(0.0).reshape(3, 1), _cubic_dot(0.7).reshape(3, 1))
+    tr = PiecewisePolynomialTrajectory(pp)
     for t in np.linspace(0.0, 0.7, 8):
         np.testing.assert_allclose(tr.derivative(t), _cubic_dot(t), atol=1e-10)
 
 
-def test_pp_shape_preserving_passes_through_waypoints_and_holds_outside():
+def test_pp_adapter_shape_preserving_passes_through_waypoints_and_holds_outside():
     times = [0.0, 1.0, 2.0, 4.0]
     pts = [[0.0, 0.0, 0.5], [1.0, 2.0, 0.5], [2.0, 2.0, 0.5], [3.0, 0.0, 0.5]]
-    tr = PiecewisePolynomialTrajectory.from_waypoints(
-        times, pts, method="cubic_shape_preserving", v_start=[0, 0, 0], v_end=[0, 0, 0])
+    tr = PiecewisePolynomialTrajectory(PiecewisePolynomial.CubicShapePreserving(
+        times, np.array(pts).T, zero_end_point_derivatives=True))
     for t, p in zip(times, pts):
         np.testing.assert_allclose(tr.value(t), p, atol=1e-12)
     np.testing.assert_allclose(tr.derivative(0.0), [0, 0, 0], atol=1e-12)
@@ -160,19 +157,8 @@ def test_pp_bad_input():
         PiecewisePolynomialTrajectory.from_waypoints([0, 1, 2], [[0, 0, 0], [np.inf, 0, 0], [1, 1, 1]])
     with pytest.raises(ValueError, match="points must have shape"):
         PiecewisePolynomialTrajectory.from_waypoints([0, 1, 2], np.zeros((2, 3)))
-    with pytest.raises(ValueError, match="needs >= 3 waypoints"):
+    with pytest.raises(ValueError, match="needs >= 3 waypoints, got 2"):
         PiecewisePolynomialTrajectory.from_waypoints([0, 1], np.zeros((2, 3)))
-    with pytest.raises(ValueError, match="cubic_shape_preserving' needs >= 3 waypoints, got 2"):
-        PiecewisePolynomialTrajectory.from_waypoints([0, 1], np.zeros((2, 3)),
-                                                     method="cubic_shape_preserving")
-    with pytest.raises(ValueError, match="only zero end velocities"):
-        PiecewisePolynomialTrajectory.from_waypoints(
-            [0, 1, 2], np.zeros((3, 3)), method="cubic_shape_preserving",
-            v_start=[1, 0, 0], v_end=[0, 0, 0])
-    with pytest.raises(ValueError, match="method"):
-        PiecewisePolynomialTrajectory.from_waypoints([0, 1, 2], np.zeros((3, 3)), method="linear")
-    with pytest.raises(ValueError, match="v_start and v_end"):
-        PiecewisePolynomialTrajectory.from_waypoints([0, 1, 2], np.zeros((3, 3)), v_start=[0, 0, 0])
     with pytest.raises(ValueError, match="pp must be"):
         PiecewisePolynomialTrajectory(np.zeros(3))
     with pytest.raises(ValueError, match="m x 1"):

@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from drake_mm.control.laws.compensation import (
+    PlatformCompensationLaw,
     chi_hat_derivative,
     platform_regressor,
     sigma_term,
@@ -148,18 +149,28 @@ def input_pieces(seed):
 
 
 def integrate(seed, Gamma, chi0, check=None):
-    """Explicit Euler (DT) of eq. (30) under the inputs of ``seed``; calls check(chi)."""
+    """Explicit Euler (DT) of eq. (30) under the inputs of ``seed``; calls check(chis)
+    with the chi_hat of every step of each input piece (rows)."""
     chi = np.array(chi0, dtype=float)
     steps = int(round(T_PIECE / DT))
     c = forcing_bound()
-    for v, v_c, v_c_dot in zip(*input_pieces(seed)):
-        v_tilde = velocity_error(v_c, v)
-        Phi = platform_regressor(v, v_c, sigma_term(v_c_dot, v_tilde, K_V, L_V))
+    law = PlatformCompensationLaw(H, K_V, L_V, GAMMA_ADAPT, Gamma)   # the loop's law
+    piece = np.empty((steps, 6))
+    for k, (v, v_c, v_c_dot) in enumerate(zip(*input_pieces(seed))):
+        Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
+        if k == 0:  # the loop's law is the public functions' law
+            v_tilde_ = velocity_error(v_c, v)
+            Phi_ = platform_regressor(v, v_c, sigma_term(v_c_dot, v_tilde_, K_V, L_V))
+            np.testing.assert_array_equal(Phi, Phi_)
+            np.testing.assert_array_equal(
+                law.chi_hat_dot(Phi, v_tilde, chi),
+                chi_hat_derivative(Phi_, H, v_tilde_, GAMMA_ADAPT, Gamma, chi))
         assert np.all(np.abs(Phi.T @ (H * v_tilde)) <= c)  # the bound's premise
-        for _ in range(steps):
-            chi = chi + DT * chi_hat_derivative(Phi, H, v_tilde, GAMMA_ADAPT, Gamma, chi)
-            if check is not None:
-                check(chi)
+        for j in range(steps):
+            chi = chi + DT * law.chi_hat_dot(Phi, v_tilde, chi)
+            piece[j] = chi
+        if check is not None:
+            check(piece)  # every step's chi, checked once per piece
     return chi
 
 

@@ -5,13 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from oracles import impedance_step_response  # test-only: not in the product
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 import drake_mm.control.systems.impedance_filter as impedance_filter_module
 from drake_mm.common.errors import NonFiniteSignal
-from drake_mm.control.laws.impedance import impedance_step_response
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.schema import ObstacleAvoidanceParams
 

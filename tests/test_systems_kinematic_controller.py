@@ -255,7 +255,10 @@ def test_validation_of_period(kinematics):
 def test_the_block_runs_the_law_objects(controller):
     """The block's sample is SecondaryTask (eq. 12) then KinematicControlLaw (eqs. 7-9,
     limits): the objects tests/test_laws_kinematic_control.py checks by hand."""
-    from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
+    from drake_mm.control.laws.kinematic_control import (
+        KinematicControlLaw,
+        SecondaryTask,
+    )
 
     assert isinstance(controller._law, KinematicControlLaw)
     assert isinstance(controller._secondary, SecondaryTask)

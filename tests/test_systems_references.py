@@ -108,16 +108,91 @@ def test_path_reference_local_search_after_an_update():
     check_reference(ref, ctx, s1, d1)
 
 
+def test_path_reference_default_windows():
+    # d = max(20 period v_P / |P'(0)|, 0.02 * 68) with |P'(0)| = hypot(0.15, pi/17) = 0.238:
+    # max(0.084, 1.36) = 1.36 back, 2 d = 2.72 ahead
+    ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
+    assert (ref._back, ref._fwd) == pytest.approx((1.36, 2.72), abs=1e-12)
+    ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
+    assert (ref._back, ref._fwd) == (1.0, 2.0)  # the station's windows for the paper curve
+
+
 def test_path_reference_local_search_does_not_jump_far():
     # Once tracking near s = 10, a point next to s = 40 is not searched for globally:
-    # the answer stays inside the window around s = 10 (default: back 1.36, fwd 2.72).
+    # the answer stays within the reach of the local search around s = 10: the window
+    # (default: back 1.36, fwd 2.72) re-centred at most 8 times, s <= 10 + 9 * 2.72.
     ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
     ctx = ref.CreateDefaultContext()
     ref.GetInputPort("h").FixValue(ctx, P(10.0))
     periodic_update(ref, ctx)
     ref.GetInputPort("h").FixValue(ctx, P(40.0))
     s = ref.GetOutputPort("s").Eval(ctx)[0]
+    assert 10.0 - 9 * 1.36 - 1e-9 <= s <= 10.0 + 9 * 2.72 + 1e-9
+    # without re-centring, the window itself
+    ref0 = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD, max_extensions=0)
+    ctx0 = ref0.CreateDefaultContext()
+    ref0.GetInputPort("h").FixValue(ctx0, P(10.0))
+    periodic_update(ref0, ctx0)
+    ref0.GetInputPort("h").FixValue(ctx0, P(40.0))
+    s = ref0.GetOutputPort("s").Eval(ctx0)[0]
     assert 10.0 - 1.36 - 1e-9 <= s <= 10.0 + 2.72 + 1e-9
+
+
+def test_path_reference_re_centres_on_an_inner_window_edge():
+    # h moves 3.5 units of s ahead in one sample, more than window_fwd = 2 (the station's
+    # windows): the window is re-centred and the block still finds P(13.5), rho = |d|.
+    ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
+    ctx = ref.CreateDefaultContext()
+    ref.GetInputPort("h").FixValue(ctx, P(10.0))
+    periodic_update(ref, ctx)
+    ref.GetInputPort("h").FixValue(ctx, P(13.5) + 0.1 * unit_normal(13.5))
+    check_reference(ref, ctx, 13.5, 0.1)
+    periodic_update(ref, ctx)
+    assert ctx.get_discrete_state_vector().GetAtIndex(0) == pytest.approx(13.5, abs=1e-7)
+
+
+def test_path_reference_one_search_per_sample(monkeypatch):
+    from drake_mm.control.systems import references
+
+    calls = []
+    real = references.closest_point_local
+    monkeypatch.setattr(references, "closest_point_local",
+                        lambda *a, **k: calls.append(a[2]) or real(*a, **k))
+    ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
+    ctx = ref.CreateDefaultContext()
+    ref.GetInputPort("h").FixValue(ctx, P(10.0))
+    periodic_update(ref, ctx)  # the global search
+    assert calls == []
+    for k, s0 in enumerate((10.01, 10.02, 10.03)):
+        ref.GetInputPort("h").FixValue(ctx, P(s0))
+        for _ in range(2):
+            outputs(ref, ctx)  # four ports, twice
+        periodic_update(ref, ctx)  # the update reads the same search
+        assert len(calls) == k + 1
+
+
+def test_path_reference_outputs_are_a_function_of_the_context():
+    # No state outside the context: two contexts of one block, interleaved, each give
+    # the answer of its own state, and a fresh context given the same state and h the
+    # same outputs.
+    ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
+    a, b = ref.CreateDefaultContext(), ref.CreateDefaultContext()
+    for ctx, s0 in ((a, 10.0), (b, 40.0)):
+        ref.GetInputPort("h").FixValue(ctx, P(s0))
+        periodic_update(ref, ctx)
+    for k in range(3):
+        for ctx, s0 in ((a, 10.0 + 0.05 * k), (b, 40.0 - 0.05 * k)):
+            ref.GetInputPort("h").FixValue(ctx, P(s0) + 0.05 * unit_normal(s0))
+            check_reference(ref, ctx, s0, 0.05)
+            periodic_update(ref, ctx)
+    fresh = ref.CreateDefaultContext()
+    fresh.SetDiscreteState(a.get_discrete_state_vector().CopyToVector())
+    h = P(10.2) + 0.05 * unit_normal(10.2)
+    for ctx in (a, fresh):
+        ref.GetInputPort("h").FixValue(ctx, h)
+    for name in ("h_d", "v_hd", "s", "rho"):
+        np.testing.assert_array_equal(ref.GetOutputPort(name).Eval(a),
+                                      ref.GetOutputPort(name).Eval(fresh))
 
 
 def test_point_behind_the_start_gives_s_min():
@@ -139,9 +214,10 @@ def test_point_behind_the_start_gives_s_min():
 
 
 def test_invalid_path_reference_arguments():
-    with pytest.raises(ValueError, match="v_P"):
+    # validated with the scenario (reference.v_P, reference.k1); asserted by the block
+    with pytest.raises(AssertionError, match="v_P"):
         PathReference(PaperPath(), v_P=0.0, k1=K1, period=PERIOD)
-    with pytest.raises(ValueError, match="k1"):
+    with pytest.raises(AssertionError, match="k1"):
         PathReference(PaperPath(), v_P=V_P, k1=-1.0, period=PERIOD)
 
 
@@ -151,3 +227,16 @@ def test_k1_zero_is_constant_speed():
     ref.GetInputPort("h").FixValue(ctx, P(10.0) + 0.2 * unit_normal(10.0))
     np.testing.assert_allclose(ref.GetOutputPort("v_hd").Eval(ctx),
                                V_P * unit_tangent(10.0), atol=1e-8)
+
+
+def test_path_reference_nan_input_names_block_and_port():
+    from drake_mm.common.errors import NonFiniteSignal
+
+    ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
+    ref.set_name("reference")
+    ctx = ref.CreateDefaultContext()
+    ref.GetInputPort("h").FixValue(ctx, [0.0, np.nan, 0.47])
+    with pytest.raises(NonFiniteSignal, match=r"reference: input port 'h'"):
+        ref.GetOutputPort("h_d").Eval(ctx)
+    with pytest.raises(NonFiniteSignal, match=r"reference: input port 'h'"):
+        periodic_update(ref, ctx)

@@ -28,6 +28,7 @@ systems carry one constant state (derivative 0) that no output reads.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Callable
 
 import numpy as np
@@ -116,7 +117,9 @@ class PythonLawSystem(LeafSystem):
         u = {}
         for name in names:
             value = self._in[name].Eval(context)
-            if self.block.check_inputs and not np.isfinite(value).all():
+            # One dot product is NaN/inf when any entry is (or overflows: then the
+            # full check below finds nothing and lets it pass).
+            if self.block.check_inputs and not math.isfinite(value @ value):
                 check_finite(self.get_name(), name, value, context.get_time())
             u[name] = value
         return u

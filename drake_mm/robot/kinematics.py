@@ -16,6 +16,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.symbolic import Expression
 
+from drake_mm.control.laws.kinematic_control import manipulability
 from drake_mm.robot.model import (
     N_P,
     add_mobile_manipulator,
@@ -148,8 +149,7 @@ class MobileManipulatorKinematics:
 
     def manipulability(self, q) -> float:
         """w = sqrt(det(J J^T)) of the whole mobile manipulator (paper eq. 9)."""
-        J = self.J(q)
-        return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+        return manipulability(self.J(q))
 
     def arm_jacobian(self, q) -> np.ndarray:
         """The columns of J that belong to the arm joints, shape (3, na)."""
@@ -159,7 +159,7 @@ class MobileManipulatorKinematics:
         """Manipulability of the arm alone, sqrt(det(J_a J_a^T)), at joint angles ``theta``."""
         q = np.zeros(self.nq)
         q[3:] = theta
-        Ja = self.arm_jacobian(q)
+        Ja = self.arm_jacobian(q)  # 3 x na: na < 3 arms have none (0), not eq. 9's m <= n
         return float(np.sqrt(max(np.linalg.det(Ja @ Ja.T), 0.0)))
 
     def arm_points(self, q) -> np.ndarray:

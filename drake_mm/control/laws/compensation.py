@@ -40,8 +40,7 @@ __all__ = [
     "platform_regressor",
     "compensation_law",
     "chi_hat_derivative",
-    "lyapunov",
-    "platform_model_derivative",
+    "PlatformCompensationLaw",
 ]
 
 #: Number of platform dynamic parameters ``theta_1 .. theta_6``.
@@ -95,6 +94,10 @@ def velocity_error(v_c, v):
     """
     v_c = _vector("v_c", v_c)
     v = _vector("v", v, v_c.shape[0])
+    return _velocity_error(v_c, v)
+
+
+def _velocity_error(v_c, v):
     return v_c - v  # eq. (26)
 
 
@@ -121,6 +124,10 @@ def sigma_term(v_c_dot, v_tilde, K_v, L_v):
     v_tilde = _vector("v_tilde", v_tilde, n)
     K_v = _diagonal("K_v", K_v, n)
     L_v = _diagonal("L_v", L_v, n)
+    return _sigma(v_c_dot, v_tilde, K_v, L_v)
+
+
+def _sigma(v_c_dot, v_tilde, K_v, L_v):
     return v_c_dot + L_v * np.tanh(K_v * v_tilde / L_v)  # eq. (28)
 
 
@@ -147,6 +154,10 @@ def platform_regressor(v, v_c, sigma):
     v = _vector("v", v, min_size=2)
     v_c = _vector("v_c", v_c, min_size=2)
     sigma = _vector("sigma", sigma, min_size=2)
+    return _platform_regressor(v, v_c, sigma)
+
+
+def _platform_regressor(v, v_c, sigma):
     w = v[1]
     u_c, w_c = v_c[0], v_c[1]
     symbolic = object in (v.dtype, v_c.dtype, sigma.dtype)
@@ -178,7 +189,7 @@ def compensation_law(Phi, chi_hat):
     """
     Phi = _matrix("Phi", Phi)
     chi_hat = _vector("chi_hat", chi_hat, Phi.shape[1])
-    return Phi @ chi_hat  # eq. (29)
+    return Phi @ chi_hat  # eq. (29), as PlatformCompensationLaw.v_ref_platform
 
 
 def chi_hat_derivative(Phi, H, v_tilde, gamma, Gamma, chi_hat):
@@ -215,79 +226,49 @@ def chi_hat_derivative(Phi, H, v_tilde, gamma, Gamma, chi_hat):
     gamma = _diagonal("gamma", gamma, l)
     Gamma = _diagonal("Gamma", Gamma, l, allow_zero=True)
     chi_hat = _vector("chi_hat", chi_hat, l)
+    return _chi_hat_dot(Phi, H, v_tilde, gamma, Gamma, chi_hat)
+
+
+def _chi_hat_dot(Phi, H, v_tilde, gamma, Gamma, chi_hat):
     return (Phi.T @ (H * v_tilde) - Gamma * chi_hat) / gamma  # eq. (30)
 
 
-def lyapunov(v_tilde, HM, chi_tilde, gamma):
-    """Lyapunov function of the adaptive compensation (eq. 34).
+class PlatformCompensationLaw:
+    """Eqs. (26)-(30) for the platform, with the gains checked once (the loop's law).
 
-    ``V = 1/2 v_tilde^T HM v_tilde + 1/2 chi_tilde^T gamma chi_tilde``.
-
-    Parameters
-    ----------
-    v_tilde : array_like, shape (m,)
-        Velocity error.
-    HM : array_like, shape (m, m) or (m,)
-        Symmetric positive definite matrix ``H M`` (full matrix or its
-        diagonal).
-    chi_tilde : array_like, shape (l,)
-        Parameter error ``chi_hat - chi``.
-    gamma : array_like, shape (l,), (l, l) or scalar
-        Adaptation-gain matrix (diagonal or full).
-
-    Returns
-    -------
-    V : float
-    """
-    v_tilde = _vector("v_tilde", v_tilde)
-    chi_tilde = _vector("chi_tilde", chi_tilde)
-    m, l = v_tilde.shape[0], chi_tilde.shape[0]
-    HM = np.asarray(HM, dtype=float)
-    if HM.shape == (m, m):
-        Vv = v_tilde @ HM @ v_tilde
-    elif HM.shape == (m,):
-        Vv = v_tilde @ (HM * v_tilde)
-    else:
-        raise ValueError(f"HM must have shape ({m}, {m}) or ({m},), got shape {HM.shape}")
-    gamma = np.asarray(gamma, dtype=float)
-    if gamma.shape == (l, l):
-        Vc = chi_tilde @ gamma @ chi_tilde
-    else:
-        Vc = chi_tilde @ (_diagonal("gamma", gamma, l) * chi_tilde)
-    return 0.5 * float(Vv) + 0.5 * float(Vc)  # eq. (34)
-
-
-def platform_model_derivative(v, v_ref, chi):
-    """Accelerations of the true platform model (3) for given references.
-
-    Solves ``theta_1 u' - theta_3 omega^2 + theta_4 u = u_ref`` and
-    ``theta_2 omega' + theta_5 u omega + theta_6 omega = omega_ref`` for the
-    accelerations (used as a simulated plant in tests and identification).
+    The calls run the same bodies as :func:`velocity_error`, :func:`sigma_term`,
+    :func:`platform_regressor`, :func:`compensation_law` and
+    :func:`chi_hat_derivative`, without re-checking their arguments: on float arrays
+    in the Python implementation, on symbolic arrays to generate the C++ one.
 
     Parameters
     ----------
-    v : array_like, shape (>= 2,)
-        Current ``[u, omega, ...]``.
-    v_ref : array_like, shape (>= 2,)
-        References ``[u_ref, omega_ref, ...]``.
-    chi : array_like, shape (6,)
-        True parameters ``theta_1 .. theta_6`` (``theta_1, theta_2 > 0``).
-
-    Returns
-    -------
-    v_dot : ndarray, shape (2,)
-        ``[u', omega']``.
+    H : (2,) weights of the update law.
+    K_v, L_v : (2,) gain and saturation of eq. (28).
+    gamma : (6,) adaptation gains' inverse scale; Gamma : (6,) leakage (>= 0).
     """
-    v = _vector("v", v, min_size=2)
-    v_ref = _vector("v_ref", v_ref, min_size=2)
-    chi = _vector("chi", chi, N_CHI_PLATFORM)
-    if chi[0] <= 0.0 or chi[1] <= 0.0:
-        raise ValueError(f"chi: theta_1 and theta_2 must be positive, got {chi!r}")
-    u, w = v[0], v[1]
-    th1, th2, th3, th4, th5, th6 = chi
-    return np.array(
-        [
-            (v_ref[0] + th3 * w * w - th4 * u) / th1,  # model (3), u channel
-            (v_ref[1] - th5 * u * w - th6 * w) / th2,  # model (3), omega channel
-        ]
-    )
+
+    def __init__(self, H, K_v, L_v, gamma, Gamma):
+        self.H = _diagonal("H", H, 2)
+        self.K_v = _diagonal("K_v", K_v, 2)
+        self.L_v = _diagonal("L_v", L_v, 2)
+        self.gamma = _diagonal("gamma", gamma, N_CHI_PLATFORM)
+        self.Gamma = _diagonal("Gamma", Gamma, N_CHI_PLATFORM, allow_zero=True)
+
+    def regressor(self, v_c, v_c_dot, v):
+        """(Phi, v_tilde) from the full velocity vectors (platform entries used)."""
+        v_tilde = _velocity_error(v_c[:2], v[:2])                             # eq. 26
+        sigma = _sigma(v_c_dot[:2], v_tilde, self.K_v, self.L_v)              # eq. 28
+        return _platform_regressor(v, v_c, sigma), v_tilde
+
+    def v_ref_platform(self, Phi, chi_hat):
+        """[u_ref, omega_ref] = Phi chi_hat (eq. 29)."""
+        return Phi @ chi_hat
+
+    def chi_hat_dot(self, Phi, v_tilde, chi_hat):
+        """The update law with sigma-modification (eq. 30)."""
+        return _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)
+
+
+
+

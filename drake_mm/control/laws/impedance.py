@@ -32,7 +32,6 @@ __all__ = [
     "obstacle_force",
     "impedance_derivatives",
     "impedance_output",
-    "impedance_step_response",
 ]
 
 
@@ -141,52 +140,3 @@ def impedance_output(x):
     return np.array([x[0], x[2]])
 
 
-def impedance_step_response(t, f, I, B, K):
-    """Analytic response of ``Z^-1`` from rest to a constant input applied at t = 0.
-
-    Solves ``I y'' + B y' + K y = f`` with ``y(0) = y'(0) = 0``.  With
-    ``w_n = sqrt(K / I)`` and ``zeta = B / (2 sqrt(K I))``:
-
-    * under-damped (``zeta < 1``), ``w_d = w_n sqrt(1 - zeta^2)``:
-      ``y = f/K [1 - e^{-zeta w_n t} (cos w_d t + zeta/sqrt(1-zeta^2) sin w_d t)]``
-    * critically damped (``zeta = 1``, within 1e-9):
-      ``y = f/K [1 - (1 + w_n t) e^{-w_n t}]``
-    * over-damped (``zeta > 1``), poles ``s_{1,2} = -w_n (zeta -+ sqrt(zeta^2 - 1))``:
-      ``y = f/K [1 + (s_2 e^{s_1 t} - s_1 e^{s_2 t}) / (s_1 - s_2)]``
-
-    Intended as an independent reference for numerical integrations.
-
-    Parameters
-    ----------
-    t : float or array_like
-        Time(s) since the step (``y = 0`` for ``t < 0``).
-    f : float or array_like
-        Constant input(s), broadcast against ``t``.
-    I, B, K : float
-        Positive impedance constants.
-
-    Returns
-    -------
-    y : float or ndarray
-        Output, with the broadcast shape of ``t`` and ``f``.
-    """
-    I = _positive("I", I)
-    B = _positive("B", B)
-    K = _positive("K", K)
-    t = np.asarray(t, dtype=float)
-    tp = np.maximum(t, 0.0)
-    wn = math.sqrt(K / I)
-    zeta = B / (2.0 * math.sqrt(K * I))
-    if abs(zeta - 1.0) <= 1e-9:
-        s = 1.0 - (1.0 + wn * tp) * np.exp(-wn * tp)
-    elif zeta < 1.0:
-        root = math.sqrt(1.0 - zeta * zeta)
-        wd = wn * root
-        s = 1.0 - np.exp(-zeta * wn * tp) * (np.cos(wd * tp) + zeta / root * np.sin(wd * tp))
-    else:
-        root = math.sqrt(zeta * zeta - 1.0)
-        s1 = -wn * (zeta - root)
-        s2 = -wn * (zeta + root)
-        s = 1.0 + (s2 * np.exp(s1 * tp) - s1 * np.exp(s2 * tp)) / (s1 - s2)
-    y = np.asarray(f, dtype=float) / K * np.where(t < 0.0, 0.0, s)
-    return y[()] if y.ndim == 0 else y

@@ -31,41 +31,30 @@ Continuous chi_hat (6,), constant in the "fixed" and "none" modes.
 import numpy as np
 
 from drake_mm.common.law_blocks import LawBlock, Output, build_block
-from drake_mm.control.laws.compensation import (
-    N_CHI_PLATFORM,
-    chi_hat_derivative,
-    compensation_law,
-    platform_regressor,
-    sigma_term,
-    velocity_error,
-)
-from drake_mm.schema import CompensatorParams
+from drake_mm.control.laws.compensation import N_CHI_PLATFORM, PlatformCompensationLaw
+from drake_mm.schema import MODES, CompensatorParams
 
 
 def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int) -> LawBlock:
     """The ports and laws of the compensator (eqs. 26-30) for a robot with na arm joints."""
     nv = 2 + na
-    f = lambda name: np.asarray(getattr(params, name), dtype=float)  # noqa: E731
-    H, K_v, L_v, gamma, Gamma = f("H"), f("K_v"), f("L_v"), f("gamma"), f("Gamma")
+    law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
+                                  params.Gamma)
     chi_hat0 = np.asarray(chi_hat0, dtype=float)
     assert chi_hat0.shape == (N_CHI_PLATFORM,) and np.isfinite(chi_hat0).all(), chi_hat0
-
-    def regressor(v_c, v_c_dot, v):
-        v_tilde = velocity_error(v_c[:2], v[:2])                              # eq. 26
-        sigma = sigma_term(v_c_dot[:2], v_tilde, K_v, L_v)                    # eq. 28
-        return platform_regressor(v, v_c, sigma), v_tilde
+    assert params.mode in MODES, params.mode
 
     def v_ref(chi_hat, v_c, v_c_dot, v):
         if params.mode == "none":
             return v_c
-        Phi, _ = regressor(v_c, v_c_dot, v)
-        return np.concatenate([compensation_law(Phi, chi_hat), v_c[2:]])      # eq. 29
+        Phi, _ = law.regressor(v_c, v_c_dot, v)                               # eqs. 26, 28
+        return np.concatenate([law.v_ref_platform(Phi, chi_hat), v_c[2:]])   # eq. 29
 
     def dynamics(chi_hat, v_c, v_c_dot, v, q):
         if params.mode != "adaptive":
             return np.zeros(N_CHI_PLATFORM)
-        Phi, v_tilde = regressor(v_c, v_c_dot, v)
-        return chi_hat_derivative(Phi, H, v_tilde, gamma, Gamma, chi_hat)    # eq. 30
+        Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
+        return law.chi_hat_dot(Phi, v_tilde, chi_hat)                         # eq. 30
 
     return LawBlock(
         name="dynamic_compensator",

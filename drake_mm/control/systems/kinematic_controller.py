@@ -56,7 +56,6 @@ class KinematicController(LeafSystem):
                 f"controller.{name} = {getattr(params, name)}: needs {size} values"
         assert params.period > 0, f"controller.period = {params.period}: must be > 0"
         self._kin = kinematics
-        self._p = params
         self._nv = 2 + na
         self._T = float(params.period)
         self._secondary = SecondaryTask(params.theta_d, params.k_v)               # eq. 12

@@ -144,11 +144,6 @@ class PathReference(LeafSystem):
         self.DeclareVectorOutputPort("s", 1, self._CalcS, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("rho", 1, self._CalcRho, prerequisites_of_calc=deps)
 
-    @property
-    def windows(self) -> tuple[float, float]:
-        """``(window_back, window_fwd)`` of the local search, in units of s."""
-        return self._back, self._fwd
-
     def _CalcReference(self, context, value):
         h = self._h.Eval(context)
         if not np.isfinite(h).all():
