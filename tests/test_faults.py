@@ -1,5 +1,7 @@
 """Faults: payload mid-run, parameter error, sensor noise, low grip, a late obstacle."""
 
+import multiprocessing
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -39,13 +41,17 @@ def test_payload_changes_the_plant_mass_at_its_times():
     assert body.get_mass(plant_ctx) == pytest.approx(m0)
 
 
+def _table_row(job):
+    case, mode = job
+    sc = make_scenario(CASE[case], mode, duration=45.0)
+    return table_metrics(run(sc)[0], sc)
+
+
 @pytest.mark.parametrize("case", ["payload +10 kg at 20-40 s", "50 % parameter error"])
 def test_adaptive_beats_fixed_on_velocity_error(case):
-    rows = {}
-    for mode in ("adaptive", "fixed"):
-        sc = make_scenario(CASE[case], mode, duration=45.0)
-        log, _, _ = run(sc)
-        rows[mode] = table_metrics(log, sc)
+    modes = ("adaptive", "fixed")
+    with multiprocessing.get_context("fork").Pool(2) as pool:  # one run per core
+        rows = dict(zip(modes, pool.map(_table_row, [(case, m) for m in modes])))
     assert rows["adaptive"]["rms_v_tilde"] < rows["fixed"]["rms_v_tilde"], rows
 
 
