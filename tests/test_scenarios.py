@@ -104,3 +104,17 @@ def test_cli_rejects_bad_values_with_status_2(tmp_path, yaml_text, needle):
 
 def test_scenario_defaults_are_valid():
     Scenario().validate()
+
+
+def test_the_fig4_picture_drops_only_the_station_ports():
+    from drake_mm.analysis.diagrams import without_exported_ports
+
+    station = build_station(load_scenario(EXPERIMENTS / "trajectory_tracking.yaml"))
+    dot = station.diagram.GetGraphvizString(max_depth=1)
+    pic = without_exported_ports(dot)
+    assert "output ports" in dot and "output ports" not in pic
+    assert "color=green" in dot and "color=green" not in pic
+    for name in BLOCKS:
+        assert f"name={name}" in pic
+    edges = [line for line in dot.splitlines() if "->" in line and "green" not in line]
+    assert edges and all(edge in pic.splitlines() for edge in edges)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -13,7 +14,29 @@ DOT_HINT = (
 )
 
 
-def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False) -> dict:
+def without_exported_ports(dot: str) -> str:
+    """The DOT text of a Diagram without its own input/output port clusters and their
+    edges (the blocks and the connections between them stay)."""
+    top = re.match(r"digraph _(\d+) \{", dot)
+    if top is None:
+        return dot
+    sid = top.group(1)
+    lines, out, skip = dot.splitlines(), [], 0
+    for line in lines:
+        if skip:
+            skip += line.count("{") - line.count("}")
+            continue
+        if re.match(rf"subgraph clusters{sid}(in|out) \{{", line):
+            skip = 1
+            continue
+        if re.search(rf"(-> s{sid}out:|^s{sid}in:)", line):
+            continue
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False,
+                  exported_ports: bool = True) -> dict:
     """Write ``system``'s Graphviz picture.
 
     Parameters
@@ -24,6 +47,9 @@ def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False) -> d
     max_depth : how many levels of nested diagrams to expand (1 shows the blocks of
         the top-level diagram with the robot subsystem as one box).
     quiet : do not print the hint when ``dot`` is missing.
+    exported_ports : draw the diagram's own exported ports (False: only the blocks and
+        their connections, e.g. the Fig. 4 picture of a station, whose many outputs
+        only feed the logger).
 
     Returns
     -------
@@ -36,6 +62,8 @@ def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False) -> d
     dot_path = path.with_suffix(".dot")
     svg_path = path.with_suffix(".svg")
     text = system.GetGraphvizString(max_depth=max_depth)
+    if not exported_ports:
+        text = without_exported_ports(text)
     tmp = dot_path.with_suffix(".dot.tmp")
     tmp.write_text(text)
     tmp.replace(dot_path)

@@ -49,42 +49,43 @@ class Signal:
         return self.source is not None and (not self.problems or problem in self.problems)
 
 
-SIGNALS = (
-    Signal("t", None, "(N,)", "s", "time"),
-    Signal("q", "mobile_manipulator.q", "(N, 3+na)", "m, m, rad, rad…",
-           "[x, y, ψ, θ1…]; x, y: the platform's reference point (whose velocity is u)"),
-    Signal("v", "mobile_manipulator.v", "(N, 2+na)", "m/s, rad/s…", "[u, ω, θ̇1…] measured"),
-    Signal("h", "mobile_manipulator.h", "(N, 3)", "m", "end-effector position"),
-    Signal("h_d", "reference.h_d", "(N, 3)", "m", "desired end-effector position"),
-    Signal("v_hd", "reference.v_hd", "(N, 3)", "m/s", "desired end-effector velocity"),
-    Signal("h_tilde", "kinematic_controller.h_tilde", "(N, 3)", "m",
-           "h_d − h (at the controller's last sample)"),
-    Signal("v_c", "kinematic_controller.v_c", "(N, 2+na)", "m/s, rad/s",
-           "kinematic controller command (eq. 8)"),
-    Signal("v_ref", "dynamic_compensator.v_ref", "(N, 2+na)", "m/s, rad/s",
-           "command to the robot after dynamic compensation (eq. 27)"),
-    Signal("v_obs", "impedance_filter.v_obs", "(N, 2)", "m/s, rad/s",
-           "[u_obs, ω_obs] (eqs. 10–11)"),
-    Signal("chi_hat", "dynamic_compensator.chi_hat", "(N, 6)", ", ".join(CHI_UNITS),
-           "χ̂ = [θ̂1 … θ̂6]"),
-    Signal("w", "kinematic_controller.w", "(N,)", "–",
-           "manipulability √det(J Jᵀ) (eq. 9; J's columns mix units: m and m/rad)"),
-    Signal("slip", "mobile_manipulator.slip", "(N,)", "m/s",
-           "lateral speed of the platform's reference point"),
-    Signal("d", "range_sensor.d", "(N,)", "m",
-           "sensed distance to the closest obstacle (inf: none in range)"),
-    Signal("scaling_count", "kinematic_controller.scaling_count", "(N,)", "–",
-           "cumulative samples scaled to the limits"),
-    Signal("damped_count", "kinematic_controller.damped_count", "(N,)", "–",
-           "cumulative samples using the damped inverse"),
-    Signal("rho", "reference.rho", "(N,)", "m", "path following only: distance to the path",
-           ("path_following",)),
-    Signal("s", "reference.s", "(N,)", "–", "path following only: path parameter",
-           ("path_following",)),
-    Signal("arm_points", None, "(N, na+1, 3)", "m",
-           "world positions of the arm joints and h (for drawing)"),
-    Signal("firmware_limits", None, "(2+na,)", "m/s, rad/s", "the robot's clamp of v_ref"),
-)
+#: name | source (system.port, "-": added by the run) | shape | unit | meaning [| problems]
+_TABLE = """
+t | - | (N,) | s | time
+q | mobile_manipulator.q | (N, 3+na) | m, m, rad, rad… | [x, y, ψ, θ1…]; x, y: the platform's reference point (whose velocity is u)
+v | mobile_manipulator.v | (N, 2+na) | m/s, rad/s… | [u, ω, θ̇1…] measured
+h | mobile_manipulator.h | (N, 3) | m | end-effector position
+h_d | reference.h_d | (N, 3) | m | desired end-effector position
+v_hd | reference.v_hd | (N, 3) | m/s | desired end-effector velocity
+h_tilde | kinematic_controller.h_tilde | (N, 3) | m | h_d − h (at the controller's last sample)
+v_c | kinematic_controller.v_c | (N, 2+na) | m/s, rad/s | kinematic controller command (eq. 8)
+v_ref | dynamic_compensator.v_ref | (N, 2+na) | m/s, rad/s | command to the robot after dynamic compensation (eq. 27)
+v_obs | impedance_filter.v_obs | (N, 2) | m/s, rad/s | [u_obs, ω_obs] (eqs. 10–11)
+chi_hat | dynamic_compensator.chi_hat | (N, 6) | CHI | χ̂ = [θ̂1 … θ̂6]
+w | kinematic_controller.w | (N,) | – | manipulability √det(J Jᵀ) (eq. 9; J's columns mix units: m and m/rad)
+slip | mobile_manipulator.slip | (N,) | m/s | lateral speed of the platform's reference point
+d | range_sensor.d | (N,) | m | sensed distance to the closest obstacle (inf: none in range)
+scaling_count | kinematic_controller.scaling_count | (N,) | – | cumulative samples scaled to the limits
+damped_count | kinematic_controller.damped_count | (N,) | – | cumulative samples using the damped inverse
+rho | reference.rho | (N,) | m | path following only: distance to the path | path_following
+s | reference.s | (N,) | – | path following only: path parameter | path_following
+arm_points | - | (N, na+1, 3) | m | world positions of the arm joints and h (for drawing)
+firmware_limits | - | (2+na,) | m/s, rad/s | the robot's clamp of v_ref
+"""
+
+
+def _parse(table: str) -> tuple:
+    signals = []
+    for row in table.strip().splitlines():
+        name, source, shape, unit_, meaning, *problems = (f.strip() for f in row.split(" | "))
+        signals.append(Signal(name, None if source == "-" else source, shape,
+                              ", ".join(CHI_UNITS) if unit_ == "CHI" else unit_, meaning,
+                              tuple(problems[0].split(",")) if problems else ()))
+    return tuple(signals)
+
+
+#: Every array of log.npz, in log order.
+SIGNALS = _parse(_TABLE)
 
 BY_NAME = {s.name: s for s in SIGNALS}
 

@@ -201,7 +201,7 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     run = prepare_run(scenario, meshcat=meshcat)
     save_text(run_dir / "scenario.yaml", dump_scenario(scenario))
     # The block diagram of Fig. 4 (the station), and the whole diagram as run.
-    write_diagram(run.station.diagram, run_dir / "diagram", max_depth=1)
+    write_diagram(run.station.diagram, run_dir / "diagram", max_depth=1, exported_ports=False)
     write_diagram(run.diagram, run_dir / "diagram_full", max_depth=2, quiet=True)
     if meshcat is not None:
         meshcat.StartRecording()
