@@ -52,11 +52,15 @@ class Output:
         a stateless block) and ``u`` holds the inputs named in ``reads``.
     reads : names of the inputs the output depends on (its prerequisites; fewer
         inputs mean fewer re-evaluations and no false algebraic loops).
+    group : stateless blocks, symbolic implementation: outputs with the same group are
+        one SymbolicVectorSystem (evaluated together; fewer systems and dummy states);
+        None: a system of its own.
     """
 
     size: int
     fn: Callable
     reads: tuple = ()
+    group: str | None = None
 
 
 @dataclasses.dataclass
@@ -175,17 +179,31 @@ def build_python(block: LawBlock) -> PythonLawSystem:
     return system
 
 
+def _used(names, u, expressions) -> list:
+    """The inputs among ``names`` whose variables appear in ``expressions``."""
+    free = set()
+    for e in expressions:
+        free |= {v.get_id() for v in e.GetVariables()}
+    return [n for n in names if any(v.get_id() in free for v in u[n])]
+
+
 def build_symbolic(block: LawBlock):
     """The C++ implementation of ``block``: SymbolicVectorSystems of its expressions.
 
     A stateful block is one ``SymbolicVectorSystem`` (named ``<name>_law``) holding the
-    state and every output; a stateless block has one per output port (named after
-    the port), so that an output is evaluated only when it is read.  Returns a
-    Diagram named ``block.name`` with the block's ports.
+    state and every output.  A stateless block has one per group of outputs
+    (:attr:`Output.group`; by default one per output port, named after it), so that an
+    output is evaluated only when it (or its group) is read.  A system's input stacks
+    only the inputs its expressions use (an unused input would make Drake evaluate it,
+    and see a feedthrough that is not there).  Returns a Diagram named ``block.name``
+    with the block's ports.
     """
+    from pydrake.systems.primitives import Demultiplexer, PassThrough
+
     u = {name: MakeVectorVariable(n, name) for name, n in block.inputs.items()}
     builder = DiagramBuilder()
     exported = set()
+    ports = {}  # output name -> the port that gives it
 
     def feed(system, names):
         """Connect the inputs ``names`` (stacked in this order) to ``system``'s input."""
@@ -203,50 +221,46 @@ def build_symbolic(block: LawBlock):
                 builder.ExportInput(port, name)
                 exported.add(name)
 
-    def input_vector(names):
-        return np.concatenate([u[n] for n in names]) if names else np.zeros(0, dtype=object)
+    def add(system_name, x, dynamics, outputs):
+        """One SymbolicVectorSystem for ``outputs`` (name -> expressions); exports them."""
+        flat = [e for exprs in outputs.values() for e in exprs]
+        names = _used(list(block.inputs), u, dynamics + flat)
+        stacked = np.concatenate([u[n] for n in names]) if names else np.zeros(0, object)
+        system = builder.AddNamedSystem(
+            system_name, SymbolicVectorSystem(state=x, input=stacked, dynamics=dynamics,
+                                              output=flat))
+        if names:  # a SymbolicVectorSystem without input has no input port
+            feed(system, names)
+        if len(outputs) == 1:
+            ports[next(iter(outputs))] = system.get_output_port()
+            return
+        demux = builder.AddNamedSystem(f"{system_name}_outputs",
+                                       Demultiplexer([len(e) for e in outputs.values()]))
+        builder.Connect(system.get_output_port(), demux.get_input_port())
+        for k, name in enumerate(outputs):
+            ports[name] = demux.get_output_port(k)
+
+    def expressions(name, out, x):
+        return _expressions(_trace(out.fn, x, **{r: u[r] for r in out.reads}), out.size,
+                            f"{block.name}.{name}")
 
     if block.num_states:
         n = block.num_states
         x = MakeVectorVariable(n, "x")
-        names = list(block.inputs)
         dynamics = _expressions(_trace(block.dynamics, x, **u), n, f"{block.name} dynamics")
-        outputs = []
-        for name, out in block.outputs.items():
-            outputs += _expressions(_trace(out.fn, x, **{r: u[r] for r in out.reads}), out.size,
-                                    f"{block.name}.{name}")
-        law = builder.AddNamedSystem(
-            f"{block.name}_law",
-            SymbolicVectorSystem(state=x, input=input_vector(names), dynamics=dynamics,
-                                 output=outputs))
-        if names:  # a SymbolicVectorSystem without input has no input port
-            feed(law, names)
-        if len(block.outputs) == 1:
-            builder.ExportOutput(law.get_output_port(), next(iter(block.outputs)))
-        else:
-            from pydrake.systems.primitives import Demultiplexer
-
-            sizes = [out.size for out in block.outputs.values()]
-            demux = builder.AddNamedSystem(f"{block.name}_outputs", Demultiplexer(sizes))
-            builder.Connect(law.get_output_port(), demux.get_input_port())
-            for k, name in enumerate(block.outputs):
-                builder.ExportOutput(demux.get_output_port(k), name)
+        add(f"{block.name}_law", x, dynamics,
+            {name: expressions(name, out, x) for name, out in block.outputs.items()})
     else:
+        groups = {}
         for name, out in block.outputs.items():
-            names = list(out.reads)
+            groups.setdefault(out.group or name, {})[name] = expressions(name, out, np.zeros(0))
+        for group, outputs in groups.items():
             constant = MakeVectorVariable(1, "unused")  # see the module docstring
-            expressions = _expressions(_trace(out.fn, np.zeros(0), **{r: u[r] for r in names}),
-                                       out.size, f"{block.name}.{name}")
-            system = builder.AddNamedSystem(
-                name, SymbolicVectorSystem(state=constant, input=input_vector(names),
-                                           dynamics=[0.0 * constant[0]], output=expressions))
-            if names:
-                feed(system, names)
-            builder.ExportOutput(system.get_output_port(), name)
+            add(group, constant, [0.0 * constant[0]], outputs)
+    for name in block.outputs:  # in the block's port order
+        builder.ExportOutput(ports[name], name)
     for name in block.inputs:  # an input no law reads is still a port of the block
         if name not in exported:
-            from pydrake.systems.primitives import PassThrough
-
             sink = builder.AddNamedSystem(f"{name}_unused", PassThrough(block.inputs[name]))
             builder.ExportInput(sink.get_input_port(), name)
     diagram = builder.Build()
