@@ -122,7 +122,7 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
 
     Parameters
     ----------
-    config : :class:`RobotConfig`; defaults if None.
+    config : :class:`RobotConfig` (valid: ``config.validate()``); defaults if None.
     obstacles : :class:`drake_mm.schema.Obstacle` list, registered as collision
         and visual geometry on the world.
     implementation : "symbolic" (C++ blocks generated from the laws) or "python"
@@ -133,7 +133,8 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
         the arm loops' gains.
     """
     config = config or RobotConfig()
-    config.validate()
+    # The values are checked once per run, with the scenario (RobotConfig.validate).
+    assert config.time_step > 0 and 0 < config.lateral_grip <= 1.5, config
     if kinematics is None:
         kinematics = MobileManipulatorKinematics(config.model_url)
     elif kinematics.model_url != config.model_url:
