@@ -1,1 +1,1 @@
-"""The paper's equations as plain functions of numpy arrays (no Drake)."""
+"""The paper's equations as plain functions (numpy floats and pydrake.symbolic expressions; no Drake systems)."""
