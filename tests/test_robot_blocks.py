@@ -164,3 +164,12 @@ def test_closed_robot_run_is_the_same_in_both_implementations(kinematics):
     # It really moved: about 1.2 m along a turning arc, the arm swung.
     assert np.linalg.norm(a["q"][-1, :2] - a["q"][0, :2]) > 1.0
     assert abs(a["q"][-1, 3]) > 0.5
+
+
+def test_forward_loop_gain_is_the_total_mass_over_tau_u(kinematics):
+    robot = make_robot(RobotConfig(), kinematics=kinematics)
+    # Forward loop: kp = m / tau_u with m the robot's total mass (the URDF's links).
+    total = sum(robot.plant.get_body(b).default_mass()
+                for b in robot.plant.GetBodyIndices(robot.indices.model_instance))
+    assert 20.0 < total < 40.0
+    assert robot.gains.kp[0] == pytest.approx(total / RobotConfig().tau_u)
