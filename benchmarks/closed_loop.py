@@ -38,13 +38,14 @@ from drake_mm.control.laws.compensation import (
     sigma_term,
 )
 from drake_mm.control.systems.kinematic_controller import KinematicController
+from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.station import make_reference
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Obstacle
 
-EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 
 

@@ -1,19 +1,32 @@
 """Command line: ``drake-mm run SCENARIO.yaml --out DIR`` and ``drake-mm run-paper --out DIR``.
 
-Exit status: 0 done, 1 a run stopped early, 2 bad input (nothing was run).
+Exit status: 0 done; 1 a run stopped early, was stopped by a signal (SIGINT, SIGTERM,
+SIGHUP: its log and summary are written, the remaining runs are not started) or could
+not write its outputs; 2 bad input (nothing was run); 128 + N a second signal N while
+the log was being written (the files already written are whole).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import platform
 import sys
 import time
 from pathlib import Path
 
-EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
-PAPER_EXPERIMENTS = ("point_stabilization", "trajectory_tracking", "path_following",
-                     "obstacle_avoidance")
+from drake_mm.experiments import EXPERIMENTS_DIR, PAPER_EXPERIMENTS, experiment_path
+
+
+def _scenario_file(arg: str) -> Path:
+    """A scenario argument as a file: an existing path as it is; a bare name (no
+    suffix, no folder: ``trajectory_tracking``) is a packaged experiment
+    (FileNotFoundError naming the packaged ones if there is none); any other path as
+    given (loading it reports the missing file)."""
+    path = Path(arg)
+    if path.exists() or path.suffix or path.name != arg:
+        return path
+    return experiment_path(arg)
 
 
 def _print_summary(summary: dict) -> None:
@@ -32,75 +45,155 @@ def _print_summary(summary: dict) -> None:
     print(line, flush=True)
 
 
-def _run_files(files, out: Path, html: bool, figures: bool, duration=None) -> int:
-    from drake_mm.pipeline.run import run_scenario
-    from drake_mm.pipeline.scenario import load_scenario
-    from drake_mm.pipeline.validation import check_scenario
+def _error(text: str) -> None:
+    """One line on stderr (the messages of bad input are one line)."""
+    print("drake-mm: " + " ".join(str(text).split()), file=sys.stderr, flush=True)
 
-    scenarios = []
-    for f in files:
+
+def _version_text() -> str:
+    """``drake-mm X (drake Y, Python Z)``: the installed versions."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def installed(name, fallback="not installed"):
         try:
-            sc = load_scenario(f)
-            if duration is not None:
-                sc.duration = duration
-            check_scenario(sc)  # all of Scenario.validate, then against the robot model
-        except (ValueError, RuntimeError, FileNotFoundError, TypeError) as err:
-            print(f"drake-mm: error in {f}: {err}", file=sys.stderr)
-            return 2
-        scenarios.append(sc)
+            return version(name)
+        except PackageNotFoundError:
+            return fallback
+
+    from drake_mm import __version__
+
+    return (f"drake-mm {installed('drake_mm', __version__)} (drake {installed('drake')}, "
+            f"Python {platform.python_version()})")
+
+
+def _run_files(files, out: Path, html: bool, figures: bool, duration=None, *,
+               quiet: bool = False, force: bool = False, check: bool = False) -> int:
+    """Check every file and the output folder, then run them one after the other.
+
+    Stop signals (SIGINT, SIGTERM, SIGHUP) stop the run under way like Ctrl-C (see
+    :func:`drake_mm.pipeline.run.stop_signals`); the remaining runs are not started.
+    """
+    from drake_mm.pipeline.run import StopSignal, stop_signals
+
+    with stop_signals():
+        try:
+            return _check_and_run(files, out, html, figures, duration, quiet=quiet,
+                                  force=force, check=check)
+        except StopSignal as err:
+            _error(f"interrupted by {err.name}: the remaining runs are not started")
+            return 1
+
+
+def _check_and_run(files, out, html, figures, duration, *, quiet, force, check) -> int:
+    from drake_mm.pipeline.run import run_scenario, save_text
+    from drake_mm.pipeline.validation import OutputError, ScenarioError, check_batch
+
+    try:  # every bad input, before anything runs
+        runs = check_batch(files, None if check else out, duration=duration, force=force)
+    except ScenarioError as err:
+        _error(f"error in {err}")
+        return 2
+    except OutputError as err:
+        _error(f"error: {err}")
+        return 2
+    for r in runs:
+        if r.warning:
+            _error(f"warning: {r.source}: {r.warning}")
+    if check:
+        for r in runs:
+            print(f"{r.source}: {r.scenario.name}: ok; {r.estimate.describe()}", flush=True)
+        return 0
     status = 0
     start = time.perf_counter()
     results = []
-    for i, sc in enumerate(scenarios, 1):
-        print(f"[{i}/{len(scenarios)}] {sc.name}: {sc.duration:.0f} s simulated -> "
-              f"{out / sc.name}", flush=True)
+    for i, r in enumerate(runs, 1):
+        sc = r.scenario
+        if not quiet:
+            print(f"[{i}/{len(runs)}] {sc.name}: {sc.duration:.0f} s simulated -> "
+                  f"{out / sc.name}", flush=True)
         try:
-            summary = run_scenario(sc, out, html=html, figures=figures)
+            summary = run_scenario(sc, out, html=html, figures=figures, progress=not quiet)
+        except OutputError as err:
+            _error(f"error: {err} (the files written before are whole; the remaining "
+                   "runs are not started)")
+            return 1
         except ValueError as err:
-            print(f"drake-mm: error in {sc.name}: {err}", file=sys.stderr)
+            _error(f"error in {sc.name}: {err}")
             return 2
         _print_summary(summary)
         results.append(summary)
         if not summary["complete"]:
             status = 1
-            if "interrupted" in (summary["stopped_because"] or ""):
-                print("interrupted: the remaining runs are not started", file=sys.stderr)
+            if summary.get("signal"):
+                _error(f"interrupted by {summary['signal']}: the remaining runs are not "
+                       "started")
                 break
     print(f"done in {time.perf_counter() - start:.1f} s wall", flush=True)
     if len(results) > 1:
-        (out / "summary_all.json").write_text(json.dumps(results, indent=2) + "\n")
+        _print_final_table(results)
+    if len(results) > 1:
+        try:
+            save_text(out / "summary_all.json", json.dumps(results, indent=2) + "\n")
+        except OutputError as err:
+            _error(f"error: {err}")
+            return 1
     return status
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="drake-mm", description="Adaptive unified motion control of mobile manipulators")
+        prog="drake-mm", description="Adaptive unified motion control of mobile manipulators",
+        epilog=EXIT_STATUS_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=_version_text(),
+                        help="print the versions of drake-mm, Drake and Python")
     sub = parser.add_subparsers(dest="command", required=True)
-    p_run = sub.add_parser("run", help="run one or more scenario YAML files")
-    p_run.add_argument("scenario", nargs="+", help="scenario YAML file(s)")
-    p_paper = sub.add_parser("run-paper", help="run the paper's four experiments")
+    p_run = sub.add_parser("run", help="run one or more scenario YAML files",
+                           epilog=EXIT_STATUS_HELP,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+    p_run.add_argument("scenario", nargs="+",
+                       help="scenario YAML file(s) or packaged experiment name(s)")
+    p_paper = sub.add_parser("run-paper", help="run the paper's four experiments",
+                             epilog=EXIT_STATUS_HELP,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
     for p in (p_run, p_paper):
         p.add_argument("--out", default="out", help="output folder (default: out)")
         p.add_argument("--html", action="store_true", help="also write meshcat.html")
         p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
         p.add_argument("--duration", type=float, default=None,
                        help="override the simulated duration (s)")
+        _add_run_options(p)
+        p.add_argument("--jobs", type=int, default=None, metavar="N",
+                       help="run the scenarios N at a time, each in a worker process of "
+                            "the sweep engine (Dask); default: one after the other here")
     p_id = sub.add_parser("identify", help="identify chi of the simulated robot")
     p_id.add_argument("--duration", type=float, default=40.0)
     p_id.add_argument("--seed", type=int, default=0)
     p_id.add_argument("--payload-mass", type=float, default=0.0)
-    p_faults = sub.add_parser("fault-table", help="faults x compensator modes table")
+    p_faults = sub.add_parser("fault-table", help="faults x compensator modes table "
+                              "(the sweep experiments/sweeps/fault_table.yaml)",
+                              epilog=EXIT_STATUS_HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     p_faults.add_argument("--out", default="out/fault_table")
-    p_faults.add_argument("--jobs", type=int, default=2)
+    p_faults.add_argument("--workers", "--jobs", type=int, default=None, dest="workers",
+                          help="worker processes (default: the core count)")
+    p_faults.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                          help="run on an existing Dask cluster (tcp://HOST:PORT)")
     p_faults.add_argument("--duration", type=float, default=None)
+    _add_sweep_parser(sub)
     args = parser.parse_args(argv)
     if args.command == "fault-table":
         from drake_mm.studies.fault_table import main as fault_main
 
-        forwarded = ["--out", args.out, "--jobs", str(args.jobs)]
-        if args.duration is not None:
-            forwarded += ["--duration", str(args.duration)]
+        forwarded = ["--out", args.out]
+        for flag, value in (("--workers", args.workers), ("--scheduler", args.scheduler),
+                            ("--duration", args.duration)):
+            if value is not None:
+                forwarded += [flag, str(value)]
         return fault_main(forwarded)
+    if args.command == "sweep":
+        from drake_mm.studies.sweep import main_from_args
+
+        return main_from_args(args)
     if args.command == "identify":
         from drake_mm.studies.identify import main as identify_main
 
@@ -112,10 +205,89 @@ def main(argv=None) -> int:
         return 2
     out = Path(args.out)
     if args.command == "run":
-        files = [Path(f) for f in args.scenario]
+        try:
+            files = [_scenario_file(f) for f in args.scenario]
+        except FileNotFoundError as err:
+            print(f"drake-mm: error: {err}", file=sys.stderr)
+            return 2
     else:
         files = [EXPERIMENTS_DIR / f"{name}.yaml" for name in PAPER_EXPERIMENTS]
-    return _run_files(files, out, args.html, not args.no_figures, args.duration)
+    if args.jobs is not None and not args.check:
+        return _run_jobs(files, out, args)
+    return _run_files(files, out, args.html, not args.no_figures, args.duration,
+                      quiet=args.quiet, force=args.force, check=args.check)
+
+
+#: The exit statuses, shown by --help.
+EXIT_STATUS_HELP = """exit status:
+  0    done: every run complete
+  1    a run stopped early (a guard, a divergence) or failed, or the command was
+       stopped by a signal (SIGINT / Ctrl-C, SIGTERM, SIGHUP); what finished is
+       written (a sweep resumes from there when run again)
+  2    bad input: nothing was run
+  128+N  a second stop signal N while a run's log was being written (the files
+       already written are whole)
+  130  interrupted outside a run"""
+
+
+def _add_sweep_parser(sub) -> None:
+    """``drake-mm sweep SWEEP.yaml --out DIR [--workers N] [--scheduler ADDRESS]``."""
+    from drake_mm.studies.sweep_options import add_sweep_arguments
+
+    p = sub.add_parser("sweep", help="run a sweep file (grids, random draws, obstacle "
+                       "layouts) on Dask: embedded, or an existing cluster",
+                       epilog=EXIT_STATUS_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_sweep_arguments(p)
+
+
+def _print_final_table(summaries) -> None:
+    """The final table of a multi-run command: one line per run."""
+    from drake_mm.studies.sweep import run_table
+
+    rows = []
+    for s in summaries:
+        row = {"run_id": s["name"], "status": "complete" if s["complete"] else "stopped",
+               "wall_s": s.get("wall_s"), "real_time_factor": s.get("real_time_factor")}
+        row.update(s.get("metrics", {}))
+        rows.append(row)
+    print(run_table(rows), flush=True)
+
+
+def _run_jobs(files, out: Path, args) -> int:
+    """``--jobs N``: check every file as the one-after-the-other path does, then run
+    them through the sweep engine, N worker processes (exit status as above)."""
+    from drake_mm.pipeline.validation import OutputError, ScenarioError, check_batch
+    from drake_mm.studies.sweep import run_scenarios
+    from drake_mm.studies.sweep_spec import SweepError
+
+    if args.jobs < 1:
+        _error(f"--jobs = {args.jobs}: must be >= 1")
+        return 2
+    try:
+        runs = check_batch(files, out, duration=args.duration, force=args.force)
+    except ScenarioError as err:
+        _error(f"error in {err}")
+        return 2
+    except OutputError as err:
+        _error(f"error: {err}")
+        return 2
+    try:
+        return run_scenarios([r.scenario for r in runs], out, workers=args.jobs,
+                             figures=not args.no_figures, html=args.html,
+                             progress="off" if args.quiet else None)
+    except SweepError as err:
+        _error(f"error: {err}")
+        return 2
+
+
+def _add_run_options(p) -> None:
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress lines (errors, warnings and results still printed)")
+    p.add_argument("--force", action="store_true",
+                   help="run even a scenario estimated to take longer than a day")
+    p.add_argument("--check", action="store_true",
+                   help="only check the scenario(s) and print what each run would take")
 
 
 def experiment_main(scenario_file, argv=None) -> int:
@@ -125,9 +297,10 @@ def experiment_main(scenario_file, argv=None) -> int:
     parser.add_argument("--html", action="store_true", help="also write meshcat.html")
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument("--duration", type=float, default=None)
+    _add_run_options(parser)
     args = parser.parse_args(argv)
     return _run_files([Path(scenario_file)], Path(args.out), args.html, not args.no_figures,
-                      args.duration)
+                      args.duration, quiet=args.quiet, force=args.force, check=args.check)
 
 
 def console_main() -> int:

@@ -321,6 +321,10 @@ class PayloadFault:
     position: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.30])
 
 
+#: Largest noise seed (the sources are seeded with seed + 7919 k, k < 2, in 32 bits).
+MAX_SEED = 2 ** 31 - 1
+
+
 @dataclasses.dataclass
 class SensorNoise:
     """Gaussian noise on odometry and encoders, seeded (ours).
@@ -330,7 +334,7 @@ class SensorNoise:
     q_sigma : (3 + na,) standard deviations on [x, y, psi, theta...] (m, rad); [] = none.
     v_sigma : (2 + na,) on [u, omega, theta_dot...] (m/s, rad/s); [] = none.
     period : s, a new sample every period (held in between).
-    seed : seed of the noise.
+    seed : seed of the noise, 0 .. :data:`MAX_SEED`.
     """
 
     q_sigma: list[float] = dataclasses.field(default_factory=list)
@@ -352,6 +356,9 @@ class Faults:
             raise ValueError(f"{where}.payload.mass = {p.mass}: must be >= 0")
         if not (np.isfinite(p.on_time) and p.on_time >= 0):
             raise ValueError(f"{where}.payload.on_time = {p.on_time}: must be >= 0")
+        if np.isnan(p.off_time):
+            raise ValueError(f"{where}.payload.off_time = {p.off_time}: must be a time "
+                             "(.inf: never taken off)")
         if len(p.position) != 3 or not np.all(np.isfinite(p.position)):
             raise ValueError(f"{where}.payload.position = {p.position}: need finite [x, y, z]")
         n = self.noise
@@ -363,6 +370,8 @@ class Faults:
                                  "finite values >= 0, or [] for none")
         if not (np.isfinite(n.period) and n.period > 0):
             raise ValueError(f"{where}.noise.period = {n.period}: must be > 0")
+        if not 0 <= n.seed <= MAX_SEED:
+            raise ValueError(f"{where}.noise.seed = {n.seed}: allowed 0 .. {MAX_SEED}")
 
 
 @dataclasses.dataclass
@@ -460,7 +469,7 @@ class Scenario:
     def validate(self, na: int | None = None) -> None:
         """Check every value before anything runs; raise ValueError naming the field."""
         if not (np.isfinite(self.duration) and self.duration > 0):
-            raise ValueError(f"duration = {self.duration}: must be > 0")
+            raise ValueError(f"duration = {self.duration}: must be finite and > 0")
         if not (np.isfinite(self.log_period) and 0 < self.log_period <= self.duration):
             raise ValueError(f"log_period = {self.log_period}: must be in (0, duration]")
         self.robot.validate()

@@ -1,12 +1,15 @@
-"""The paper's experiment: trajectory_tracking (scenario: trajectory_tracking.yaml next to this file).
+"""The paper's experiment trajectory_tracking: runs the packaged scenario
+``drake_mm/experiments/trajectory_tracking.yaml``.
 
-    python experiments/trajectory_tracking.py --out out [--html] [--duration S]
+    python experiments/trajectory_tracking.py --out out [--html] [--no-figures] [--duration S]
+
+(the same as ``drake-mm run trajectory_tracking ...``).
 """
 
 import sys
-from pathlib import Path
 
 from drake_mm.cli import experiment_main
+from drake_mm.experiments import experiment_path
 
 if __name__ == "__main__":
-    sys.exit(experiment_main(Path(__file__).with_suffix(".yaml")))
+    sys.exit(experiment_main(experiment_path("trajectory_tracking")))

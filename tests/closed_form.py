@@ -5,7 +5,7 @@ An independent reference for the kinematics computed from the MultibodyPlant.
 
 import numpy as np
 
-# Geometry of models/urdf/mobile_manipulator.urdf, read off the file by hand.
+# Geometry of drake_mm/models/urdf/mobile_manipulator.urdf, read off the file by hand.
 A_MOUNT = 0.10          # arm base ahead of the platform's reference point
 Z_SHOULDER = 0.274 + 0.06 + 0.156   # top plate + arm base + turret = 0.49 m
 L2, L3 = 0.205, 0.200

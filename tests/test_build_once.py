@@ -1,14 +1,13 @@
 """Build once, read the model once, check once: counted on a real run's set-up."""
 
-from pathlib import Path
-
 import drake_mm.pipeline.validation as validation
 import drake_mm.robot.kinematics as kinematics_module
 import drake_mm.robot.subsystem as subsystem
+from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.run import prepare_run
 from drake_mm.pipeline.scenario import load_scenario
 
-EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 
 
 def _count(monkeypatch, module, name):

@@ -11,9 +11,12 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from drake_mm.pipeline.faults import add_noise, seed_noise
 from drake_mm.pipeline.run import collect_log, prepare_run, simulate
 from drake_mm.pipeline.station import build_station
-from drake_mm.studies.fault_table import CASES, make_scenario, table_metrics
+from drake_mm.studies.fault_table import fault_scenario, table_metrics
 
-CASE = {name: case for name, *_ in CASES for case in [next(c for c in CASES if c[0] == name)]}
+
+def make_scenario(case, mode, duration=None):
+    """The fault-table sweep's run of ``case`` (experiments/sweeps/fault_table.yaml)."""
+    return fault_scenario(case, mode, duration=duration)
 
 
 def run(sc):
@@ -24,7 +27,7 @@ def run(sc):
 
 
 def test_payload_changes_the_plant_mass_at_its_times():
-    sc = make_scenario(CASE["payload +10 kg at 20-40 s"], "adaptive", duration=45.0)
+    sc = make_scenario("payload +10 kg at 20-40 s", "adaptive", duration=45.0)
     station = build_station(sc)
     body = station.robot.indices.platform_body
     plant = station.robot.plant
@@ -43,7 +46,7 @@ def test_payload_changes_the_plant_mass_at_its_times():
 
 def _table_row(job):
     case, mode = job
-    sc = make_scenario(CASE[case], mode, duration=45.0)
+    sc = make_scenario(case, mode, duration=45.0)
     return table_metrics(run(sc)[0], sc)
 
 
@@ -57,7 +60,7 @@ def test_adaptive_beats_fixed_on_velocity_error(case):
 
 @pytest.mark.parametrize("fraction", [0.5, 0.7])
 def test_parameter_error_sets_the_initial_chi_hat(fraction):
-    sc = make_scenario(CASE[f"{int(fraction * 100)} % parameter error"], "fixed", duration=1.0)
+    sc = make_scenario(f"{int(fraction * 100)} % parameter error", "fixed", duration=1.0)
     station = build_station(sc)
     chi = np.asarray(sc.chi_true)
     signs = np.asarray(sc.compensator.error_signs)
@@ -86,9 +89,9 @@ def test_noise_is_gaussian_with_the_given_sigma_and_seeded():
 
 
 def test_noise_reaches_the_controller_not_the_plant():
-    sc = make_scenario(CASE["sensor noise"], "adaptive", duration=5.0)
+    sc = make_scenario("sensor noise", "adaptive", duration=5.0)
     noisy, _, _ = run(sc)
-    clean_sc = make_scenario(CASE["trajectory_tracking"], "adaptive", duration=5.0)
+    clean_sc = make_scenario("trajectory_tracking", "adaptive", duration=5.0)
     clean, _, _ = run(clean_sc)
     # The controller's error signal carries the odometry noise (2 mm, 2 mrad).
     d = noisy["h_tilde"] - (noisy["h_d"] - noisy["h"])
@@ -101,14 +104,14 @@ def test_noise_reaches_the_controller_not_the_plant():
 def test_low_grip_gives_more_slip():
     slips = {}
     for name in ("trajectory_tracking", "low lateral grip"):
-        sc = make_scenario(CASE[name], "adaptive", duration=10.0)
+        sc = make_scenario(name, "adaptive", duration=10.0)
         log, _, _ = run(sc)
         slips[name] = np.max(np.abs(log["slip"]))
     assert slips["low lateral grip"] > 10 * slips["trajectory_tracking"]
 
 
 def test_obstacle_appearing_late_is_unseen_before():
-    sc = make_scenario(CASE["obstacle appears late"], "adaptive", duration=10.0)
+    sc = make_scenario("obstacle appears late", "adaptive", duration=10.0)
     log, _, _ = run(sc)
     t, d = log["t"], log["d"]
     assert np.all(np.isinf(d[t < 3.9]))

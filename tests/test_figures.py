@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import time
+import math
+import re
 
 import numpy as np
 import pytest
@@ -185,18 +186,195 @@ def test_bad_shapes_and_arguments(tmp_path):
     assert not list(tmp_path.glob("*.png"))
 
 
-def test_speed_n6000(tmp_path):
-    """The full set (8 figures) for N = 6000 must take < 4 s.  One retry
-    absorbs a load spike from other processes on a shared machine."""
+def test_a_long_log_gives_the_full_set(tmp_path):
+    """N = 6000 samples (60 s at 10 ms): all 8 figures of path following with an obstacle.
+    (Their cost is measured by benchmarks/figures_speed.py, not here.)"""
     log = synthetic_log(n=6000, t_end=60.0)
-    make_figures(log, tmp_path, "warm", problem="path_following", dpi=40)  # warm caches
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        paths = make_figures(log, tmp_path, "big", problem="path_following",
-                             obstacles=OBSTACLES, limits=LIMITS)
-        times.append(time.perf_counter() - t0)
-        assert len(paths) == 8
-        if times[-1] < 4.0:
-            break
-    assert min(times) < 4.0, f"make_figures took {times} s for N = 6000"
+    paths = make_figures(log, tmp_path, "big", problem="path_following",
+                         obstacles=OBSTACLES, limits=LIMITS, dpi=40)
+    assert len(paths) == 8 and all(p.stat().st_size > 1000 for p in paths)
+
+
+# --------------------------------------------------------------------------
+# readable figures: units on every axis, no label on another
+# --------------------------------------------------------------------------
+def _drawn_texts(fig):
+    """(kind, text, window extent) of the axis labels, the tick labels drawn (inside
+    the view interval) and the titles of every axes of a drawn figure."""
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for ax in fig.axes:
+        for axis in [ax.xaxis, ax.yaxis] + ([ax.zaxis] if hasattr(ax, "zaxis") else []):
+            if axis.label.get_visible() and axis.label.get_text():
+                out.append(("label", axis.label.get_text(),
+                            axis.label.get_window_extent(renderer)))
+            lo, hi = sorted(axis.get_view_interval())
+            for tick in axis.majorTicks:  # 3-D axes place these labels when drawn
+                text = tick.label1
+                if tick.get_visible() and text.get_visible() and text.get_text() \
+                        and lo <= tick.get_loc() <= hi:
+                    out.append(("tick", text.get_text(), text.get_window_extent(renderer)))
+        if ax.title.get_text():
+            out.append(("title", ax.title.get_text(), ax.title.get_window_extent(renderer)))
+    return out
+
+
+def _overlaps(fig):
+    fig.canvas.draw()
+    texts = _drawn_texts(fig)
+    return [(a[1], b[1]) for i, a in enumerate(texts) for b in texts[i + 1:]
+            if not (a[0] == b[0] == "tick") and a[2].overlaps(b[2])]
+
+
+@pytest.fixture
+def drawn_figures(monkeypatch):
+    """Every figure make_figures saves, drawn: name -> (overlapping text pairs, axis
+    labels)."""
+    import drake_mm.analysis.figures as figures_module
+
+    seen = {}
+
+    def checked_save(fig, path, dpi):  # drawn and checked, not written (faster)
+        pairs = _overlaps(fig)
+        seen[path.name] = (pairs, [t[1] for t in _drawn_texts(fig) if t[0] == "label"])
+        fig.clear()
+        return path
+
+    monkeypatch.setattr(figures_module, "_save", checked_save)
+    return seen
+
+
+def test_the_overlap_check_catches_the_3d_label_on_a_tick_label(tmp_path, monkeypatch):
+    # matplotlib's own placement (labelpad 4) of the 3-D "x [m]" label of the 60 s run
+    # puts it on the middle tick label: the check must see it (the figure moves it out).
+    import drake_mm.analysis.figures as figures_module
+
+    found = {}
+
+    def default_pad(fig, path, dpi):
+        if path.name.endswith("_stroboscopic.png"):
+            found["moved out"] = _overlaps(fig)
+            fig.axes[0].xaxis.labelpad = 4.0
+            found["default"] = _overlaps(fig)
+        fig.clear()
+        return path
+
+    monkeypatch.setattr(figures_module, "_save", default_pad)
+    make_figures(synthetic_log(n=300, t_end=60.0), tmp_path, "pad", dpi=60)
+    assert found["moved out"] == []
+    assert any("x [m]" in pair for pair in found["default"])
+
+
+def test_every_axis_has_units_and_no_label_overlaps(tmp_path, drawn_figures):
+    # The paper's 60 s trajectory (x from 0 to 9 m): the long, narrow layout; path
+    # following with an obstacle draws all eight figures.
+    make_figures(synthetic_log(n=600, t_end=60.0), tmp_path, "run", problem="path_following",
+                 obstacles=OBSTACLES, limits=LIMITS, dpi=60)
+    # 8 s of it: a compact run, the side-by-side stroboscopic layout.
+    make_figures(synthetic_log(n=200, t_end=8.0), tmp_path, "short",
+                 problem="point_stabilization", dpi=60)
+    assert len(drawn_figures) == 8 + 5
+    for name, (pairs, labels) in drawn_figures.items():
+        assert pairs == [], f"{name}: overlapping texts {pairs}"
+        for label in labels:
+            assert re.search(r"\[[^\]-][^\]]*\]$", label), f"{name}: axis {label!r} has no unit"
+    # README, log.npz table: chi_hat is (s, s, m·s/rad², 1, s/m, 1).
+    _, labels = drawn_figures["run_adaptive_parameters.png"]
+    units = [re.search(r"\[(.*)\]$", lab).group(1) for lab in labels if "chi" in lab]
+    assert units == ["s", "s", "m·s/rad²", "1", "s/m", "1"]
+
+
+# --------------------------------------------------------------------------
+# the clearance: one quantity in summary.json and in the obstacle figure
+# --------------------------------------------------------------------------
+def _passing_log(n=301):
+    """The platform (the model's 0.508 x 0.497 m box, z 0 to 0.274) drives along y = 0,
+    heading +x, from x = 0 to 3 m."""
+    log = synthetic_log(n=n, t_end=30.0)
+    x = np.linspace(0.0, 3.0, n)
+    log["q"][:, 0], log["q"][:, 1], log["q"][:, 2] = x, 0.0, 0.0
+    return log
+
+
+#: Tolerance (m) of Drake's box-cylinder distances (FCL's GJK; measured: up to 4e-6 m
+#: off the hand value where a corner is nearest, 3e-7 m face to side).
+GJK = 1e-5
+
+
+def _hand_clearance(x, c=(2.0, 0.6), r=0.2):
+    """Distance from the box [x - 0.254, x + 0.254] x [-0.2485, 0.2485] to a circle:
+    the point of the box nearest the centre, then minus the radius (the heights
+    overlap, so the distance is planar)."""
+    px = np.clip(c[0], x - 0.254, x + 0.254)
+    py = np.clip(c[1], -0.2485, 0.2485)
+    return np.hypot(c[0] - px, c[1] - py) - r
+
+
+def test_platform_clearance_against_hand_geometry():
+    from drake_mm.analysis.metrics import platform_clearance
+    from drake_mm.robot.kinematics import MobileManipulatorKinematics
+    from drake_mm.schema import Obstacle
+
+    log = _passing_log()
+    shapes = MobileManipulatorKinematics().platform_collision_shapes()
+    obstacle = Obstacle("cylinder", [2.0, 0.6], radius=0.2, height=0.25)
+    c = platform_clearance(log["q"], shapes, [obstacle])
+    np.testing.assert_allclose(c, _hand_clearance(log["q"][:, 0]), atol=GJK)
+    assert c.min() == pytest.approx(0.6 - 0.2485 - 0.2, abs=GJK)   # 0.1515 m, alongside
+    # Turned by 90 degrees the box is 0.508 wide across y: 0.6 - 0.254 - 0.2 at x = 2.
+    q = np.array([[2.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0]])
+    assert platform_clearance(q, shapes, [obstacle])[0] == pytest.approx(0.146, abs=GJK)
+    # Over it: negative, the depth of the overlap (0.2 + 0.2485 - 0.3).
+    q = np.array([[2.0, 0.3, 0.0, 0.0, 0.0, 0.0]])
+    assert platform_clearance(q, shapes, [obstacle])[0] == pytest.approx(-0.1485, abs=GJK)
+    # A box obstacle, corner to corner: (2.454, 0.4485) to the box's corner (2.6, 0.6)
+    # of a 0.4 m square at (2.8, 0.8).
+    box = Obstacle("box", [2.8, 0.8], size=[0.4, 0.4], height=0.25)
+    q = np.array([[2.2, 0.2, 0.0, 0.0, 0.0, 0.0]])
+    assert platform_clearance(q, shapes, [box])[0] == pytest.approx(
+        math.hypot(2.6 - 2.454, 0.6 - 0.4485), abs=GJK)
+    assert np.all(np.isinf(platform_clearance(q, shapes, [])))
+    with pytest.raises(ValueError, match="platform_shapes is empty"):
+        platform_clearance(q, [], [box])
+
+
+def test_summary_and_obstacle_figure_show_the_same_clearance(tmp_path, monkeypatch):
+    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.metrics import compute_metrics
+    from drake_mm.schema import Obstacle, Scenario
+
+    log = _passing_log()
+    log["scaling_count"] = np.zeros(len(log["t"]))
+    log["damped_count"] = np.zeros(len(log["t"]))
+    log["firmware_limits"] = np.array([1.2, 5.2, 1.5, 1.5, 1.5])
+    sc = Scenario()
+    sc.obstacles = [Obstacle("cylinder", [2.0, 0.6], radius=0.2, height=0.25)]
+    hand = _hand_clearance(log["q"][:, 0])
+    metrics = compute_metrics(log, sc)   # the clearance from the model's geometry
+    assert metrics["min_clearance_m"] == pytest.approx(hand.min(), abs=GJK)
+    drawn = {}
+
+    def keep_lines(fig, path, dpi):
+        if path.name.endswith("_obstacle.png"):
+            drawn.update({ln.get_label(): ln.get_ydata() for ln in fig.axes[0].lines})
+        fig.clear()
+        return path
+
+    monkeypatch.setattr(figures_module, "_save", keep_lines)
+    make_figures(log, tmp_path, "clear", obstacles=[o.drawing() for o in sc.obstacles],
+                 dpi=40)
+    (curve,) = [y for label, y in drawn.items() if label.startswith("clearance")]
+    np.testing.assert_allclose(curve, hand, atol=GJK)
+    (minimum,) = [label for label in drawn if label.startswith("minimum")]
+    shown = float(re.search(r"minimum ([0-9.]+) m", minimum).group(1))
+    assert shown == pytest.approx(hand.min(), abs=1e-3)   # printed to the millimetre
+
+
+def test_bad_clearance_is_refused(tmp_path):
+    log = synthetic_log(n=50)
+    with pytest.raises(ValueError, match="clearance must have one value per sample"):
+        make_figures(log, tmp_path, "bad", obstacles=OBSTACLES, clearance=np.zeros(49))
+    with pytest.raises(ValueError, match="clearance contains NaN"):
+        make_figures(log, tmp_path, "bad", obstacles=OBSTACLES, clearance=np.full(50, np.nan))
+    with pytest.raises(ValueError, match="'d'"):
+        make_figures(dict(log, d=np.zeros(10)), tmp_path, "bad", obstacles=OBSTACLES)

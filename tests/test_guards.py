@@ -1,12 +1,12 @@
 """Run-time guards: NaN/inf and divergence stop a run cleanly; nothing is lost."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,9 +15,10 @@ from oracles import CallableTrajectory  # test-only trajectory
 from drake_mm.common.errors import NonFiniteSignal
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.references import TrajectoryReference
+from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.schema import KinematicControllerParams
 
-EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 
 
 def test_nan_input_of_the_controller_names_block_and_port(kinematics):
@@ -94,27 +95,169 @@ def test_divergence_stops_the_run_and_keeps_the_log(tmp_path):
     assert not list(run_dir.glob("*.tmp"))
 
 
-def test_ctrl_c_keeps_the_log_and_says_why(tmp_path):
-    out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "drake_mm", "run",
-                             str(EXPERIMENTS / "trajectory_tracking.yaml"), "--out", str(out),
-                             "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    # Wait until the simulation is under way (the progress line), then interrupt.
-    deadline = time.time() + 120
-    line = ""
-    while time.time() < deadline and "t =" not in line:
+def _default_signals():
+    """In the child: SIGINT, SIGTERM and SIGHUP back to their defaults.  A child started
+    while SIGINT is ignored (pytest run as a background job of a shell) inherits the
+    ignore, and a program leaves an inherited ignore as it is (like nohup's SIGHUP)."""
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
+
+
+def _start_run(out, *names, script=None):
+    files = [str(EXPERIMENTS / f"{n}.yaml") for n in names]
+    cmd = ([sys.executable, "-c", textwrap.dedent(script)] if script else
+           [sys.executable, "-m", "drake_mm"]) + ["run", *files, "--out", str(out),
+                                                  "--no-figures"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals)
+
+
+def _wait_for(proc, text, timeout=120):
+    """Read the child's stderr until a line holds ``text``; the lines read."""
+    deadline, lines = time.time() + timeout, []
+    while time.time() < deadline:
         line = proc.stderr.readline()
-    proc.send_signal(signal.SIGINT)
+        lines.append(line)
+        if text in line or (not line and proc.poll() is not None):
+            break
+    assert text in lines[-1], "".join(lines)
+    return lines
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM],
+                         ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_keeps_the_log_and_says_why(tmp_path, signum):
+    """Ctrl-C (SIGINT) and SIGTERM (timeout, batch schedulers, containers) alike: the log
+    so far, a summary naming the signal, the remaining runs not started, status 1."""
+    out = tmp_path / "out"
+    proc = _start_run(out, "trajectory_tracking", "path_following")
+    _wait_for(proc, "t =")  # the simulation is under way (a progress line)
+    proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 1, stdout + stderr
     run_dir = out / "trajectory_tracking"
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["complete"] is False and "interrupted" in summary["stopped_because"]
+    name = signal.Signals(signum).name
+    assert summary["complete"] is False and summary["signal"] == name
+    assert summary["stopped_because"].startswith(f"interrupted by {name}")
     log = np.load(run_dir / "log.npz")
     assert len(log["t"]) > 10
+    # The log ends where the run was stopped (within one log period of 0.05 s).
+    t_stop = float(re.search(r"at t = ([0-9.]+) s", summary["stopped_because"]).group(1))
+    assert t_stop < 60.0 and 0 <= t_stop - log["t"][-1] <= 0.05 + 1e-3
     assert not list(run_dir.glob("*.tmp"))
+    assert not (out / "path_following").exists()  # the second run is not started
+    assert f"interrupted by {name}: the remaining runs are not started" in stderr
     assert "Traceback" not in stderr
+
+
+@pytest.mark.parametrize("during", ["the log", "the summary"])
+def test_a_second_signal_while_writing_exits_at_once(tmp_path, during):
+    """The first SIGTERM stops the simulation; the write-out is slowed down here (60 s);
+    a second SIGTERM ends the process at once, and leaves no half-written file."""
+    target = "np.savez" if during == "the log" else "compute_metrics"
+    script = f"""
+        import sys, time
+        import drake_mm.pipeline.run as run
+        original = run.np.savez
+        def slow(*args, **kwargs):
+            if {target!r} == "np.savez":
+                args[0].write(b"partial")
+            print("WRITING", file=sys.stderr, flush=True)
+            time.sleep(60)
+        if {target!r} == "np.savez":
+            run.np.savez = slow
+        else:
+            run.compute_metrics = slow
+        sys.argv = ["drake-mm", *sys.argv[1:]]
+        from drake_mm.cli import console_main
+        sys.exit(console_main())
+    """
+    out = tmp_path / "out"
+    proc = _start_run(out, "trajectory_tracking", script=script)
+    _wait_for(proc, "t =")
+    proc.send_signal(signal.SIGTERM)
+    _wait_for(proc, "WRITING")
+    sent = time.time()
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert time.time() - sent < 10  # not the 60 s of the write-out
+    assert proc.returncode == 128 + signal.SIGTERM, stdout + stderr
+    assert "SIGTERM again: exiting at once" in stderr and "Traceback" not in stderr
+    run_dir = out / "trajectory_tracking"
+    assert not list(run_dir.glob("*.tmp"))
+    assert not (run_dir / "summary.json").exists()
+    if during == "the log":
+        assert not (run_dir / "log.npz").exists()
+    else:  # written before the second signal: whole
+        assert len(np.load(run_dir / "log.npz")["t"]) > 10
+    assert (run_dir / "scenario.yaml").read_text().startswith("name: trajectory_tracking")
+
+
+def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):
+    import os
+    import threading
+
+    from drake_mm.pipeline import run
+    from drake_mm.pipeline.scenario import load_scenario
+    from drake_mm.pipeline.station import Station
+
+    sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
+    sc.duration = 30.0
+    original = Station.set_initial_state
+
+    def set_initial_state(self, context):  # the simulation starts: SIGHUP in 0.3 s
+        original(self, context)
+        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGHUP)).start()
+    monkeypatch.setattr(Station, "set_initial_state", set_initial_state)
+    with run.stop_signals():
+        assert signal.getsignal(signal.SIGHUP) is run._on_stop_signal  # or SIGHUP kills
+        summary = run.run_scenario(sc, tmp_path, figures=False, progress=False)
+    assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+    assert summary["complete"] is False and summary["signal"] == "SIGHUP"
+    assert summary["stopped_because"].startswith("interrupted by SIGHUP at t = ")
+    t = np.load(tmp_path / "trajectory_tracking" / "log.npz")["t"]
+    assert 0 < t[-1] < 30.0
+
+
+def test_an_ignored_signal_stays_ignored():
+    from drake_mm.pipeline import run
+
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # like nohup
+    try:
+        with run.stop_signals():
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) is run._on_stop_signal
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGHUP, before)
+
+
+def test_a_run_from_a_worker_thread_installs_nothing(tmp_path):
+    """Like a Dask worker thread: signal.signal would raise there; nothing is installed
+    and the run completes."""
+    import threading
+
+    from drake_mm.pipeline import run
+    from drake_mm.pipeline.scenario import load_scenario
+
+    sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
+    sc.duration = 0.5
+    results, handlers = [], []
+
+    def work():
+        try:
+            with run.stop_signals():
+                handlers.append(signal.getsignal(signal.SIGTERM))
+                results.append(run.run_scenario(sc, tmp_path, figures=False,
+                                                progress=False))
+        except BaseException as err:  # noqa: BLE001 - reported below
+            results.append(err)
+    thread = threading.Thread(target=work)
+    thread.start()
+    thread.join(120)
+    assert handlers == [signal.SIG_DFL]
+    assert isinstance(results[0], dict) and results[0]["complete"], results
 
 
 def test_watchdog_stops_a_run_beyond_its_bounds():

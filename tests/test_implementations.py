@@ -21,16 +21,16 @@ the robot first enters an obstacle's interaction zone (d < r) to 1e-9.
 """
 
 import multiprocessing
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.run import collect_log, prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.station import BLOCKS
 
-EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 SIGNALS = ("q", "v", "v_c", "v_ref", "chi_hat", "h", "v_obs")
 TOLERANCE = 1e-9

@@ -2,15 +2,15 @@
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from drake_mm.pipeline.scenario import dump_scenario, load_scenario
+from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 from drake_mm.pipeline.station import BLOCKS, build_station
 from drake_mm.schema import Scenario
 
-EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 
 
@@ -45,8 +45,9 @@ def test_scenario_round_trips_through_yaml(tmp_path):
 def test_misspelt_key_is_an_error(tmp_path):
     f = tmp_path / "bad.yaml"
     f.write_text("duration: 10\ncontroler:\n  K: [1, 1, 1]\n")
-    with pytest.raises(RuntimeError, match="controler"):
+    with pytest.raises(ScenarioError, match="controler") as info:
         load_scenario(f)
+    assert info.value.field == "controler" and info.value.line == 2
 
 
 def test_diagram_names_every_block_and_the_connections_of_fig4():
@@ -118,3 +119,99 @@ def test_the_fig4_picture_drops_only_the_station_ports():
         assert f"name={name}" in pic
     edges = [line for line in dot.splitlines() if "->" in line and "green" not in line]
     assert edges and all(edge in pic.splitlines() for edge in edges)
+
+
+# ----------------------------------------------------------------------------
+# the command line: --version, -q, --check; what a summary records of its making
+# ----------------------------------------------------------------------------
+REPO = EXPERIMENTS.parents[1]
+
+
+def _pinned_drake() -> str:
+    """The drake version pinned in pyproject.toml ("drake==X")."""
+    import re
+
+    return re.search(r'"drake==([^"]+)"', (REPO / "pyproject.toml").read_text()).group(1)
+
+
+def _cli(*args):
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    from drake_mm import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        status = cli.main([str(a) for a in args])
+    return status, out.getvalue(), err.getvalue()
+
+
+def test_version_names_drake_mm_drake_and_python():
+    import platform
+
+    res = subprocess.run([sys.executable, "-m", "drake_mm", "--version"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == (f"drake-mm 0.1.0 (drake {_pinned_drake()}, Python "
+                                  f"{platform.python_version()})")
+
+
+def test_quiet_drops_the_progress_lines_only(tmp_path):
+    base = ("run", EXPERIMENTS / "trajectory_tracking.yaml", "--duration", "0.5",
+            "--no-figures", "--out", tmp_path)
+    status, out, err = _cli(*base)
+    assert status == 0 and "t =    0.5 / 0.5 s" in err and "[1/1] trajectory_tracking" in out
+    status, out, err = _cli(*base, "-q")
+    assert status == 0 and err == ""
+    assert "[1/1]" not in out and "trajectory_tracking: |h~| final" in out
+    status, out, err = _cli("run", tmp_path / "missing.yaml", "--quiet")
+    assert status == 2 and "no such file" in err  # errors are still printed
+
+
+def test_check_runs_nothing_and_prints_the_estimate(tmp_path):
+    out = tmp_path / "out"
+    status, stdout, err = _cli("run", EXPERIMENTS / "trajectory_tracking.yaml", "--check",
+                               "--out", out)
+    # 60 s / 0.05 s + 1 = 1201 samples of 59 numbers: 566872 bytes; 60 s at RTF 4: 15 s.
+    assert status == 0 and err == ""
+    assert "trajectory_tracking: ok; 1.2e+03 samples of 59 values (log.npz 567 kB)" in stdout
+    assert "about 15 s wall" in stdout
+    assert not out.exists()
+
+
+def test_summary_records_versions_time_command_and_commit(tmp_path):
+    import datetime
+    import importlib.metadata as md
+    import json
+
+    import matplotlib
+    import numpy as np
+    import scipy
+
+    from drake_mm.pipeline.run import run_scenario
+
+    sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
+    sc.duration = 0.2
+    before = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
+    run_scenario(sc, tmp_path, figures=False, progress=False)
+    after = datetime.datetime.now(datetime.timezone.utc)
+    v = json.loads((tmp_path / "trajectory_tracking" / "summary.json").read_text())["versions"]
+    assert v["drake"] == _pinned_drake() == md.version("drake")
+    assert (v["numpy"], v["scipy"], v["matplotlib"]) == (
+        np.__version__, scipy.__version__, matplotlib.__version__)
+    assert v["drake_mm"] == "0.1.0"
+    stamp = datetime.datetime.fromisoformat(v["timestamp"])
+    assert stamp.tzinfo is not None and before <= stamp <= after
+    assert v["command"] == sys.argv
+    git = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    expected = git.stdout.strip() if (REPO / ".git").exists() and git.returncode == 0 else None
+    assert v["git_commit"] == expected
+
+
+def test_no_git_is_no_commit_and_no_failure(monkeypatch, tmp_path):
+    from drake_mm.pipeline import run
+
+    monkeypatch.setenv("PATH", str(tmp_path))  # no git on the PATH
+    assert run.git_commit() is None
+    assert run.versions()["git_commit"] is None
+    assert run.git_commit(tmp_path) is None  # and a folder that is not a checkout

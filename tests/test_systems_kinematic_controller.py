@@ -8,7 +8,7 @@ from drake_mm.control.laws.
 import numpy as np
 import pytest
 
-# Closed-form geometry of models/urdf/mobile_manipulator.urdf.
+# Closed-form geometry of drake_mm/models/urdf/mobile_manipulator.urdf.
 from closed_form import J_closed_form, h_closed_form  # hand-derived geometry
 
 from drake_mm.control.systems.kinematic_controller import KinematicController

@@ -4,11 +4,11 @@ the field and the value; the CLI exits 2 without writing a run."""
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.validation import (
     ScenarioError,
@@ -19,7 +19,7 @@ from drake_mm.pipeline.validation import (
 )
 from drake_mm.schema import Obstacle, Scenario
 
-EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 
 
 def base() -> Scenario:
@@ -175,6 +175,7 @@ def test_point_target_at_the_edge_of_reach_is_accepted():
     sc = base()
     sc.reference.problem = "point_stabilization"
     sc.reference.target = [3.0, -2.0, 0.895]
+    sc.initial_q = [2.5, -2.0, 0.0, 0.0, 0.6065, -1.2346]  # within guards.max_error of it
     check_scenario(sc)
 
 
@@ -428,6 +429,55 @@ def test_chi_true_time_constants_must_be_positive(k, value):
     sc.chi_true = list(sc.chi_true)
     sc.chi_true[k] = value
     rejected(sc, f"chi_true[{k}] = {value:g}", f"theta_{k + 1}", "must be > 0")
+
+
+# ----------------------------------------------------------------------------
+# a start the controller would stop at once; a leakage the integrator cannot follow
+# ----------------------------------------------------------------------------
+def test_start_farther_from_the_target_than_max_error():
+    from closed_form import h_closed_form
+
+    sc = base()
+    sc.reference.problem = "point_stabilization"  # target [3, -2, 0.55]
+    e = np.linalg.norm(np.array([3.0, -2.0, 0.55]) - h_closed_form(sc.initial_q))
+    assert 3.0 < e < 3.5  # about 3.26 m from the default start
+    rejected(sc, "initial_q = [0, 0, 0, 0, 0.6065, -1.2346]", f"{e:.6g} m from the reference",
+             "guards.max_error = 3 m", "stop at t = 0")
+    sc.guards.max_error = 3.5
+    check_scenario(sc)
+
+
+def test_start_farther_from_the_trajectory_than_max_error():
+    from closed_form import h_closed_form
+
+    sc = base()  # the paper's trajectory: h_d(0) = [0, 0, 0.47]
+    sc.initial_q = [-3.5, 0.0, 0.0, 0.0, 0.6065, -1.2346]
+    e = np.linalg.norm(np.array([0.0, 0.0, 0.47]) - h_closed_form(sc.initial_q))
+    rejected(sc, f"{e:.6g} m from the reference h_d(0) = [0, 0, 0.47]")
+
+
+def test_start_farther_from_the_path_than_max_error():
+    sc = load_scenario(EXPERIMENTS / "path_following.yaml")
+    # The paper's path keeps |y| <= b = 1: from y = 5 it is at least 4 m away.
+    sc.initial_q = [0.0, 5.0, 0.0, 0.0, 0.6065, -1.2346]
+    msg = rejected(sc, "initial_q = [0, 5, ", "guards.max_error = 3 m")
+    e = float(msg.split(" m from the reference")[0].rsplit(" ", 1)[-1])
+    assert e >= 4.0
+
+
+@pytest.mark.parametrize("Gamma,ok", [(5e16, False), (2500.0, False), (1900.0, True)])
+def test_leakage_faster_than_the_integrator_steps(Gamma, ok):
+    # chi_hat' = -(Gamma / gamma) chi_hat with gamma = 2 and explicit Euler at 1 ms:
+    # (Gamma / 2) * 1e-3 = 2.5e13, 1.25 (refused) and 0.95 (accepted).
+    sc = base()
+    sc.compensator.Gamma = [1e-3, 1e-3, 1e-3, Gamma, 1e-3, 1e-3]
+    if ok:
+        check_scenario(sc)
+    else:
+        rejected(sc, f"compensator.Gamma[3] = {Gamma:g}", f"decays at {Gamma / 2:g} 1/s",
+                 "simulator.max_step_size = 0.001 s")
+        sc.simulator.integration_scheme = "implicit_euler"  # stable on a decaying mode
+        check_scenario(sc)
 
 
 # ----------------------------------------------------------------------------

@@ -254,20 +254,35 @@ def _obstacle_extent_points(ob: dict) -> np.ndarray:
     return _obstacle_box_corners(ob)
 
 
-def _planar_distance(xy: np.ndarray, ob: dict) -> np.ndarray:
-    """Horizontal distance from points (N, 2) to an obstacle's footprint."""
-    c = ob["center"][:2]
-    if ob["shape"] == "cylinder":
-        return np.linalg.norm(xy - c, axis=1) - ob["radius"]
-    cy, sy = math.cos(ob["yaw"]), math.sin(ob["yaw"])
-    rel = xy - c
-    local = np.column_stack([cy * rel[:, 0] + sy * rel[:, 1],
-                             -sy * rel[:, 0] + cy * rel[:, 1]])
-    half = ob["size"][:2] / 2
-    q = np.abs(local) - half
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
-    inside = np.minimum(np.max(q, axis=1), 0.0)
-    return outside + inside
+def _drawn_clearance(q: np.ndarray, obstacles: list[dict], platform_size, z0: float
+                     ) -> np.ndarray:
+    """The clearance (:func:`drake_mm.analysis.metrics.platform_clearance`) of a log,
+    with the platform as the drawn box and the obstacles as drawn (no model at hand)."""
+    from pydrake.geometry import Box, Cylinder
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from drake_mm.analysis.metrics import clearance_from_shapes
+
+    lx, ly, lz = platform_size
+    platform = [(Box(lx, ly, lz), RigidTransform([0.0, 0.0, z0 + lz / 2]))]
+    shapes = []
+    for ob in obstacles:
+        if ob["shape"] == "cylinder":
+            shapes.append((Cylinder(ob["radius"], ob["height"]), RigidTransform(ob["center"])))
+        else:
+            shapes.append((Box(*ob["size"]),
+                           RigidTransform(RotationMatrix.MakeZRotation(ob["yaw"]), ob["center"])))
+    return clearance_from_shapes(q, platform, shapes)
+
+
+def _check_clearance(clearance, n: int) -> np.ndarray:
+    c = np.asarray(clearance, dtype=float)
+    if c.shape != (n,):
+        raise ValueError(f"clearance must have one value per sample of 't' ({n},), got "
+                         f"shape {c.shape}")
+    if np.any(np.isnan(c)):
+        raise ValueError("clearance contains NaN")
+    return c
 
 
 def _title(fig: Figure, what: str, problem: str) -> None:
@@ -366,9 +381,11 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
     ax.set_box_aspect(tuple(span), zoom=1.3 if elongation > 2.0 else 1.15)
     ax.zaxis.set_major_locator(MaxNLocator(4))
     ax.view_init(elev=28, azim=-60)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    # The labels sit further out than matplotlib's default, which puts them on the
+    # middle tick labels of the foreshortened 3-D axes.
+    ax.set_xlabel("x [m]", labelpad=24)
+    ax.set_ylabel("y [m]", labelpad=10)
+    ax.set_zlabel("z [m]", labelpad=8)
     ax.set_title(f"3-D view, {len(idx)} snapshots (colour = time, dark → light)")
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
 
@@ -560,25 +577,35 @@ def _fig_speeds(d, problem, path, dpi):
     return _save(fig, path, dpi)
 
 
-def _fig_obstacle(d, obstacles, platform_size, problem, path, dpi):
+def _fig_obstacle(d, clearance, sensed, problem, path, dpi):
     t = d["t"]
     dec = _decimate_index(t.shape[0])
-    xy = d["q"][:, :2]
     fig = _new_figure(9.0, 7.0)
     axs = fig.subplots(3, 1, sharex=True)
     ax = axs[0]
-    for i, ob in enumerate(obstacles):
-        dist = _planar_distance(xy, ob)
-        ax.plot(t[dec], dist[dec], lw=1.3, label=f"obstacle {i + 1} ({ob['shape']})")
-    half_diag = 0.5 * math.hypot(platform_size[0], platform_size[1])
-    ax.axhline(half_diag, color="0.35", ls="--", lw=1.0,
-               label=f"platform half-diagonal ({half_diag:.2f} m)")
-    ax.set_ylabel("distance [m]")
-    ax.set_title("horizontal distance, platform centre → obstacle surface", fontsize=10)
-    ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
+    k = int(np.argmin(clearance))
+    ax.plot(t[dec], clearance[dec], color="tab:blue", lw=1.4,
+            label="clearance (from the poses and the model's geometry)")
+    if sensed is not None and np.isfinite(sensed).any():
+        ax.plot(t[dec], np.where(np.isfinite(sensed), sensed, np.nan)[dec], color="0.3",
+                ls="--", lw=1.0, label="range sensor's reading d")
+    ax.plot([t[k]], [clearance[k]], "o", color="tab:red", ms=5,
+            label=f"minimum {clearance[k]:.3f} m at {t[k]:.1f} s")
+    ax.axhline(0.0, color="0.2", lw=0.6)
+    ax.set_ylabel("clearance [m]")
+    title = "smallest distance, platform's collision geometry → obstacles"
+    bottom, top = min(0.0, float(np.min(clearance))), float(np.max(clearance))
+    if sensed is not None and np.isfinite(sensed).any():
+        # Far from every obstacle the curve says little: keep the scale on the part the
+        # sensor sees (its readings), the rest off scale.
+        seen_top = max(1.0, 1.25 * float(np.max(sensed[np.isfinite(sensed)])))
+        if seen_top < top:
+            top = seen_top
+            title += f" (above {top:.2g} m off scale)"
+    ax.set_title(title, fontsize=10)
+    ax.set_ylim(bottom, 1.05 * max(top, bottom + 1e-3))
     ax.grid(True, alpha=0.4)
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
-    _headroom(ax, 0.35)
+    ax.legend(loc="best", fontsize=8, framealpha=0.85)
     for j, (sym, unit) in enumerate([(r"u_{obs}", "m/s"), (r"\omega_{obs}", "rad/s")]):
         ax = axs[1 + j]
         ax.plot(t[dec], d["v_obs"][dec, j], color="tab:brown", lw=1.3, label=rf"${sym}$")
@@ -604,6 +631,7 @@ def make_figures(
     platform_size=None,
     platform_height_offset: float = 0.0,
     obstacles=(),
+    clearance=None,
     limits=None,
     problem: str = "trajectory_tracking",
     n_snapshots: int = 8,
@@ -627,6 +655,12 @@ def make_figures(
     obstacles : sequence of dicts ``{"shape": "cylinder", "center": [x, y,
         z_center], "radius": r, "height": h}`` or ``{"shape": "box",
         "center": [...], "size": [lx, ly, lz], "yaw": yaw}``.
+    clearance : None or (N,) the clearance of the run (the smallest distance from the
+        platform's collision geometry to an obstacle at each sample,
+        :func:`drake_mm.analysis.metrics.platform_clearance`, the ``min_clearance_m``
+        of summary.json), drawn in the obstacle figure.  Default, with obstacles:
+        computed from the drawn platform box and obstacles.  The log's range-sensor
+        reading ``d``, if present, is drawn beside it.
     limits : None or (2 + na,) positive command limits per channel of ``v``;
         drawn as dashed +/- lines on the command plots.
     problem : "point_stabilization" | "trajectory_tracking" | "path_following".
@@ -660,6 +694,17 @@ def make_figures(
     obstacles = _check_obstacles(list(obstacles or ()))
     d = _validate(log, problem, obstacles, limits)
     z0 = float(platform_height_offset)
+    sensed = None
+    if obstacles:
+        n = d["t"].shape[0]
+        clearance = _check_clearance(
+            _drawn_clearance(d["q"], obstacles, tuple(psize), z0) if clearance is None
+            else clearance, n)
+        if "d" in (log.files if hasattr(log, "files") else log):
+            sensed = np.asarray(log["d"], dtype=float).reshape(-1)
+            if sensed.shape != (n,) or np.any(np.isnan(sensed)):
+                raise ValueError(f"log array 'd' must have shape ({n},) and no NaN, got "
+                                 f"shape {sensed.shape}")
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -679,5 +724,5 @@ def make_figures(
         paths.append(_fig_rho(d, problem, p("rho"), dpi))
         paths.append(_fig_speeds(d, problem, p("speeds"), dpi))
     if obstacles:
-        paths.append(_fig_obstacle(d, obstacles, tuple(psize), problem, p("obstacle"), dpi))
+        paths.append(_fig_obstacle(d, clearance, sensed, problem, p("obstacle"), dpi))
     return paths

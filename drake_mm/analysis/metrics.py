@@ -1,8 +1,122 @@
-"""Metrics of a run, computed from its log (the numbers in summary.json)."""
+"""Metrics of a run, computed from its log (the numbers in summary.json).
+
+The clearance
+-------------
+The *clearance* of a run is the smallest geometric distance between the platform's
+collision geometry (from the robot model) and an obstacle over the run: at every
+logged pose q = [x, y, psi, ...] the platform's collision shapes are placed at
+(x, y, psi) and Drake's scene graph computes the signed distance of each to each
+obstacle (negative: they overlap, by that depth).  :func:`platform_clearance` gives
+it per sample; ``summary.json`` holds its minimum as ``min_clearance_m`` and the
+obstacle figure draws the series.  The range sensor's reading ``d`` (the same
+distance, sampled at the sensor's period, ``inf`` beyond its range, 0 on contact)
+is reported apart as ``min_obstacle_distance_m``.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from pydrake.geometry import (
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    ProximityProperties,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_mm.robot.obstacles import obstacle_pose, obstacle_shape
+
+
+def platform_clearance(q, platform_shapes, obstacles) -> np.ndarray:
+    """The clearance at each logged pose: signed distance (m) from the platform's
+    collision geometry to the closest obstacle.
+
+    Parameters
+    ----------
+    q : array_like, shape (N, 3 + na)
+        Logged configurations; only x, y, psi (the platform's pose on the floor) are
+        used.
+    platform_shapes : list of (pydrake Shape, RigidTransform X_PG)
+        The platform's collision geometry in its body frame
+        (:meth:`~drake_mm.robot.kinematics.MobileManipulatorKinematics.platform_collision_shapes`).
+    obstacles : list of :class:`~drake_mm.schema.Obstacle`
+        Placed as in the simulation (:func:`drake_mm.robot.obstacles.obstacle_pose`),
+        whatever their ``appear_time`` (that only hides them from the sensor).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The minimum over platform shapes and obstacles of the signed distance
+        (negative where they overlap); ``inf`` everywhere without obstacles; NaN at
+        a sample whose pose is not finite (a run stopped by a NaN).
+
+    Raises
+    ------
+    ValueError
+        If ``q`` is not (N, >= 3), or there are obstacles but no platform collision
+        shapes.
+    """
+    return clearance_from_shapes(
+        q, platform_shapes, [(obstacle_shape(o), obstacle_pose(o)) for o in obstacles])
+
+
+def clearance_from_shapes(q, platform_shapes, obstacle_shapes) -> np.ndarray:
+    """:func:`platform_clearance` with the obstacles as ``(pydrake Shape, X_WO)`` pairs
+    (their poses in the world)."""
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] < 3:
+        raise ValueError(f"q must have shape (N, 3 + na), got {q.shape}")
+    obstacle_shapes = list(obstacle_shapes)
+    if not obstacle_shapes:
+        return np.full(q.shape[0], np.inf)
+    platform_shapes = list(platform_shapes)
+    if not platform_shapes:
+        raise ValueError("platform_shapes is empty: the platform has no collision "
+                         "geometry to measure the clearance from")
+    scene = SceneGraph()
+    source = scene.RegisterSource("clearance")
+    frame = scene.RegisterFrame(source, GeometryFrame("platform"))
+
+    def instance(X, shape, name):
+        g = GeometryInstance(X, shape.Clone(), name)
+        g.set_proximity_properties(ProximityProperties())
+        return g
+
+    platform_ids = [scene.RegisterGeometry(source, frame, instance(X, shape, f"platform_{i}"))
+                    for i, (shape, X) in enumerate(platform_shapes)]
+    obstacle_ids = [scene.RegisterAnchoredGeometry(source, instance(X, shape, f"obstacle_{i}"))
+                    for i, (shape, X) in enumerate(obstacle_shapes)]
+    context = scene.CreateDefaultContext()
+    pose_port, query_port = scene.get_source_pose_port(source), scene.get_query_output_port()
+    out = np.full(q.shape[0], np.nan)  # NaN where the pose is not finite
+    for k, (x, y, psi) in enumerate(q[:, :3]):
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
+            continue
+        poses = FramePoseVector()
+        poses.set_value(frame, RigidTransform(RotationMatrix.MakeZRotation(psi), [x, y, 0.0]))
+        pose_port.FixValue(context, poses)
+        query = query_port.Eval(context)
+        out[k] = min(query.ComputeSignedDistancePairClosestPoints(p, o).distance
+                     for p in platform_ids for o in obstacle_ids)
+    return out
+
+
+#: The platform's collision shapes read from a model, by model URL (read once).
+_PLATFORM_SHAPES: dict = {}
+
+
+def _model_platform_shapes(model_url: str) -> list:
+    """Copies of the platform's collision shapes of ``model_url`` (parsed once)."""
+    if model_url not in _PLATFORM_SHAPES:
+        from drake_mm.robot.kinematics import MobileManipulatorKinematics
+
+        kin = MobileManipulatorKinematics(model_url)
+        _PLATFORM_SHAPES[model_url] = [(shape.Clone(), RigidTransform(X))
+                                       for shape, X in kin.platform_collision_shapes()]
+    return _PLATFORM_SHAPES[model_url]
 
 
 def _second_half(t):
@@ -13,8 +127,17 @@ def _rms(x):
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
 
 
-def compute_metrics(log: dict, scenario) -> dict:
-    """Errors, limits, chi_hat settling and slip of a logged run.
+def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None) -> dict:
+    """Errors, limits, chi_hat settling, slip and clearance of a logged run.
+
+    Parameters
+    ----------
+    log : the run's log (the arrays of ``log.npz``).
+    scenario : the :class:`~drake_mm.schema.Scenario` that was run.
+    clearance : (N,) :func:`platform_clearance` of the log, if already computed.
+    platform_shapes : the platform's collision geometry, for computing it here
+        (default: read from ``scenario.robot.model_url``, once per model in the
+        process, only when there are obstacles and no ``clearance``).
 
     Keys (SI units: m, m/s, rad)
     ----------------------------
@@ -28,7 +151,11 @@ def compute_metrics(log: dict, scenario) -> dict:
     slip_max_m_s, slip_bound_excess_m_s : max |slip| and max(|slip| - (1 % |u| + 2 mm/s)).
     rms_v_tilde : RMS of ||v_c - v|| over the platform channels.
     theta_final, theta_d : arm configuration reached and asked.
-    min_obstacle_distance_m : smallest sensed platform-obstacle distance (inf: none seen).
+    min_clearance_m : the clearance (see the module docstring): smallest signed distance
+        between the platform's collision geometry and an obstacle at the logged poses
+        (inf: no obstacle).
+    min_obstacle_distance_m : the range sensor's smallest reading d of that distance
+        (sampled at its period; inf: no obstacle in range).
     v_ref_over_firmware_samples : logged samples where v_ref asked for more than the
         robot's firmware executes (it clamps them), and v_ref_firmware_peak_ratio.
     """
@@ -64,6 +191,16 @@ def compute_metrics(log: dict, scenario) -> dict:
         "theta_d": [float(x) for x in theta_d],
         "min_obstacle_distance_m": float(np.min(log["d"])) if "d" in log else float("inf"),
     }
+    if clearance is None:
+        if scenario.obstacles and platform_shapes is None:
+            platform_shapes = _model_platform_shapes(scenario.robot.model_url)
+        clearance = platform_clearance(log["q"], platform_shapes or [], scenario.obstacles)
+    clearance = np.asarray(clearance, dtype=float)
+    if clearance.shape != t.shape:
+        raise ValueError(f"clearance must have one value per logged sample {t.shape}, got "
+                         f"shape {clearance.shape}")
+    finite = ~np.isnan(clearance)  # NaN: a pose that is not finite (a stopped run)
+    m["min_clearance_m"] = float(np.min(clearance[finite])) if finite.any() else float("nan")
     ratio = np.abs(v_ref) / np.asarray(log["firmware_limits"], dtype=float)
     m["v_ref_over_firmware_samples"] = int(np.sum(np.max(ratio, axis=1) > 1.0))
     m["v_ref_firmware_peak_ratio"] = float(np.max(ratio))

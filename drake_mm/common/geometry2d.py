@@ -3,14 +3,23 @@
 A shape is ``("poly", (N, 2) counter-clockwise vertices)`` or
 ``("circle", centre (2,), radius)``.  Overlap is strict: shapes that only touch do
 not overlap.
+
+The numerics are library code: hulls are SciPy's Qhull; the overlap of two polygons
+is the Chebyshev centre (deepest point) of their intersection and the overlap of a
+polygon and a circle the projection of the centre onto the polygon, both on Drake's
+convex sets (``pydrake.geometry.optimization.HPolyhedron``, solved by the LP/QP
+solvers that come with Drake, to about 1e-9 m).
 """
 
 import math
 
 import numpy as np
+from pydrake.geometry.optimization import HPolyhedron, VPolytope
 from scipy.spatial import ConvexHull
 
-_EPS = 1e-12
+#: Depth (m) below which two shapes count as touching, not overlapping (above the
+#: solvers' ~1e-9 m accuracy, far below any size on the floor; ours).
+OVERLAP_TOLERANCE = 1e-7
 
 
 def convex_hull(points) -> np.ndarray:
@@ -30,37 +39,44 @@ def rectangle(center, size, yaw) -> np.ndarray:
     return np.asarray(center, dtype=float) + corners @ R.T
 
 
+def _polyhedron(poly) -> HPolyhedron:
+    """The convex polygon (N, 2) as Drake's H-representation {x : A x <= b}."""
+    return HPolyhedron(VPolytope(np.asarray(poly, dtype=float).T))
+
+
 def _poly_poly(a, b) -> bool:
-    for poly in (a, b):
-        for i in range(len(poly)):
-            e = poly[(i + 1) % len(poly)] - poly[i]
-            nrm = np.array([-e[1], e[0]])
-            pa, pb = a @ nrm, b @ nrm
-            if pa.max() <= pb.min() + _EPS or pb.max() <= pa.min() + _EPS:
-                return False  # a separating axis
-    return True
+    """Strict overlap of two convex polygons: the deepest point of their intersection
+    (its Chebyshev centre) lies more than OVERLAP_TOLERANCE inside both."""
+    both = _polyhedron(a).Intersection(_polyhedron(b))
+    if both.IsEmpty():
+        return False
+    centre = both.ChebyshevCenter()
+    A, rhs = both.A(), both.b()
+    depth = np.min((rhs - A @ centre) / np.linalg.norm(A, axis=1))
+    return bool(depth > OVERLAP_TOLERANCE)
 
 
 def _poly_circle(poly, c, r) -> bool:
-    c = np.asarray(c, dtype=float)
-    inside = True
-    dmin = math.inf
-    for i in range(len(poly)):
-        p0, p1 = poly[i], poly[(i + 1) % len(poly)]
-        e = p1 - p0
-        t = np.clip(np.dot(c - p0, e) / max(np.dot(e, e), 1e-300), 0.0, 1.0)
-        dmin = min(dmin, float(np.linalg.norm(c - (p0 + t * e))))
-        if e[0] * (c[1] - p0[1]) - e[1] * (c[0] - p0[0]) < 0:  # CCW polygon: right of edge
-            inside = False
-    return inside or dmin < r - _EPS
+    """Strict overlap of a convex polygon and a circle: the centre is nearer to the
+    polygon (its projection onto it; 0 inside) than r - OVERLAP_TOLERANCE."""
+    c = np.asarray(c, dtype=float).reshape(2, 1)
+    distance, _ = _polyhedron(poly).Projection(c)
+    return bool(float(distance[0]) < r - OVERLAP_TOLERANCE)
 
 
 def overlap(s1, s2) -> bool:
-    """True when two shapes overlap (separating-axis test for polygons)."""
+    """True when two shapes overlap (touching is not overlapping).
+
+    Parameters
+    ----------
+    s1, s2 : ``("poly", (N, 2) vertices of a convex polygon)`` or
+        ``("circle", centre (2,), radius)``.
+    """
     if s1[0] == "poly" and s2[0] == "poly":
         return _poly_poly(s1[1], s2[1])
     if s1[0] == "circle" and s2[0] == "circle":
-        return float(np.linalg.norm(np.subtract(s1[1], s2[1]))) < s1[2] + s2[2] - _EPS
+        gap = float(np.linalg.norm(np.subtract(s1[1], s2[1]))) - (s1[2] + s2[2])
+        return gap < -OVERLAP_TOLERANCE
     poly, circ = (s1, s2) if s1[0] == "poly" else (s2, s1)
     return _poly_circle(poly[1], circ[1], circ[2])
 

@@ -3,16 +3,36 @@
 For a run named NAME, :func:`run_scenario` writes in ``OUT/NAME/``: ``log.npz``,
 ``scenario.yaml`` (as run, defaults filled in), ``summary.json`` (metrics, wall
 time, real-time factor, versions), ``diagram.dot`` (+ ``diagram.svg``), the
-figures (PNG) and, on request, ``meshcat.html``.  Files are written atomically.
+figures (PNG) and, on request, ``meshcat.html``.  Files are written atomically (a
+temporary file renamed): a file that exists is whole.  A file that cannot be written
+(a full disk, a folder made read-only) is an :class:`OutputError` naming it; the
+files written before it stay as they are.
+
+Stop signals.  Inside :func:`stop_signals` (the command line's main thread) SIGINT,
+SIGTERM and SIGHUP stop a run the way Ctrl-C does: the simulation stops at once (the
+handler raises :class:`StopSignal`, a KeyboardInterrupt, in the next Python callback
+of the loop), the log up to that moment and a summary with ``"complete": false`` and
+``"stopped_because"`` naming the signal are written, and the summary's ``"signal"``
+tells the caller not to start further runs.  While the log and the summary are being
+written a first signal is held until they are; a second signal exits the process at
+once (status 128 + the signal's number), leaving the files already written whole.
+Outside it (a library call, e.g. from a worker thread) nothing is installed and
+Ctrl-C in the main thread stops a simulation as before.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import datetime
+import importlib.metadata
 import json
 import os
 import platform
+import signal
+import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -24,18 +44,143 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 from drake_mm import __version__
 from drake_mm.analysis.diagrams import write_diagram
 from drake_mm.analysis.log_schema import logged_signals
-from drake_mm.analysis.metrics import compute_metrics
+from drake_mm.analysis.metrics import compute_metrics, platform_clearance
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite
 from drake_mm.pipeline.scenario import dump_scenario
 from drake_mm.pipeline.station import Station, build_station
+from drake_mm.pipeline.validation import OutputError
 from drake_mm.robot.subsystem import robot_velocity_limits
 from drake_mm.schema import Scenario
 
+#: The signals :func:`stop_signals` turns into a controlled stop.
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, name))
+
+
+class StopSignal(KeyboardInterrupt):
+    """A stop signal (SIGINT, SIGTERM, SIGHUP) received inside :func:`stop_signals`.
+
+    Attributes
+    ----------
+    signum : the signal's number.
+    name : its name ("SIGTERM").
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+        self.name = signal_name(signum)
+
+
+def signal_name(signum: int) -> str:
+    """'SIGTERM' for 15; SIGINT is 'SIGINT (Ctrl-C)'."""
+    try:
+        name = signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+    return "SIGINT (Ctrl-C)" if name == "SIGINT" else name
+
+
+class _StopState:
+    """What the handler of :func:`stop_signals` knows: the first signal received and
+    whether a write-out is holding it; the temporary files being written."""
+
+    def __init__(self):
+        self.installed = False
+        self.received: int | None = None
+        self.hold = 0
+        self.writing: set = set()
+
+
+_STOP = _StopState()
+
+
+def _on_stop_signal(signum, frame):
+    state = _STOP
+    if state.received is not None:  # the second signal: leave now, files stay whole
+        for tmp in list(state.writing):
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        try:
+            os.write(2, f"drake-mm: {signal_name(signum)} again: exiting at once (the "
+                        "files already written are whole)\n".encode())
+        finally:
+            os._exit(128 + signum)
+    state.received = signum
+    if state.hold:  # taken into account once the log and the summary are written
+        os.write(2, f"drake-mm: {signal_name(signum)}: writing the log and the summary "
+                    "first (a second signal exits at once)\n".encode())
+        return
+    raise StopSignal(signum)
+
+
+@contextlib.contextmanager
+def stop_signals():
+    """Handle SIGINT, SIGTERM and SIGHUP as a controlled stop of the runs inside.
+
+    Installed only in the main thread (signal handlers cannot be set elsewhere; a
+    call from another thread leaves everything as it is).  A signal whose handling is
+    ignored when this starts (``nohup``; SIGINT of a background job) stays ignored.
+    """
+    if threading.current_thread() is not threading.main_thread() or _STOP.installed:
+        yield
+        return
+    previous = {}
+    for signum in STOP_SIGNALS:
+        handler = signal.getsignal(signum)
+        if handler is signal.SIG_IGN:
+            continue
+        previous[signum] = handler
+        signal.signal(signum, _on_stop_signal)
+    _STOP.installed, _STOP.received, _STOP.hold = True, None, 0
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+        _STOP.installed, _STOP.received, _STOP.hold = False, None, 0
+
+
+@contextlib.contextmanager
+def _holding_signals():
+    """A first stop signal inside waits until the block is done (see stop_signals)."""
+    _STOP.hold += 1
+    try:
+        yield
+    finally:
+        _STOP.hold -= 1
+
+
+def received_signal() -> int | None:
+    """The stop signal received inside :func:`stop_signals`, or None."""
+    return _STOP.received
+
 
 def _atomic_write(path: Path, write) -> None:
+    """``write(tmp)``, then rename tmp to ``path``.  On any failure the temporary file
+    is removed and ``path`` is left as it was; an OSError becomes :class:`OutputError`
+    naming ``path``."""
     tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
+    _STOP.writing.add(str(tmp))
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException as err:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(err, OSError):
+            raise OutputError(f"cannot write {path}: {_reason(err)}") from err
+        raise
+    finally:
+        _STOP.writing.discard(str(tmp))
+
+
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err)
 
 
 def save_npz(path: Path, arrays: dict) -> None:
@@ -157,8 +302,9 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
                 wall = time.perf_counter() - start
                 print(f"  [{scenario.name}] t = {t:6.1f} / {scenario.duration:.1f} s   "
                       f"wall {wall:6.1f} s", file=sys.stderr, flush=True)
-    except KeyboardInterrupt:
-        error = "interrupted (Ctrl-C)"
+    except KeyboardInterrupt as err:
+        name = err.name if isinstance(err, StopSignal) else "Ctrl-C"
+        error = f"interrupted by {name} at t = {context.get_time():.3f} s"
     except Exception as err:  # reported in summary.json; the log so far is kept
         error = f"simulation stopped at t = {context.get_time():.3f} s: {err}"
         if "NaN" in str(err) or "nan" in str(err):
@@ -168,14 +314,73 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
     return context, time.perf_counter() - start, error
 
 
-def versions() -> dict:
-    import matplotlib
-    import pydrake
+#: Distributions whose installed versions a summary records.
+DISTRIBUTIONS = ("drake_mm", "drake", "numpy", "scipy", "matplotlib")
 
-    return {"drake_mm": __version__, "drake": getattr(pydrake, "__version__", "unknown"),
-            "numpy": np.__version__, "matplotlib": matplotlib.__version__,
-            "python": platform.python_version(), "machine": platform.machine(),
-            "cpus": os.cpu_count()}
+
+def installed_version(distribution: str) -> str | None:
+    """The installed version of ``distribution`` (``importlib.metadata``), or None."""
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def git_commit(folder=None) -> str | None:
+    """The commit checked out where the package lives (``git rev-parse HEAD`` in its
+    folder, if git tracks the package's ``__init__.py`` there), or None: not a
+    checkout (an installed copy, even one inside another repository), git missing or
+    failing."""
+    folder = Path(__file__).resolve().parents[1] if folder is None else Path(folder)
+
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=folder, capture_output=True, text=True,
+                              check=False, timeout=10, stdin=subprocess.DEVNULL)
+
+    try:
+        if git("ls-files", "--error-unmatch", "__init__.py").returncode != 0:
+            return None
+        res = git("rev-parse", "HEAD")
+    except (OSError, subprocess.SubprocessError):
+        return None
+    commit = res.stdout.strip()
+    return commit if res.returncode == 0 and len(commit) >= 40 else None
+
+
+def versions() -> dict:
+    """What produced a run: installed versions, machine, time, command line, commit."""
+    out = {name: installed_version(name) for name in DISTRIBUTIONS}
+    if out["drake_mm"] is None:
+        out["drake_mm"] = __version__
+    out.update({"python": platform.python_version(), "machine": platform.machine(),
+                "cpus": os.cpu_count(),
+                "timestamp": datetime.datetime.now(datetime.timezone.utc).astimezone()
+                .isoformat(timespec="seconds"),
+                "command": list(sys.argv), "git_commit": git_commit()})
+    return out
+
+
+def _summary_text(summary: dict) -> str:
+    return json.dumps(summary, indent=2) + "\n"
+
+
+def _stop_signal_of(error: str | None) -> str | None:
+    """The name of the stop signal that ended or interrupted the run, or None."""
+    signum = received_signal()
+    if signum is not None:
+        return signal.Signals(signum).name
+    if error is not None and error.startswith("interrupted"):
+        return "SIGINT"  # Ctrl-C without stop_signals: Python's KeyboardInterrupt
+    return None
+
+
+def _write_summary(run_dir: Path, summary: dict, output_error):
+    """Write summary.json; returns the run's first output error (or None)."""
+    try:
+        save_text(run_dir / "summary.json", _summary_text(summary))
+    except OutputError as err:
+        return output_error or err
+    return output_error
 
 
 def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: bool = False,
@@ -183,16 +388,32 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     """Run one scenario and write its outputs in ``out_dir / scenario.name``.
 
     The log and the summary are written as soon as the simulation ends (also when it
-    stopped early or was interrupted), then the figures and the summary again.
+    stopped early or was interrupted), then the figures and the summary again.  A
+    stop signal (see :func:`stop_signals`) or Ctrl-C during the simulation stops it:
+    the log so far and the summary are still written, with ``"complete": false``,
+    ``"stopped_because"`` and ``"signal"`` naming it, and no figures are made.
 
-    Returns the summary dictionary (also written as ``summary.json``).
+    Returns
+    -------
+    The summary dictionary (also written as ``summary.json``).
+
+    Raises
+    ------
+    OutputError
+        A file of the run cannot be written (a full disk, a read-only folder), naming
+        it; the files written before are left whole (the summary, if it could be
+        written, says ``"output_error"``).
     """
     run_dir = Path(out_dir) / scenario.name
-    run_dir.mkdir(parents=True, exist_ok=True)
-    # Outputs of an earlier run in this folder must not pass for this run's.
-    for stale in [run_dir / "summary.json", run_dir / "log.npz", run_dir / "meshcat.html",
-                  *run_dir.glob(f"{scenario.name}_*.png"), *run_dir.glob("*.tmp")]:
-        stale.unlink(missing_ok=True)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        # Outputs of an earlier run in this folder must not pass for this run's.
+        for stale in [run_dir / "summary.json", run_dir / "log.npz",
+                      run_dir / "meshcat.html", *run_dir.glob(f"{scenario.name}_*.png"),
+                      *run_dir.glob("*.tmp")]:
+            stale.unlink(missing_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot write in {run_dir}: {_reason(err)}") from err
     meshcat = None
     if html:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -201,50 +422,92 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     run = prepare_run(scenario, meshcat=meshcat)
     save_text(run_dir / "scenario.yaml", dump_scenario(scenario))
     # The block diagram of Fig. 4 (the station), and the whole diagram as run.
-    write_diagram(run.station.diagram, run_dir / "diagram", max_depth=1, exported_ports=False)
-    write_diagram(run.diagram, run_dir / "diagram_full", max_depth=2, quiet=True)
+    try:
+        write_diagram(run.station.diagram, run_dir / "diagram", max_depth=1,
+                      exported_ports=False)
+        write_diagram(run.diagram, run_dir / "diagram_full", max_depth=2, quiet=True)
+    except (OSError, subprocess.CalledProcessError) as err:
+        for tmp in run_dir.glob("*.tmp"):
+            tmp.unlink(missing_ok=True)
+        reason = (_reason(err) if isinstance(err, OSError) else
+                  f"Graphviz dot failed: {' '.join((err.stderr or b'').decode().split())}")
+        raise OutputError(f"cannot write the block diagrams in {run_dir}: {reason}") from err
     if meshcat is not None:
         meshcat.StartRecording()
     context, wall, error = simulate(run, progress=progress)
-    log = collect_log(run, context)
-    save_npz(run_dir / "log.npz", log)
-    t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
-    summary = {
-        "name": scenario.name,
-        "description": scenario.description,
-        "complete": error is None,
-        "stopped_because": error,
-        "simulated_s": t_end,
-        "wall_s": round(wall, 3),
-        "real_time_factor": round(t_end / wall, 2) if wall > 0 else None,
-        "metrics": compute_metrics(log, scenario),
-        "versions": versions(),
-    }
-    save_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
-    interrupted = error is not None and "interrupted" in error
+    stopped_by = _stop_signal_of(error)
+    output_error = None
+    # The log and the summary first; a stop signal meanwhile waits until they are written.
+    with _holding_signals():
+        log = collect_log(run, context)
+        t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
+        summary = {
+            "name": scenario.name,
+            "description": scenario.description,
+            "complete": error is None,
+            "stopped_because": error,
+            "signal": stopped_by,
+            "simulated_s": t_end,
+            "wall_s": round(wall, 3),
+            "real_time_factor": round(t_end / wall, 2) if wall > 0 else None,
+        }
+        try:
+            save_npz(run_dir / "log.npz", log)
+        except OutputError as err:
+            output_error = err
+            summary["complete"] = False
+            summary["output_error"] = str(err)
+        # The clearance (platform collision geometry to obstacles): metrics and figure.
+        clearance = platform_clearance(
+            log["q"], run.station.kinematics.platform_collision_shapes(), scenario.obstacles)
+        summary["metrics"] = compute_metrics(log, scenario, clearance=clearance)
+        summary["versions"] = versions()
+        output_error = _write_summary(run_dir, summary, output_error)
+    if output_error is not None:
+        raise output_error
+    late = _stop_signal_of(error)
+    if late is not None and stopped_by is None:  # came while writing the log
+        summary.update(complete=False, signal=late, stopped_because=(
+            f"interrupted by {late} while writing the log (the simulation had ended; "
+            "no figures made)"))
     try:
-        if meshcat is not None and not interrupted:
-            meshcat.StopRecording()
-            meshcat.PublishRecording()
-            save_text(run_dir / "meshcat.html", meshcat.StaticHtml())
-        if figures and not interrupted and len(log["t"]) >= 2:
-            from drake_mm.analysis.figures import make_figures
+        if summary["signal"] is None:
+            if meshcat is not None:
+                meshcat.StopRecording()
+                meshcat.PublishRecording()
+                from drake_mm.analysis.viewer import static_html
 
-            fig_start = time.perf_counter()
-            box = run.station.kinematics.platform_box()
-            make_figures(
-                log, run_dir, scenario.name,
-                platform_size=None if box is None else box[:3],
-                platform_height_offset=0.0 if box is None else box[3],
-                obstacles=[o.drawing() for o in scenario.obstacles],
-                limits=np.asarray(scenario.controller.limits),
-                problem=scenario.reference.problem)
-            summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
-    except KeyboardInterrupt:
-        summary["complete"] = False
-        summary["stopped_because"] = (error or "") + " interrupted (Ctrl-C) while writing " \
-            "the figures"
+                save_text(run_dir / "meshcat.html", static_html(
+                    meshcat, log, scenario.name, description=scenario.description,
+                    problem=scenario.reference.problem))
+            if figures and len(log["t"]) >= 2:
+                from drake_mm.analysis.figures import make_figures
+
+                fig_start = time.perf_counter()
+                box = run.station.kinematics.platform_box()
+                make_figures(
+                    log, run_dir, scenario.name,
+                    platform_size=None if box is None else box[:3],
+                    platform_height_offset=0.0 if box is None else box[3],
+                    obstacles=[o.drawing() for o in scenario.obstacles], clearance=clearance,
+                    limits=np.asarray(scenario.controller.limits),
+                    problem=scenario.reference.problem)
+                summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
+    except KeyboardInterrupt as err:
+        name = signal.Signals(err.signum).name if isinstance(err, StopSignal) else "SIGINT"
+        summary.update(complete=False, signal=name, stopped_because=(
+            (error + "; " if error else "")
+            + f"interrupted by {signal_name(signal.Signals[name])} while writing the "
+            "figures"))
+    except OutputError as err:
+        output_error = err
+        summary["output_error"] = str(err)
+    except OSError as err:  # matplotlib writing a figure
+        output_error = OutputError(f"cannot write the figures in {run_dir}: {_reason(err)}")
+        summary["output_error"] = str(output_error)
     except ValueError as err:  # e.g. a log the figures cannot draw (NaN after a stop)
         summary["figures_error"] = str(err)
-    save_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    output_error = _write_summary(run_dir, summary, output_error)
+    if output_error is not None:
+        raise output_error
     return summary

@@ -16,33 +16,65 @@ then adds what needs the model or more than one field:
   every 0.1 s over [0, duration], the path sampled over its parameter) inside the
   height range of the arm, computed from the model over its joint limits
   (:func:`arm_height_range`);
+- the start: the end effector no farther from the reference's h_d(0) than
+  ``guards.max_error`` (the controller would stop the run at its first sample);
+- the adaptation's leakage (eq. 30) no faster than the integrator's steps can follow;
 - obstacles: finite yaw, appear_time >= 0, and none overlapping the platform's
   footprint at the start pose (the footprint comes from the platform's collision
   geometry in the model, :func:`platform_footprint`).
+
+- the name: a folder name (letters, digits, ``_ . -``), since the run writes ``OUT/NAME``;
+- the simulator: a known integration scheme that runs this diagram, ``start_time`` 0,
+  ``accuracy`` > 0, ``target_realtime_rate`` >= 0;
+- what the machine can do: every periodic event (``log_period``, ``controller.period``,
+  ``sensor.period``, ``guards.check_period``, ``faults.noise.period``) no shorter than
+  the plant step, and the memory the run would need (:func:`estimate_run`: the log's
+  size from :mod:`drake_mm.analysis.log_schema`) within what the machine has available.
 
 Every error is a :class:`ScenarioError` (a ValueError) whose message names the field
 (``controller.K``, ``reference.target``, ``obstacles[0].position``, ``initial_q[4]``),
 the bad value and what is allowed.  The kinematics and the facts derived from the
 model (height range, footprint) are built once per ``model_url`` and cached.
+
+Before a batch of runs, :func:`check_batch` is the one place the command line checks
+its input: each file read and loaded (:func:`drake_mm.pipeline.scenario.load_scenario`),
+checked, its run length estimated at a stated speed (:func:`check_run_time`: a warning
+past :data:`WARN_WALL_S`, refused past :data:`MAX_WALL_S` unless forced), the names
+distinct, and the output folder usable (:func:`check_output_dir`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import errno
 import math
+import os
 import re
+import shutil
+from pathlib import Path
 
 import numpy as np
 
+from drake_mm.analysis.log_schema import SIGNALS
 from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
-from drake_mm.pipeline.scenario import dump_scenario
+from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 
 __all__ = [
     "ScenarioError",
+    "OutputError",
     "check_scenario",
     "kinematics_for",
     "arm_height_range",
     "platform_footprint",
     "TRAJECTORY_SAMPLE_PERIOD",
+    "RunEstimate",
+    "estimate_run",
+    "available_memory_bytes",
+    "check_run_time",
+    "check_output_dir",
+    "CheckedRun",
+    "load_checked",
+    "check_batch",
 ]
 
 #: Time step (s) at which a trajectory reference is sampled for the reach check.
@@ -51,8 +83,38 @@ TRAJECTORY_SAMPLE_PERIOD = 0.1
 REACH_TOLERANCE = 1e-6
 
 
-class ScenarioError(ValueError):
-    """A scenario value that cannot be run; the message names the field."""
+class OutputError(RuntimeError):
+    """An output folder or file that cannot be written; the message names the path."""
+
+
+#: Conservative real-time factors (simulated s per wall s) of a run at the paper's
+#: 1 ms plant step, by ``implementation`` (ours: measured 7.0-10.6 with C++ blocks,
+#: 3.1 with Python blocks on a 2-core x86_64 machine; about half of that here).
+ASSUMED_RTF = {"symbolic": 4.0, "python": 1.5}
+#: Integration schemes that cost about one plant-rate evaluation per step; the others
+#: are counted :data:`MULTI_STAGE_COST` times as expensive (ours: measured 1.5-3.5 x).
+SINGLE_STAGE_SCHEMES = ("explicit_euler", "semi_explicit_euler")
+MULTI_STAGE_COST = 3.0
+#: Implicit integration schemes (stable on any decaying mode).
+IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
+#: Integration schemes that cannot run this diagram ("cenic" needs a subsystem named
+#: "plant").
+UNSUPPORTED_SCHEMES = ("cenic",)
+#: Estimated wall time (s) past which a run is announced with a warning (ours: 1 h) ...
+WARN_WALL_S = 3600.0
+#: ... and past which it is refused unless forced (ours: 24 h).
+MAX_WALL_S = 86400.0
+#: Memory of a run apart from its log (bytes; ours: measured 187-225 MB peak resident
+#: for a paper run with figures).
+BASE_RUN_BYTES = 300e6
+#: Peak memory of a run per byte of its log (ours: measured 1.8-1.9: the logger's
+#: storage grows by doubling, and the log is copied when it is collected and drawn).
+LOG_MEMORY_FACTOR = 3.0
+#: Disk space kept free beyond the logs, per run (bytes; ours: figures, diagrams,
+#: scenario.yaml and summary.json take 1-3 MB).
+OUTPUT_MARGIN_BYTES = 20e6
+#: A run's name is a folder name.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
 
 # ----------------------------------------------------------------------------
@@ -239,6 +301,226 @@ def _check_periods(sc) -> None:
                                 f"(duration = {_fmt(sc.duration)} s)")
 
 
+def _check_name(sc) -> None:
+    if not (isinstance(sc.name, str) and NAME_PATTERN.fullmatch(sc.name)):
+        raise ScenarioError(
+            f"name = {sc.name!r}: the run writes OUT/NAME, so the name must be a folder "
+            "name: 1-100 letters, digits, '_', '.' or '-', starting with a letter or digit")
+
+
+def _check_simulator(sc) -> None:
+    from pydrake.systems.analysis import GetIntegrationSchemes
+
+    cfg = sc.simulator
+    schemes = [s for s in GetIntegrationSchemes() if s not in UNSUPPORTED_SCHEMES]
+    if cfg.integration_scheme not in schemes:
+        why = (" (it needs a subsystem named 'plant', which this diagram does not have)"
+               if cfg.integration_scheme in UNSUPPORTED_SCHEMES else "")
+        raise ScenarioError(f"simulator.integration_scheme = {cfg.integration_scheme!r}"
+                            f"{why}: allowed {', '.join(schemes)}")
+    if cfg.start_time != 0:
+        raise ScenarioError(f"simulator.start_time = {_fmt(cfg.start_time)}: must be 0 (a "
+                            "run, its reference and its events start at t = 0)")
+    if not (np.isfinite(cfg.accuracy) and cfg.accuracy > 0):
+        raise ScenarioError(f"simulator.accuracy = {_fmt(cfg.accuracy)}: must be > 0")
+    if not (np.isfinite(cfg.target_realtime_rate) and cfg.target_realtime_rate >= 0):
+        raise ScenarioError(f"simulator.target_realtime_rate = "
+                            f"{_fmt(cfg.target_realtime_rate)}: must be >= 0 (0: as fast "
+                            "as possible)")
+
+
+def _event_periods(sc):
+    """(field, period) of every periodic event of a run."""
+    periods = [("log_period", sc.log_period), ("controller.period", sc.controller.period),
+               ("sensor.period", sc.sensor.period),
+               ("guards.check_period", sc.guards.check_period)]
+    noise = sc.faults.noise
+    if len(noise.q_sigma) or len(noise.v_sigma):
+        periods.append(("faults.noise.period", noise.period))
+    return periods
+
+
+def _check_event_periods(sc, est) -> None:
+    step = sc.robot.time_step
+    for where, period in _event_periods(sc):
+        if period < step * (1 - 1e-9):
+            cost = ""
+            if where == "log_period":
+                cost = (f"; the log would hold {est.samples:.3g} samples, "
+                        f"{_bytes(est.log_bytes)}")
+            raise ScenarioError(
+                f"{where} = {_fmt(period)} s: shorter than the plant step robot.time_step "
+                f"= {_fmt(step)} s (the state changes once per step, and each event "
+                f"forces the simulator to stop{cost}); allowed: >= robot.time_step")
+
+
+# ----------------------------------------------------------------------------
+# what a run costs the machine
+# ----------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class RunEstimate:
+    """What a run will take, estimated from the scenario before it runs.
+
+    Attributes
+    ----------
+    samples : logged samples (duration / log_period + 1).
+    values_per_sample : numbers per sample in ``log.npz`` (every array of
+        :mod:`drake_mm.analysis.log_schema`, arm_points and t included).
+    log_bytes : size of ``log.npz`` (8 bytes per number).
+    memory_bytes : peak memory of the run: :data:`BASE_RUN_BYTES` +
+        :data:`LOG_MEMORY_FACTOR` x ``log_bytes``.
+    steps : simulator steps (duration / the shorter of the plant step and the
+        integrator's largest step).
+    wall_s : wall time at :data:`ASSUMED_RTF` (scaled by the step and the integration
+        scheme; at least duration / target_realtime_rate when that is set).
+    """
+
+    samples: float
+    values_per_sample: int
+    log_bytes: float
+    memory_bytes: float
+    steps: float
+    wall_s: float
+
+    def describe(self) -> str:
+        """One line: samples, log size, memory, wall time."""
+        return (f"{self.samples:.3g} samples of {self.values_per_sample} values "
+                f"(log.npz {_bytes(self.log_bytes)}), peak memory about "
+                f"{_bytes(self.memory_bytes)}, about {_duration(self.wall_s)} wall")
+
+
+def _shape_size(shape: str, na: int) -> tuple[bool, int]:
+    """(per sample?, numbers) of a log_schema shape text like '(N, 3+na)', '(2+na,)'."""
+    dims = [d.strip() for d in shape.strip("()").split(",") if d.strip()]
+    per_sample = bool(dims) and dims[0] == "N"
+    size = 1
+    for d in dims[1:] if per_sample else dims:
+        size *= sum(na if term.strip() == "na" else int(term) for term in d.split("+"))
+    return per_sample, size
+
+
+def estimate_run(scenario, na: int | None = None) -> RunEstimate:
+    """The :class:`RunEstimate` of ``scenario`` (``na``: arm joints; default from
+    ``initial_q``).  Only arithmetic: no model is built."""
+    sc = scenario
+    na = len(sc.initial_q) - 3 if na is None else na
+    problem = sc.reference.problem
+    values = 0
+    for sig in SIGNALS:
+        if sig.source is not None and not sig.logged_in(problem):
+            continue
+        per_sample, size = _shape_size(sig.shape, na)
+        values += size if per_sample else 0
+    samples = math.floor(sc.duration / sc.log_period) + 1 if sc.log_period > 0 else math.inf
+    log_bytes = 8.0 * values * samples
+    step = min(sc.robot.time_step, sc.simulator.max_step_size)
+    steps = sc.duration / step
+    rtf = ASSUMED_RTF.get(sc.implementation, min(ASSUMED_RTF.values()))
+    scheme = 1.0 if sc.simulator.integration_scheme in SINGLE_STAGE_SCHEMES         else MULTI_STAGE_COST
+    wall = sc.duration / rtf * max(1.0, 1e-3 / step) * scheme
+    if sc.simulator.target_realtime_rate > 0:
+        wall = max(wall, sc.duration / sc.simulator.target_realtime_rate)
+    return RunEstimate(samples=float(samples), values_per_sample=values, log_bytes=log_bytes,
+                       memory_bytes=BASE_RUN_BYTES + LOG_MEMORY_FACTOR * log_bytes,
+                       steps=steps, wall_s=wall)
+
+
+def available_memory_bytes() -> float | None:
+    """Memory this process can still use (bytes), or None if the machine does not say.
+
+    The smallest of the kernel's MemAvailable (``/proc/meminfo``) and the room left
+    under a cgroup (container) memory limit; ``os.sysconf`` where there is no /proc.
+    """
+    candidates = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    candidates.append(float(line.split()[1]) * 1024)
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    for limit_file, usage_file in (("/sys/fs/cgroup/memory.max",
+                                    "/sys/fs/cgroup/memory.current"),
+                                   ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                                    "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            limit = Path(limit_file).read_text().strip()
+            usage = float(Path(usage_file).read_text().strip())
+        except (OSError, ValueError):
+            continue
+        if limit != "max" and float(limit) < 2 ** 60:
+            candidates.append(max(0.0, float(limit) - usage))
+    if not candidates:
+        try:
+            candidates.append(float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")))
+        except (ValueError, OSError, AttributeError):
+            return None
+    return min(candidates)
+
+
+def _check_memory(sc, est) -> None:
+    available = available_memory_bytes()
+    if available is None or est.memory_bytes <= available:
+        return
+    raise ScenarioError(
+        f"log_period = {_fmt(sc.log_period)} s, duration = {_fmt(sc.duration)} s: the run "
+        f"would need about {_bytes(est.memory_bytes)} of memory ({est.samples:.3g} logged "
+        f"samples of {est.values_per_sample} values, log.npz {_bytes(est.log_bytes)}), "
+        f"more than the {_bytes(available)} this machine has available; use a longer "
+        "log_period or a shorter duration", field="log_period")
+
+
+def check_run_time(scenario, estimate: RunEstimate | None = None, *,
+                   force: bool = False) -> str | None:
+    """Refuse a run that would take longer than :data:`MAX_WALL_S` at the assumed
+    speed, unless ``force``; return a warning for one longer than :data:`WARN_WALL_S`.
+
+    Returns
+    -------
+    The warning text, or None.
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``duration`` (or the step that makes the run slow) and the estimate.
+    """
+    est = estimate if estimate is not None else estimate_run(scenario)
+    if est.wall_s <= WARN_WALL_S:
+        return None
+    sc = scenario
+    what = (f"duration = {_fmt(sc.duration)} s: the run would take about "
+            f"{_duration(est.wall_s)} of wall time ({est.steps:.3g} simulator steps of "
+            f"{_fmt(min(sc.robot.time_step, sc.simulator.max_step_size))} s at an assumed "
+            f"real-time factor of {_fmt(ASSUMED_RTF.get(sc.implementation, 1.5))} for "
+            f"implementation {sc.implementation!r} at a 1 ms step")
+    if sc.simulator.target_realtime_rate > 0:
+        what += f", simulator.target_realtime_rate = {_fmt(sc.simulator.target_realtime_rate)}"
+    what += ")"
+    if est.wall_s > MAX_WALL_S and not force:
+        raise ScenarioError(f"{what}; refused past {_duration(MAX_WALL_S)} (--force runs it "
+                            "anyway)", field="duration")
+    return what
+
+
+def _bytes(n: float) -> str:
+    if not math.isfinite(n):
+        return "unbounded"
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} bytes"
+
+
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "forever"
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if s >= size:
+            return f"{s / size:.3g} {unit}"
+    return f"{s:.3g} s"
+
+
 def _check_chi_true(sc) -> None:
     names = ("theta_1 (time constant of the u loop)", "theta_2 (time constant of the "
              "omega loop)")
@@ -383,6 +665,54 @@ def _check_reach(sc, z_range) -> None:
                                z_range)
 
 
+def _check_initial_error(sc, kin) -> None:
+    """The controller stops a run whose |h_tilde| exceeds guards.max_error, at its first
+    sample too: refuse a start that far from the reference (h_d(0): the target, the
+    trajectory at t = 0, or the closest point of the path, as the path reference takes
+    it at its first sample)."""
+    from drake_mm.control.laws.paths import closest_point_global
+    from drake_mm.pipeline.curves import make_path, make_trajectory
+
+    ref = sc.reference
+    with np.errstate(all="ignore"):
+        h0 = np.asarray(kin.h(np.asarray(sc.initial_q, dtype=float)), dtype=float)
+        try:
+            if ref.problem == "path_following":
+                path = make_path(ref)
+                h_d0 = path.point(closest_point_global(path, h0))
+            else:
+                h_d0 = np.asarray(make_trajectory(ref).value(0.0), dtype=float)
+        except (ValueError, ArithmeticError):
+            return  # the reference's own checks report on it
+        e = float(np.linalg.norm(np.asarray(h_d0, dtype=float) - h0))  # inf on overflow
+    limit = sc.guards.max_error
+    if not e <= limit:
+        raise ScenarioError(
+            f"initial_q = {_fmt(sc.initial_q)}: the end effector starts at h = {_fmt(h0)} "
+            f"m, {_fmt(e)} m from the reference h_d(0) = {_fmt(h_d0)} m, more than "
+            f"guards.max_error = {_fmt(limit)} m: the run would stop at t = 0 (start "
+            "closer to the reference, or raise guards.max_error)")
+
+
+def _check_leakage(sc) -> None:
+    """The leakage of eq. 30 alone, chi_hat' = -(Gamma / gamma) chi_hat, is integrated
+    by the simulator with steps up to simulator.max_step_size: an explicit scheme
+    diverges for (Gamma / gamma) h > 2 (explicit Euler); refused past 1 (ours)."""
+    cfg = sc.simulator
+    if cfg.integration_scheme in IMPLICIT_SCHEMES or sc.compensator.mode != "adaptive":
+        return
+    comp = sc.compensator
+    rate = np.asarray(comp.Gamma, dtype=float) / np.asarray(comp.gamma, dtype=float)
+    k = int(np.argmax(rate))
+    if rate[k] * cfg.max_step_size > 1.0:
+        raise ScenarioError(
+            f"compensator.Gamma[{k}] = {_fmt(comp.Gamma[k])}: with compensator.gamma[{k}] = "
+            f"{_fmt(comp.gamma[k])} the leakage of eq. 30 decays at {_fmt(rate[k])} 1/s, "
+            f"too fast for the {cfg.integration_scheme} steps of simulator.max_step_size = "
+            f"{_fmt(cfg.max_step_size)} s (the integration would diverge); allowed: "
+            "Gamma / gamma * max_step_size <= 1")
+
+
 def _check_obstacles(sc, kin) -> None:
     if not sc.obstacles:
         return
@@ -447,10 +777,169 @@ def check_scenario(scenario, kinematics=None) -> None:
         # Some of the existing messages print list(np.array) as [np.float64(0.12), ...].
         raise ScenarioError(re.sub(r"np\.float64\(([^()]*)\)", r"\1", str(err))) from err
     _check_periods(scenario)
+    _check_name(scenario)
+    _check_simulator(scenario)
+    est = estimate_run(scenario, kin.na)
+    _check_event_periods(scenario, est)
+    _check_memory(scenario, est)
     _check_chi_true(scenario)
     _check_joint_limits(scenario, kin)
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
+    _check_initial_error(scenario, kin)
+    _check_leakage(scenario)
     _check_obstacles(scenario, kin)
     if key is not None:
         _CHECKED.add(key)
+
+
+# ----------------------------------------------------------------------------
+# before a batch of runs: files, names, the output folder
+# ----------------------------------------------------------------------------
+@dataclasses.dataclass
+class CheckedRun:
+    """A scenario file read, loaded and checked, ready to run.
+
+    Attributes
+    ----------
+    source : the file.
+    scenario : the loaded scenario (with the duration override applied).
+    estimate : its :class:`RunEstimate`.
+    warning : the long-run warning of :func:`check_run_time`, or None.
+    """
+
+    source: Path
+    scenario: object
+    estimate: RunEstimate
+    warning: str | None = None
+
+
+def load_checked(path, *, duration: float | None = None, force: bool = False) -> CheckedRun:
+    """Read, load and check one scenario file (``duration`` overrides its duration).
+
+    Raises
+    ------
+    ScenarioError
+        Located in the file, naming the field (see :func:`load_scenario`,
+        :func:`check_scenario`, :func:`check_run_time`).
+    """
+    path = Path(path)
+    try:
+        sc = load_scenario(path)
+        if duration is not None:
+            if not (isinstance(duration, (int, float)) and math.isfinite(duration)
+                    and duration > 0):
+                raise ScenarioError(f"--duration = {duration!r}: must be finite and > 0",
+                                    field="duration")
+            sc.duration = float(duration)
+        check_scenario(sc)
+        est = estimate_run(sc, kinematics_for(sc.robot.model_url).na)
+        warning = check_run_time(sc, est, force=force)
+    except ScenarioError as err:
+        raise (err if err.source else err.with_source(path)) from None
+    return CheckedRun(source=path, scenario=sc, estimate=est, warning=warning)
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output_dir(out, runs=()) -> Path:
+    """Make sure the output folder ``out`` can take the runs, before anything runs.
+
+    ``out`` is created if needed (with its parents); refused, naming the path: a file
+    where a folder is needed (``out`` itself, a parent, or ``out/NAME`` of a run), a
+    folder that cannot be created or written (a probe file is created and removed), and
+    a disk with less free space than the runs' logs need (:class:`RunEstimate`
+    ``.log_bytes`` + :data:`OUTPUT_MARGIN_BYTES` per run).
+
+    Parameters
+    ----------
+    out : the output folder.
+    runs : :class:`CheckedRun` s (for the run folders and the space they need).
+
+    Returns
+    -------
+    The folder, as a Path.
+
+    Raises
+    ------
+    OutputError
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: is a file, not a folder (give a folder to write "
+                          "the runs in)")
+    base = _nearest_existing(out)
+    if not base.is_dir():
+        raise OutputError(f"--out {out}: {base} is a file, so no folder can be made there")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"--out {out}: cannot create the folder "
+                          f"({_os_reason(err)})") from None
+    probe = out / f".drake_mm_write_test_{os.getpid()}"
+    try:
+        with open(probe, "wb") as f:
+            f.write(b"x")
+    except OSError as err:
+        raise OutputError(f"--out {out}: cannot write in this folder "
+                          f"({_os_reason(err)})") from None
+    finally:
+        try:
+            probe.unlink()
+        except OSError:
+            pass
+    for run in runs:
+        run_dir = out / run.scenario.name
+        if run_dir.exists() and not run_dir.is_dir():
+            raise OutputError(f"{run_dir}: is a file, but run {run.scenario.name!r} of "
+                              f"{run.source} writes its outputs in a folder of that name")
+    need = sum(r.estimate.log_bytes + OUTPUT_MARGIN_BYTES for r in runs)
+    if runs:
+        try:
+            free = shutil.disk_usage(out).free
+        except OSError:
+            free = None
+        if free is not None and need > free:
+            raise OutputError(f"--out {out}: the runs need about {_bytes(need)} of disk "
+                              f"(logs and figures), only {_bytes(free)} is free there")
+    return out
+
+
+def _os_reason(err) -> str:
+    if isinstance(err, OSError) and err.errno is not None:
+        return f"{os.strerror(err.errno)} [{errno.errorcode.get(err.errno, err.errno)}]"
+    return str(err)
+
+
+def check_batch(files, out, *, duration: float | None = None,
+                force: bool = False) -> list[CheckedRun]:
+    """Everything the command line checks before a batch of runs, in one place.
+
+    Each file through :func:`load_checked`; the run names distinct (each run writes
+    ``OUT/NAME``); the output folder ``out`` through :func:`check_output_dir` (None:
+    not checked, nothing created).
+
+    Raises
+    ------
+    ScenarioError
+        A file that cannot be read, loaded or run, or two runs with one name.
+    OutputError
+        An output folder that cannot take the runs.
+    """
+    runs = [load_checked(f, duration=duration, force=force) for f in files]
+    by_name = {}
+    for run in runs:
+        other = by_name.setdefault(run.scenario.name, run)
+        if other is not run:
+            raise ScenarioError(
+                f"name = {run.scenario.name!r}: also the name of {other.source}; each run "
+                f"writes OUT/NAME, so the second would overwrite the first (give each "
+                "scenario its own name)", field="name", source=run.source)
+    if out is not None:
+        check_output_dir(out, runs)
+    return runs

@@ -1,15 +1,19 @@
 """The mobile manipulator's model: package, URDF and the MultibodyPlant it becomes.
 
-The URDF (``models/urdf/mobile_manipulator.urdf``, package ``drake_mm``) has the
-platform as its root link.  :func:`add_mobile_manipulator` parses it into a
-``MultibodyPlant`` and adds the planar base joint (x, y, psi) between the world
-and the platform, so that the generalized coordinates are the paper's
+The URDF (``drake_mm/models/urdf/mobile_manipulator.urdf``, in the ROS-style package
+``drake_mm`` whose ``package.xml`` is ``drake_mm/models/package.xml``) has the
+platform as its root link.  The model package is package data: it is found through
+:mod:`importlib.resources`, in the source tree and in a regular install alike, and
+``package://drake_mm/...`` URLs resolve to it.  :func:`add_mobile_manipulator`
+parses it into a ``MultibodyPlant`` and adds the planar base joint (x, y, psi)
+between the world and the platform, so that the generalized coordinates are the paper's
 ``q = [x, y, psi, theta_1 ... theta_na]``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +26,6 @@ from pydrake.multibody.tree import (
     RevoluteJoint,
 )
 
-#: Folder of the ``drake_mm`` model package (holds ``package.xml``).
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 #: The default robot, as a ``package://`` URL.
 from drake_mm.schema import DEFAULT_MODEL_URL
 
@@ -32,16 +34,23 @@ N_P = 2
 
 
 def models_dir() -> Path:
-    """Return the model package folder, from the source tree or the installed copy."""
-    if (MODELS_DIR / "package.xml").exists():
-        return MODELS_DIR
-    installed = Path(__file__).resolve().parent / "models"
-    if (installed / "package.xml").exists():
-        return installed
-    raise FileNotFoundError(
-        f"drake_mm model package not found: looked for package.xml in {MODELS_DIR} "
-        f"and {installed}"
-    )
+    """The folder of the ``drake_mm`` model package (holds ``package.xml``).
+
+    It is the package data folder ``drake_mm/models``, found through
+    :mod:`importlib.resources` (the source tree of an editable install, the installed
+    copy otherwise).
+
+    Raises
+    ------
+    FileNotFoundError
+        Naming the folder looked in, if it holds no ``package.xml``.
+    """
+    folder = resources.files("drake_mm") / "models"
+    if not isinstance(folder, Path) or not (folder / "package.xml").is_file():
+        raise FileNotFoundError(
+            f"drake_mm model package not found: no package.xml in {folder} (the package "
+            "data of drake_mm; reinstall drake_mm)")
+    return folder
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:

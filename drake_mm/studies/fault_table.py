@@ -1,171 +1,149 @@
-"""The fault table: each fault and each paper scenario under the three compensator modes.
+"""The fault table: the sweep ``experiments/sweeps/fault_table.yaml`` and its README table.
 
-``drake-mm fault-table --out DIR`` runs every case of :data:`CASES` with the
-compensator ``adaptive``, ``fixed`` (chi_hat held at its initial, wrong value) and
-``none`` (v_ref = v_c), and writes ``DIR/fault_table.md`` and ``.json`` with, per
-run: RMS |h_d - h| (true end-effector error), RMS |v_c - v| of the platform (the
-velocity error the compensator exists to reduce) and the peak command |v_ref| / limit.
+``drake-mm fault-table --out DIR`` runs that sweep with the sweep engine
+(:mod:`drake_mm.studies.sweep`: each fault and each paper scenario under the
+compensator modes ``adaptive``, ``fixed`` and ``none``) and writes, besides the
+sweep's own outputs, ``DIR/fault_table.md`` (the README's table) and
+``DIR/fault_table.json`` (its rows).  The columns, per run: RMS |h_d - h| over the
+second half (the true end-effector error), RMS |v_c - v| of the platform (the velocity
+error the compensator exists to reduce) over the run and its second half, and the
+peak command |v_ref| / limit.
 """
 
 import json
-import multiprocessing
 import sys
-import time
 from pathlib import Path
-
-import numpy as np
 
 from drake_mm.schema import MODES
 
-EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
+#: The sweep file of the fault table (in the source tree).
+SWEEP_FILE = Path(__file__).resolve().parents[2] / "experiments" / "sweeps" / "fault_table.yaml"
+
+#: The table's columns: (results.csv column, header, scale, format).
+COLUMNS = (
+    ("true_rms_error_second_half_m", "RMS ‖h̃‖, 2nd half (mm)", 1e3, "{:.1f}"),
+    ("rms_v_tilde", "RMS ‖ṽ‖, whole run (mm/s)", 1e3, "{:.1f}"),
+    ("rms_v_tilde_second_half", "RMS ‖ṽ‖, 2nd half (mm/s)", 1e3, "{:.1f}"),
+    ("v_ref_peak_ratio", "peak \\|v_ref\\|/limit", 1.0, "{:.2f}"),
+)
 
 
-def _payload(sc):
-    sc.faults.payload.mass = 10.0       # load transportation: +10 kg at 20 s, off at 40 s,
-    sc.faults.payload.on_time = 20.0    # carried 0.15 m ahead of the reference point
-    sc.faults.payload.off_time = 40.0
-    sc.faults.payload.position = [0.15, 0.0, 0.30]
+def _sweep_file(path=None) -> Path:
+    path = Path(path) if path is not None else SWEEP_FILE
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"fault-table sweep file not found: {path} (it is in the source tree's "
+            "experiments/sweeps/; give it with --sweep)")
+    return path
 
 
-def _error(fraction):
-    def apply(sc):
-        sc.compensator.initial_error = fraction
-    return apply
+def case_names(sweep_file=None) -> list[str]:
+    """The cases of the fault table, in the table's order."""
+    from drake_mm.studies.sweep_spec import load_sweep
+
+    return [c.name for c in load_sweep(_sweep_file(sweep_file)).cases]
 
 
-def _noise(sc):
-    na = len(sc.initial_q) - 3
-    sc.faults.noise.q_sigma = [0.002, 0.002, 0.002] + [0.002] * na   # 2 mm, 2 mrad
-    sc.faults.noise.v_sigma = [0.01, 0.02] + [0.01] * na             # 1 cm/s, 0.02 rad/s
-    sc.faults.noise.seed = 1
+def fault_scenario(case: str, mode: str, duration=None, sweep_file=None):
+    """The scenario the fault-table sweep runs for ``case`` under compensator ``mode``
+    (named ``<case>__<mode>``), optionally with another ``duration`` (s)."""
+    from drake_mm.studies.sweep_spec import expand_sweep, load_sweep
 
-
-def _grip(sc):
-    sc.robot.lateral_grip = 0.02        # 2 % of m/h: about 45x the nominal slip
-
-
-def _late_obstacle(sc):
-    sc.obstacles[0].appear_time = 4.0   # appears 4 s in, 0.6 m away (normally seen at 1 m)
-
-
-#: (case name, base experiment, modification) - the values are ours.
-CASES = [
-    ("point_stabilization", "point_stabilization", None),
-    ("trajectory_tracking", "trajectory_tracking", None),
-    ("path_following", "path_following", None),
-    ("obstacle_avoidance", "obstacle_avoidance", None),
-    ("payload +10 kg at 20-40 s", "trajectory_tracking", _payload),
-    ("50 % parameter error", "trajectory_tracking", _error(0.5)),
-    ("70 % parameter error", "trajectory_tracking", _error(0.7)),
-    ("sensor noise", "trajectory_tracking", _noise),
-    ("low lateral grip", "trajectory_tracking", _grip),
-    ("obstacle appears late", "obstacle_avoidance", _late_obstacle),
-]
-
-
-def make_scenario(case, mode, duration=None):
-    from drake_mm.pipeline.scenario import load_scenario
-
-    name, base, modify = case
-    sc = load_scenario(EXPERIMENTS / f"{base}.yaml")
-    if modify is not None:
-        modify(sc)
-    sc.compensator.mode = mode
-    if duration is not None:
-        sc.duration = duration
-    sc.name = f"{name.replace(' ', '_').replace('%', 'pct').replace('+', '')}__{mode}"
-    return sc
+    path = _sweep_file(sweep_file)
+    for req in expand_sweep(load_sweep(path), path.parent, duration=duration, check=False):
+        if req.values.get("case") == case and req.values.get("compensator.mode") == mode:
+            sc = req.scenario
+            slug = case.replace(" ", "_").replace("%", "pct").replace("+", "")
+            sc.name = f"{slug}__{mode}"
+            return sc
+    raise ValueError(f"fault table: no run for case {case!r} and mode {mode!r} (cases: "
+                     f"{case_names(path)}; modes: {list(MODES)})")
 
 
 def table_metrics(log, scenario) -> dict:
-    """RMS of the true end-effector error (whole run and second half), RMS platform
-    velocity error (whole run and second half), peak command |v_ref| / limit."""
-    t = log["t"]
-    half = t >= t[0] + 0.5 * (t[-1] - t[0])
-    e = np.linalg.norm(log["h_d"] - log["h"], axis=1)
-    v_tilde = np.linalg.norm(log["v_c"][:, :2] - log["v"][:, :2], axis=1)
-    limits = np.asarray(scenario.controller.limits, dtype=float)
-    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
-    return {
-        "rms_error_m": rms(e),
-        "rms_error_second_half_m": rms(e[half]),
-        "rms_v_tilde": rms(v_tilde),
-        "rms_v_tilde_second_half": rms(v_tilde[half]),
-        "peak_command_ratio": float(np.max(np.abs(log["v_ref"]) / limits)),
-    }
+    """The table's numbers of one logged run (the keys of :data:`COLUMNS`)."""
+    from drake_mm.analysis.metrics import compute_metrics
+    from drake_mm.studies.sweep import run_metrics
+
+    m = {**compute_metrics(log, scenario), **run_metrics(log, scenario)}
+    return {key: m[key] for key, *_ in COLUMNS}
 
 
-def _run_one(args):
-    case_index, mode, out, duration = args
-    from drake_mm.pipeline.run import run_scenario
+def markdown(rows, cases=None) -> str:
+    """The table: one line per case, the three modes side by side in each cell.
 
-    sc = make_scenario(CASES[case_index], mode, duration)
-    summary = run_scenario(sc, out, figures=False, progress=False)
-    log = dict(np.load(Path(out) / sc.name / "log.npz"))
-    row = {"case": CASES[case_index][0], "mode": mode, "complete": summary["complete"],
-           "stopped_because": summary["stopped_because"], **table_metrics(log, sc)}
-    row["min_obstacle_distance_m"] = summary["metrics"].get("min_obstacle_distance_m")
-    return row
-
-
-def markdown(rows) -> str:
-    """The table: one line per case, the three modes side by side."""
-    by = {(r["case"], r["mode"]): r for r in rows}
-    head = ("| case | RMS ‖h̃‖, 2nd half (mm) | RMS ‖ṽ‖, whole run (mm/s) | "
-            "RMS ‖ṽ‖, 2nd half (mm/s) | peak \\|v_ref\\|/limit |\n|---|---|---|---|---|")
+    ``rows`` are results.csv rows (``case``, ``compensator.mode``, ``status`` and the
+    columns of :data:`COLUMNS`); ``cases`` the line order (default: as first met).
+    A run that did not complete is marked †; a run with no result is "–".
+    """
+    by = {(r.get("case"), r.get("compensator.mode")): r for r in rows}
+    if cases is None:
+        cases = list(dict.fromkeys(r.get("case") for r in rows))
+    head = "| case | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |\n|" + \
+        "---|" * (len(COLUMNS) + 1)
     lines = [head]
-    for name, _, _ in CASES:
+    for name in cases:
         cells = []
-        for key, scale, fmt in (("rms_error_second_half_m", 1e3, "{:.1f}"),
-                                ("rms_v_tilde", 1e3, "{:.1f}"),
-                                ("rms_v_tilde_second_half", 1e3, "{:.1f}"),
-                                ("peak_command_ratio", 1, "{:.2f}")):
+        for key, _, scale, fmt in COLUMNS:
             vals = []
             for mode in MODES:
                 r = by.get((name, mode))
-                if r is None:
+                value = None if r is None else r.get(key)
+                if not isinstance(value, (int, float)):
                     vals.append("–")
                     continue
-                text = fmt.format(r[key] * scale)
-                if not r["complete"]:
+                text = fmt.format(value * scale)
+                if r.get("status") != "complete":
                     text += "†"
                 vals.append(text)
             cells.append(" / ".join(vals))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines.append("\nEach cell: adaptive / fixed / none.  † the run stopped early "
-                 "(see fault_table.json).")
+    lines.append("\nEach cell: adaptive / fixed / none.  † the run did not complete (see "
+                 "results.csv: stopped_because).")
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
+    """``drake-mm fault-table --out DIR [--workers N | --scheduler ADDRESS]``."""
     import argparse
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    from drake_mm.studies.sweep import read_csv, run_sweep, signals_interrupt
+    from drake_mm.studies.sweep_spec import SweepError
+
+    parser = argparse.ArgumentParser(prog="drake-mm fault-table",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/fault_table")
-    parser.add_argument("--jobs", type=int, default=2, help="parallel runs")
+    parser.add_argument("--workers", "--jobs", type=int, default=None, dest="workers",
+                        help="worker processes (default: the core count)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run on an existing Dask cluster (tcp://HOST:PORT)")
     parser.add_argument("--duration", type=float, default=None,
                         help="override every run's duration (s)")
+    parser.add_argument("--sweep", default=None, help="the sweep file (default: "
+                        "experiments/sweeps/fault_table.yaml)")
     args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        print(f"drake-mm fault-table: --workers = {args.workers}: must be >= 1",
+              file=sys.stderr)
+        return 2
+    try:
+        path = _sweep_file(args.sweep)
+        with signals_interrupt():
+            status, _ = run_sweep(path, args.out, workers=args.workers,
+                                  scheduler=args.scheduler, duration=args.duration)
+    except (SweepError, FileNotFoundError) as err:
+        print(f"drake-mm fault-table: error: {err}", file=sys.stderr)
+        return 2
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = [(k, mode, str(out), args.duration) for k in range(len(CASES)) for mode in MODES]
-    start = time.perf_counter()
-    rows = []
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(max(1, args.jobs)) as pool:
-        for i, row in enumerate(pool.imap(_run_one, jobs), 1):
-            rows.append(row)
-            print(f"[{i}/{len(jobs)}] {row['case']} ({row['mode']}): RMS |h~| "
-                  f"{1e3 * row['rms_error_m']:.1f} mm, RMS |v~| {1e3 * row['rms_v_tilde']:.1f} "
-                  f"mm/s, peak {row['peak_command_ratio']:.2f}"
-                  + ("" if row["complete"] else f"  STOPPED: {row['stopped_because']}"),
-                  flush=True)
-    text = markdown(rows)
+    rows = read_csv(out / "results.csv")
+    text = markdown(rows, case_names(path))
     (out / "fault_table.md").write_text(text)
-    (out / "fault_table.json").write_text(json.dumps(rows, indent=2) + "\n")
+    keep = ["case", "compensator.mode", "status", "stopped_because", "run_id"] + \
+        [k for k, *_ in COLUMNS] + ["min_obstacle_distance_m"]
+    (out / "fault_table.json").write_text(json.dumps(
+        [{k: r.get(k) for k in keep} for r in rows], indent=2) + "\n")
     print(text)
-    print(f"{len(rows)} runs in {time.perf_counter() - start:.0f} s wall -> {out}")
-    return 0
+    return status
 
 
 if __name__ == "__main__":

@@ -23,11 +23,16 @@ Contents
 
 The closest-point search
 ------------------------
-``f(s) = |P(s) - h|^2`` is sampled densely on an interval, and the best sample
-is refined by a safeguarded Newton iteration on ``g(s) = f'(s)/2 = (P - h).P'``
-(``g' = |P'|^2 + (P - h).P''``), kept inside the bracket of the two neighbouring
-samples, with bisection when a step leaves it. The result is always clamped to
-``[s_min, s_max]``.
+``f(s) = |P(s) - h|^2`` is sampled densely on an interval (one vectorised call of
+:meth:`Path.points`), and the minimum next to the best sample is the root of
+``g(s) = f'(s)/2 = (P - h).P'`` between that sample and the neighbour towards which
+``f`` decreases, found by SciPy's bracketed root finder ``brentq`` (``g`` changes
+sign there, negative to positive).  Bracketing the root of ``g`` rather than
+minimising ``f`` gives ``s`` to ~1e-13 (a minimiser of ``f`` stops at ~1e-8, the
+square root of the machine precision, where ``f`` is flat); on a path whose
+tangent jumps (a polyline's vertex) ``brentq`` converges onto the jump, the
+vertex.  The result is always clamped to ``[s_min, s_max]`` and never farther
+from ``h`` than the best sample.
 
 The *global* search samples the whole path and is meant for the first sample
 only. Afterwards the *local* search uses the window
@@ -60,17 +65,18 @@ every 0.014-0.022 m) suits control periods up to ~0.5 s. For :class:`SplinePath`
 but below the closest-approach arc distance between branches.
 
 Cost (CPython 3.11, numpy 2, one local search with 33 samples, no re-centring):
-about 40-70 us on :class:`PaperPath` and :class:`SplinePath`; the global search
-with 2001 samples is ~0.1 ms.
+about 90 us on :class:`PaperPath` (8 evaluations of ``g``), 190 us on a
+:class:`SplinePath` of 30 waypoints; the global search with 2001 samples ~0.16 ms.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 from abc import ABC, abstractmethod
 
 import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
 
 from drake_mm.common.checks import finite_scalar as _finite_scalar
 from drake_mm.common.checks import finite_vector as _finite_vector
@@ -141,8 +147,8 @@ class Path(ABC):
     """A path ``P(s)``, ``s in [s_min, s_max]``, in an ``m``-dimensional space.
 
     Subclasses implement :meth:`_eval` (``P``, ``dP/ds`` and ``d2P/ds2`` at an
-    in-range float ``s``; the Newton refinement of the closest-point search uses all
-    three) and the vectorised :meth:`points` (the dense sampling of the search).
+    in-range float ``s``; the closest-point search uses ``P`` and ``dP/ds``) and the
+    vectorised :meth:`points` (the dense sampling of the search).
 
     Attributes
     ----------
@@ -187,6 +193,12 @@ class Path(ABC):
     def points(self, s) -> np.ndarray:
         """``P`` at an array of parameters (clamped to the range), shape ``(N, m)``."""
 
+    def _point_and_tangent(self, s):
+        """``(P, dP/ds)`` at an in-range float ``s`` (no checks): all the
+        closest-point search evaluates besides :meth:`points`."""
+        p, d, _ = self._eval(s)
+        return p, d
+
     # -- helpers ---------------------------------------------------------------
     def _clamp(self, s) -> float:
         s = _finite_scalar("s", s)
@@ -206,13 +218,20 @@ class SplinePath(Path):
     The parameter is the cumulative chord length ``s_k = sum |p_j - p_(j-1)|``
     of the waypoints, ``s in [0, s_k[-1]]``; it approximates, but is not
     exactly, arc length. Natural end conditions (``P'' = 0`` at both ends);
-    with two points the path is the straight segment. Implemented in numpy
-    (tridiagonal solve), no SciPy needed.
+    with two points the path is the straight segment.  The spline is SciPy's
+    ``CubicSpline(knots, points, bc_type="natural")``.
 
     Parameters
     ----------
     points : array_like, shape (N, m)
         Waypoints; consecutive duplicates are dropped.
+
+    Attributes
+    ----------
+    waypoints : ndarray, shape (N, m)
+        The waypoints kept (consecutive duplicates dropped).
+    knots : ndarray, shape (N,)
+        Their parameters ``s_k`` (cumulative chord length).
 
     Raises
     ------
@@ -224,62 +243,22 @@ class SplinePath(Path):
         y = _point_array("points", points)
         self.waypoints = y
         self.dim = y.shape[1]
-        hk = np.linalg.norm(np.diff(y, axis=0), axis=1)  # chord lengths
-        self.knots = np.concatenate([[0.0], np.cumsum(hk)])
+        chords = np.linalg.norm(np.diff(y, axis=0), axis=1)
+        self.knots = np.concatenate([[0.0], np.cumsum(chords)])
         self._set_range(0.0, float(self.knots[-1]))
-        n = y.shape[0]
-        M = np.zeros_like(y)  # second derivatives at the knots
-        if n > 2:
-            # Thomas algorithm for h_(i-1) M_(i-1) + 2(h_(i-1)+h_i) M_i + h_i M_(i+1) = r_i
-            sl = np.diff(y, axis=0) / hk[:, None]
-            r = 6.0 * (sl[1:] - sl[:-1])
-            a = hk[:-1].copy()  # sub-diagonal (a[0] unused)
-            b = 2.0 * (hk[:-1] + hk[1:])
-            c = hk[1:-1].copy()  # super-diagonal
-            k = n - 2
-            cp = np.zeros(k)
-            dp = np.zeros((k, self.dim))
-            cp[0] = c[0] / b[0] if k > 1 else 0.0
-            dp[0] = r[0] / b[0]
-            for i in range(1, k):
-                den = b[i] - a[i] * cp[i - 1]
-                cp[i] = c[i] / den if i < k - 1 else 0.0
-                dp[i] = (r[i] - a[i] * dp[i - 1]) / den
-            x = np.zeros((k, self.dim))
-            x[-1] = dp[-1]
-            for i in range(k - 2, -1, -1):
-                x[i] = dp[i] - cp[i] * x[i + 1]
-            M[1:-1] = x
-        self._M = M
-        self._h = hk
-        self._h_list = hk.tolist()
-        self._knot_list = self.knots.tolist()
-
-    def _coef(self, s):
-        """Segment ``i``, its length and the distances ``u = s - s_i``, ``w = s_(i+1) - s``
-        (floats for a float ``s``; ``(N, 1)`` columns for an array)."""
-        if np.ndim(s) == 0:
-            i = min(max(bisect.bisect_right(self._knot_list, s) - 1, 0), len(self._h) - 1)
-            return i, self._h_list[i], s - self._knot_list[i], self._knot_list[i + 1] - s
-        i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, len(self._h) - 1)
-        return (i, self._h[i][:, None], (s - self.knots[i])[:, None],
-                (self.knots[i + 1] - s)[:, None])
-
-    def _cubic(self, i, h, u, w):
-        """``P`` on segment ``i`` (the cubic through the waypoints with second
-        derivatives ``M``); float or column ``h``, ``u``, ``w`` (see :meth:`_coef`)."""
-        y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
-        return (M0 * w**3 + M1 * u**3) / (6 * h) + (y0 / h - M0 * h / 6) * w + (y1 / h - M1 * h / 6) * u
+        self._spline = CubicSpline(self.knots, y, axis=0, bc_type="natural")
+        self._d1 = self._spline.derivative(1)
+        self._d2 = self._spline.derivative(2)
 
     def _eval(self, s):
-        i, h, u, w = self._coef(s)
-        y0, y1, M0, M1 = self.waypoints[i], self.waypoints[i + 1], self._M[i], self._M[i + 1]
-        dP = (-M0 * w**2 + M1 * u**2) / (2 * h) + (y1 - y0) / h - (M1 - M0) * h / 6
-        return self._cubic(i, h, u, w), dP, (M0 * w + M1 * u) / h
+        return self._spline(s), self._d1(s), self._d2(s)
+
+    def _point_and_tangent(self, s):
+        return self._spline(s), self._d1(s)
 
     def points(self, s):
         s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
-        return self._cubic(*self._coef(s))
+        return self._spline(s)
 
 
 class PaperPath(Path):
@@ -326,6 +305,11 @@ class PaperPath(Path):
         return (np.array([self.a * s, self.b * sn, self.z]), np.array([self.a, bw * cs, 0.0]),
                 np.array([0.0, -bw * self._w * sn, 0.0]))
 
+    def _point_and_tangent(self, s):
+        sn, cs = math.sin(self._w * s), math.cos(self._w * s)
+        return (np.array([self.a * s, self.b * sn, self.z]),
+                np.array([self.a, self.b * self._w * cs, 0.0]))
+
     def points(self, s):
         # the P of _eval, vectorised (the dense sampling of the search)
         s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
@@ -335,67 +319,39 @@ class PaperPath(Path):
 # ----------------------------------------------------------------------------
 # closest point
 # ----------------------------------------------------------------------------
-_MAX_ITER = 60
-
-
-def _newton_in_bracket(path: Path, h: np.ndarray, lo: float, hi: float, s: float):
-    """Root of g(s) = (P(s) - h).P'(s) in [lo, hi], f = |P - h|^2 decreasing at lo
-    and increasing at hi; safeguarded Newton starting at s.
-
-    Newton with g' = |P'|^2 + (P - h).P''; bisection whenever a step leaves the
-    current bracket (or g' <= 0). Returns (s, f(s)).
-    """
-    tol = 1e-13 * max(1.0, hi - lo, abs(lo), abs(hi))
-    s_f, f = s, math.inf  # last evaluated point and its f
-    for _ in range(_MAX_ITER):
-        p, d, d2 = path._eval(s)
-        e = p - h
-        g = float(e @ d)
-        s_f, f = s, float(e @ e)
-        if g == 0.0:
-            break
-        if g < 0.0:
-            lo = s
-        else:
-            hi = s
-        if hi - lo <= tol:
-            break
-        gp = float(d @ d) + float(e @ d2)  # g'
-        if gp > 0.0:
-            step = g / gp
-            if abs(step) <= tol:
-                break  # converged (checked before the safeguard: round-off steps
-                #        may leave the bracket by an ulp)
-            s_new = s - step
-        else:
-            s_new = 0.5 * (lo + hi)
-        if not (lo < s_new < hi):
-            s_new = 0.5 * (lo + hi)  # safeguard: bisection inside the bracket
-        s = s_new
-    return s_f, f
-
-
 def _g(path: Path, h: np.ndarray, s: float) -> float:
-    p, d, _ = path._eval(s)
+    """g(s) = (P(s) - h).P'(s), half the derivative of f(s) = |P(s) - h|^2."""
+    p, d = path._point_and_tangent(s)
     return float((p - h) @ d)
 
 
 def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samples: int) -> float:
-    """Dense sampling of f(s) = |P(s) - h|^2 on [lo, hi], then Newton refinement."""
+    """Dense sampling of f(s) = |P(s) - h|^2 on [lo, hi], then the root of g = f'/2
+    next to the best sample (SciPy's brentq on a bracket where g goes - to +)."""
     ss = np.linspace(lo, hi, n_samples)
     f_k = np.sum((path.points(ss) - h) ** 2, axis=1)
     k = int(np.argmin(f_k))
-    if k == 0 and _g(path, h, lo) >= 0.0:
+    s_k = float(ss[k])
+    g_k = _g(path, h, s_k)
+    if k == 0 and g_k >= 0.0:
         return lo  # f increasing away from the window's start: minimum at lo
-    if k == n_samples - 1 and _g(path, h, hi) <= 0.0:
+    if k == n_samples - 1 and g_k <= 0.0:
         return hi  # f still decreasing at the window's end: minimum at hi
-    # f(ss[k]) <= f of both neighbours (or f decreasing into the window at an
-    # edge): an interior local minimum lies in [ss[k-1], ss[k+1]]
-    a = float(ss[max(k - 1, 0)])
-    b = float(ss[min(k + 1, n_samples - 1)])
-    s, f = _newton_in_bracket(path, h, a, b, float(ss[k]))
-    if not f <= f_k[k]:  # never worse than the best sample
-        s = float(ss[k])
+    if g_k == 0.0:
+        return min(max(s_k, path.s_min), path.s_max)
+    # From the best sample f decreases on the side where g < 0 (ahead) or g > 0
+    # (behind), yet is not lower at that neighbour: the minimum lies in between.
+    other = float(ss[k + 1] if g_k < 0.0 else ss[k - 1])
+    a, b = (s_k, other) if g_k < 0.0 else (other, s_k)
+    g_a, g_b = (g_k, _g(path, h, b)) if g_k < 0.0 else (_g(path, h, a), g_k)
+    if not (g_a < 0.0 < g_b):
+        # f is not unimodal between the samples (more than one extremum there): the
+        # best sample is the answer
+        return min(max(s_k, path.s_min), path.s_max)
+    tol = 1e-13 * max(1.0, hi - lo, abs(lo), abs(hi))
+    s = brentq(lambda x: _g(path, h, x), a, b, xtol=tol, rtol=4 * np.finfo(float).eps)
+    if not float(np.sum((path.point(s) - h) ** 2)) <= f_k[k]:
+        s = s_k  # never worse than the best sample
     return min(max(s, path.s_min), path.s_max)
 
 
@@ -411,8 +367,8 @@ def closest_point_local(path: Path, h, s_prev: float, window_back: float,
     """Closest point of ``path`` to ``h`` near ``s_prev`` (pure function).
 
     Searches ``[max(s_min, s_prev - window_back), min(s_max, s_prev + window_fwd)]``:
-    ``n_samples`` equally spaced samples of ``f(s) = |P(s) - h|^2``, then a
-    safeguarded Newton refinement around the best one.  If the answer is on an edge
+    ``n_samples`` equally spaced samples of ``f(s) = |P(s) - h|^2``, then the root of
+    ``f'`` next to the best one (SciPy's ``brentq``).  If the answer is on an edge
     of the window that is not an end of the path, the window is re-centred there and
     the search repeated, at most ``max_extensions`` times.  See the module
     docstring for the choice of the window.
@@ -469,7 +425,7 @@ def closest_point_global(path: Path, h, n_samples: int = 2001) -> float:
     """Closest point of ``path`` to ``h`` over the whole path (first sample only).
 
     Dense sampling of ``[s_min, s_max]`` with ``n_samples`` points, then the same
-    Newton refinement as :func:`closest_point_local`. On a path passing near
+    bracketed root of ``f'`` as :func:`closest_point_local`. On a path passing near
     itself the answer may be on either branch: use it to initialise, then
     track with :func:`closest_point_local`.
 

@@ -5,7 +5,7 @@
   Arm: 3-DOF servo arm (Cyton-class) - theta1 yaw at the arm base, theta2 and theta3 pitch.
   The link "platform" is the root; its origin is the platform's reference point (the point
   whose velocity is u), on the ground under the body's centre.  The planar base joint
-  (x, y, psi) is added in code (drake_mm.robot_model).
+  (x, y, psi) is added in code (drake_mm.robot.model).
   Joint signs (SPEC): theta1 counter-clockwise seen from above, zero along the heading;
   theta2 > 0 raises the upper arm; theta3 < 0 bends the forearm down.  Both pitch joints
   therefore turn about -y of their parent frames.

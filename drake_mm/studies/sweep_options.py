@@ -1,0 +1,24 @@
+"""The options of ``drake-mm sweep`` (imports nothing heavy: ``drake-mm --help``
+stays fast).  Used by the command line and by ``python -m drake_mm.studies.sweep``."""
+
+__all__ = ["add_sweep_arguments"]
+
+
+def add_sweep_arguments(parser) -> None:
+    """Add the sweep command's arguments to an ``argparse`` parser."""
+    parser.add_argument("sweep", help="sweep YAML file (see drake_mm/studies/sweep_spec.py)")
+    parser.add_argument("--out", required=True,
+                        help="output folder (runs/, results.csv, summary.json, figures)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="worker processes of the embedded cluster (default: the "
+                             "core count)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run on an existing Dask cluster (tcp://HOST:PORT)")
+    parser.add_argument("--figures", action="store_true",
+                        help="also each run's own figures (off by default)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="override every run's duration (s)")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="run again the runs recorded as failed")
+    parser.add_argument("--no-progress-bar", action="store_true",
+                        help="plain progress lines even on a terminal")
