@@ -84,17 +84,26 @@ def _run_files(files, out: Path, html: bool, figures: bool, duration=None, *,
             return 1
 
 
-def _check_and_run(files, out, html, figures, duration, *, quiet, force, check) -> int:
-    from drake_mm.pipeline.run import run_scenario, save_text
+def _checked_batch(files, out, duration, force):
+    """Every bad input of a batch, before anything runs: the checked runs, or None after
+    printing the one-line error (exit status 2)."""
     from drake_mm.pipeline.validation import OutputError, ScenarioError, check_batch
 
-    try:  # every bad input, before anything runs
-        runs = check_batch(files, None if check else out, duration=duration, force=force)
+    try:
+        return check_batch(files, out, duration=duration, force=force)
     except ScenarioError as err:
         _error(f"error in {err}")
-        return 2
     except OutputError as err:
         _error(f"error: {err}")
+    return None
+
+
+def _check_and_run(files, out, html, figures, duration, *, quiet, force, check) -> int:
+    from drake_mm.pipeline.run import run_scenario, save_text
+    from drake_mm.pipeline.validation import OutputError
+
+    runs = _checked_batch(files, None if check else out, duration, force)
+    if runs is None:
         return 2
     for r in runs:
         if r.warning:
@@ -257,20 +266,14 @@ def _print_final_table(summaries) -> None:
 def _run_jobs(files, out: Path, args) -> int:
     """``--jobs N``: check every file as the one-after-the-other path does, then run
     them through the sweep engine, N worker processes (exit status as above)."""
-    from drake_mm.pipeline.validation import OutputError, ScenarioError, check_batch
     from drake_mm.studies.sweep import run_scenarios
     from drake_mm.studies.sweep_spec import SweepError
 
     if args.jobs < 1:
         _error(f"--jobs = {args.jobs}: must be >= 1")
         return 2
-    try:
-        runs = check_batch(files, out, duration=args.duration, force=args.force)
-    except ScenarioError as err:
-        _error(f"error in {err}")
-        return 2
-    except OutputError as err:
-        _error(f"error: {err}")
+    runs = _checked_batch(files, out, args.duration, args.force)
+    if runs is None:
         return 2
     try:
         return run_scenarios([r.scenario for r in runs], out, workers=args.jobs,
