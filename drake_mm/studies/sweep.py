@@ -886,11 +886,9 @@ def read_csv(path) -> list[dict]:
 
 
 def _value_text(v) -> str:
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    if isinstance(v, list):
-        return "[" + ", ".join(_value_text(x) for x in v) + "]"
-    return str(v)
+    from drake_mm.studies.sweep_figures import value_text
+
+    return value_text(v, 4)
 
 
 def _groups(rows, fields):

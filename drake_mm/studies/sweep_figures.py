@@ -73,11 +73,12 @@ def _key(v):
     return json.dumps(v, sort_keys=True)
 
 
-def _text(v) -> str:
+def value_text(v, digits: int = 3) -> str:
+    """A varied value as short text: floats to ``digits`` significant digits, lists in []."""
     if isinstance(v, float):
-        return f"{v:.3g}"
+        return f"{v:.{digits}g}"
     if isinstance(v, list):
-        return "[" + ", ".join(_text(x) for x in v) + "]"
+        return "[" + ", ".join(value_text(x, digits) for x in v) + "]"
     return str(v)
 
 
@@ -125,7 +126,7 @@ def sweep_figures(rows, fields, metrics, out_dir, *, group_by=None) -> list[Path
         for gi, g in enumerate(own_groups):
             members = [r for r in rows if g is None or _key(r.get(group_by)) == _key(g)]
             colour = colours[gi % len(colours)]
-            label = None if g is None else _text(g)
+            label = None if g is None else value_text(g)
             for ax, metric in zip(axes, metrics):
                 scale, _ = metric_scale(metric)
                 ok = [r for r in members if r.get("status") == "complete"
@@ -189,7 +190,7 @@ def sweep_figures(rows, fields, metrics, out_dir, *, group_by=None) -> list[Path
             ax.grid(True, alpha=0.3)
             if categorical:
                 ax.set_xticks(range(len(values)))
-                ax.set_xticklabels([_text(v) for v in values],
+                ax.set_xticklabels([value_text(v) for v in values],
                                    rotation=30 if len(values) > 5 or not numeric else 0,
                                    ha="right" if len(values) > 5 or not numeric else "center",
                                    fontsize=8)
