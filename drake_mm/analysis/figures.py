@@ -15,7 +15,6 @@ it is safe to call from tests, scripts and worker processes.
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -67,12 +66,11 @@ _XYZ_COLORS = ("tab:red", "tab:green", "tab:blue")
 # --------------------------------------------------------------------------
 # input checking
 # --------------------------------------------------------------------------
-@functools.lru_cache(maxsize=1)
 def _default_platform_box():
-    """The platform box of the shipped model (read once)."""
-    from drake_mm.robot.kinematics import MobileManipulatorKinematics
+    """The platform box of the shipped model (the shared kinematics: read once)."""
+    from drake_mm.robot.kinematics import shared_kinematics
 
-    return MobileManipulatorKinematics().platform_box()
+    return shared_kinematics().platform_box()
 
 
 def _check_shape(key: str, arr: np.ndarray, trailing: tuple, n: int | None) -> None:

@@ -104,19 +104,12 @@ def clearance_from_shapes(q, platform_shapes, obstacle_shapes) -> np.ndarray:
     return out
 
 
-#: The platform's collision shapes read from a model, by model URL (read once).
-_PLATFORM_SHAPES: dict = {}
-
-
 def _model_platform_shapes(model_url: str) -> list:
-    """Copies of the platform's collision shapes of ``model_url`` (parsed once)."""
-    if model_url not in _PLATFORM_SHAPES:
-        from drake_mm.robot.kinematics import MobileManipulatorKinematics
+    """The platform's collision shapes of ``model_url`` (the shared kinematics: the
+    model is read once per process)."""
+    from drake_mm.robot.kinematics import shared_kinematics
 
-        kin = MobileManipulatorKinematics(model_url)
-        _PLATFORM_SHAPES[model_url] = [(shape.Clone(), RigidTransform(X))
-                                       for shape, X in kin.platform_collision_shapes()]
-    return _PLATFORM_SHAPES[model_url]
+    return shared_kinematics(model_url).platform_collision_shapes()
 
 
 def _second_half(t):

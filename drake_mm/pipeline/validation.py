@@ -55,6 +55,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_mm.robot.kinematics import KINEMATICS_BY_URL, shared_kinematics
+
 from drake_mm.analysis.log_schema import SIGNALS
 from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
@@ -134,24 +136,20 @@ def _fmt(value) -> str:
 # ----------------------------------------------------------------------------
 # facts from the model (cached per model_url)
 # ----------------------------------------------------------------------------
-_KINEMATICS: dict = {}
+_KINEMATICS = KINEMATICS_BY_URL  # one cache per process, shared with the metrics, figures
 _HEIGHT_RANGE: dict = {}
 
 
 def kinematics_for(model_url: str):
-    """The :class:`MobileManipulatorKinematics` of ``model_url`` (built once, cached)."""
-    kin = _KINEMATICS.get(model_url)
-    if kin is None:
-        from drake_mm.robot.kinematics import MobileManipulatorKinematics
-
-        try:
-            kin = MobileManipulatorKinematics(model_url)
-        except (RuntimeError, ValueError, FileNotFoundError, OSError) as err:
-            raise ScenarioError(
-                f"robot.model_url = {model_url!r}: cannot load the robot model ({err})"
-            ) from err
-        _KINEMATICS[model_url] = kin
-    return kin
+    """The shared :class:`MobileManipulatorKinematics` of ``model_url`` (built once per
+    process, :func:`~drake_mm.robot.kinematics.shared_kinematics`); a model that cannot
+    be loaded is a :class:`ScenarioError` naming ``robot.model_url``."""
+    try:
+        return shared_kinematics(model_url)
+    except (RuntimeError, ValueError, FileNotFoundError, OSError) as err:
+        raise ScenarioError(
+            f"robot.model_url = {model_url!r}: cannot load the robot model ({err})"
+        ) from err
 
 
 def _arm_limits(kin):

@@ -244,3 +244,17 @@ class MobileManipulatorKinematics:
         theta = theta0.copy()
         theta[free] = res.x
         return theta, -float(res.fun)
+
+
+#: The kinematics of each model URL built in this process (see :func:`shared_kinematics`).
+KINEMATICS_BY_URL: dict = {}
+
+
+def shared_kinematics(model_url: str = DEFAULT_MODEL_URL) -> MobileManipulatorKinematics:
+    """The :class:`MobileManipulatorKinematics` of ``model_url``, built once per process
+    and shared by everything that needs the model without simulating it (the scenario
+    checks, the station, the metrics, the figures)."""
+    kin = KINEMATICS_BY_URL.get(model_url)
+    if kin is None:
+        kin = KINEMATICS_BY_URL[model_url] = MobileManipulatorKinematics(model_url)
+    return kin
