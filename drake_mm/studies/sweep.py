@@ -693,6 +693,7 @@ def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    batch_start = time.time()  # file times: the records this batch wrote
     rows: dict = {}
     summaries: dict = {}
     todo: list = []
@@ -731,9 +732,20 @@ def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False
             interrupted = interrupted or _interrupt_reason(err)
     prog.close()
     for req in requests:
-        if req.index not in rows:
-            rows[req.index] = _failed_row(req, "not_run", f"interrupted ({interrupted})"
-                                          if interrupted else "not run", 0)
+        if req.index in rows:
+            continue
+        # A stop between storing a run's record and noting its row: the record on disk,
+        # written by this batch, is the run's result.
+        rec = _read_record(runs_dir / req.run_id) if resume else None
+        if rec is not None and rec.get("key") == req.key and \
+                (runs_dir / req.run_id / RECORD).stat().st_mtime >= batch_start:
+            rows[req.index] = {**rec["row"], **_base_row(req)}
+            with contextlib.suppress(OSError, ValueError):
+                summaries[req.run_id] = json.loads(
+                    (runs_dir / req.run_id / "summary.json").read_text())
+            continue
+        rows[req.index] = _failed_row(req, "not_run", f"interrupted ({interrupted})"
+                                      if interrupted else "not run", 0)
     return BatchResult(rows=[rows[r.index] for r in requests], summaries=summaries,
                        skipped=skipped, interrupted=interrupted,
                        wall_s=round(time.perf_counter() - start, 3), cluster=cluster)
