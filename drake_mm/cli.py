@@ -2,8 +2,9 @@
 
 Exit status: 0 done; 1 a run stopped early, was stopped by a signal (SIGINT, SIGTERM,
 SIGHUP: its log and summary are written, the remaining runs are not started) or could
-not write its outputs; 2 bad input (nothing was run); 128 + N a second signal N while
-the log was being written (the files already written are whole).
+not write its outputs; 2 bad input (nothing was run); 4 the robot touched an obstacle
+in a run (``collisions`` in its summary); 128 + N a second signal N while the log was
+being written (the files already written are whole).
 """
 
 from __future__ import annotations
@@ -15,16 +16,23 @@ import sys
 import time
 from pathlib import Path
 
-from drake_mm.experiments import EXPERIMENTS_DIR, PAPER_EXPERIMENTS, experiment_path
+from drake_mm.experiments import (
+    EXPERIMENTS_DIR,
+    PAPER_EXPERIMENTS,
+    ROBOT_FOLDERS,
+    experiment_path,
+)
 
 
 def _scenario_file(arg: str) -> Path:
     """A scenario argument as a file: an existing path as it is; a bare name (no
-    suffix, no folder: ``trajectory_tracking``) is a packaged experiment
+    suffix, no folder: ``trajectory_tracking``, or a shipped robot's folder and a name:
+    ``cyton7/trajectory_tracking``) is a packaged experiment
     (FileNotFoundError naming the packaged ones if there is none); any other path as
     given (loading it reports the missing file)."""
     path = Path(arg)
-    if path.exists() or path.suffix or path.name != arg:
+    packaged_robot = len(path.parts) == 2 and path.parts[0] in ROBOT_FOLDERS  # cyton7/NAME
+    if path.exists() or path.suffix or (path.name != arg and not packaged_robot):
         return path
     return experiment_path(arg)
 
@@ -40,6 +48,19 @@ def _print_summary(summary: dict) -> None:
             line += f", RMS rho 2nd half {1e3 * m['rms_rho_second_half_m']:6.2f} mm"
         line += (f", peak |v_c|/limit {m['command_peak_ratio']:.2f}, scaled "
                  f"{m['scaling_count']}, RTF {summary['real_time_factor']}")
+    collisions = summary.get("collisions") or []
+    if collisions:
+        first = collisions[0]
+        deepest = max(c["max_penetration_m"] for c in collisions)
+        line += (f"  COLLISION: {len(collisions)} contact(s), first {first['body']} with "
+                 f"{first['obstacle_name']} at t = {first['t_start']:.3f} s, max "
+                 f"penetration {1e3 * deepest:.2f} mm")
+    from drake_mm.pipeline.limit_events import describe_events
+
+    for name in ("v_ref", "v_c"):
+        text = describe_events(name, summary.get(f"{name}_limit_events"))
+        if text:
+            line += f"  LIMITS: {text}"
     if not summary["complete"]:
         line += f"  INCOMPLETE: {summary['stopped_because']}"
     print(line, flush=True)
@@ -131,12 +152,11 @@ def _check_and_run(files, out, html, figures, duration, *, quiet, force, check) 
             return 2
         _print_summary(summary)
         results.append(summary)
-        if not summary["complete"]:
-            status = 1
-            if summary.get("signal"):
-                _error(f"interrupted by {summary['signal']}: the remaining runs are not "
-                       "started")
-                break
+        status = _run_status(results)
+        if not summary["complete"] and summary.get("signal"):
+            _error(f"interrupted by {summary['signal']}: the remaining runs are not "
+                   "started")
+            break
     print(f"done in {time.perf_counter() - start:.1f} s wall", flush=True)
     if len(results) > 1:
         _print_final_table(results)
@@ -178,6 +198,9 @@ def main(argv=None) -> int:
     p_id.add_argument("--duration", type=float, default=40.0)
     p_id.add_argument("--seed", type=int, default=0)
     p_id.add_argument("--payload-mass", type=float, default=0.0)
+    p_id.add_argument("--scenario", default=None, metavar="FILE_OR_NAME",
+                      help="identify the robot of this scenario (default: the shipped "
+                           "3-DOF robot)")
     p_faults = sub.add_parser("fault-table", help="faults x compensator modes table "
                               "(the sweep experiments/sweeps/fault_table.yaml)",
                               epilog=EXIT_STATUS_HELP,
@@ -188,8 +211,16 @@ def main(argv=None) -> int:
     p_faults.add_argument("--scheduler", default=None, metavar="ADDRESS",
                           help="run on an existing Dask cluster (tcp://HOST:PORT)")
     p_faults.add_argument("--duration", type=float, default=None)
+    p_budget = sub.add_parser("error-budget", help="error budget of trajectory tracking "
+                              "and path following (drake_mm.studies.error_budget)")
+    p_budget.add_argument("--out", default="out/error_budget")
+    p_budget.add_argument("--duration", type=float, default=None)
     _add_sweep_parser(sub)
     args = parser.parse_args(argv)
+    if args.command == "error-budget":
+        from drake_mm.studies.error_budget import main as budget_main
+
+        return budget_main(args.out, args.duration)
     if args.command == "fault-table":
         from drake_mm.studies.fault_table import main as fault_main
 
@@ -207,7 +238,8 @@ def main(argv=None) -> int:
         from drake_mm.studies.identify import main as identify_main
 
         identify_main(["--duration", str(args.duration), "--seed", str(args.seed),
-                       "--payload-mass", str(args.payload_mass)])
+                       "--payload-mass", str(args.payload_mass)]
+                      + (["--scenario", args.scenario] if args.scenario else []))
         return 0
     if args.duration is not None and not args.duration > 0:
         print(f"drake-mm: --duration = {args.duration}: must be > 0", file=sys.stderr)
@@ -227,6 +259,19 @@ def main(argv=None) -> int:
                       quiet=args.quiet, force=args.force, check=args.check)
 
 
+
+
+def _run_status(summaries) -> int:
+    """1 if a run was stopped by a signal; else 4 (:data:`EXIT_COLLISION`) if the robot
+    touched an obstacle in a run; else 1 if a run stopped early; else 0."""
+    from drake_mm.pipeline.collisions import EXIT_COLLISION
+
+    if any(s.get("signal") for s in summaries):
+        return 1
+    if any(s.get("collisions") for s in summaries):
+        return EXIT_COLLISION
+    return 0 if all(s["complete"] for s in summaries) else 1
+
 #: The exit statuses, shown by --help.
 EXIT_STATUS_HELP = """exit status:
   0    done: every run complete
@@ -234,6 +279,8 @@ EXIT_STATUS_HELP = """exit status:
        stopped by a signal (SIGINT / Ctrl-C, SIGTERM, SIGHUP); what finished is
        written (a sweep resumes from there when run again)
   2    bad input: nothing was run
+  4    collision: in a run the robot touched an obstacle (summary.json's
+       collisions; stopped there with guards.on_collision: stop, the default)
   128+N  a second stop signal N while a run's log was being written (the files
        already written are whole)
   130  interrupted outside a run"""

@@ -11,6 +11,7 @@ Values marked (ours) are not given by the paper or the robot's data sheets.
 """
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
@@ -25,6 +26,12 @@ PROBLEMS = ("point_stabilization", "trajectory_tracking", "path_following")
 
 #: Modes of the dynamic compensator.
 MODES = ("adaptive", "fixed", "none")
+
+#: What a run does at a contact with an obstacle (GuardConfig.on_collision).
+ON_COLLISION = ("stop", "continue")
+
+#: Bounds of chi_hat (CompensatorParams.bound.mode): "off" is the paper's eq. (30).
+BOUND_MODES = ("off", "projection")
 
 #: Implementations of the plant-rate blocks (one switch for the whole diagram).
 from drake_mm.common.law_blocks import IMPLEMENTATIONS  # noqa: E402  (re-exported)
@@ -104,6 +111,14 @@ class RobotConfig:
     lateral_grip : the tyre-grip damping as a fraction of m/h (m the robot's mass, h the
         plant step; explicit forces are stable below 2 m/h).  1.0 cancels a lateral
         velocity in one step.  Lower it to model poor grip (more slip).
+    end_effector_frame : name of the model's frame (a link or a ``<frame>``) that carries
+        the end effector.
+    end_effector_offset : [x, y, z] (m) of the point h in that frame.
+    platform_body : name of the platform's link (the root link of the model; its origin
+        is the reference point whose velocity is u).
+    arm_joints : names of the arm joints, base to tip; [] (default): every actuated
+        1-DOF joint on the chain from the platform to the end-effector frame (never a
+        wheel or any joint off that chain).
     """
 
     model_url: str = DEFAULT_MODEL_URL
@@ -117,9 +132,32 @@ class RobotConfig:
     yaw_friction: float = 2.0
     lateral_grip: float = 0.9
     firmware_limits: list[float] = dataclasses.field(default_factory=lambda: [1.2, 5.236])
+    end_effector_frame: str = "end_effector"
+    end_effector_offset: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    platform_body: str = "platform"
+    arm_joints: list[str] = dataclasses.field(default_factory=list)
+
+    def model_options(self) -> dict:
+        """The options that say what the model is (keyword arguments of
+        :class:`drake_mm.robot.kinematics.MobileManipulatorKinematics`)."""
+        return dict(end_effector_frame=self.end_effector_frame,
+                    end_effector_offset=tuple(float(x) for x in self.end_effector_offset),
+                    platform_body=self.platform_body,
+                    arm_joints=tuple(self.arm_joints))
 
     def validate(self, where: str = "robot") -> None:
         """Raise ValueError naming the field of a bad value."""
+        for name in ("end_effector_frame", "platform_body"):
+            if not getattr(self, name):
+                raise ValueError(f"{where}.{name} = {getattr(self, name)!r}: needs a name "
+                                 "of the model")
+        if len(self.end_effector_offset) != 3 or not np.all(
+                np.isfinite(np.asarray(self.end_effector_offset, dtype=float))):
+            raise ValueError(f"{where}.end_effector_offset = {self.end_effector_offset}: "
+                             "needs finite [x, y, z] (m)")
+        if len(set(self.arm_joints)) != len(self.arm_joints):
+            raise ValueError(f"{where}.arm_joints = {self.arm_joints}: a joint is named "
+                             "twice")
         require_positive(
             self, ("time_step", "tau_u", "tau_omega", "tau_arm", "arm_integral_time"), where)
         require_positive(self, ("rolling_resistance", "yaw_friction"), where, allow_zero=True)
@@ -138,6 +176,10 @@ class RobotConfig:
                 f"{where}.discrete_contact_approximation = "
                 f"{self.discrete_contact_approximation!r}: allowed {allowed}"
             )
+
+
+#: How the kinematic controller gives v_c_dot (KinematicControllerParams.v_c_dot).
+V_C_DOT_MODES = ("exact", "difference")
 
 
 @dataclasses.dataclass
@@ -159,6 +201,27 @@ class KinematicControllerParams:
     w_threshold : manipulability under which the damped least-squares inverse is used
         (ours: 1e-4; regular configurations have w of order 0.1).
     damping : damping factor of that fallback.
+    v_c_dot : how the controller gives the compensator v_c_dot (ours): "exact", the
+        derivative of eq. (8) along the ideal motion (q_dot = T(q) v_c, h_d moving at
+        v_hd, v_hd at the reference's exact a_hd), or "difference", the backward
+        difference of two samples.
+    joint_limit_margin : rad; > 0 adds the joint-limit term of ours to v0 (eq. 12): each
+        arm joint inside this band next to one of its limits is pushed back through the
+        null space (``drake_mm.control.laws.kinematic_control.joint_limit_gradient``);
+        0 (default): off, the paper's eq. (12).
+    joint_limit_gain : 1/s, the gain of that term (ours).
+    tool_axis : [x, y, z] a tool axis in the end-effector frame: adds the orientation task
+        "this axis points along ``tool_axis_target``" to h (h = [h_pos, h_or], m = 5;
+        ``drake_mm.control.laws.kinematic_control.ToolAxisTask``); [] (default): the
+        position task alone (m = 3).
+    tool_axis_target : [x, y, z] the world direction the tool axis points along (default
+        down).
+    orientation_rpy : [roll, pitch, yaw] (rad) of a fixed desired orientation R_d of the
+        end-effector frame in the world: adds the full orientation task (h = [h_pos,
+        h_or], m = 6; ``FullOrientationTask``, for arms of 6 joints or more); [] (default):
+        none.  Not together with ``tool_axis``.
+    K_or, L_K_or : gain and saturation of the orientation rows, one per row (2 for the
+        tool axis, 3 for the full orientation); [] (default): 0.5 and 0.3 each (ours).
     """
 
     K: list[float] = dataclasses.field(default_factory=lambda: [0.12, 0.12, 0.12])
@@ -172,6 +235,23 @@ class KinematicControllerParams:
     period: float = 0.01
     w_threshold: float = DEFAULT_W_THRESHOLD
     damping: float = DEFAULT_DAMPING
+    v_c_dot: str = "exact"
+    joint_limit_margin: float = 0.0
+    joint_limit_gain: float = 10.0
+    tool_axis: list[float] = dataclasses.field(default_factory=list)
+    tool_axis_target: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, -1.0])
+    orientation_rpy: list[float] = dataclasses.field(default_factory=list)
+    K_or: list[float] = dataclasses.field(default_factory=list)
+    L_K_or: list[float] = dataclasses.field(default_factory=list)
+
+    def orientation_rows(self) -> int:
+        """Rows of the orientation task: 0 (none), 2 (tool axis) or 3 (full)."""
+        return 2 if self.tool_axis else (3 if self.orientation_rpy else 0)
+
+    def orientation_gains(self):
+        """(K_or, L_K_or) with the defaults filled in for the task's rows."""
+        m = self.orientation_rows()
+        return (list(self.K_or) or [0.5] * m), (list(self.L_K_or) or [0.3] * m)
 
     def validate(self, na: int, where: str = "controller") -> None:
         """Raise ValueError naming the field for wrong sizes or non-positive values."""
@@ -189,6 +269,68 @@ class KinematicControllerParams:
                                  "(a positive definite diagonal)")
         require_positive(self, ("period", "damping"), where)
         require_positive(self, ("w_threshold",), where, allow_zero=True)
+        require_positive(self, ("joint_limit_margin",), where, allow_zero=True)
+        require_positive(self, ("joint_limit_gain",), where)
+        if self.tool_axis and self.orientation_rpy:
+            raise ValueError(f"{where}.orientation_rpy = {self.orientation_rpy}: not "
+                             f"together with {where}.tool_axis (choose one orientation task)")
+        if self.tool_axis:
+            for name in ("tool_axis", "tool_axis_target"):
+                val = np.asarray(getattr(self, name), dtype=float)
+                if val.shape != (3,) or not np.all(np.isfinite(val)) or not (
+                        np.linalg.norm(val) > 1e-9):
+                    raise ValueError(f"{where}.{name} = {getattr(self, name)}: needs a "
+                                     "finite non-zero [x, y, z]")
+        if self.orientation_rpy:
+            val = np.asarray(self.orientation_rpy, dtype=float)
+            if val.shape != (3,) or not np.all(np.isfinite(val)):
+                raise ValueError(f"{where}.orientation_rpy = {self.orientation_rpy}: needs "
+                                 "finite [roll, pitch, yaw] (rad)")
+        rows = self.orientation_rows()
+        if rows:
+            for name in ("K_or", "L_K_or"):
+                val = np.asarray(getattr(self, name), dtype=float)
+                if val.size and (val.shape != (rows,) or not np.all(np.isfinite(val))
+                                 or not np.all(val > 0)):
+                    raise ValueError(f"{where}.{name} = {getattr(self, name)}: needs {rows} "
+                                     "finite values > 0 (one per orientation row)")
+            if 2 + na < 3 + rows:
+                name = "tool_axis" if self.tool_axis else "orientation_rpy"
+                raise ValueError(f"{where}.{name} = {getattr(self, name)}: the position and "
+                                 f"orientation task has m = {3 + rows} rows, more than the "
+                                 f"robot's 2 + {na} velocities (eq. 8 needs m <= n)")
+        if self.v_c_dot not in V_C_DOT_MODES:
+            raise ValueError(f"{where}.v_c_dot = {self.v_c_dot!r}: allowed {V_C_DOT_MODES}")
+
+
+@dataclasses.dataclass
+class AdaptationBound:
+    """A bound on the compensator's estimate chi_hat (ours; off: the paper's eq. 30).
+
+    Attributes
+    ----------
+    mode : "off" (eq. 30 exactly) or "projection": chi_hat is kept in the box
+        ``|chi_hat_i - chi_hat_i(0)| <= relative * |chi_hat_i(0)|`` by the projection of
+        eq. (30) (``chi_hat_dot_i = 0`` while chi_hat_i is on a face of the box and
+        eq. 30 points out of it; eq. 30 inside;
+        :func:`drake_mm.control.laws.compensation.projected_chi_hat_dot`).
+    relative : the box's half-width as a fraction of |chi_hat(0)| (ours: 1, i.e.
+        chi_hat_i between 0 and twice its initial value).
+    """
+
+    mode: str = "off"
+    relative: float = 1.0
+
+    def validate(self, where: str = "compensator.bound") -> None:
+        if self.mode not in BOUND_MODES:
+            raise ValueError(f"{where}.mode = {self.mode!r}: allowed {BOUND_MODES}")
+        require_positive(self, ("relative",), where)
+
+    def box(self, chi_hat0):
+        """(lower, upper) of the projection's box around ``chi_hat0``."""
+        chi_hat0 = np.asarray(chi_hat0, dtype=float)
+        half = self.relative * np.abs(chi_hat0)
+        return chi_hat0 - half, chi_hat0 + half
 
 
 @dataclasses.dataclass
@@ -206,6 +348,8 @@ class CompensatorParams:
     initial_error : relative error of the initial chi_hat on the identified chi
         (paper: 30 %): chi_hat(0) = (1 + initial_error * sign_pattern) * chi.
     error_signs : (6,) sign of the error on each parameter (+1 over-, -1 under-estimate).
+    bound : a bound on chi_hat (ours; default off: the paper's eq. 30), see
+        :class:`AdaptationBound`.
     """
 
     mode: str = "adaptive"
@@ -217,10 +361,12 @@ class CompensatorParams:
     initial_error: float = 0.3
     error_signs: list[float] = dataclasses.field(
         default_factory=lambda: [1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+    bound: AdaptationBound = dataclasses.field(default_factory=AdaptationBound)
 
     def validate(self, where: str = "compensator") -> None:
         if self.mode not in MODES:
             raise ValueError(f"{where}.mode = {self.mode!r}: allowed {MODES}")
+        self.bound.validate(f"{where}.bound")
         for name, n in (("H", 2), ("K_v", 2), ("L_v", 2), ("gamma", 6), ("Gamma", 6),
                         ("error_signs", 6)):
             val = np.asarray(getattr(self, name), dtype=float)
@@ -244,14 +390,19 @@ class CompensatorParams:
 class ObstacleAvoidanceParams:
     """Obstacle avoidance (eqs. 10-11). k_uobs, k_wobs are the paper's; the rest ours.
 
+    These defaults are those of every scenario file that does not set its own (the
+    paper's obstacle run does): chosen on the layout study
+    ``experiments/sweeps/obstacle_layouts.yaml`` with the forward scanner of
+    :class:`RangeSensorParams`.
+
     Attributes
     ----------
-    r : m, radius of the interaction zone.
+    r : m, radius of the interaction zone (d measured by the range sensor).
     k_uobs, k_wobs : gains of the repulsion (paper: 0.5, 0.9).
     I, B, K : inertia, damping and stiffness of the impedance Z = I p^2 + B p + K.
     """
 
-    r: float = 0.8
+    r: float = 1.0
     k_uobs: float = 0.5
     k_wobs: float = 0.9
     I: float = 0.05
@@ -266,17 +417,44 @@ class ObstacleAvoidanceParams:
 class RangeSensorParams:
     """The range sensor (ours: the paper does not give its settings).
 
+    The defaults are those of a SICK LMS-200-class laser scanner, the kind a Pioneer
+    carries (see :mod:`drake_mm.control.systems.range_sensor`).
+
     Attributes
     ----------
+    model : "scanner" (a forward-looking planar laser scan, the default) or "all_round"
+        (the platform's distance to each obstacle, seen all round).
     max_range : m; obstacles farther than this are not seen (d = inf).
     period : s; scan period.
+    field_of_view_deg : deg, centred on the heading ("scanner").
+    resolution_deg : deg between two rays ("scanner").
+    mount : [x, y, z] m, the scanner's place in the platform's frame; empty: the centre
+        of the platform's front face, at its collision box's mid height ("scanner").
     """
 
-    max_range: float = 2.0
+    model: str = "scanner"
+    max_range: float = 8.0
     period: float = 0.02
+    field_of_view_deg: float = 180.0
+    resolution_deg: float = 0.5
+    mount: list[float] = dataclasses.field(default_factory=list)
 
     def validate(self, where: str = "sensor") -> None:
-        require_positive(self, ("max_range", "period"), where)
+        if self.model not in ("scanner", "all_round"):
+            raise ValueError(f"{where}.model = {self.model!r}: must be 'scanner' or "
+                             "'all_round'")
+        require_positive(self, ("max_range", "period", "field_of_view_deg",
+                                "resolution_deg"), where)
+        if self.field_of_view_deg > 360.0:
+            raise ValueError(f"{where}.field_of_view_deg = {self.field_of_view_deg}: must "
+                             "be at most 360")
+        if self.resolution_deg > self.field_of_view_deg:
+            raise ValueError(f"{where}.resolution_deg = {self.resolution_deg}: must be at "
+                             f"most field_of_view_deg = {self.field_of_view_deg}")
+        if len(self.mount) not in (0, 3) or not all(math.isfinite(float(v))
+                                                    for v in self.mount):
+            raise ValueError(f"{where}.mount = {self.mount!r}: must be empty or 3 finite "
+                             "values [x, y, z] (m)")
 
 
 @dataclasses.dataclass
@@ -291,6 +469,14 @@ class GuardConfig:
     max_joint_speed : rad/s, largest arm joint rate.
     max_distance : m, largest distance of the platform from the world origin.
     check_period : s between the watchdog's checks of the plant's state.
+    on_collision : "stop" (default: the run ends at the first contact, ``complete:
+        false``) or "continue" (the run goes on; each contact is recorded).  Either way
+        summary.json lists the contacts under ``collisions``
+        (:mod:`drake_mm.pipeline.collisions`).
+    collision_check_period : s between the collision monitor's checks (ours: 1 ms, the
+        default plant step).
+    collision_tolerance : m; contact is a signed distance <= this between a robot
+        collision geometry and an obstacle (ours: 0, touching or overlapping).
     """
 
     max_error: float = 3.0
@@ -299,9 +485,18 @@ class GuardConfig:
     max_joint_speed: float = 6.0
     max_distance: float = 1000.0
     check_period: float = 0.05
+    on_collision: str = "stop"
+    collision_check_period: float = 1e-3
+    collision_tolerance: float = 0.0
 
     def validate(self, where: str = "guards") -> None:
-        require_positive(self, [f.name for f in dataclasses.fields(self)], where)
+        require_positive(self, ("max_error", "max_platform_speed", "max_yaw_rate",
+                                "max_joint_speed", "max_distance", "check_period",
+                                "collision_check_period"), where)
+        require_positive(self, ("collision_tolerance",), where, allow_zero=True)
+        if self.on_collision not in ON_COLLISION:
+            raise ValueError(f"{where}.on_collision = {self.on_collision!r}: allowed "
+                             f"{ON_COLLISION}")
 
 
 @dataclasses.dataclass

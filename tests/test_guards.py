@@ -76,12 +76,15 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
 def test_divergence_stops_the_run_and_keeps_the_log(tmp_path):
     scenario = tmp_path / "tight.yaml"
     text = (EXPERIMENTS / "trajectory_tracking.yaml").read_text()
-    # Start on the trajectory (|h~(0)| = 19 mm); the error grows to ~36 mm at 6 s as the
-    # platform picks up speed, beyond the 30 mm allowed here.
+    # Start on the trajectory (|h~(0)| = 19 mm) with chi_hat held 30 % wrong (fixed
+    # compensation: u_ref = 0.7 u_c in steady motion): the error grows to 31.5 mm at 1 s
+    # and 36.6 mm at 4 s, beyond the 35 mm allowed here (at about 3 s).
     text = text.replace("name: trajectory_tracking", "name: tight")
+    assert "  mode: adaptive" in text
+    text = text.replace("  mode: adaptive", "  mode: fixed")
     text = "\n".join(line for line in text.splitlines() if not line.startswith("initial_q:"))
     scenario.write_text(text + "\ninitial_q: [-0.43, 0.0, 0.0, 0.0, 0.6065, -1.2346]\n"
-                        "guards:\n  max_error: 0.03\n")
+                        "guards:\n  max_error: 0.035\n")
     res = subprocess.run([sys.executable, "-m", "drake_mm", "run", str(scenario), "--out",
                           str(tmp_path / "out"), "--no-figures"], capture_output=True,
                          text=True, timeout=300)

@@ -30,7 +30,8 @@ def test_every_scenario_file_loads_and_validates(path):
 
 
 def test_all_four_paper_experiments_exist():
-    assert sorted(p.stem for p in EXPERIMENTS.glob("*.yaml")) == sorted(PAPER)
+    assert set(PAPER) <= {p.stem for p in EXPERIMENTS.glob("*.yaml")}
+    assert len(PAPER) == 4
 
 
 def test_scenario_round_trips_through_yaml(tmp_path):
@@ -172,9 +173,9 @@ def test_check_runs_nothing_and_prints_the_estimate(tmp_path):
     out = tmp_path / "out"
     status, stdout, err = _cli("run", EXPERIMENTS / "trajectory_tracking.yaml", "--check",
                                "--out", out)
-    # 60 s / 0.05 s + 1 = 1201 samples of 59 numbers: 566872 bytes; 60 s at RTF 4: 15 s.
+    # 60 s / 0.05 s + 1 = 1201 samples of 60 numbers: 576480 bytes; 60 s at RTF 4: 15 s.
     assert status == 0 and err == ""
-    assert "trajectory_tracking: ok; 1.2e+03 samples of 59 values (log.npz 567 kB)" in stdout
+    assert "trajectory_tracking: ok; 1.2e+03 samples of 60 values (log.npz 576 kB)" in stdout
     assert "about 15 s wall" in stdout
     assert not out.exists()
 

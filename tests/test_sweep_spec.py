@@ -240,3 +240,13 @@ def test_the_repository_sweep_files_expand():
     assert len(runs) == len(errors) * 3 * 5
     assert {r.values["compensator.mode"] for r in runs} == {"adaptive", "fixed", "none"}
     assert list(itertools.islice((r.values["sample"] for r in runs), 5)) == [0, 1, 2, 3, 4]
+
+
+def test_a_shipped_robots_experiment_is_a_base_by_name(tmp_path):
+    from drake_mm.experiments import EXPERIMENTS_DIR
+    from drake_mm.studies.sweep_spec import resolve_base
+
+    assert resolve_base("cyton7/trajectory_tracking", tmp_path) == \
+        EXPERIMENTS_DIR / "cyton7" / "trajectory_tracking.yaml"
+    assert resolve_base("mine/trajectory_tracking.yaml", tmp_path) == \
+        tmp_path / "mine" / "trajectory_tracking.yaml"

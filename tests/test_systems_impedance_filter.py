@@ -151,7 +151,7 @@ def test_obstacle_leaving_the_zone_superposes_two_steps(impl):
 
 @pytest.mark.parametrize("d", [0.8, 0.8000001, 1.5, math.inf])
 def test_no_input_outside_the_interaction_zone(d, impl):
-    p = ObstacleAvoidanceParams()  # r = 0.8
+    p = ObstacleAvoidanceParams(r=0.8)
     filt = make_impedance_filter(p, impl)
     ctx = fixed(filt, d, 0.3)
     np.testing.assert_array_equal(filt.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(4))

@@ -182,7 +182,9 @@ def test_scaling_count_increases_by_one_per_scaled_sample(controller):
     assert out(controller, ctx, "scaling_count")[0] == 2
 
 
-def test_v_c_dot_is_the_backward_difference(controller):
+def test_v_c_dot_is_the_backward_difference(kinematics):
+    controller = KinematicController(kinematics,
+                                     KinematicControllerParams(v_c_dot="difference"))
     q1, h_d1, v_hd1, v_obs1 = STATES[0]
     q2 = np.array(q1) + [0.01, -0.005, 0.02, 0.01, -0.01, 0.02]
     h_d2 = np.array(h_d1) + [0.002, 0.001, 0.0]
@@ -199,8 +201,11 @@ def test_v_c_dot_is_the_backward_difference(controller):
                                atol=1e-6)
 
 
-def test_simulated_samples_are_periodic(controller):
+def test_simulated_samples_are_periodic(kinematics):
     from pydrake.systems.analysis import Simulator
+    # the backward difference of samples of fixed inputs is 0
+    controller = KinematicController(kinematics,
+                                     KinematicControllerParams(v_c_dot="difference"))
     q, h_d, v_hd, v_obs = STATES[1]
     ctx = controller.CreateDefaultContext()
     fix(controller, ctx, q, h_d, v_hd, v_obs)

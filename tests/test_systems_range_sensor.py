@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_mm.control.systems.range_sensor import RangeSensor, incidence_angle
+from drake_mm.control.systems.range_sensor import (
+    RangeSensor,
+    incidence_angle,
+    obstacle_prisms,
+    platform_footprint_box,
+    scanner_mount,
+)
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Obstacle, RangeSensorParams, RobotConfig
 
@@ -23,12 +29,20 @@ def robot():
         Obstacle(shape="cylinder", position=list(CYL_C), radius=CYL_R, height=0.3)])
 
 
-def build(robot, params=RangeSensorParams(), appear_times=None):
+def build(robot, params=RangeSensorParams(model="all_round"), appear_times=None):
     b = DiagramBuilder()
     rob = b.AddSystem(robot.diagram)
     sensor = b.AddSystem(RangeSensor(
-        robot.plant.GetCollisionGeometriesForBody(robot.indices.platform_body),
-        robot.obstacle_ids, params, appear_times=appear_times))
+        params,
+        platform_geometry_ids=robot.plant.GetCollisionGeometriesForBody(
+            robot.indices.platform_body),
+        obstacle_ids=robot.obstacle_ids,
+        platform_frame_id=robot.plant.GetBodyFrameIdOrThrow(
+            robot.indices.platform_body.index()),
+        prisms=obstacle_prisms(robot.scene_graph.model_inspector(), robot.obstacle_ids),
+        mount=scanner_mount(params, robot.kinematics),
+        footprint=platform_footprint_box(robot.kinematics),
+        appear_times=appear_times))
     b.Connect(rob.GetOutputPort("query"), sensor.GetInputPort("query"))
     b.Connect(rob.GetOutputPort("q"), sensor.GetInputPort("q"))
     diagram = b.Build()
@@ -88,13 +102,13 @@ def test_before_the_first_sample_nothing_is_seen(robot):
 
 
 def test_obstacle_beyond_max_range_is_not_seen(robot):
-    _, sensor, ctx = build(robot, RangeSensorParams(max_range=1.0))  # d = 1.047 > 1.0
+    _, sensor, ctx = build(robot, RangeSensorParams(model="all_round", max_range=1.0))  # d = 1.047 > 1.0
     d, alpha = sample(sensor, ctx)
     assert d == math.inf
     assert alpha == 0.0
     robot2 = make_robot(RobotConfig(), obstacles=[
         Obstacle(shape="cylinder", position=list(CYL_C), radius=CYL_R, height=0.3)])
-    _, sensor, ctx = build(robot2, RangeSensorParams(max_range=1.1))
+    _, sensor, ctx = build(robot2, RangeSensorParams(model="all_round", max_range=1.1))
     d, _ = sample(sensor, ctx)
     assert d == pytest.approx(hand_distance_and_point()[0], abs=1e-6)
 
@@ -114,5 +128,74 @@ def test_validation():
         RangeSensorParams(max_range=0.0).validate()
     with pytest.raises(ValueError, match="sensor.period"):
         RangeSensorParams(period=-1.0).validate()
+    with pytest.raises(ValueError, match="sensor.model"):
+        RangeSensorParams(model="sonar").validate()
+    with pytest.raises(ValueError, match="sensor.resolution_deg"):
+        RangeSensorParams(field_of_view_deg=10.0, resolution_deg=20.0).validate()
+    with pytest.raises(ValueError, match="sensor.field_of_view_deg"):
+        RangeSensorParams(field_of_view_deg=400.0).validate()
+    with pytest.raises(ValueError, match="sensor.mount"):
+        RangeSensorParams(mount=[0.2, 0.0]).validate()
     with pytest.raises(AssertionError):
-        RangeSensor([], [], RangeSensorParams(max_range=0.0))
+        RangeSensor(RangeSensorParams(max_range=0.0))
+
+
+# -- the forward laser scanner (the default model) ------------------------------------
+# Its default mount: the centre of the platform box's front face, (0.254, 0) at the
+# box's mid height 0.137 m.
+MOUNT = np.array([HALF_L, 0.0])
+
+
+def scanner_robot(*obstacles):
+    return make_robot(RobotConfig(), obstacles=list(obstacles))
+
+
+def test_default_mount_is_the_front_face_centre(robot):
+    mount = scanner_mount(RangeSensorParams(), robot.kinematics)
+    assert mount == pytest.approx([0.254, 0.0, 0.137], abs=1e-12)
+    assert scanner_mount(RangeSensorParams(mount=[0.1, 0.0, 0.2]), robot.kinematics) == \
+        pytest.approx([0.1, 0.0, 0.2])
+
+
+def test_scanner_reads_distance_and_bearing_of_the_cylinder(robot):
+    _, sensor, ctx = build(robot, RangeSensorParams())
+    d, alpha = sample(sensor, ctx)
+    # d: from the platform's footprint to the closest point the scan sees; the true
+    # closest point p_obs (hand numbers above) lies between two rays 0.5 deg (9 mm on
+    # the cylinder) apart, and the distance is flat there to 1e-4 m.
+    d_hand, p_obs = hand_distance_and_point()
+    assert d == pytest.approx(d_hand, abs=1e-4)
+    # alpha: that point's bearing from the platform's reference point, clockwise (the
+    # all-round model's 0.2209 rad); the seen point is within 9 mm of p_obs, 1.3 m away.
+    assert alpha == pytest.approx(incidence_angle(p_obs, 0.0, 0.0, 0.0), abs=0.01)
+    assert alpha == pytest.approx(0.2209, abs=0.01)
+
+
+def test_scanner_does_not_see_behind_but_all_round_does():
+    behind = Obstacle(shape="cylinder", position=[-1.2, 0.3], radius=0.2, height=0.3)
+    _, sensor, ctx = build(scanner_robot(behind), RangeSensorParams())
+    assert sample(sensor, ctx) == (math.inf, 0.0)
+    _, sensor, ctx = build(scanner_robot(behind), RangeSensorParams(model="all_round"))
+    d, alpha = sample(sensor, ctx)
+    # The centre (-1.2, 0.3) is behind the rear face (x = -0.254) and left of the left
+    # side (y = 0.2485): the closest box point is the rear-left corner.
+    corner = np.array([-HALF_L, HALF_W])
+    assert d == pytest.approx(np.linalg.norm(corner - [-1.2, 0.3]) - 0.2, abs=1e-6)
+    assert abs(alpha) > math.pi / 2
+
+
+def test_scanner_misses_an_obstacle_below_its_plane_and_the_nearer_hides_the_farther():
+    low = Obstacle(shape="box", position=[1.0, 0.0], size=[0.2, 0.2], height=0.1)
+    _, sensor, ctx = build(scanner_robot(low), RangeSensorParams())
+    assert sample(sensor, ctx) == (math.inf, 0.0)          # 0.1 m < plane at 0.137 m
+    near = Obstacle(shape="box", position=[1.0, 0.0], size=[0.2, 0.6], height=0.3)
+    far = Obstacle(shape="cylinder", position=[2.0, 0.0], radius=0.1, height=0.3)
+    _, sensor, ctx = build(scanner_robot(far, near), RangeSensorParams())
+    d, alpha = sample(sensor, ctx)
+    assert d == pytest.approx(1.0 - 0.1 - HALF_L, abs=1e-9)    # the box's face x = 0.9
+    assert alpha == pytest.approx(0.0, abs=1e-12)   # of the face's points, the nearest
+    # A narrower field of view (20 deg) misses the cylinder of the first test (13.6 deg).
+    _, sensor, ctx = build(scanner_robot(Obstacle(
+        shape="cylinder", position=list(CYL_C), radius=0.05, height=0.3)),
+        RangeSensorParams(field_of_view_deg=20.0))
+    assert sample(sensor, ctx) == (math.inf, 0.0)

@@ -58,8 +58,11 @@ def test_paper_experiments_pass(path):
     check_scenario(load_scenario(path))
 
 
-def test_four_experiment_files():
-    assert len(list(EXPERIMENTS.glob("*.yaml"))) == 4
+def test_the_paper_experiment_files_are_there():
+    from drake_mm.experiments import PAPER_EXPERIMENTS
+
+    names = {p.stem for p in EXPERIMENTS.glob("*.yaml")}
+    assert len(PAPER_EXPERIMENTS) == 4 and set(PAPER_EXPERIMENTS) <= names
 
 
 def test_default_scenario_passes_and_scenario_error_is_a_value_error(kinematics):

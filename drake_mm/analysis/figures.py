@@ -343,6 +343,9 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
                 [q[i, 1], q[i, 1] + 0.5 * platform_size[0] * s],
                 [ztop, ztop], color=col, lw=1.2)
         p = arm[i]
+        if p[0, 2] > ztop:  # the fixed links from the platform's top up to the first joint
+            ax.plot([p[0, 0], p[0, 0]], [p[0, 1], p[0, 1]], [ztop, p[0, 2]], color=col,
+                    lw=3.2, solid_capstyle="round")
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=col, lw=3.2, solid_capstyle="round")
         ax.scatter(p[:-1, 0], p[:-1, 1], p[:-1, 2], color=col, s=10, depthshade=False)
         ax.scatter([p[-1, 0]], [p[-1, 1]], [p[-1, 2]], color=col, marker="o",

@@ -65,6 +65,7 @@ chi_hat | dynamic_compensator.chi_hat | (N, 6) | CHI | χ̂ = [θ̂1 … θ̂6]
 w | kinematic_controller.w | (N,) | – | manipulability √det(J Jᵀ) (eq. 9; J's columns mix units: m and m/rad)
 slip | mobile_manipulator.slip | (N,) | m/s | lateral speed of the platform's reference point
 d | range_sensor.d | (N,) | m | sensed distance to the closest obstacle (inf: none in range)
+alpha | range_sensor.alpha | (N,) | rad | its incidence angle, clockwise from the heading (0: none)
 scaling_count | kinematic_controller.scaling_count | (N,) | – | cumulative samples scaled to the limits
 damped_count | kinematic_controller.damped_count | (N,) | – | cumulative samples using the damped inverse
 rho | reference.rho | (N,) | m | path following only: distance to the path | path_following

@@ -8,7 +8,10 @@ logged pose q = [x, y, psi, ...] the platform's collision shapes are placed at
 (x, y, psi) and Drake's scene graph computes the signed distance of each to each
 obstacle (negative: they overlap, by that depth).  :func:`platform_clearance` gives
 it per sample; ``summary.json`` holds its minimum as ``min_clearance_m`` and the
-obstacle figure draws the series.  The range sensor's reading ``d`` (the same
+obstacle figure draws the series.  In a run, ``min_clearance_m`` also takes in the
+collision monitor's checks of the same signed distance between the logged samples
+(:mod:`drake_mm.pipeline.collisions`, every ``guards.collision_check_period``), so
+``min_clearance_m > guards.collision_tolerance`` exactly when no contact is reported.  The range sensor's reading ``d`` (the same
 distance, sampled at the sensor's period, ``inf`` beyond its range, 0 on contact)
 is reported apart as ``min_obstacle_distance_m``.
 """
@@ -104,7 +107,7 @@ def clearance_from_shapes(q, platform_shapes, obstacle_shapes) -> np.ndarray:
     return out
 
 
-def _model_platform_shapes(model_url: str) -> list:
+def _model_platform_shapes(model_url) -> list:
     """The platform's collision shapes of ``model_url`` (the shared kinematics: the
     model is read once per process)."""
     from drake_mm.robot.kinematics import shared_kinematics
@@ -135,6 +138,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
     Keys (SI units: m, m/s, rad)
     ----------------------------
     final_error_m, max_error_m, rms_error_second_half_m : of |h_tilde|.
+    rms_error_last_15pct_m : of |h_tilde| over the last 15 % of the run.
     rms_rho_second_half_m : path following only.
     command_peak_ratio : max over samples and channels of |v_c| / limit (<= 1 inside).
     v_ref_peak_ratio : the same for the compensated command v_ref.
@@ -169,6 +173,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
         "final_error_m": float(e[-1]),
         "max_error_m": float(e.max()),
         "rms_error_second_half_m": _rms(e[half]),
+        "rms_error_last_15pct_m": _rms(e[t >= t[0] + 0.85 * (t[-1] - t[0])]),
         "command_peak_ratio": float(np.max(np.abs(v_c) / limits)),
         "v_ref_peak_ratio": float(np.max(np.abs(v_ref) / limits)),
         "scaling_count": int(np.max(log["scaling_count"])),
@@ -186,7 +191,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
     }
     if clearance is None:
         if scenario.obstacles and platform_shapes is None:
-            platform_shapes = _model_platform_shapes(scenario.robot.model_url)
+            platform_shapes = _model_platform_shapes(scenario.robot)
         clearance = platform_clearance(log["q"], platform_shapes or [], scenario.obstacles)
     clearance = np.asarray(clearance, dtype=float)
     if clearance.shape != t.shape:

@@ -19,27 +19,19 @@ controller:
   k_v: [1.0, 1.0, 1.0]
   limits: [1.0, 2.0, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
   W: [1.0, 1.0, 1.0, 1.0, 1.0]        # ours: the paper does not give W
-  period: 0.01                        # ours: 100 Hz sampled controller
+  period: 0.005                       # ours: 200 Hz sampled controller (was 100 Hz)
+  v_c_dot: exact                      # ours: d/dt of eq. (8) along the ideal motion, not a backward difference
   theta_d: [0.0, 0.6065, -1.2346]     # paper
 compensator:
   mode: adaptive                      # platform compensated, arm passed through (paper)
   H: [33.4, 16.7]                     # paper
   initial_error: 0.3                  # paper: 30 % error in the initial parameters
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
-  K_v: [10.0, 10.0]                   # ours
-  L_v: [1.0, 2.0]                     # ours
-  gamma: [2, 2, 2, 2, 2, 2]           # ours
-  Gamma: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001]   # ours (sigma-modification)
-obstacle_avoidance:
-  k_uobs: 0.5                         # paper
-  k_wobs: 0.9                         # paper
-  r: 0.8                              # ours: interaction zone radius (m)
-  I: 0.05                             # ours: impedance Z = I p^2 + B p + K
-  B: 0.5
-  K: 1.0
-sensor:
-  max_range: 2.0                      # ours
-  period: 0.02                        # ours: 50 Hz scan
+  K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
+  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
+# obstacle_avoidance, sensor: the project's defaults (no obstacle here).
 # chi_true: identified on the simulated robot (python -m drake_mm identify); the
 # initial chi_hat is chi_true with the error above.
 chi_true: [0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848]

@@ -22,7 +22,7 @@ def make_trajectory(ref):
         p = ref.paper
         return PaperTrajectory(p.a, p.b, p.period_factor, p.z)               # sec. 5, exp. 2
     return PiecewisePolynomialTrajectory.from_waypoints(
-        ref.waypoint_times, np.asarray(ref.waypoints, dtype=float))
+        ref.waypoint_times, np.asarray(ref.waypoints, dtype=float), ends="rest")
 
 
 def make_path(ref):

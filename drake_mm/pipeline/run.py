@@ -45,7 +45,9 @@ from drake_mm import __version__
 from drake_mm.analysis.diagrams import write_diagram
 from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.analysis.metrics import compute_metrics, platform_clearance
+from drake_mm.pipeline.collisions import CollisionMonitor, robot_collision_geometries
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite
+from drake_mm.pipeline.limit_events import LimitEvents, channel_names
 from drake_mm.pipeline.scenario import dump_scenario
 from drake_mm.pipeline.station import Station, build_station
 from drake_mm.pipeline.validation import OutputError
@@ -197,7 +199,8 @@ def save_text(path: Path, text: str) -> None:
 
 @dataclasses.dataclass
 class RunDiagram:
-    """The station with what a run adds around it: logger, watchdog, Meshcat.
+    """The station with what a run adds around it: logger, watchdog, collision
+    monitor, the command-limit loggers, Meshcat.
 
     Attributes
     ----------
@@ -205,12 +208,21 @@ class RunDiagram:
     diagram : the Diagram that is simulated (the station is its subsystem).
     logger : the one VectorLogSink of the logged signals.
     log_columns : log name -> slice of the logger's rows.
+    collision_monitor : the :class:`~drake_mm.pipeline.collisions.CollisionMonitor`, or
+        None (no obstacles).
+    limit_loggers : command name ("v_ref", "v_c") -> (VectorLogSink, limits, period)
+        (see :mod:`drake_mm.pipeline.limit_events`).
+    limit_events : command name -> its
+        :class:`~drake_mm.pipeline.limit_events.LimitEvents`, filled by :func:`simulate`.
     """
 
     station: Station
     diagram: object
     logger: object
     log_columns: dict
+    collision_monitor: object = None
+    limit_loggers: dict = dataclasses.field(default_factory=dict)
+    limit_events: dict = dataclasses.field(default_factory=dict)
 
     @property
     def scenario(self):
@@ -220,7 +232,9 @@ class RunDiagram:
 def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
     """Wrap the station in the run's diagram: the logger of its logged signals (one
     Multiplexer and one logger at ``scenario.log_period``), the watchdog on the plant's
-    state and, if given, a Meshcat visualizer."""
+    state, the collision monitor on the scene graph's query (with obstacles), the
+    loggers of v_ref (every plant step) and v_c (every controller sample) for their
+    limit events and, if given, a Meshcat visualizer."""
     scenario = station.scenario
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
@@ -243,6 +257,22 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
                              plant.num_velocities(), scenario.guards,
                              scenario.guards.check_period))
     builder.Connect(st.GetOutputPort("plant_state"), watchdog.GetInputPort("plant_state"))
+    collision_monitor = None
+    if scenario.obstacles:
+        collision_monitor = builder.AddNamedSystem("collision_monitor", CollisionMonitor(
+            robot_collision_geometries(plant, station.robot.indices.model_instance),
+            station.robot.obstacle_ids, scenario.guards))
+        builder.Connect(st.GetOutputPort("query"), collision_monitor.GetInputPort("query"))
+    # v_ref and v_c sampled for their limit events (C++ sinks, drained by simulate).
+    limit_loggers = {}
+    for name, limits, period in (
+            ("v_ref", robot_velocity_limits(scenario.robot, station.kinematics),
+             scenario.robot.time_step),
+            ("v_c", np.asarray(scenario.controller.limits, dtype=float),
+             scenario.controller.period)):
+        sink = LogVectorOutput(st.GetOutputPort(name), builder, period)
+        sink.set_name(f"{name}_limit_events")
+        limit_loggers[name] = (sink, limits, period)
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
@@ -252,7 +282,8 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
     diagram = builder.Build()
     diagram.set_name(f"run_{scenario.name}")
     return RunDiagram(station=station, diagram=diagram, logger=logger,
-                      log_columns=log_columns)
+                      log_columns=log_columns, collision_monitor=collision_monitor,
+                      limit_loggers=limit_loggers)
 
 
 def prepare_run(scenario: Scenario, *, meshcat=None) -> RunDiagram:
@@ -286,6 +317,18 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
     error = None
     t = 0.0
     events = sorted(station.events, key=lambda e: e[0])
+    channels = channel_names(station.robot.na)
+    run.limit_events = {name: LimitEvents(limits, channels, period)
+                        for name, (_, limits, period) in run.limit_loggers.items()}
+
+    def drain_limit_loggers():
+        """Hand the sampled commands to their LimitEvents; clear the sinks."""
+        for name, (sink, _, _) in run.limit_loggers.items():
+            log = sink.FindMutableLog(context)
+            if log.num_samples():
+                run.limit_events[name].add(log.sample_times(), log.data().T)
+            log.Clear()
+
     try:
         simulator.Initialize()  # the first samples are taken here: it may stop the run too
         while t < scenario.duration - 1e-12:
@@ -298,6 +341,7 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
                     print(f"  [{scenario.name}] t = {t_event:6.1f} s: {what}",
                           file=sys.stderr, flush=True)
             simulator.AdvanceTo(t)
+            drain_limit_loggers()
             if progress:
                 wall = time.perf_counter() - start
                 print(f"  [{scenario.name}] t = {t:6.1f} / {scenario.duration:.1f} s   "
@@ -311,7 +355,35 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
             source = diagnose_nonfinite(station, context)
             if source:
                 error += f" (first non-finite signal: {source})"
+    drain_limit_loggers()
     return context, time.perf_counter() - start, error
+
+
+def _clearance_with_checks(metrics: dict, monitor) -> None:
+    """``min_clearance_m``: the smallest over the logged poses and the collision
+    monitor's checks (the same signed distance, every ``guards.collision_check_period``:
+    a contact shorter than the log period, or the stop at a contact, is in it too)."""
+    if monitor is None or not monitor.checks or "min_clearance_m" not in metrics:
+        return
+    logged = metrics["min_clearance_m"]
+    metrics["min_clearance_m"] = float(monitor.min_distance if np.isnan(logged)
+                                       else min(monitor.min_distance, logged))
+
+
+def run_events(run: RunDiagram) -> dict:
+    """What the run's monitors recorded, for summary.json (after :func:`simulate`).
+
+    ``collisions``: the contact episodes of the robot with obstacles
+    (:mod:`drake_mm.pipeline.collisions`; [] without obstacles);
+    ``v_ref_limit_events``, ``v_c_limit_events``: the samples of v_ref beyond the
+    firmware limits and of v_c beyond the controller's limits
+    (:mod:`drake_mm.pipeline.limit_events`).
+    """
+    monitor = run.collision_monitor
+    out = {"collisions": monitor.episodes() if monitor is not None else []}
+    for name, events in run.limit_events.items():
+        out[f"{name}_limit_events"] = events.summary()
+    return out
 
 
 #: Distributions whose installed versions a summary records.
@@ -461,6 +533,8 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
         clearance = platform_clearance(
             log["q"], run.station.kinematics.platform_collision_shapes(), scenario.obstacles)
         summary["metrics"] = compute_metrics(log, scenario, clearance=clearance)
+        _clearance_with_checks(summary["metrics"], run.collision_monitor)
+        summary.update(run_events(run))
         summary["versions"] = versions()
         output_error = _write_summary(run_dir, summary, output_error)
     if output_error is not None:

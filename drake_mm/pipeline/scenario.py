@@ -432,7 +432,8 @@ def scenario_from_yaml(text: str, *, source="<text>", default_name: str = "run")
 def load_scenario(path) -> Scenario:
     """Load a scenario YAML file.
 
-    A scenario named ``run`` (the default) takes the file's stem as its name.
+    A scenario named ``run`` (the default) takes the file's stem as its name; a relative
+    ``robot.model_url`` is a path from the scenario file's folder.
 
     Raises
     ------
@@ -441,8 +442,19 @@ def load_scenario(path) -> Scenario:
         :func:`scenario_from_yaml`).
     """
     path = Path(path)
-    return scenario_from_yaml(read_scenario_text(path), source=path,
-                              default_name=path.stem)
+    scenario = scenario_from_yaml(read_scenario_text(path), source=path,
+                                  default_name=path.stem)
+    resolve_model_path(scenario, path.parent)
+    return scenario
+
+
+def resolve_model_path(scenario: Scenario, folder) -> None:
+    """A relative file path in ``robot.model_url`` made absolute against ``folder`` (the
+    scenario file's folder), in place; ``package://`` URLs and absolute paths stay."""
+    url = scenario.robot.model_url
+    if "://" in url or not url or Path(url).is_absolute():
+        return
+    scenario.robot.model_url = str((Path(folder) / url).resolve())
 
 
 def dump_scenario(scenario: Scenario) -> str:

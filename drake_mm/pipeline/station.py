@@ -29,7 +29,12 @@ from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.control.systems.kinematic_controller import KinematicController
-from drake_mm.control.systems.range_sensor import RangeSensor
+from drake_mm.control.systems.range_sensor import (
+    RangeSensor,
+    obstacle_prisms,
+    platform_footprint_box,
+    scanner_mount,
+)
 from drake_mm.control.systems.references import PathReference, TrajectoryReference
 from drake_mm.pipeline.curves import make_path, make_trajectory
 from drake_mm.pipeline.faults import add_noise, payload_events, seed_noise
@@ -105,7 +110,7 @@ def build_station(scenario: Scenario) -> Station:
     and ``plant_state`` and ``query`` of the robot.
     """
     check_scenario(scenario)
-    kinematics = kinematics_for(scenario.robot.model_url)
+    kinematics = kinematics_for(scenario.robot)
     impl = scenario.implementation
     builder = DiagramBuilder()
     robot = make_robot(scenario.robot, scenario.obstacles, implementation=impl,
@@ -118,10 +123,13 @@ def build_station(scenario: Scenario) -> Station:
         "kinematic_controller",
         KinematicController(kinematics, ctrl_p, max_error=scenario.guards.max_error))
     platform_ids = robot.plant.GetCollisionGeometriesForBody(robot.indices.platform_body)
-    sensor = builder.AddNamedSystem(
-        "range_sensor",
-        RangeSensor(platform_ids, robot.obstacle_ids, scenario.sensor,
-                    appear_times=[o.appear_time for o in scenario.obstacles], nq=3 + na))
+    sensor = builder.AddNamedSystem("range_sensor", RangeSensor(
+        scenario.sensor, platform_geometry_ids=platform_ids, obstacle_ids=robot.obstacle_ids,
+        platform_frame_id=robot.plant.GetBodyFrameIdOrThrow(robot.indices.platform_body.index()),
+        prisms=obstacle_prisms(robot.scene_graph.model_inspector(), robot.obstacle_ids),
+        mount=scanner_mount(scenario.sensor, kinematics),
+        footprint=platform_footprint_box(kinematics),
+        appear_times=[o.appear_time for o in scenario.obstacles], nq=3 + na))
     impedance = builder.AddSystem(make_impedance_filter(scenario.obstacle_avoidance, impl))
     chi_hat0 = scenario.compensator.initial_chi_hat(scenario.chi_true)
     compensator = builder.AddSystem(
@@ -141,6 +149,7 @@ def build_station(scenario: Scenario) -> Station:
     c = builder.Connect
     c(reference.GetOutputPort("h_d"), controller.GetInputPort("h_d"))
     c(reference.GetOutputPort("v_hd"), controller.GetInputPort("v_hd"))
+    c(reference.GetOutputPort("a_hd"), controller.GetInputPort("a_hd"))  # exact v_c_dot
     if reference.num_input_ports():
         c(robot_sys.GetOutputPort("h"), reference.GetInputPort("h"))
     c(q_meas, controller.GetInputPort("q"))

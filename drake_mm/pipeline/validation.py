@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.robot.kinematics import KINEMATICS_BY_URL, shared_kinematics
+from drake_mm.robot.model import check_drivable
 
 from drake_mm.analysis.log_schema import SIGNALS
 from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
@@ -66,6 +67,7 @@ __all__ = [
     "OutputError",
     "check_scenario",
     "kinematics_for",
+    "fill_model_defaults",
     "arm_height_range",
     "platform_footprint",
     "TRAJECTORY_SAMPLE_PERIOD",
@@ -140,15 +142,26 @@ _KINEMATICS = KINEMATICS_BY_URL  # one cache per process, shared with the metric
 _HEIGHT_RANGE: dict = {}
 
 
-def kinematics_for(model_url: str):
-    """The shared :class:`MobileManipulatorKinematics` of ``model_url`` (built once per
+def kinematics_for(model_url):
+    """The shared :class:`MobileManipulatorKinematics` of ``model_url`` (a URL, or a
+    :class:`~drake_mm.schema.RobotConfig` with its model options; built once per
     process, :func:`~drake_mm.robot.kinematics.shared_kinematics`); a model that cannot
-    be loaded is a :class:`ScenarioError` naming ``robot.model_url``."""
+    be loaded is a :class:`ScenarioError` naming ``robot.model_url``, a model option
+    that does not fit the model one naming that option."""
+    url = model_url if isinstance(model_url, str) else model_url.model_url
     try:
-        return shared_kinematics(model_url)
-    except (RuntimeError, ValueError, FileNotFoundError, OSError) as err:
+        kin = shared_kinematics(model_url)
+        check_drivable(kin.plant, kin.indices, url)
+        return kin
+    except ValueError as err:
+        text = str(err)
+        if text.startswith("robot."):  # names the option and what the model has
+            raise ScenarioError(text) from err
         raise ScenarioError(
-            f"robot.model_url = {model_url!r}: cannot load the robot model ({err})"
+            f"robot.model_url = {url!r}: cannot load the robot model ({err})") from err
+    except (RuntimeError, FileNotFoundError, OSError) as err:
+        raise ScenarioError(
+            f"robot.model_url = {url!r}: cannot load the robot model ({err})"
         ) from err
 
 
@@ -167,9 +180,9 @@ def arm_height_range(kin) -> tuple[float, float]:
     any height and are held at 0 (or the nearest limit).  The others are sampled on a
     grid over their limits (about 3000 points; h from the plant) and the best grid
     points are refined with bounded L-BFGS-B using the z row of J.
-    Cached on ``kin.model_url``.
+    Cached on the model's key (URL and options).
     """
-    key = kin.model_url
+    key = kin.key
     if key in _HEIGHT_RANGE:
         return _HEIGHT_RANGE[key]
     plant = kin.plant
@@ -177,22 +190,9 @@ def arm_height_range(kin) -> tuple[float, float]:
     q0 = np.zeros(kin.nq)
     q0[3:] = np.clip(0.0, lo, hi)
 
-    # Which leading joints turn about the vertical (at q0; the base yaw is vertical too).
-    ctx = plant.CreateDefaultContext()
-    q_full = plant.GetPositions(ctx).copy()
-    q_full[kin.indices.q_index] = q0
-    plant.SetPositions(ctx, q_full)
-    free = []
-    leading = True
-    for k, joint in enumerate(kin.indices.arm_joints):
-        R_WF = plant.CalcRelativeTransform(ctx, plant.world_frame(),
-                                           joint.frame_on_parent()).rotation().matrix()
-        axis_w = R_WF @ np.asarray(joint.revolute_axis(), dtype=float)
-        vertical = abs(abs(axis_w[2]) - 1.0) < 1e-9
-        if leading and vertical:
-            continue
-        leading = False
-        free.append(k)
+    # Which leading joints turn about the vertical (the base yaw is vertical too).
+    vertical = set(kin.leading_vertical_joints())
+    free = [k for k in range(kin.na) if k not in vertical]
 
     if not free:
         z = float(kin.h(q0)[2])
@@ -528,6 +528,41 @@ def _check_chi_true(sc) -> None:
             raise ScenarioError(f"chi_true[{k}] = {_fmt(val)}: {names[k]} must be > 0")
 
 
+def fill_model_defaults(sc, kin) -> None:
+    """Size the controller's per-joint defaults for the model (in place).
+
+    The defaults of :class:`~drake_mm.schema.KinematicControllerParams` and
+    ``Scenario.initial_q`` are the paper's, for 3 arm joints.  On a model with another
+    number of arm joints, a field left at that default is re-derived for the model:
+    ``theta_d`` the model's manipulability optimum
+    (:meth:`~drake_mm.robot.kinematics.MobileManipulatorKinematics.optimal_arm_configuration`),
+    ``initial_q`` the platform at the origin with the arm at theta_d, and ``k_v``, ``W``,
+    ``D``, ``L_D``, ``limits`` the paper's platform entries followed by the paper's
+    per-joint value (1, 1, 0.02, 0.1, 1.5 rad/s) for every arm joint.  A field the
+    scenario gives is left as it is (and checked against the model's size).
+    """
+    from drake_mm.schema import KinematicControllerParams, Scenario
+
+    na = kin.na
+    default = KinematicControllerParams()
+    if na == len(default.theta_d):
+        return
+    ctrl = sc.controller
+    theta_d = None
+    if list(ctrl.theta_d) == list(default.theta_d):
+        theta_d = [float(x) for x in kin.optimal_arm_configuration()[0]]
+        ctrl.theta_d = theta_d
+    if list(sc.initial_q) == list(Scenario().initial_q):
+        sc.initial_q = [0.0, 0.0, 0.0] + list(theta_d if theta_d is not None
+                                             else ctrl.theta_d)
+    if list(ctrl.k_v) == list(default.k_v):
+        ctrl.k_v = [float(default.k_v[0])] * na
+    for name in ("W", "D", "L_D", "limits"):
+        value = list(getattr(default, name))
+        if list(getattr(ctrl, name)) == value:
+            setattr(ctrl, name, value[:2] + [value[2]] * na)
+
+
 def _check_joint_limits(sc, kin) -> None:
     lo, hi = kin.joint_limits()
     joints = kin.indices.arm_joints
@@ -543,6 +578,50 @@ def _check_joint_limits(sc, kin) -> None:
             raise ScenarioError(
                 f"controller.theta_d[{k}] = {_fmt(val)} (joint {joints[k].name()}): outside "
                 f"its limits [{_fmt(lo[k])}, {_fmt(hi[k])}] rad")
+    margin = sc.controller.joint_limit_margin
+    if margin > 0:
+        for k in range(kin.na):
+            if 2 * margin >= hi[k] - lo[k]:
+                raise ScenarioError(
+                    f"controller.joint_limit_margin = {_fmt(margin)}: leaves no room for "
+                    f"joint {joints[k].name()} (limits [{_fmt(lo[k])}, {_fmt(hi[k])}] rad)")
+            val = sc.controller.theta_d[k]
+            if not lo[k] + margin <= val <= hi[k] - margin:
+                raise ScenarioError(
+                    f"controller.theta_d[{k}] = {_fmt(val)} (joint {joints[k].name()}): "
+                    f"inside the joint-limit band (controller.joint_limit_margin = "
+                    f"{_fmt(margin)} rad of its limits [{_fmt(lo[k])}, {_fmt(hi[k])}]): "
+                    "the pull to theta_d would fight the limit term")
+
+
+def _check_tool_axis(sc, kin) -> None:
+    """The orientation task's error is unambiguous where the tool axis is less than 90 deg
+    from its target (ToolAxisTask): the start must be there."""
+    ctrl = sc.controller
+    if ctrl.orientation_rpy:
+        from pydrake.math import RollPitchYaw, RotationMatrix
+
+        from drake_mm.control.laws.kinematic_control import FullOrientationTask
+
+        task = FullOrientationTask(RotationMatrix(RollPitchYaw(ctrl.orientation_rpy)).matrix())
+        angle = task.angle(kin.rotation(np.asarray(sc.initial_q, dtype=float)))
+        if not angle < math.radians(170):
+            raise ScenarioError(
+                f"controller.orientation_rpy = {_fmt(ctrl.orientation_rpy)}: at initial_q "
+                f"the end effector is {math.degrees(angle):.0f} deg from it; the orientation "
+                "error is defined below 170 deg: start the arm closer")
+    if not ctrl.tool_axis:
+        return
+    from drake_mm.control.laws.kinematic_control import ToolAxisTask
+
+    task = ToolAxisTask(ctrl.tool_axis, ctrl.tool_axis_target)
+    cos = task.alignment(kin.rotation(np.asarray(sc.initial_q, dtype=float)))
+    if not cos > 0.05:
+        raise ScenarioError(
+            f"controller.tool_axis = {_fmt(ctrl.tool_axis)}: at initial_q it is "
+            f"{math.degrees(math.acos(max(-1.0, min(1.0, cos)))):.0f} deg from "
+            f"controller.tool_axis_target = {_fmt(ctrl.tool_axis_target)}; the orientation "
+            "error is defined for less than 87 deg: start the arm closer")
 
 
 def _check_reference_numbers(sc) -> None:
@@ -764,7 +843,8 @@ def check_scenario(scenario, kinematics=None) -> None:
         key = None
     if key is not None and key in _CHECKED:
         return
-    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot.model_url)
+    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot)
+    fill_model_defaults(scenario, kin)
     # The existing checks, with the number of arm joints of the model (not the one
     # implied by len(initial_q), which gives misleading size messages).
     try:
@@ -782,6 +862,7 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_memory(scenario, est)
     _check_chi_true(scenario)
     _check_joint_limits(scenario, kin)
+    _check_tool_axis(scenario, kin)
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
     _check_initial_error(scenario, kin)
@@ -789,6 +870,10 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_obstacles(scenario, kin)
     if key is not None:
         _CHECKED.add(key)
+        try:
+            _CHECKED.add(dump_scenario(scenario))  # with the model's defaults filled in
+        except Exception:  # noqa: BLE001
+            pass
 
 
 # ----------------------------------------------------------------------------
@@ -831,7 +916,7 @@ def load_checked(path, *, duration: float | None = None, force: bool = False) ->
                                     field="duration")
             sc.duration = float(duration)
         check_scenario(sc)
-        est = estimate_run(sc, kinematics_for(sc.robot.model_url).na)
+        est = estimate_run(sc, kinematics_for(sc.robot).na)
         warning = check_run_time(sc, est, force=force)
     except ScenarioError as err:
         raise (err if err.source else err.with_source(path)) from None

@@ -1,8 +1,10 @@
 """Kinematics of the mobile manipulator, computed from its MultibodyPlant.
 
 ``h(q)``, ``J(q)`` (paper eq. 1, with respect to v = [u, omega, theta_dot...]),
-``T(q)`` (q_dot = T v), the manipulability ``w(q)`` (eq. 9) and the arm
-configuration of maximum manipulability (the paper's theta_d, section 5).
+``T(q)`` (q_dot = T v), the end effector's orientation ``rotation(q)`` and angular
+Jacobian ``J_angular(q)`` (for the orientation task), the manipulability ``w(q)``
+(eq. 9) and the arm configuration of maximum manipulability (the paper's theta_d,
+section 5; the whole robot's where the arm alone has none).
 
 Everything is evaluated on a private MultibodyPlant of the same model, so it
 serves the controller, tests and post-processing without a diagram.
@@ -32,6 +34,12 @@ class MobileManipulatorKinematics:
     Parameters
     ----------
     model_url : URDF of the robot (``package://drake_mm/...`` or a file path).
+    end_effector_frame : the model's frame carrying h (a link or a ``<frame>``).
+    end_effector_offset : [x, y, z] of h in that frame (m).
+    platform_body : the platform's link (root of the model).
+    arm_joints : names of the arm joints, base to tip; empty: the actuated 1-DOF joints
+        on the chain from the platform to the end-effector frame.
+    (The ``robot`` options of :class:`drake_mm.schema.RobotConfig`.)
 
     Notes
     -----
@@ -39,17 +47,25 @@ class MobileManipulatorKinematics:
     when q changes, so repeated calls at the same q are cheap.  Not thread-safe.
     """
 
-    def __init__(self, model_url: str = DEFAULT_MODEL_URL):
+    def __init__(self, model_url: str = DEFAULT_MODEL_URL, *,
+                 end_effector_frame: str = "end_effector", end_effector_offset=(0.0, 0.0, 0.0),
+                 platform_body: str = "platform", arm_joints=()):
         self.model_url = model_url
+        self.options = dict(end_effector_frame=end_effector_frame,
+                            end_effector_offset=tuple(float(x) for x in end_effector_offset),
+                            platform_body=platform_body, arm_joints=tuple(arm_joints))
+        self.key = model_key(model_url, self.options)
         plant = MultibodyPlant(0.0)
         # The geometry of the model too (the platform's footprint for the checks and the
         # figures); the plant is never simulated, so no diagram is built.
         self.scene_graph = SceneGraph()
         plant.RegisterAsSourceForSceneGraph(self.scene_graph)
-        base, instance = add_mobile_manipulator(plant, model_url)
+        base, instance = add_mobile_manipulator(plant, model_url, platform_body=platform_body)
         plant.Finalize()
         self.plant = plant
-        self.indices = finalize_indices(plant, base, instance)
+        self.indices = finalize_indices(plant, base, instance,
+                                        end_effector_frame=end_effector_frame,
+                                        platform_body=platform_body, arm_joints=arm_joints)
         self._context = plant.CreateDefaultContext()
         self._q_full = plant.GetPositions(self._context).copy()
         self._q_last = None
@@ -60,6 +76,7 @@ class MobileManipulatorKinematics:
         self.nq = self.indices.nq
         self.nv = self.indices.nv
         self._ee = self.indices.end_effector_frame
+        self._p_ee = np.asarray(self.options["end_effector_offset"], dtype=float)  # in _ee
         self._world = plant.world_frame()
         # Points of the arm chain, for drawing: the arm base and each joint's child frame.
         self._chain_frames = [j.frame_on_parent() for j in self.indices.arm_joints] + [self._ee]
@@ -113,7 +130,7 @@ class MobileManipulatorKinematics:
             return self._h_symbolic(q_array)
         self._set_q(q)
         return self.plant.CalcPointsPositions(
-            self._context, self._ee, np.zeros(3), self._world
+            self._context, self._ee, self._p_ee, self._world
         ).ravel()
 
     def _h_symbolic(self, q) -> np.ndarray:
@@ -123,7 +140,7 @@ class MobileManipulatorKinematics:
         q_full = np.array([Expression(v) for v in self._q_default], dtype=object)
         q_full[self.indices.q_index] = [Expression(v) for v in q]
         plant.SetPositions(context, q_full)
-        return plant.CalcPointsPositions(context, ee, np.zeros(3), world).ravel()
+        return plant.CalcPointsPositions(context, ee, self._p_ee, world).ravel()
 
     def T(self, q) -> np.ndarray:
         """T(q) of q_dot = T(q) v, shape (3 + na, 2 + na)."""
@@ -136,12 +153,27 @@ class MobileManipulatorKinematics:
             self._context,
             JacobianWrtVariable.kQDot,
             self._ee,
-            np.zeros(3),
+            self._p_ee,
             self._world,
             self._world,
         )
         # J = (df/dq) T(q): columns of the plant's q_dot in the order of q.
         return Jq[:, self.indices.q_index] @ self.T(q)
+
+    def rotation(self, q) -> np.ndarray:
+        """R_WE, the end-effector frame's orientation in the world, shape (3, 3)."""
+        self._set_q(q)
+        return self.plant.CalcRelativeTransform(
+            self._context, self._world, self._ee).rotation().matrix()
+
+    def J_angular(self, q) -> np.ndarray:
+        """Jacobian of the end-effector frame's angular velocity in the world with
+        respect to v (omega = J_omega v), shape (3, 2 + na)."""
+        self._set_q(q)
+        Jq = self.plant.CalcJacobianSpatialVelocity(
+            self._context, JacobianWrtVariable.kQDot, self._ee, self._p_ee,
+            self._world, self._world)
+        return Jq[:3, self.indices.q_index] @ self.T(q)
 
     def h_and_J(self, q):
         """Both h(q) and J(q) (one context update)."""
@@ -166,7 +198,9 @@ class MobileManipulatorKinematics:
         """World positions of the arm's chain (each joint's origin, then h), shape (na + 1, 3)."""
         self._set_q(q)
         pts = [
-            self.plant.CalcPointsPositions(self._context, f, np.zeros(3), self._world).ravel()
+            self.plant.CalcPointsPositions(
+                self._context, f, self._p_ee if f is self._ee else np.zeros(3), self._world
+            ).ravel()
             for f in self._chain_frames
         ]
         return np.array(pts)
@@ -190,71 +224,163 @@ class MobileManipulatorKinematics:
         """Velocity limits of the arm joints, from the model (rad/s)."""
         return np.array([j.velocity_upper_limits()[0] for j in self.indices.arm_joints])
 
-    def optimal_arm_configuration(self, theta0=None, *, fixed=(0,), tol=1e-10):
-        """Arm angles that maximise the arm's manipulability (the paper's theta_d).
+    def leading_vertical_joints(self) -> list:
+        """Indices of the arm joints at the arm's base that turn about the vertical (at
+        the zero configuration): they move h round the arm's base without changing any
+        manipulability."""
+        plant = self.plant
+        ctx = plant.CreateDefaultContext()
+        out = []
+        for k, joint in enumerate(self.indices.arm_joints):
+            R_WF = plant.CalcRelativeTransform(ctx, plant.world_frame(),
+                                               joint.frame_on_parent()).rotation().matrix()
+            axis = R_WF @ np.asarray(joint.revolute_axis(), dtype=float)
+            if abs(abs(axis[2]) - 1.0) > 1e-9:
+                break
+            out.append(k)
+        return out
+
+    def pitch_joints(self) -> list:
+        """Indices of the arm joints whose axis is horizontal at the zero configuration
+        (they raise and lower the arm), base to tip."""
+        plant = self.plant
+        ctx = plant.CreateDefaultContext()
+        out = []
+        for k, joint in enumerate(self.indices.arm_joints):
+            X_WF = plant.CalcRelativeTransform(ctx, plant.world_frame(), joint.frame_on_parent())
+            axis = X_WF.rotation().matrix() @ np.asarray(joint.revolute_axis(), dtype=float)
+            if abs(axis[2]) < 1e-9:
+                # a roll joint along its link is horizontal too: keep joints whose axis
+                # is across the arm's reach (y of the platform at zero configuration)
+                if abs(axis[0]) < 1e-9:
+                    out.append(k)
+        return out
+
+    def manipulability_measure(self) -> str:
+        """What :meth:`optimal_arm_configuration` maximises: ``"arm"`` (the arm alone,
+        sqrt(det(J_a J_a^T)), na >= 3) or ``"whole robot"`` (eq. 9 on the whole J: an arm
+        of fewer than 3 joints has no manipulability of its own)."""
+        return "arm" if self.na >= 3 else "whole robot"
+
+    def _measure(self, theta, measure: str) -> float:
+        if measure == "arm":
+            return self.arm_manipulability(theta)
+        q = np.zeros(self.nq)
+        q[3:] = theta
+        return self.manipulability(q)
+
+    def optimal_arm_configuration(self, theta0=None, *, fixed=None, tol=1e-10):
+        """Arm angles that maximise the manipulability (the paper's theta_d).
+
+        The arm's own manipulability sqrt(det(J_a J_a^T)) when it has one (na >= 3);
+        an arm of fewer joints has none (J_a J_a^T is singular everywhere), so then the
+        whole robot's w of eq. (9) is maximised instead, and a warning says so
+        (:meth:`manipulability_measure`).
 
         Parameters
         ----------
-        theta0 : starting guess; default 0.6 rad on the first pitch joint and
-            -1.2 rad on the second, 0 elsewhere.
-        fixed : indices of joints kept at ``theta0`` (the base yaw does not change
-            the arm's manipulability).
+        theta0 : starting guess; default the paper's kind of posture: 0.6 rad on the
+            first pitch joint (:meth:`pitch_joints`), -1.2 rad on the second, 0 elsewhere
+            (inside the limits).  The optimum found is the local one from there (an arm
+            has mirror optima of the same manipulability: this picks the elbow-up one).
+        fixed : indices of joints kept at ``theta0``; default the leading joints that
+            turn about the vertical (:meth:`leading_vertical_joints`: they do not change
+            the manipulability).
         tol : tolerance of the optimiser.
 
         Returns
         -------
         theta_opt : np.ndarray of shape (na,)
-        w_opt : float, the arm manipulability there.
+        w_opt : float, the manipulability there.
 
         The result is computed once per set of arguments and kept on this object.
         """
+        if fixed is None:
+            fixed = self.leading_vertical_joints()
+        lo, hi = self.joint_limits()
         if theta0 is None:
             theta0 = np.zeros(self.na)
-            if self.na >= 3:
-                theta0[1], theta0[2] = 0.6, -1.2
+            for k, value in zip(self.pitch_joints(), (0.6, -1.2)):
+                theta0[k] = value
+            theta0 = np.clip(theta0, lo, hi)
         theta0 = np.asarray(theta0, dtype=float)
         key = (tuple(theta0), tuple(fixed), float(tol))
         if key not in self._optimal_arm:
-            self._optimal_arm[key] = self._optimize_arm(theta0, fixed, tol)
+            measure = self.manipulability_measure()
+            if measure != "arm":
+                import warnings
+
+                warnings.warn(
+                    f"{self.model_url}: the arm has {self.na} joint(s), fewer than the 3 of "
+                    "h, so it has no manipulability of its own; theta_d maximises the whole "
+                    "robot's manipulability w = sqrt(det(J J^T)) (eq. 9) instead",
+                    stacklevel=2)
+            self._optimal_arm[key] = self._optimize_arm(theta0, fixed, tol, measure)
         theta, w = self._optimal_arm[key]
         return theta.copy(), w
 
-    def _optimize_arm(self, theta0, fixed, tol):
+    def _optimize_arm(self, theta0, fixed, tol, measure="arm"):
         from scipy.optimize import minimize
 
         free = [i for i in range(self.na) if i not in set(fixed)]
         lo, hi = self.joint_limits()
+        lo_f = np.where(np.isfinite(lo), lo, -np.pi)[free]
+        hi_f = np.where(np.isfinite(hi), hi, np.pi)[free]
+        if not free:
+            return theta0.copy(), self._measure(theta0, measure)
 
         def cost(x):
             th = theta0.copy()
             th[free] = x
-            return -self.arm_manipulability(th)
+            return -self._measure(th, measure)
 
-        res = minimize(
-            cost,
-            theta0[free],
-            method="L-BFGS-B",
-            bounds=list(zip(lo[free], hi[free])),
-            options={"ftol": tol * 1e-3, "gtol": tol},
-        )
-        # Polish with Nelder-Mead: the optimum is flat, gradient-free polishing is robust.
-        res = minimize(
-            cost, res.x, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-15}
-        )
+        best = minimize(cost, theta0[free], method="L-BFGS-B", bounds=list(zip(lo_f, hi_f)),
+                        options={"ftol": tol * 1e-3, "gtol": tol})
+        # Polish with Nelder-Mead (inside the limits): the optimum is flat,
+        # gradient-free polishing is robust.
+        res = minimize(cost, best.x, method="Nelder-Mead", bounds=list(zip(lo_f, hi_f)),
+                       options={"xatol": 1e-9, "fatol": 1e-15})
+        if res.fun > best.fun:
+            res = best
         theta = theta0.copy()
         theta[free] = res.x
         return theta, -float(res.fun)
+
+
+def model_key(model_url: str, options: dict | None = None):
+    """The cache key of a model: its URL alone with the default options, else the URL
+    and the options (see :class:`MobileManipulatorKinematics`)."""
+    default = dict(end_effector_frame="end_effector", end_effector_offset=(0.0, 0.0, 0.0),
+                   platform_body="platform", arm_joints=())
+    if not options:
+        return model_url
+    options = {**default, **options}
+    options["end_effector_offset"] = tuple(float(x) for x in options["end_effector_offset"])
+    options["arm_joints"] = tuple(options["arm_joints"])
+    if options == default:
+        return model_url
+    return (model_url,) + tuple(sorted(options.items()))
 
 
 #: The kinematics of each model URL built in this process (see :func:`shared_kinematics`).
 KINEMATICS_BY_URL: dict = {}
 
 
-def shared_kinematics(model_url: str = DEFAULT_MODEL_URL) -> MobileManipulatorKinematics:
-    """The :class:`MobileManipulatorKinematics` of ``model_url``, built once per process
-    and shared by everything that needs the model without simulating it (the scenario
-    checks, the station, the metrics, the figures)."""
-    kin = KINEMATICS_BY_URL.get(model_url)
+def shared_kinematics(model_url=DEFAULT_MODEL_URL) -> MobileManipulatorKinematics:
+    """The :class:`MobileManipulatorKinematics` of a model, built once per process and
+    shared by everything that needs the model without simulating it (the scenario
+    checks, the station, the metrics, the figures).
+
+    ``model_url`` is a URL (the model with the default options) or a
+    :class:`~drake_mm.schema.RobotConfig` (its URL and options: end-effector frame and
+    offset, platform body, arm joints).
+    """
+    if isinstance(model_url, str):
+        url, options = model_url, {}
+    else:
+        url, options = model_url.model_url, model_url.model_options()
+    key = model_key(url, options)
+    kin = KINEMATICS_BY_URL.get(key)
     if kin is None:
-        kin = KINEMATICS_BY_URL[model_url] = MobileManipulatorKinematics(model_url)
+        kin = KINEMATICS_BY_URL[key] = MobileManipulatorKinematics(url, **options)
     return kin

@@ -8,7 +8,8 @@
   platform's reference point), ``plant_state`` and ``query`` (the scene graph's
   query port).
 
-Sizes come from the model: na is the number of revolute joints of the URDF.
+Sizes come from the model: na is the number of arm joints (``RobotConfig.arm_joints``,
+by default the actuated joints from the platform to the end effector).
 """
 
 
@@ -20,13 +21,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Saturation
 
 from drake_mm.common.law_blocks import set_initial_state
-from drake_mm.robot.kinematics import MobileManipulatorKinematics
+from drake_mm.robot.kinematics import MobileManipulatorKinematics, model_key
 from drake_mm.robot.low_level_loops import (
     LowLevelGains,
     make_arm_gravity_feedforward,
     make_low_level_loops,
 )
-from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
+from drake_mm.robot.model import add_mobile_manipulator, check_drivable, finalize_indices
 from drake_mm.robot.obstacles import register_obstacles
 from drake_mm.robot.sensors import make_odometry_and_encoders
 from drake_mm.schema import RobotConfig
@@ -136,10 +137,10 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
     # The values are checked once per run, with the scenario (RobotConfig.validate).
     assert config.time_step > 0 and 0 < config.lateral_grip <= 1.5, config
     if kinematics is None:
-        kinematics = MobileManipulatorKinematics(config.model_url)
-    elif kinematics.model_url != config.model_url:
-        raise ValueError(f"kinematics of {kinematics.model_url!r} given for a robot of "
-                         f"{config.model_url!r}")
+        kinematics = MobileManipulatorKinematics(config.model_url, **config.model_options())
+    elif kinematics.key != model_key(config.model_url, config.model_options()):
+        raise ValueError(f"kinematics of {kinematics.key!r} given for a robot of "
+                         f"{model_key(config.model_url, config.model_options())!r}")
     builder = DiagramBuilder()
     plant_config = MultibodyPlantConfig(
         time_step=config.time_step,
@@ -152,20 +153,13 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
         plant, config.model_url,
         base_damping=(config.rolling_resistance, config.rolling_resistance,
                       config.yaw_friction),
+        platform_body=config.platform_body,
     )
     obstacle_ids = register_obstacles(plant, obstacles)
     plant.Finalize()
-    indices = finalize_indices(plant, base, instance)
-    # Actuators must drive the arm joints in order.
-    if plant.num_actuators() != indices.na:
-        raise ValueError(
-            f"the model has {plant.num_actuators()} actuators for {indices.na} arm joints; "
-            "give every arm joint one <transmission>"
-        )
-    for k, joint in enumerate(indices.arm_joints):
-        act = plant.get_joint_actuator(plant.GetJointActuatorIndices()[k])
-        if act.joint().index() != joint.index():
-            raise ValueError(f"actuator {k} drives {act.joint().name()}, expected {joint.name()}")
+    indices = finalize_indices(plant, base, instance, **{
+        k: v for k, v in config.model_options().items() if k != "end_effector_offset"})
+    check_drivable(plant, indices, config.model_url)
     nq_p, nv_p = plant.num_positions(), plant.num_velocities()
     # The kinematics' plant stands for this one in h and the gravity feed-forward.
     kp = kinematics.plant

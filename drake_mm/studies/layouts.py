@@ -60,6 +60,9 @@ class ObstacleLayout:
         end-effector's ground track, the platform's footprint at its start pose, and
         another obstacle.
     max_tries : layouts drawn before giving up (:class:`LayoutError`).
+    room : True: two obstacles leave at least the platform's width (the smaller side of
+        its collision box) plus ``2 margin`` between them, so that the platform can pass
+        between them; False: only ``margin``.
     replace : True: the layout replaces the scenario's obstacles; False: it is added
         to them (the margins are then checked against them too).
     """
@@ -75,6 +78,7 @@ class ObstacleLayout:
     margin: float = 0.15
     max_tries: int = 1000
     replace: bool = True
+    room: bool = True
 
     def validate(self, where: str = "obstacle_layout") -> None:
         """Raise :class:`LayoutError` naming the field of a bad value."""
@@ -131,7 +135,7 @@ def ground_track(scenario, kinematics=None) -> np.ndarray:
     from drake_mm.pipeline.curves import make_path, make_trajectory
     from drake_mm.pipeline.validation import kinematics_for
 
-    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot.model_url)
+    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot)
     h0 = np.asarray(kin.h(np.asarray(scenario.initial_q, dtype=float)), dtype=float)
     ref = scenario.reference
     if ref.problem == "path_following":
@@ -218,10 +222,12 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
        ``shapes`` and its size uniformly in ``radius`` (cylinder) or, for each side,
        ``box_size`` (a box turned to G's direction there), height ``height``.
     3. The layout is rejected, and a whole new one drawn, if any obstacle comes
-       closer than ``margin`` to G (G sampled every :data:`TRACK_SPACING` m), to the
+       closer than ``margin`` to G (G sampled every :data:`TRACK_SPACING` m) or to the
        platform's footprint at its start pose (the model's collision geometry at
-       ``initial_q``), or to another obstacle of the layout (or, with
-       ``replace: false``, to one of the scenario's own obstacles).
+       ``initial_q``), or closer than ``gap`` to another obstacle of the layout (or, with
+       ``replace: false``, to one of the scenario's own obstacles): ``gap`` = the
+       platform's width + ``2 margin`` with ``room`` (the platform can pass between any
+       two), else ``margin``.
     4. After ``max_tries`` rejected layouts: :class:`LayoutError`.
 
     Parameters
@@ -240,7 +246,7 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
     from drake_mm.pipeline.validation import kinematics_for, platform_footprint
 
     params.validate()
-    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot.model_url)
+    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot)
     track = ground_track(scenario, kin)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(track, axis=0), axis=1))])
     if not arc[-1] > 0:
@@ -251,6 +257,8 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
     platform = [place(s, x, y, psi) for s in shapes]
     existing = [] if params.replace else list(scenario.obstacles)
     m = params.margin
+    box = kin.platform_box()
+    gap = (min(box[0], box[1]) + 2 * m) if (params.room and box is not None) else m
     for _ in range(params.max_tries):
         layout = _draw(params, track, arc, rng)
         ok = True
@@ -259,7 +267,8 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
             grown = _footprint(obs, m)
             if (np.min(_distance_to_shape(track, _footprint(obs))) < m
                     or any(overlap(grown, p) for p in platform)
-                    or any(overlap(grown, _footprint(o)) for o in placed)):
+                    or any(overlap(_footprint(obs, gap / 2), _footprint(o, gap / 2))
+                           for o in placed)):
                 ok = False
                 break
             placed.append(obs)

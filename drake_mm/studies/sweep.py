@@ -515,6 +515,11 @@ def _row_from_result(req: RunRequest, result: dict, attempts: int) -> dict:
                    real_time_factor=s["real_time_factor"])
         row.update(_flatten_metrics(s["metrics"]))
         row.update(result["run_metrics"])
+        # Contacts with obstacles and commands beyond the limits (summary.json has the
+        # details: drake_mm.pipeline.collisions, drake_mm.pipeline.limit_events).
+        row["collisions"] = len(s.get("collisions") or [])
+        for name in ("v_ref", "v_c"):
+            row[f"{name}_limit_events"] = (s.get(f"{name}_limit_events") or {}).get("count")
     row["key"] = req.key
     return row
 
@@ -1106,8 +1111,12 @@ def run_scenarios(scenarios, out_dir, *, workers=None, scheduler=None, figures=T
 
     Returns
     -------
-    Exit status: 0 all complete, 1 a run stopped early or failed, or interrupted.
+    Exit status: 1 interrupted; else 4 (a run in which the robot touched an obstacle,
+    :data:`~drake_mm.pipeline.collisions.EXIT_COLLISION`); else 0 all complete, 1 a run
+    stopped early or failed.
     """
+    from drake_mm.pipeline.collisions import EXIT_COLLISION
+
     stream = stream if stream is not None else sys.stdout
     out = Path(out_dir)
     requests = requests_from_scenarios(scenarios)
@@ -1124,6 +1133,9 @@ def run_scenarios(scenarios, out_dir, *, workers=None, scheduler=None, figures=T
     if batch.interrupted:
         print(f"drake-mm: interrupted by {batch.interrupted}: the remaining runs are not "
               "started", file=sys.stderr, flush=True)
+        return 1
+    if any(r.get("collisions") for r in batch.rows):
+        return EXIT_COLLISION
     return 0 if done == len(batch.rows) else 1
 
 

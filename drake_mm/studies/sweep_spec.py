@@ -235,13 +235,17 @@ def load_sweep(path) -> SweepSpec:
 
 def resolve_base(base: str, sweep_dir) -> Path:
     """The scenario file named by ``base``: a path (relative to ``sweep_dir``) if it
-    has a suffix or a folder, else the packaged experiment of that name."""
+    has a suffix or a folder, else the packaged experiment of that name (also a shipped
+    robot's, ``cyton7/trajectory_tracking``)."""
+    from drake_mm.experiments import ROBOT_FOLDERS, experiment_path
+
     if not base:
         raise SweepError("base = '': the sweep (or the case) names no base scenario")
     path = Path(base)
-    if path.suffix or path.name != base:
+    packaged_robot = (len(path.parts) == 2 and path.parts[0] in ROBOT_FOLDERS
+                      and not path.suffix)
+    if (path.suffix or path.name != base) and not packaged_robot:
         return path if path.is_absolute() else Path(sweep_dir) / path
-    from drake_mm.experiments import experiment_path
 
     try:
         return experiment_path(base)

@@ -18,6 +18,13 @@ multiplies ``v_c``), with the platform regressor
 
 and ``chi_hat`` is adapted by the sigma-modification law (30).
 
+A bound of ours (off by default, the paper's law exactly): the *projection* of the
+update law onto a box ``lower <= chi_hat <= upper`` (:func:`projected_chi_hat_dot`):
+``chi_hat_dot_i = 0`` while ``chi_hat_i`` is on a face of the box and eq. (30) points
+out of it, eq. (30) otherwise.  The box is invariant (the estimate cannot run away
+when the platform is blocked and ``v_tilde`` stays large), and inside it the law is
+eq. (30) unchanged.
+
 Diagonal matrices (``K_v``, ``L_v``, ``H``, ``gamma``, ``Gamma``) are passed as
 1-D arrays of their diagonals (scalars are broadcast).  The signals (velocities,
 ``sigma``, ``Phi``, ``chi_hat``) may be float arrays or arrays of
@@ -40,6 +47,7 @@ __all__ = [
     "platform_regressor",
     "compensation_law",
     "chi_hat_derivative",
+    "projected_chi_hat_dot",
     "PlatformCompensationLaw",
 ]
 
@@ -233,6 +241,60 @@ def _chi_hat_dot(Phi, H, v_tilde, gamma, Gamma, chi_hat):
     return (Phi.T @ (H * v_tilde) - Gamma * chi_hat) / gamma  # eq. (30)
 
 
+def projected_chi_hat_dot(chi_hat_dot, chi_hat, lower, upper):
+    """The update law projected onto the box ``lower <= chi_hat <= upper`` (ours).
+
+    Component-wise::
+
+        0              if chi_hat_i >= upper_i and chi_hat_dot_i > 0
+        0              if chi_hat_i <= lower_i and chi_hat_dot_i < 0
+        chi_hat_dot_i  otherwise
+
+    i.e. ``chi_hat_dot - [chi_hat >= upper] max(chi_hat_dot, 0) - [chi_hat <= lower]
+    min(chi_hat_dot, 0)``: the law (e.g. eq. 30) inside the box and along its faces,
+    nothing that leaves it.
+
+    Parameters
+    ----------
+    chi_hat_dot : array_like, shape (l,)
+        The unprojected law (:func:`chi_hat_derivative`).
+    chi_hat : array_like, shape (l,)
+        Current estimate.
+    lower, upper : array_like, shape (l,)
+        The box (floats, ``lower <= upper``).
+
+    Returns
+    -------
+    ndarray, shape (l,)
+        Floats, or symbolic expressions (``if_then_else``) when an input is symbolic.
+    """
+    chi_hat_dot = _vector("chi_hat_dot", chi_hat_dot)
+    l = chi_hat_dot.shape[0]
+    chi_hat = _vector("chi_hat", chi_hat, l)
+    lower = np.asarray(_vector("lower", lower, l), dtype=float)
+    upper = np.asarray(_vector("upper", upper, l), dtype=float)
+    if not np.all(lower <= upper):
+        raise ValueError(f"lower must be <= upper, got lower = {lower.tolist()}, upper = "
+                         f"{upper.tolist()}")
+    return _projected(chi_hat_dot, chi_hat, lower, upper)
+
+
+def _projected(f, chi_hat, lower, upper):
+    if object in (f.dtype, chi_hat.dtype):
+        from pydrake.symbolic import if_then_else
+        from pydrake.symbolic import max as s_max
+        from pydrake.symbolic import min as s_min
+
+        return np.array([
+            if_then_else(chi_hat[i] >= upper[i], f[i] - s_max(f[i], 0.0),
+                         if_then_else(chi_hat[i] <= lower[i], f[i] - s_min(f[i], 0.0),
+                                      f[i]))
+            for i in range(f.shape[0])], dtype=object)
+    f = np.asarray(f, dtype=float)
+    out = np.where(chi_hat >= upper, np.minimum(f, 0.0), f)
+    return np.where(chi_hat <= lower, np.maximum(out, 0.0), out)
+
+
 class PlatformCompensationLaw:
     """Eqs. (26)-(30) for the platform, with the gains checked once (the loop's law).
 
@@ -246,14 +308,24 @@ class PlatformCompensationLaw:
     H : (2,) weights of the update law.
     K_v, L_v : (2,) gain and saturation of eq. (28).
     gamma : (6,) adaptation gains' inverse scale; Gamma : (6,) leakage (>= 0).
+    box : None (the paper's eq. 30) or (lower, upper), each (6,): the update law is
+        projected onto that box (:func:`projected_chi_hat_dot`; ours).
     """
 
-    def __init__(self, H, K_v, L_v, gamma, Gamma):
+    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None):
         self.H = _diagonal("H", H, 2)
         self.K_v = _diagonal("K_v", K_v, 2)
         self.L_v = _diagonal("L_v", L_v, 2)
         self.gamma = _diagonal("gamma", gamma, N_CHI_PLATFORM)
         self.Gamma = _diagonal("Gamma", Gamma, N_CHI_PLATFORM, allow_zero=True)
+        self.box = None
+        if box is not None:
+            lower, upper = (np.asarray(_vector(name, b, N_CHI_PLATFORM), dtype=float)
+                            for name, b in zip(("lower", "upper"), box))
+            if not np.all(lower <= upper):
+                raise ValueError(f"box: lower must be <= upper, got {lower.tolist()}, "
+                                 f"{upper.tolist()}")
+            self.box = (lower, upper)
 
     def regressor(self, v_c, v_c_dot, v):
         """(Phi, v_tilde) from the full velocity vectors (platform entries used)."""
@@ -266,8 +338,12 @@ class PlatformCompensationLaw:
         return Phi @ chi_hat
 
     def chi_hat_dot(self, Phi, v_tilde, chi_hat):
-        """The update law with sigma-modification (eq. 30)."""
-        return _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)
+        """The update law with sigma-modification (eq. 30), projected onto the box if
+        one is given (ours)."""
+        f = _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)  # eq. 30
+        if self.box is None:
+            return f
+        return _projected(f, _signal(chi_hat), *self.box)
 
 
 

@@ -50,6 +50,12 @@ __all__ = [
     "damped_weighted_pseudo_inverse",
     "manipulability",
     "secondary_task",
+    "joint_limit_potential",
+    "ToolAxisTask",
+    "FullOrientationTask",
+    "rotation_log",
+    "right_jacobian_inverse",
+    "joint_limit_gradient",
     "kinematic_control_law",
     "scale_to_limits",
 ]
@@ -229,6 +235,178 @@ def scale_to_limits(v_c, limits):
 # ----------------------------------------------------------------------------
 # secondary task (eq. 12)
 # ----------------------------------------------------------------------------
+def joint_limit_potential(theta, lower, upper, margin):
+    """The joint-limit potential of ours kept at zero inside the safe band.
+
+    ``P(theta) = 1/2 sum_i [max(0, lower_i + margin - theta_i)^2
+    + max(0, theta_i - upper_i + margin)^2]``: zero while every joint is at least
+    ``margin`` inside its limits, growing quadratically in the band of width ``margin``
+    next to each limit (infinite limits: no term).
+
+    Parameters
+    ----------
+    theta, lower, upper : array_like, shape (n_a,)
+        Joint angles and their limits (rad).
+    margin : float
+        Width of the band (rad), >= 0.
+
+    Returns
+    -------
+    float
+    """
+    theta = np.asarray(theta, dtype=float)
+    below = np.maximum(0.0, np.asarray(lower, float) + margin - theta)
+    above = np.maximum(0.0, theta - np.asarray(upper, float) + margin)
+    return 0.5 * float(np.sum(below * below + above * above))
+
+
+def joint_limit_gradient(theta, lower, upper, margin):
+    """``dP/dtheta`` of :func:`joint_limit_potential`, shape (n_a,): ``-(lower + margin -
+    theta)`` below the band's inner edge, ``theta - upper + margin`` above, 0 between
+    (continuous, piecewise linear)."""
+    theta = np.asarray(theta, dtype=float)
+    below = np.maximum(0.0, np.asarray(lower, float) + margin - theta)
+    above = np.maximum(0.0, theta - np.asarray(upper, float) + margin)
+    return above - below
+
+
+# ----------------------------------------------------------------------------
+# orientation task: the tool axis pointing along a direction
+# ----------------------------------------------------------------------------
+def _orthonormal_complement(target):
+    """(2, 3): two unit vectors orthogonal to the unit vector ``target`` and each other."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(target[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(target, helper)
+    e1 /= np.linalg.norm(e1)
+    return np.vstack([e1, np.cross(target, e1)])
+
+
+class ToolAxisTask:
+    """The orientation part h_or of the task h = [h_pos, h_or] (ours): a tool axis
+    pointing along a fixed world direction.
+
+    With ``a = R_WE axis`` the tool axis in the world (``R_WE`` the end-effector frame's
+    orientation, ``axis`` the tool axis in that frame) and ``e1, e2`` two unit vectors
+    orthogonal to the target direction ``t``, the orientation output is
+    ``h_or = [e1 . a, e2 . a]`` and its desired value 0 (the tool points along ``t``):
+    ``h_tilde_or = -h_or``, ``h_or_dot = J_or v`` with ``J_or = -E^T [a]x J_omega``
+    (``a_dot = omega x a``, ``omega = J_omega v``).
+
+    Why this error: a pointing task has 2 degrees of freedom (the turn about the axis is
+    free), so two rows keep J of eq. (8) full row rank (the three components of ``a``
+    or of ``a x t`` would give a rank-deficient 3-row J, and eq. (7) would not exist);
+    ``|h_or| = sin(angle between a and t)``, so near the target the error is the angle
+    itself, and the two rows are smooth everywhere.  It is unambiguous in the hemisphere
+    ``a . t > 0`` (the start must lie there; the validation checks it).
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        The tool axis in the end-effector frame (normalised here).
+    target : array_like, shape (3,)
+        The direction in the world it must point along (e.g. ``[0, 0, -1]``: down).
+    """
+
+    m = 2
+
+    def __init__(self, axis, target):
+        axis = _vector("axis", axis, 3)
+        target = _vector("target", target, 3)
+        for name, v in (("axis", axis), ("target", target)):
+            if not (np.all(np.isfinite(v)) and np.linalg.norm(v) > 1e-9):
+                raise ValueError(f"{name} must be a finite non-zero 3-vector, got {v!r}")
+        self.axis = axis / np.linalg.norm(axis)
+        self.target = target / np.linalg.norm(target)
+        self.E = _orthonormal_complement(self.target)  # rows e1, e2
+
+    def tool_axis(self, R_WE):
+        """``a = R_WE axis``, the tool axis in the world."""
+        return np.asarray(R_WE, dtype=float) @ self.axis
+
+    def h_or(self, R_WE):
+        """``[e1 . a, e2 . a]``, shape (2,); zero when the axis points along the target."""
+        return self.E @ self.tool_axis(R_WE)
+
+    def jacobian(self, R_WE, J_omega):
+        """``J_or = E (omega x a)/omega = -E [a]x J_omega``, shape (2, n)."""
+        a = self.tool_axis(R_WE)
+        a_cross = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        return -self.E @ a_cross @ np.asarray(J_omega, dtype=float)
+
+    def alignment(self, R_WE) -> float:
+        """``a . t``: 1 on target, > 0 in the hemisphere where the error is unambiguous."""
+        return float(self.tool_axis(R_WE) @ self.target)
+
+    def error(self, R_WE):
+        """The task error of eq. (8), ``h_tilde_or = 0 - h_or``, shape (2,)."""
+        return -self.h_or(R_WE)
+
+
+def _skew(w):
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def rotation_log(R):
+    """The rotation vector ``e`` (axis times angle, angle in [0, pi]) of a rotation
+    matrix: ``R = exp([e]x)``."""
+    from pydrake.math import RotationMatrix
+
+    aa = RotationMatrix(np.asarray(R, dtype=float)).ToAngleAxis()
+    return np.asarray(aa.axis()) * aa.angle()
+
+
+def right_jacobian_inverse(e):
+    """``J_r(e)^-1`` of SO(3): ``d/dt Exp(e) = Exp(e) [J_r(e) e_dot]x``;
+    ``J_r^-1 = I + [e]x / 2 + (1/theta^2 - (1 + cos theta) / (2 theta sin theta)) [e]x^2``
+    (the last coefficient 1/12 + theta^2/720 for small theta)."""
+    e = np.asarray(e, dtype=float)
+    theta = float(np.linalg.norm(e))
+    E = _skew(e)
+    if theta < 1e-4:
+        c = 1.0 / 12.0 + theta * theta / 720.0
+    else:
+        c = 1.0 / theta**2 - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
+    return np.eye(3) + 0.5 * E + c * (E @ E)
+
+
+class FullOrientationTask:
+    """The orientation part of h = [h_pos, h_or] (ours): the whole end-effector
+    orientation held at a fixed ``R_d`` (m = 3 rows; for arms of 6 joints or more).
+
+    Error: the rotation vector ``h_tilde_or = e = log(R_d R^T)`` (world frame) of the
+    rotation that takes the end effector to ``R_d`` -- zero exactly on target, its norm
+    the angle left, and, unlike Euler-angle differences, free of singularities short of
+    pi.  Its exact rate is ``e_dot = -J_r(e)^-1 omega`` (``R_d`` fixed;
+    :func:`right_jacobian_inverse`), so eq. (8)'s rows are ``J_or = J_r(e)^-1 J_omega``
+    (``e_dot = 0 - J_or v``, the convention of the position rows).  Defined for angles
+    below pi (the validation asks the start to be below 170 deg).
+
+    Parameters
+    ----------
+    R_d : array_like, shape (3, 3)
+        The desired orientation of the end-effector frame in the world.
+    """
+
+    m = 3
+
+    def __init__(self, R_d):
+        from pydrake.math import RotationMatrix
+
+        self.R_d = RotationMatrix(np.asarray(R_d, dtype=float)).matrix()  # checks it
+
+    def error(self, R_WE):
+        """``e = log(R_d R^T)``, shape (3,)."""
+        return rotation_log(self.R_d @ np.asarray(R_WE, dtype=float).T)
+
+    def jacobian(self, R_WE, J_omega):
+        """``J_or = J_r(e)^-1 J_omega``, shape (3, n)."""
+        return right_jacobian_inverse(self.error(R_WE)) @ np.asarray(J_omega, dtype=float)
+
+    def angle(self, R_WE) -> float:
+        """The angle left to ``R_d`` (rad)."""
+        return float(np.linalg.norm(self.error(R_WE)))
+
+
 class SecondaryTask:
     """Eq. (12) with ``theta_d`` and ``k_v`` checked once.
 
@@ -246,20 +424,48 @@ class SecondaryTask:
         Desired joint angles.
     k_v : array_like, shape (n_a,) or scalar
         Positive joint gains ``k_v1 .. k_vna`` (diagonal).
+    joint_limits : (lower, upper), optional
+        The arm's joint limits (rad); with ``limit_margin > 0`` the term of ours
+        ``-limit_gain * dP/dtheta`` (:func:`joint_limit_gradient`) is added to the arm
+        entries of v0: inside the band of width ``limit_margin`` next to a limit it
+        pushes the joint back, through the null space of eq. (8), while the main task
+        goes on.  Off (today's eq. 12) by default.
+    limit_margin : float, optional
+        Width of that band (rad); 0: off.
+    limit_gain : float, optional
+        Its gain (1/s), > 0.
     """
 
-    def __init__(self, theta_d, k_v):
+    def __init__(self, theta_d, k_v, joint_limits=None, limit_margin=0.0, limit_gain=1.0):
         self.theta_d = _vector("theta_d", theta_d)
         if not np.all(np.isfinite(self.theta_d)):
             raise ValueError(f"theta_d must be finite, got {theta_d!r}")
-        self.k_v = _diagonal("k_v", k_v, self.theta_d.shape[0])
-        self.n = N_PLATFORM + self.theta_d.shape[0]
+        na = self.theta_d.shape[0]
+        self.k_v = _diagonal("k_v", k_v, na)
+        self.n = N_PLATFORM + na
+        self.limit_margin = float(limit_margin)
+        if not (math.isfinite(self.limit_margin) and self.limit_margin >= 0.0):
+            raise ValueError(f"limit_margin must be finite and >= 0, got {limit_margin!r}")
+        self.limit_gain = _positive_scalar("limit_gain", limit_gain)
+        self._limits = None
+        if self.limit_margin > 0.0:
+            if joint_limits is None:
+                raise ValueError("limit_margin > 0 needs the joint_limits (lower, upper)")
+            lower = np.asarray(joint_limits[0], dtype=float)
+            upper = np.asarray(joint_limits[1], dtype=float)
+            if lower.shape != (na,) or upper.shape != (na,) or not np.all(lower < upper):
+                raise ValueError(f"joint_limits must be ({na},) arrays with lower < upper, "
+                                 f"got {joint_limits!r}")
+            self._limits = (lower, upper)
 
     def __call__(self, theta, u_obs, omega_obs):
         v0 = np.empty(self.n)
         v0[0] = -u_obs  # eq. (12): -u_obs slows the platform down
         v0[1] = omega_obs
         v0[N_PLATFORM:] = self.k_v * (self.theta_d - theta)  # eq. (12)
+        if self._limits is not None:  # ours: away from the joint limits
+            v0[N_PLATFORM:] -= self.limit_gain * joint_limit_gradient(
+                theta, self._limits[0], self._limits[1], self.limit_margin)
         return v0
 
 

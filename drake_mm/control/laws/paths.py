@@ -19,7 +19,22 @@ Contents
   when needed), both pure functions: the loop's
   :class:`~drake_mm.control.systems.references.PathReference` keeps ``s`` in its
   Drake state and calls them;
-- :func:`path_following_reference` returning ``(h_d, v_hd, rho)``.
+- :func:`path_following_reference` returning ``(h_d, v_hd, rho)`` and
+  :func:`path_following_acceleration`, the exact ``dv_hd/dt`` along the reference's
+  own progress (for the kinematic controller's ``v_c_dot``).
+
+The end of the path
+-------------------
+Over the last ``stop_distance`` metres (ours: :data:`DEFAULT_STOP_DISTANCE`) the
+speed is multiplied by the braking factor ``b = sin(pi x / 2)``,
+``x = (s_max - s) / Delta_s``, ``Delta_s = stop_distance / |P'(s_max)|`` (the
+parameter span of ``stop_distance`` at the end's speed): ``b`` and its derivative are
+continuous where braking starts (``b = 1``, ``db/ds = 0``) and ``b = 0`` at ``s_max``,
+so ``v_hd`` falls to zero without a jump and, on an arc-length parameter, the
+reference's deceleration stays below ``pi v_P^2 / (4 stop_distance)`` (0.063 m/s^2 for
+0.2 m/s and 0.5 m; on another parameter times ``|P'(s_max)| / |P'(s)|`` over the braking
+span).  Near the end the remaining distance decays like
+``exp(-pi v_P t / (2 stop_distance))`` (1.6 s).
 
 The closest-point search
 ------------------------
@@ -89,10 +104,16 @@ __all__ = [
     "closest_point_local",
     "closest_point_global",
     "path_following_reference",
+    "path_following_acceleration",
+    "braking_factor",
+    "DEFAULT_STOP_DISTANCE",
 ]
 
 #: Re-centrings of the local search's window allowed per call.
 DEFAULT_MAX_EXTENSIONS = 8
+
+#: Braking distance before the end of a path, m (ours; see the module docstring).
+DEFAULT_STOP_DISTANCE = 0.5
 
 
 # ----------------------------------------------------------------------------
@@ -442,14 +463,35 @@ def closest_point_global(path: Path, h, n_samples: int = 2001) -> float:
 # ----------------------------------------------------------------------------
 # references
 # ----------------------------------------------------------------------------
-def path_following_reference(path: Path, s: float, h, v_P: float, k1: float
+def braking_factor(path: Path, s: float, stop_distance: float) -> tuple[float, float]:
+    """``(b, db/ds)`` of the end-of-path braking (module docstring, "The end of the path").
+
+    ``b = sin(pi x / 2)`` with ``x = min(1, (s_max - s) / Delta_s)``,
+    ``Delta_s = stop_distance / |P'(s_max)|``; ``stop_distance = 0``: no braking
+    (``b = 1`` before the end, 0 at it).
+    """
+    if s >= path.s_max:
+        return 0.0, 0.0
+    if stop_distance <= 0.0:
+        return 1.0, 0.0
+    span = stop_distance / max(float(np.linalg.norm(path.tangent(path.s_max))), 1e-12)
+    x = (path.s_max - s) / span
+    if x >= 1.0:
+        return 1.0, 0.0
+    return math.sin(0.5 * math.pi * x), -0.5 * math.pi / span * math.cos(0.5 * math.pi * x)
+
+
+def path_following_reference(path: Path, s: float, h, v_P: float, k1: float,
+                             stop_distance: float = 0.0
                              ) -> tuple[np.ndarray, np.ndarray, float]:
     """Path-following references (sec. 3.3 and the experiment of sec. 5).
 
     ``h_d = P(s)``, ``h_tilde = h_d - h``, ``rho = |h_tilde|`` and
-    ``v_hd = v_P / (1 + k1 |h_tilde|) * P'(s) / |P'(s)|`` (tangent to the path).
+    ``v_hd = b(s) v_P / (1 + k1 |h_tilde|) * P'(s) / |P'(s)|`` (tangent to the path),
+    ``b`` the braking factor of :func:`braking_factor` (1 with ``stop_distance = 0``).
     At the end of the path (``s >= s_max``) ``v_hd = 0``, so the robot comes to
-    rest on ``P(s_max)``. ``s`` is clamped into ``[s_min, s_max]``.
+    rest on ``P(s_max)``; with ``stop_distance > 0`` it gets there smoothly. ``s`` is
+    clamped into ``[s_min, s_max]``.
 
     Parameters
     ----------
@@ -463,6 +505,9 @@ def path_following_reference(path: Path, s: float, h, v_P: float, k1: float
         Desired speed on the path [m/s], > 0.
     k1 : float
         Speed-reduction gain [1/m], >= 0 (0: constant speed v_P).
+    stop_distance : float
+        Braking distance before the end [m], >= 0 (0: ``v_hd`` drops to zero at
+        ``s_max``).
 
     Returns
     -------
@@ -475,12 +520,45 @@ def path_following_reference(path: Path, s: float, h, v_P: float, k1: float
     s = _finite_scalar("s", s)
     v_P = _positive_scalar("v_P", v_P)
     k1 = _nonnegative_scalar("k1", k1)  # k1 = 0: constant speed v_P
+    stop_distance = _nonnegative_scalar("stop_distance", stop_distance)
     s = min(max(s, path.s_min), path.s_max)
     h_d = path.point(s)
     h_tilde = h_d - h
     rho = float(np.linalg.norm(h_tilde))
-    if s >= path.s_max:
+    b, _ = braking_factor(path, s, stop_distance)
+    if b == 0.0:
         v_hd = np.zeros(path.dim)  # end of the path: stop on P(s_max)
     else:
-        v_hd = path.unit_tangent(s) * (v_P / (1.0 + k1 * rho))  # |v_hd| = v_P/(1 + k1|h~|)
+        v_hd = path.unit_tangent(s) * (b * v_P / (1.0 + k1 * rho))  # |v_hd| = b v_P/(1 + k1|h~|)
     return h_d, v_hd, rho
+
+
+def path_following_acceleration(path: Path, s: float, rho: float, v_P: float, k1: float,
+                                stop_distance: float = 0.0) -> np.ndarray:
+    """``a_hd = dv_hd/dt`` of :func:`path_following_reference` along its own progress.
+
+    The reference moves along the path at its speed, ``ds/dt = |v_hd| / |P'(s)|``,
+    with ``rho`` constant (its nominal motion, ``h`` on the offset curve); then, with
+    ``T = P'/|P'|``, ``V = v_P / (1 + k1 rho)`` and the braking factor ``b(s)``::
+
+        a_hd = ds/dt (V db/ds T + V b dT/ds),   dT/ds = (P'' - T (T . P'')) / |P'|.
+
+    Zero at the end of the path.  Returns an ndarray of shape (m,).
+    """
+    s = min(max(_finite_scalar("s", s), path.s_min), path.s_max)
+    rho = _nonnegative_scalar("rho", rho)
+    v_P = _positive_scalar("v_P", v_P)
+    k1 = _nonnegative_scalar("k1", k1)
+    stop_distance = _nonnegative_scalar("stop_distance", stop_distance)
+    b, db_ds = braking_factor(path, s, stop_distance)
+    if b == 0.0:
+        return np.zeros(path.dim)
+    _, d1, d2 = path._eval(s)
+    n1 = float(np.linalg.norm(d1))
+    if not n1 > 0.0:
+        raise ValueError(f"path tangent dP/ds is zero at s={s!r}: no direction for v_hd")
+    T = d1 / n1
+    dT_ds = (d2 - T * float(T @ d2)) / n1
+    V = v_P / (1.0 + k1 * rho)
+    s_dot = V * b / n1
+    return s_dot * (V * db_ds * T + V * b * dT_ds)

@@ -10,7 +10,8 @@ Every class here returns the desired end-effector position ``h_d`` (shape
 ``v_hd`` from :meth:`Trajectory.derivative` -- analytic or from the polynomial
 coefficients, never a finite difference, so that ``Upsilon = dh_d/dt - v_hd`` of
 eq. (23) is zero for these two motion problems, as the paper's Cases 1 and 2
-assume.
+assume.  :meth:`Trajectory.acceleration` is ``dv_hd/dt``, exact as well for the
+classes here; the kinematic controller's exact ``v_c_dot`` uses it.
 
 Plain numpy; :class:`PiecewisePolynomialTrajectory` is a thin adapter around
 ``pydrake.trajectories.PiecewisePolynomial``.
@@ -58,18 +59,34 @@ class Trajectory(ABC):
         t = _finite_scalar("t", t)
         return _finite_vector(f"v_hd(t={t!r})", self._derivative(t), self.dim)
 
+    def acceleration(self, t: float) -> np.ndarray:
+        """Desired acceleration ``a_hd(t) = dv_hd/dt (t)``, shape ``(m,)``.
+
+        Exact in the classes of this module.  A subclass that does not override
+        :meth:`_acceleration` gets the central difference of :meth:`derivative` over
+        ``t +- 1e-6 s`` (the derivative of its smooth ``v_hd`` at one instant).
+        """
+        t = _finite_scalar("t", t)
+        return _finite_vector(f"a_hd(t={t!r})", self._acceleration(t), self.dim)
+
     @abstractmethod
     def _value(self, t: float) -> np.ndarray: ...
 
     @abstractmethod
     def _derivative(self, t: float) -> np.ndarray: ...
 
+    def _acceleration(self, t: float) -> np.ndarray:
+        dt = 1e-6
+        return (np.asarray(self._derivative(t + dt), float)
+                - np.asarray(self._derivative(t - dt), float)) / (2 * dt)
+
 
 class PaperTrajectory(Trajectory):
     """Experiment 2's trajectory (sec. 5): ``h_d(t) = [a t, b sin(pi t / T), z]``.
 
     With the defaults this is the paper's ``h_d(t) = [0.15 t, sin(pi t/17), 0.47]`` m,
-    and the exact derivative is ``v_hd(t) = [a, (b pi / T) cos(pi t / T), 0]``.
+    and the exact derivatives are ``v_hd(t) = [a, (b pi / T) cos(pi t / T), 0]`` and
+    ``a_hd(t) = [0, -b (pi / T)^2 sin(pi t / T), 0]``.
 
     Parameters
     ----------
@@ -101,6 +118,10 @@ class PaperTrajectory(Trajectory):
         w = math.pi / self.period_factor
         return np.array([self.a, self.b * w * math.cos(w * t), 0.0])
 
+    def _acceleration(self, t):
+        w = math.pi / self.period_factor
+        return np.array([0.0, -self.b * w * w * math.sin(w * t), 0.0])
+
 
 class PiecewisePolynomialTrajectory(Trajectory):
     """Adapter for a ``pydrake.trajectories.PiecewisePolynomial`` column vector.
@@ -108,7 +129,9 @@ class PiecewisePolynomialTrajectory(Trajectory):
     ``v_hd`` comes from ``pp.derivative(1)`` (exact polynomial derivative).
     Outside ``[pp.start_time(), pp.end_time()]`` Drake holds the end value, so
     here ``h_d`` is held too and ``v_hd = 0`` there (the derivative of the held
-    value), which keeps ``v_hd = dh_d/dt`` everywhere except at the two kinks.
+    value), which keeps ``v_hd = dh_d/dt`` everywhere except at the two kinks
+    (none with ``from_waypoints(..., ends="rest")``, whose end velocities are zero).
+    ``a_hd`` comes from ``pp.derivative(2)`` (0 outside the time span).
 
     Parameters
     ----------
@@ -130,21 +153,30 @@ class PiecewisePolynomialTrajectory(Trajectory):
             raise ValueError(f"pp must be an m x 1 column trajectory, got {pp.rows()} x {pp.cols()}")
         self.pp = pp
         self._dpp = pp.derivative(1)
+        self._ddpp = pp.derivative(2)
         self.dim = int(pp.rows())
         self.start_time = float(pp.start_time())
         self.end_time = float(pp.end_time())
 
     @classmethod
-    def from_waypoints(cls, times, points) -> "PiecewisePolynomialTrajectory":
-        """C2 cubic spline through waypoints, not-a-knot ends
+    def from_waypoints(cls, times, points, ends: str = "not_a_knot"
+                       ) -> "PiecewisePolynomialTrajectory":
+        """C2 cubic spline through waypoints
         (``PiecewisePolynomial.CubicWithContinuousSecondDerivatives``).
 
         Parameters
         ----------
         times : array_like, shape (N,)
-            Strictly increasing, finite break times, N >= 3.
+            Strictly increasing, finite break times, N >= 3 (N >= 2 with
+            ``ends="rest"``).
         points : array_like, shape (N, m)
             One waypoint ``h_d(times[k])`` per row.
+        ends : "not_a_knot" or "rest"
+            ``"rest"``: clamped ends with zero velocity, so the trajectory starts and
+            stops at rest -- ``v_hd`` is continuous at the end time, where ``h_d`` is
+            then held (the deceleration into the last waypoint is the spline's own
+            last piece).  ``"not_a_knot"``: the spline's end velocities are free, and
+            ``v_hd`` jumps to 0 at the end time.
 
         Returns
         -------
@@ -159,7 +191,9 @@ class PiecewisePolynomialTrajectory(Trajectory):
             raise ValueError(f"times must be finite, got {times!r}")
         if times.size < 2 or np.any(np.diff(times) <= 0.0):
             raise ValueError(f"times must be strictly increasing with at least 2 entries, got {times!r}")
-        if times.size < 3:
+        if ends not in ("not_a_knot", "rest"):
+            raise ValueError(f"ends must be 'not_a_knot' or 'rest', got {ends!r}")
+        if times.size < 3 and ends == "not_a_knot":
             raise ValueError(f"a not-a-knot cubic spline needs >= 3 waypoints, got {times.size}")
         pts = np.asarray(points, dtype=float)
         if pts.ndim == 1:
@@ -168,6 +202,10 @@ class PiecewisePolynomialTrajectory(Trajectory):
             raise ValueError(f"points must have shape (len(times)={times.size}, m), got {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise ValueError(f"points must be finite, got {pts!r}")
+        if ends == "rest":
+            zero = np.zeros((pts.shape[1], 1))
+            return cls(PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+                times, pts.T.copy(), zero, zero))  # v_hd = 0 at both ends
         return cls(PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
             times, pts.T.copy(), periodic_end_condition=False))  # one column per break
 
@@ -179,6 +217,11 @@ class PiecewisePolynomialTrajectory(Trajectory):
         if t < self.start_time or t > self.end_time:
             return np.zeros(self.dim)  # value is held outside the time span
         return self._dpp.value(t).reshape(-1)
+
+    def _acceleration(self, t):
+        if t < self.start_time or t > self.end_time:
+            return np.zeros(self.dim)
+        return self._ddpp.value(t).reshape(-1)
 
 
 class ConstantPoint(Trajectory):
@@ -199,4 +242,7 @@ class ConstantPoint(Trajectory):
         return self.h_d.copy()
 
     def _derivative(self, t):
+        return np.zeros(self.dim)
+
+    def _acceleration(self, t):
         return np.zeros(self.dim)

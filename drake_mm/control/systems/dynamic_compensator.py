@@ -25,7 +25,9 @@ chi_hat : (6,) the current parameter estimate.
 
 State
 -----
-Continuous chi_hat (6,), constant in the "fixed" and "none" modes.
+Continuous chi_hat (6,), constant in the "fixed" and "none" modes.  With
+``compensator.bound.mode: projection`` (ours) the update law is projected onto the box
+of :meth:`~drake_mm.schema.AdaptationBound.box` around chi_hat(0).
 """
 
 import numpy as np
@@ -38,9 +40,10 @@ from drake_mm.schema import MODES, CompensatorParams
 def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int) -> LawBlock:
     """The ports and laws of the compensator (eqs. 26-30) for a robot with na arm joints."""
     nv = 2 + na
-    law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
-                                  params.Gamma)
     chi_hat0 = np.asarray(chi_hat0, dtype=float)
+    box = params.bound.box(chi_hat0) if params.bound.mode == "projection" else None
+    law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
+                                  params.Gamma, box=box)
     assert chi_hat0.shape == (N_CHI_PLATFORM,) and np.isfinite(chi_hat0).all(), chi_hat0
     assert params.mode in MODES, params.mode
 
@@ -54,7 +57,7 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int) -> L
         if params.mode != "adaptive":
             return np.zeros(N_CHI_PLATFORM)
         Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
-        return law.chi_hat_dot(Phi, v_tilde, chi_hat)                         # eq. 30
+        return law.chi_hat_dot(Phi, v_tilde, chi_hat)         # eq. 30 (+ the bound, ours)
 
     return LawBlock(
         name="dynamic_compensator",

@@ -9,14 +9,35 @@ the next sample.  The equations are those of
 :class:`~drake_mm.control.laws.kinematic_control.SecondaryTask` and one
 :class:`~drake_mm.control.laws.kinematic_control.KinematicControlLaw`, built once from
 the parameters, are called at every sample (see :meth:`KinematicController.compute`).
+
+v_c_dot
+-------
+With ``params.v_c_dot = "exact"`` (default) the rate handed to the compensator is the
+time derivative of eq. (8) at the sample along the ideal closed-loop motion: the
+robot moving at the command (``q_dot = T(q) v_c``), ``h_d`` moving at ``v_hd`` and
+``v_hd`` changing at the reference's exact ``a_hd`` (``v_obs`` held).  It is the
+directional derivative of the sampled law itself, a central difference of
+:meth:`KinematicController.compute` over ``+-`` :data:`RATE_STEP` seconds of that motion
+at one instant, so a jump of the reference or a sample-to-sample jump of the command
+never becomes a spike of ``v_c_dot``.  ``"difference"`` gives the backward difference
+of two samples, ``(v_c[k] - v_c[k-1]) / period``.
 """
 
 import numpy as np
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
-from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
+from drake_mm.control.laws.kinematic_control import (
+    FullOrientationTask,
+    KinematicControlLaw,
+    SecondaryTask,
+    ToolAxisTask,
+)
 from drake_mm.schema import KinematicControllerParams
+
+#: Half-width (s) of the central difference of eq. (8) along the ideal motion.
+RATE_STEP = 1e-5
 
 
 class KinematicController(LeafSystem):
@@ -28,13 +49,16 @@ class KinematicController(LeafSystem):
     h_d : (3,) desired end-effector position
     v_hd : (3,) desired end-effector velocity
     v_obs : (2,) [u_obs, omega_obs] from the impedance filter (eqs. 10-11)
+    a_hd : (3,) dv_hd/dt from the reference (read only with ``v_c_dot = "exact"``;
+        left unconnected it is taken as 0, a reference of constant v_hd)
 
     Output ports
     ------------
     v_c : (2 + na,) the command [u_c, omega_c, theta_dot_c...], held between samples.
-    v_c_dot : (2 + na,) the command's rate: (v_c[k] - v_c[k-1]) / period, the
-        controller's own rate information (0 at the first sample), held.  The
-        compensator's sigma (eq. 28) uses it as v_c_dot.
+    v_c_dot : (2 + na,) the command's rate, held: "exact", the derivative of eq. (8)
+        along the ideal motion (module docstring); "difference",
+        (v_c[k] - v_c[k-1]) / period (0 at the first sample).  The compensator's sigma
+        (eq. 28) uses it as v_c_dot.
     h_tilde : (3,) h_d - h at the last sample.
     w : (1,) manipulability (eq. 9) at the last sample.
     scaling_count : (1,) number of samples at which the command was scaled down to the
@@ -58,8 +82,21 @@ class KinematicController(LeafSystem):
         self._kin = kinematics
         self._nv = 2 + na
         self._T = float(params.period)
-        self._secondary = SecondaryTask(params.theta_d, params.k_v)               # eq. 12
-        self._law = KinematicControlLaw(params.K, params.L_K, params.D, params.L_D,
+        self._exact_rate = getattr(params, "v_c_dot", "exact") == "exact"
+        self._secondary = SecondaryTask(                                          # eq. 12
+            params.theta_d, params.k_v, joint_limits=kinematics.joint_limits(),
+            limit_margin=params.joint_limit_margin, limit_gain=params.joint_limit_gain)
+        self._tool = None                                                         # h_or (ours)
+        if len(params.tool_axis):
+            self._tool = ToolAxisTask(params.tool_axis, params.tool_axis_target)
+        elif len(params.orientation_rpy):
+            self._tool = FullOrientationTask(
+                RotationMatrix(RollPitchYaw(params.orientation_rpy)).matrix())
+        K, L_K = params.K, params.L_K
+        if self._tool is not None:
+            K_or, L_K_or = params.orientation_gains()
+            K, L_K = list(K) + list(K_or), list(L_K) + list(L_K_or)
+        self._law = KinematicControlLaw(K, L_K, params.D, params.L_D,
                                         params.W, limits=params.limits,
                                         w_threshold=params.w_threshold,
                                         damping=params.damping)                   # eqs. 7-9
@@ -67,6 +104,7 @@ class KinematicController(LeafSystem):
         self._h_d = self.DeclareVectorInputPort("h_d", 3)
         self._v_hd = self.DeclareVectorInputPort("v_hd", 3)
         self._v_obs = self.DeclareVectorInputPort("v_obs", 2)
+        self._a_hd = self.DeclareVectorInputPort("a_hd", 3)
         self._inputs = (self._q, self._h_d, self._v_hd, self._v_obs)
         nv = self._nv
         # State layout: v_c | v_c_dot | h_tilde | w | scaling_count | damped_count | started
@@ -101,8 +139,27 @@ class KinematicController(LeafSystem):
         h, J = self._kin.h_and_J(q)
         h_tilde = h_d - h
         v0 = self._secondary(q[3:], v_obs[0], v_obs[1])          # eq. 12
-        v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7, 8, 9 + limits
+        if self._tool is None:
+            v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7-9 + limits
+        else:  # h = [h_pos, h_or]: the orientation rows (ToolAxisTask, FullOrientationTask)
+            R = self._kin.rotation(q)
+            J = np.vstack([J, self._tool.jacobian(R, self._kin.J_angular(q))])
+            v_c, w, damped, scaled = self._law(
+                J, np.concatenate([h_tilde, self._tool.error(R)]),
+                np.concatenate([v_hd, np.zeros(self._tool.m)]), v0)
         return v_c, h_tilde, w, scaled, damped
+
+    def rate(self, q, h_d, v_hd, v_obs, a_hd, v_c):
+        """d v_c / dt of eq. (8) along the ideal motion (the "exact" v_c_dot).
+
+        ``q_dot = T(q) v_c``, ``h_d_dot = v_hd``, ``v_hd_dot = a_hd``, ``v_obs`` held: the
+        central difference of :meth:`compute` over ``+-`` :data:`RATE_STEP` s.
+        """
+        q_dot = self._kin.T(q) @ v_c
+        e = RATE_STEP
+        plus = self.compute(q + e * q_dot, h_d + e * v_hd, v_hd + e * a_hd, v_obs)[0]
+        minus = self.compute(q - e * q_dot, h_d - e * v_hd, v_hd - e * a_hd, v_obs)[0]
+        return (plus - minus) / (2.0 * e)
 
     def _Initialize(self, context, discrete_state):
         self._Update(context, discrete_state)
@@ -135,7 +192,13 @@ class KinematicController(LeafSystem):
                              f"{self._max_error} m at t = {t:.3f} s")
         new = x.copy()
         sl = self._sl
-        new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0
+        if self._exact_rate:
+            a_hd = self._a_hd.Eval(context) if self._a_hd.HasValue(context) else np.zeros(3)
+            if not np.isfinite(a_hd).all():
+                check_finite(self.get_name(), "a_hd", a_hd, t)
+            new[sl["v_c_dot"]] = self.rate(*(value for _, value in inputs), a_hd, v_c)
+        else:
+            new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0
         new[sl["v_c"]] = v_c
         new[sl["h_tilde"]] = h_tilde
         new[sl["w"]] = w

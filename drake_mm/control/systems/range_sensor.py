@@ -1,19 +1,41 @@
-"""A range sensor on the platform, standing in for the paper's laser rangefinder.
+"""The range sensor on the platform, standing in for the paper's laser rangefinder.
 
-Every ``period`` it asks the scene graph for the signed distance between the
-platform's collision geometry and each obstacle, and reports the closest one
-within range: its distance d and its incidence angle alpha (paper Fig. 5).
+Two models (``sensor.model``, ours: the paper does not describe its sensor):
+
+``"scanner"`` (the default)
+    A forward-looking planar laser scanner like the SICK LMS-200 of a Pioneer: rays in
+    the horizontal plane of its mount (by default the centre of the platform's front face,
+    at the collision box's mid height), spread over ``field_of_view_deg`` (180) at
+    ``resolution_deg`` (0.5), each reading the distance to the first obstacle it meets
+    (:mod:`drake_mm.control.laws.range_scan`).  The obstacles are the scene graph's
+    obstacle geometry cut by the scan plane; one lower than the plane is not seen.  The
+    reading is that of Fig. 5 from the closest point seen: d = its distance from the
+    platform's footprint (its collision box seen from above), alpha = its bearing from
+    the platform's reference point.
+    Only what is in front is seen, so ``|alpha| <= pi/2`` and eqs. (10)-(11) keep their
+    sign.
+``"all_round"``
+    The signed distance between the platform's collision geometry and each obstacle, all
+    round (the scene graph's closest points), and the bearing of the obstacle's closest
+    point: an ideal sensor that also sees obstacles behind, where eqs. (10)-(11) with
+    ``|alpha| > pi/2`` change the sign of the "repulsion".
+
+Both read the true pose of the platform (the sensor is on the robot), every ``period``.
 """
 
-
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import QueryObject
+from pydrake.geometry import Box, Cylinder, QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_mm.common.errors import check_finite
+from drake_mm.control.laws.range_scan import platform_reading, scan_angles, scan_ranges
 from drake_mm.schema import RangeSensorParams
+
+__all__ = ["incidence_angle", "obstacle_prisms", "default_scanner_mount", "scanner_mount",
+           "platform_footprint_box", "RangeSensor"]
 
 
 def incidence_angle(p_obstacle_world, x, y, psi) -> float:
@@ -33,31 +55,110 @@ def incidence_angle(p_obstacle_world, x, y, psi) -> float:
     return float(-np.arctan2(left, forward))
 
 
+def obstacle_prisms(inspector, obstacle_ids) -> list:
+    """The obstacles as vertical prisms: ``[(kind, params, z_low, z_high)]``.
+
+    ``kind`` "circle" with params (cx, cy, radius) for a Cylinder, "box" with
+    (cx, cy, half_x, half_y, yaw) for a Box, from the scene graph's geometry (obstacles
+    stand upright on the world body, see :mod:`drake_mm.robot.obstacles`).
+    """
+    prisms = []
+    for gid in obstacle_ids:
+        shape = inspector.GetShape(gid)
+        X = inspector.GetPoseInFrame(gid)
+        p = X.translation()
+        yaw = float(X.rotation().ToRollPitchYaw().yaw_angle())
+        if isinstance(shape, Cylinder):
+            half_h = shape.length() / 2
+            prisms.append(("circle", (p[0], p[1], shape.radius()), p[2] - half_h, p[2] + half_h))
+        elif isinstance(shape, Box):
+            half_h = shape.height() / 2
+            prisms.append(("box", (p[0], p[1], shape.width() / 2, shape.depth() / 2, yaw),
+                           p[2] - half_h, p[2] + half_h))
+        else:
+            raise TypeError(f"obstacle geometry {gid} is a {type(shape).__name__}; the "
+                            "scanner sees cylinders and boxes")
+    return prisms
+
+
+def default_scanner_mount(kinematics) -> np.ndarray:
+    """The scanner's default place (ours): the centre of the front face of the platform's
+    box collision geometry, at the box's mid height, in the platform's frame (m)."""
+    for shape, X_PG in kinematics.platform_collision_shapes():
+        if isinstance(shape, Box):
+            p = X_PG.translation()
+            return np.array([p[0] + shape.width() / 2, p[1], p[2]])
+    raise ValueError("the platform has no box collision geometry: give sensor.mount "
+                     "[x, y, z] (m, in the platform's frame)")
+
+
+def platform_footprint_box(kinematics) -> tuple:
+    """(cx, cy, half_x, half_y): the platform's box collision geometry seen from above,
+    in the platform's frame (m)."""
+    for shape, X_PG in kinematics.platform_collision_shapes():
+        if isinstance(shape, Box):
+            p = X_PG.translation()
+            return (float(p[0]), float(p[1]), shape.width() / 2, shape.depth() / 2)
+    raise ValueError("the platform has no box collision geometry: the scanner needs its "
+                     "footprint")
+
+
+def scanner_mount(params: RangeSensorParams, kinematics) -> np.ndarray:
+    """``params.mount`` if given, else :func:`default_scanner_mount`."""
+    if len(params.mount):
+        return np.asarray(params.mount, dtype=float)
+    return default_scanner_mount(kinematics)
+
+
 class RangeSensor(LeafSystem):
     """Distance and incidence angle of the closest obstacle (eqs. 10-11 inputs).
 
     Input ports
     -----------
-    query : the scene graph's QueryObject.
-    q : (3 + na,) robot configuration (for the platform pose).
+    query : the scene graph's QueryObject (the platform's true pose, the obstacles).
+    q : (3 + na,) robot configuration (used by the "all_round" model for alpha).
 
     Output ports
     ------------
-    d : (1,) distance (m) from the platform's collision geometry to the closest
-        obstacle within range, ``inf`` when none is.
-    alpha : (1,) incidence angle (rad) of that obstacle's closest point, see
-        :func:`incidence_angle`; 0 when none is in range.
+    d : (1,) distance (m) to the closest obstacle seen, ``inf`` when none is: from the
+        scanner ("scanner") or from the platform's collision geometry ("all_round").
+    alpha : (1,) its incidence angle (rad, clockwise from the heading); 0 when none.
+
+    Parameters
+    ----------
+    params : :class:`~drake_mm.schema.RangeSensorParams` (valid).
+    platform_geometry_ids : the platform's collision GeometryIds ("all_round").
+    obstacle_ids : the obstacles' GeometryIds.
+    platform_frame_id : the platform body's FrameId in the scene graph ("scanner").
+    prisms : :func:`obstacle_prisms` of ``obstacle_ids`` ("scanner").
+    mount : (3,) the scanner's position in the platform's frame ("scanner").
+    footprint : (cx, cy, half_x, half_y) of :func:`platform_footprint_box` ("scanner").
+    appear_times : s, per obstacle; an obstacle is seen from its appear time on.
+    nq : size of ``q``.
     """
 
-    def __init__(self, platform_geometry_ids, obstacle_ids, params: RangeSensorParams,
-                 appear_times=None, nq: int = 6):
+    def __init__(self, params: RangeSensorParams, *, platform_geometry_ids=(),
+                 obstacle_ids=(), platform_frame_id=None, prisms=None, mount=None,
+                 footprint=None, appear_times=None, nq: int = 6):
         super().__init__()
         assert params.max_range > 0 and params.period > 0, params
+        assert params.model in ("scanner", "all_round"), params
+        self._model = params.model
         self._platform = list(platform_geometry_ids)
         self._obstacles = list(obstacle_ids)
         self._appear = (np.zeros(len(self._obstacles)) if appear_times is None
                         else np.asarray(appear_times, dtype=float))
         self._range = float(params.max_range)
+        if self._model == "scanner":
+            assert platform_frame_id is not None and prisms is not None and mount is not None
+            assert footprint is not None and len(footprint) == 4
+            self._footprint = tuple(float(v) for v in footprint)
+            assert len(prisms) == len(self._obstacles)
+            self._frame = platform_frame_id
+            self._prisms = list(prisms)
+            self._mount = np.asarray(mount, dtype=float)
+            self._angles = scan_angles(math.radians(params.field_of_view_deg),
+                                       math.radians(params.resolution_deg))
         self._query = self.DeclareAbstractInputPort(
             "query", AbstractValue.Make(QueryObject()))
         self._q = self.DeclareVectorInputPort("q", nq)
@@ -68,8 +169,29 @@ class RangeSensor(LeafSystem):
         self.DeclareVectorOutputPort("d", 1, self._CalcD, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("alpha", 1, self._CalcAlpha, prerequisites_of_calc=deps)
 
+    @property
+    def angles(self) -> np.ndarray:
+        """The scanner's ray directions (rad, counter-clockwise from the heading)."""
+        return self._angles
+
+    def scan(self, query_object, t):
+        """The scanner's ranges (one per ray) at time ``t``, and the scan's origin (x, y)."""
+        X_WP = query_object.GetPoseInWorld(self._frame)
+        origin = X_WP @ self._mount
+        heading = math.atan2(X_WP.rotation().matrix()[1, 0], X_WP.rotation().matrix()[0, 0])
+        circles, boxes = [], []
+        for (kind, params, z_low, z_high), t_appear in zip(self._prisms, self._appear):
+            if t < t_appear or not (z_low <= origin[2] <= z_high):
+                continue  # not there yet, or not cut by the scan plane
+            (circles if kind == "circle" else boxes).append(params)
+        return scan_ranges(origin[:2], heading, self._angles, circles, boxes,
+                           self._range), origin[:2]
+
     def measure(self, query_object, q, t):
-        """(d, alpha) of the closest visible obstacle within range."""
+        """(d, alpha) of the closest obstacle seen at time ``t``."""
+        if self._model == "scanner":
+            ranges = self.scan(query_object, t)[0]
+            return platform_reading(ranges, self._angles, self._mount, self._footprint)
         best_d, best_alpha = np.inf, 0.0
         for gid, t_appear in zip(self._obstacles, self._appear):
             if t < t_appear:

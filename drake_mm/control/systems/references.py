@@ -3,12 +3,15 @@
 The one kinematic controller serves point stabilisation, trajectory tracking and
 path following; only these blocks differ.
 
+Both also give a_hd = dv_hd/dt (exact), for the kinematic controller's v_c_dot.
+
 - :class:`TrajectoryReference`: h_d(t) and v_hd = dh_d/dt (exact) from a
   :class:`drake_mm.control.laws.trajectories.Trajectory`; a constant point
   (:class:`~drake_mm.control.laws.trajectories.ConstantPoint`) is point stabilisation.
 - :class:`PathReference`: h_d = the closest point of the path to h (searched near
   the last sample's, :func:`drake_mm.control.laws.paths.closest_point_local`),
-  v_hd tangent there with |v_hd| = v_P / (1 + k1 |h_tilde|).
+  v_hd tangent there with |v_hd| = b v_P / (1 + k1 |h_tilde|), b the braking factor
+  over the last ``stop_distance`` metres of the path.
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from drake_mm.common.errors import NonFiniteSignal, check_finite
 from drake_mm.control.laws.paths import (
     DEFAULT_MAX_EXTENSIONS,
+    DEFAULT_STOP_DISTANCE,
     Path,
     closest_point_global,
     closest_point_local,
+    path_following_acceleration,
     path_following_reference,
 )
 
@@ -34,6 +39,7 @@ class TrajectoryReference(LeafSystem):
     ------------
     h_d : (m,) desired end-effector position (m)
     v_hd : (m,) desired end-effector velocity (m/s), the exact derivative.
+    a_hd : (m,) desired acceleration dv_hd/dt (m/s^2), exact.
     """
 
     def __init__(self, trajectory):
@@ -44,6 +50,15 @@ class TrajectoryReference(LeafSystem):
         deps = {self.time_ticket()}
         self.DeclareVectorOutputPort("h_d", m, self._CalcHd, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("v_hd", m, self._CalcVhd, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("a_hd", m, self._CalcAhd, prerequisites_of_calc=deps)
+
+    def _CalcAhd(self, context, output: BasicVector):
+        t = context.get_time()
+        try:
+            output.SetFromVector(self._traj.acceleration(t))
+        except ValueError as err:
+            raise NonFiniteSignal(f"{self.get_name()}: output 'a_hd' at "
+                                  f"t = {t:.3f} s: {err}") from err
 
     def _CalcHd(self, context, output: BasicVector):
         output.SetFromVector(self._evaluate(context)[0])
@@ -91,7 +106,9 @@ class PathReference(LeafSystem):
     Output ports
     ------------
     h_d : closest point P(s) of the path to h.
-    v_hd : tangent at P(s), |v_hd| = v_P / (1 + k1 |h_tilde|).
+    v_hd : tangent at P(s), |v_hd| = b v_P / (1 + k1 |h_tilde|) (b: braking factor).
+    a_hd : dv_hd/dt along the reference's own progress
+        (:func:`~drake_mm.control.laws.paths.path_following_acceleration`).
     s : (1,) path parameter of h_d.
     rho : (1,) distance from h to the path.
 
@@ -105,11 +122,15 @@ class PathReference(LeafSystem):
         ahead (a few controller periods of travel at v_P, at least 2 % of the path).
     n_samples : samples per window (>= 3).
     max_extensions : re-centrings of the window per search (>= 0).
+    stop_distance : m, >= 0: braking distance before the path's end (ours, default
+        :data:`~drake_mm.control.laws.paths.DEFAULT_STOP_DISTANCE`; 0: v_hd drops to
+        zero at the end).
     """
 
     def __init__(self, path, v_P: float, k1: float, period: float,
                  window_back: float | None = None, window_fwd: float | None = None,
-                 n_samples: int = 33, max_extensions: int = DEFAULT_MAX_EXTENSIONS):
+                 n_samples: int = 33, max_extensions: int = DEFAULT_MAX_EXTENSIONS,
+                 stop_distance: float = DEFAULT_STOP_DISTANCE):
         super().__init__()
         assert isinstance(path, Path), f"path = {path!r}: must be a Path"
         assert np.isfinite(v_P) and v_P > 0, f"v_P = {v_P}: must be > 0"
@@ -118,6 +139,9 @@ class PathReference(LeafSystem):
         self._path = path
         self._v_P = float(v_P)
         self._k1 = float(k1)
+        assert np.isfinite(stop_distance) and stop_distance >= 0, \
+            f"stop_distance = {stop_distance}: must be >= 0"
+        self._stop = float(stop_distance)
         span = path.s_max - path.s_min
         speed = max(np.linalg.norm(path.tangent(path.s_min)), 1e-9)
         default = max(20 * period * v_P / speed, 0.02 * span)
@@ -134,13 +158,14 @@ class PathReference(LeafSystem):
         self._s_state = self.DeclareDiscreteState(np.array([path.s_min, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._UpdateS)
         self._reference = self.DeclareCacheEntry(
-            "closest point s and the references (s, h_d, v_hd, rho)",
+            "closest point s and the references (s, h_d, v_hd, rho, a_hd)",
             ValueProducer(allocate=lambda: AbstractValue.Make(None),
                           calc=self._CalcReference),
             {self._h.ticket(), self.discrete_state_ticket(self._s_state)})
         deps = {self._reference.ticket()}
         self.DeclareVectorOutputPort("h_d", m, self._CalcHd, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("v_hd", m, self._CalcVhd, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("a_hd", m, self._CalcAhd, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("s", 1, self._CalcS, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("rho", 1, self._CalcRho, prerequisites_of_calc=deps)
 
@@ -154,8 +179,11 @@ class PathReference(LeafSystem):
                                     self._max_extensions)
         else:
             s = closest_point_global(self._path, h)
-        h_d, v_hd, rho = path_following_reference(self._path, s, h, self._v_P, self._k1)
-        value.set_value((s, h_d, v_hd, rho))
+        h_d, v_hd, rho = path_following_reference(self._path, s, h, self._v_P, self._k1,
+                                                  self._stop)
+        a_hd = path_following_acceleration(self._path, s, rho, self._v_P, self._k1,
+                                           self._stop)
+        value.set_value((s, h_d, v_hd, rho, a_hd))
 
     def _UpdateS(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._s_state).SetFromVector(
@@ -166,6 +194,9 @@ class PathReference(LeafSystem):
 
     def _CalcVhd(self, context, output):
         output.SetFromVector(self._reference.Eval(context)[2])
+
+    def _CalcAhd(self, context, output):
+        output.SetFromVector(self._reference.Eval(context)[4])
 
     def _CalcS(self, context, output):
         output.SetFromVector([self._reference.Eval(context)[0]])

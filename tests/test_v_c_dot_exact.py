@@ -1,0 +1,80 @@
+"""The kinematic controller's exact v_c_dot: the derivative of eq. (8) along the ideal motion.
+
+The expected rate is computed here from the paper's eq. (8) written out with the
+hand-derived geometry of tests/closed_form.py, differentiated numerically along
+q_dot = T(q) v_c, h_d_dot = v_hd, v_hd_dot = a_hd with a step of its own (1e-4 s, a
+fourth-order central difference) -- not the controller's code.
+"""
+
+import numpy as np
+import pytest
+from closed_form import J_closed_form, h_closed_form
+
+from drake_mm.control.systems.kinematic_controller import KinematicController
+from drake_mm.schema import KinematicControllerParams
+
+K, L_K = np.full(3, 0.12), np.full(3, 0.15)
+D, L_D = np.array([0.14, 0.2, 0.02, 0.02, 0.02]), np.array([0.7, 1.0, 0.1, 0.1, 0.1])
+K_V, THETA_D = np.ones(3), np.array([0.0, 0.6065, -1.2346])
+
+
+def eq8(q, h_d, v_hd, v_obs):
+    J = J_closed_form(q)
+    J_plus = J.T @ np.linalg.inv(J @ J.T)                                  # eq. 7, W = I
+    v0 = np.concatenate(([-v_obs[0], v_obs[1]], K_V * (THETA_D - q[3:])))  # eq. 12
+    primary = v_hd + L_K * np.tanh(K * (h_d - h_closed_form(q)) / L_K)
+    return J_plus @ primary + (np.eye(5) - J_plus @ J) @ (L_D * np.tanh(D * v0 / L_D))
+
+
+def T_of(q):
+    T = np.zeros((6, 5))
+    T[0, 0], T[1, 0], T[2, 1] = np.cos(q[2]), np.sin(q[2]), 1.0
+    T[3:, 2:] = np.eye(3)
+    return T
+
+
+def expected_rate(q, h_d, v_hd, a_hd, v_obs, e=1e-4):
+    v_c = eq8(q, h_d, v_hd, v_obs)
+    qd = T_of(q) @ v_c
+    f = lambda k: eq8(q + k * e * qd, h_d + k * e * v_hd, v_hd + k * e * a_hd, v_obs)
+    return (8 * (f(1) - f(-1)) - (f(2) - f(-2))) / (12 * e)
+
+
+STATES = [
+    ([0.2, -0.5, 0.3, 0.1, 0.6, -1.2], [0.6, -0.4, 0.50], [0.15, 0.05, 0.0],
+     [0.0, -0.03, 0.0], [0.0, 0.0]),
+    ([1.0, 0.4, -0.7, 0.4, 0.3, -0.9], [1.4, 0.1, 0.45], [0.1, -0.05, 0.01],
+     [0.02, 0.01, 0.0], [0.3, -0.4]),
+]
+
+
+@pytest.mark.parametrize("q, h_d, v_hd, a_hd, v_obs", STATES)
+def test_exact_rate_is_the_derivative_of_eq8_along_the_ideal_motion(kinematics, q, h_d,
+                                                                      v_hd, a_hd, v_obs):
+    ctrl = KinematicController(kinematics, KinematicControllerParams())   # exact (default)
+    ctx = ctrl.CreateDefaultContext()
+    for name, value in (("q", q), ("h_d", h_d), ("v_hd", v_hd), ("v_obs", v_obs),
+                        ("a_hd", a_hd)):
+        ctrl.GetInputPort(name).FixValue(ctx, np.asarray(value, float))
+    ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0)
+                         .CopyToVector())
+    args = [np.asarray(x, float) for x in (q, h_d, v_hd, a_hd, v_obs)]
+    want = expected_rate(*args)
+    got = ctrl.GetOutputPort("v_c_dot").Eval(ctx)
+    np.testing.assert_allclose(got, want, atol=1e-7)
+    assert np.linalg.norm(want) > 1e-3           # a rate that is not zero
+    # the first sample already has it (no "previous sample" needed), and a jump of h_d
+    # between samples moves v_c but gives no 1 / period spike in the rate
+    h_d2 = args[1] + [0.05, 0.0, 0.0]
+    ctrl.GetInputPort("h_d").FixValue(ctx, h_d2)
+    ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0)
+                         .CopyToVector())
+    got2 = ctrl.GetOutputPort("v_c_dot").Eval(ctx)
+    np.testing.assert_allclose(got2, expected_rate(args[0], h_d2, *args[2:]), atol=1e-7)
+    jump = (eq8(args[0], h_d2, args[2], args[4]) - eq8(*args[:3], args[4])) / 0.01
+    assert np.max(np.abs(got2)) < 0.1 * np.max(np.abs(jump))
+
+
+def test_bad_v_c_dot_mode_is_named():
+    with pytest.raises(ValueError, match=r"controller.v_c_dot = 'forward'"):
+        KinematicControllerParams(v_c_dot="forward").validate(3)
