@@ -15,7 +15,7 @@ obstacles:                            # ours
   - {shape: cylinder, position: [1.6, -0.45], radius: 0.15, height: 0.25}
   - {shape: cylinder, position: [3.2, 0.45], radius: 0.15, height: 0.25}
   - {shape: box, position: [4.8, -0.5], size: [0.3, 0.3], height: 0.25}
-  - {shape: cylinder, position: [6.4, 0.45], radius: 0.2, height: 0.25}
+  - {shape: cylinder, position: [6.4, 0.45], radius: 0.15, height: 0.25}
 controller:
   # Paper, section 5: the same in all four experiments.
   K: [0.12, 0.12, 0.12]

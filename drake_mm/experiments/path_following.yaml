@@ -18,7 +18,7 @@ controller:
   L_D: [0.7, 1.0, 0.1, 0.1, 0.1]
   k_v: [1.0, 1.0, 1.0]
   limits: [1.0, 2.0, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
-  W: [1.0, 1.0, 1.0, 1.0, 1.0]        # ours: the paper does not give W
+  W: [1.0, 1.0, 1000.0, 1000.0, 500.0]   # ours: as in trajectory_tracking (README, secondary objective; the layout study)
   period: 0.005                       # ours: 200 Hz sampled controller (was 100 Hz)
   v_c_dot: exact                      # ours: d/dt of eq. (8) along the ideal motion, not a backward difference
   theta_d: [0.0, 0.6065, -1.2346]     # paper

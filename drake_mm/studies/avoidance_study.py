@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +67,15 @@ def _rate(rows):
     ok = sum(not judge(r) for r in rows)
     return {"runs": len(rows), "successes": ok,
             "rate": ok / len(rows) if rows else math.nan}
+
+
+def _short(reason: str) -> str:
+    """A reason of :func:`judge` short enough for a figure's title."""
+    m = re.search(r"touched (obstacle_\d+) .*?at t = ([\d.]+) s \(penetration ([\d.]+) mm\)",
+                  reason)
+    if m:
+        return f"contact with {m.group(1)} at t = {m.group(2)} s ({m.group(3)} mm deep)"
+    return reason
 
 
 def _load_run(run_dir: Path):
@@ -106,8 +117,9 @@ def _top_view(ax, run_dir: Path, row: dict, reasons) -> None:
     if box is not None:
         ax.add_patch(Polygon(rectangle(q[k, :2], box[:2], q[k, 2]), closed=True,
                              fill=False, color="tab:blue", lw=1.5))
+    why = "\n".join(textwrap.wrap("; ".join(_short(r) for r in reasons), 60))
     ax.set_title(f"{row['run_id']} ({row.get('case', '')}), closest at t = {log['t'][k]:.1f} s"
-                 f"\n{'; '.join(reasons)}", fontsize=7)
+                 f"\n{why}", fontsize=7)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]", fontsize=7)
     ax.set_ylabel("y [m]", fontsize=7)
