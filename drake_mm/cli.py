@@ -202,7 +202,7 @@ def main(argv=None) -> int:
                       help="identify the robot of this scenario (default: the shipped "
                            "3-DOF robot)")
     p_faults = sub.add_parser("fault-table", help="faults x compensator modes table "
-                              "(the sweep experiments/sweeps/fault_table.yaml)",
+                              "(the packaged sweep drake_mm/experiments/sweeps/fault_table.yaml)",
                               epilog=EXIT_STATUS_HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p_faults.add_argument("--out", default="out/fault_table")
@@ -211,6 +211,10 @@ def main(argv=None) -> int:
     p_faults.add_argument("--scheduler", default=None, metavar="ADDRESS",
                           help="run on an existing Dask cluster (tcp://HOST:PORT)")
     p_faults.add_argument("--duration", type=float, default=None)
+    p_faults.add_argument("--sweep", default=None, metavar="FILE",
+                          help="another fault-table sweep file (default: the packaged one)")
+    p_faults.add_argument("-q", "--quiet", action="store_true",
+                          help="no progress per run (errors and the table still printed)")
     p_budget = sub.add_parser("error-budget", help="error budget of trajectory tracking "
                               "and path following (drake_mm.studies.error_budget)")
     p_budget.add_argument("--out", default="out/error_budget")
@@ -226,10 +230,10 @@ def main(argv=None) -> int:
 
         forwarded = ["--out", args.out]
         for flag, value in (("--workers", args.workers), ("--scheduler", args.scheduler),
-                            ("--duration", args.duration)):
+                            ("--duration", args.duration), ("--sweep", args.sweep)):
             if value is not None:
                 forwarded += [flag, str(value)]
-        return fault_main(forwarded)
+        return fault_main(forwarded + (["--quiet"] if args.quiet else []))
     if args.command == "sweep":
         from drake_mm.studies.sweep import main_from_args
 

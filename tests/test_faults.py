@@ -15,7 +15,7 @@ from drake_mm.studies.fault_table import fault_scenario, table_metrics
 
 
 def make_scenario(case, mode, duration=None):
-    """The fault-table sweep's run of ``case`` (experiments/sweeps/fault_table.yaml)."""
+    """The fault-table sweep's run of ``case`` (drake_mm/experiments/sweeps/fault_table.yaml)."""
     return fault_scenario(case, mode, duration=duration)
 
 
@@ -116,3 +116,26 @@ def test_obstacle_appearing_late_is_unseen_before():
     t, d = log["t"], log["d"]
     assert np.all(np.isinf(d[t < 3.9]))
     assert np.any(np.isfinite(d[t > 4.1]))
+
+
+def test_fault_table_quiet_prints_the_table_and_no_progress(tmp_path):
+    """``drake-mm fault-table -q`` on a two-run sweep: no per-run line, the table."""
+    import subprocess
+    import sys
+
+    sweep = tmp_path / "small.yaml"
+    sweep.write_text(
+        "description: two runs\nbase: trajectory_tracking\n"
+        "set:\n  - {field: duration, value: 0.5}\n"
+        "cases:\n  - {name: trajectory_tracking}\n"
+        "grid:\n  - {field: compensator.mode, values: [adaptive, none]}\n")
+    args = [sys.executable, "-m", "drake_mm", "fault-table", "--sweep", str(sweep),
+            "--out", str(tmp_path / "out"), "--workers", "1"]
+    quiet = subprocess.run(args + ["-q"], capture_output=True, text=True, timeout=600)
+    assert quiet.returncode == 0, quiet.stderr[-2000:]
+    assert "[1/2]" not in quiet.stderr + quiet.stdout
+    assert "| trajectory_tracking |" in quiet.stdout
+    loud = subprocess.run(args + ["--duration", "0.4"], capture_output=True, text=True,
+                          timeout=600)
+    assert loud.returncode == 0, loud.stderr[-2000:]
+    assert "[1/2]" in loud.stderr + loud.stdout

@@ -29,7 +29,8 @@ PACKAGE_DATA = {"drake_mm/models/package.xml", "drake_mm/models/urdf/mobile_mani
                 "drake_mm/experiments/point_stabilization.yaml",
                 "drake_mm/experiments/trajectory_tracking.yaml",
                 "drake_mm/experiments/path_following.yaml",
-                "drake_mm/experiments/obstacle_avoidance.yaml"}
+                "drake_mm/experiments/obstacle_avoidance.yaml",
+                "drake_mm/experiments/sweeps/fault_table.yaml"}
 
 
 def _run(cmd, **kwargs):

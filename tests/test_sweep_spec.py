@@ -7,6 +7,7 @@ from the module.
 """
 
 import itertools
+from pathlib import Path
 import textwrap
 
 import numpy as np
@@ -232,7 +233,7 @@ def test_the_repository_sweep_files_expand():
                          "obstacle_avoidance"]
     late = [r for r in runs if r.values["case"] == "obstacle appears late"]
     assert all(r.scenario.obstacles[0].appear_time == 4.0 for r in late)
-    ie = SWEEP_FILE.parent / "initial_error.yaml"
+    ie = Path(__file__).resolve().parents[1] / "experiments" / "sweeps" / "initial_error.yaml"
     spec = load_sweep(ie)
     runs = expand_sweep(spec, ie.parent, check=False)
     errors = sorted({r.values["compensator.initial_error"] for r in runs})

@@ -306,8 +306,50 @@ def collect_log(run: RunDiagram, context) -> dict:
     return out
 
 
+class _RunProgress:
+    """A run's progress on stderr: a tqdm bar with the ETA when stderr is a terminal,
+    plain lines (``[NAME] t = ... / ... s   wall ... s``) otherwise; nothing when off."""
+
+    def __init__(self, name: str, duration: float, enabled: bool):
+        self._name, self._duration, self._enabled = name, duration, enabled
+        self._start = time.perf_counter()
+        self._bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=duration, desc=f"  {name}", unit="s sim", file=sys.stderr,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s "
+                                        "simulated [{elapsed}<{remaining}]", dynamic_ncols=True)
+
+    def note(self, t: float, what: str) -> None:
+        if not self._enabled:
+            return
+        text = f"  [{self._name}] t = {t:6.1f} s: {what}"
+        if self._bar is not None:
+            self._bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def update(self, t: float) -> None:
+        if not self._enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(t - self._bar.n)
+            return
+        wall = time.perf_counter() - self._start
+        print(f"  [{self._name}] t = {t:6.1f} / {self._duration:.1f} s   wall {wall:6.1f} s",
+              file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
 def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
-    """Simulate the run's scenario; returns (context, wall seconds, error or None)."""
+    """Simulate the run's scenario; returns (context, wall seconds, error or None).
+
+    With ``progress``, a progress bar with the ETA on stderr when it is a terminal, plain
+    progress lines otherwise (every ``chunk`` simulated seconds)."""
     station, scenario = run.station, run.scenario
     simulator = Simulator(run.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
@@ -329,6 +371,7 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
                 run.limit_events[name].add(log.sample_times(), log.data().T)
             log.Clear()
 
+    shown = _RunProgress(scenario.name, scenario.duration, progress)
     try:
         simulator.Initialize()  # the first samples are taken here: it may stop the run too
         while t < scenario.duration - 1e-12:
@@ -337,15 +380,10 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
                 t_event, apply, what = events.pop(0)
                 simulator.AdvanceTo(t_event)
                 apply(context)
-                if progress:
-                    print(f"  [{scenario.name}] t = {t_event:6.1f} s: {what}",
-                          file=sys.stderr, flush=True)
+                shown.note(t_event, what)
             simulator.AdvanceTo(t)
             drain_limit_loggers()
-            if progress:
-                wall = time.perf_counter() - start
-                print(f"  [{scenario.name}] t = {t:6.1f} / {scenario.duration:.1f} s   "
-                      f"wall {wall:6.1f} s", file=sys.stderr, flush=True)
+            shown.update(t)
     except KeyboardInterrupt as err:
         name = err.name if isinstance(err, StopSignal) else "Ctrl-C"
         error = f"interrupted by {name} at t = {context.get_time():.3f} s"
@@ -355,6 +393,8 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
             source = diagnose_nonfinite(station, context)
             if source:
                 error += f" (first non-finite signal: {source})"
+    finally:
+        shown.close()
     drain_limit_loggers()
     return context, time.perf_counter() - start, error
 

@@ -1,4 +1,4 @@
-"""The fault table: the sweep ``experiments/sweeps/fault_table.yaml`` and its README table.
+"""The fault table: the packaged sweep ``drake_mm/experiments/sweeps/fault_table.yaml`` and its README table.
 
 ``drake-mm fault-table --out DIR`` runs that sweep with the sweep engine
 (:mod:`drake_mm.studies.sweep`: each fault and each paper scenario under the
@@ -14,10 +14,11 @@ import json
 import sys
 from pathlib import Path
 
+from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.schema import MODES
 
-#: The sweep file of the fault table (in the source tree).
-SWEEP_FILE = Path(__file__).resolve().parents[2] / "experiments" / "sweeps" / "fault_table.yaml"
+#: The sweep file of the fault table (package data: it runs from an installed wheel).
+SWEEP_FILE = EXPERIMENTS_DIR / "sweeps" / "fault_table.yaml"
 
 #: The table's columns: (results.csv column, header, scale, format).
 COLUMNS = (
@@ -32,8 +33,8 @@ def _sweep_file(path=None) -> Path:
     path = Path(path) if path is not None else SWEEP_FILE
     if not path.is_file():
         raise FileNotFoundError(
-            f"fault-table sweep file not found: {path} (it is in the source tree's "
-            "experiments/sweeps/; give it with --sweep)")
+            f"fault-table sweep file not found: {path} (the packaged one is "
+            f"{SWEEP_FILE}; give another with --sweep)")
     return path
 
 
@@ -120,7 +121,9 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=float, default=None,
                         help="override every run's duration (s)")
     parser.add_argument("--sweep", default=None, help="the sweep file (default: "
-                        "experiments/sweeps/fault_table.yaml)")
+                        "the packaged drake_mm/experiments/sweeps/fault_table.yaml)")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress per run (errors and the table still printed)")
     args = parser.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         print(f"drake-mm fault-table: --workers = {args.workers}: must be >= 1",
@@ -130,7 +133,8 @@ def main(argv=None) -> int:
         path = _sweep_file(args.sweep)
         with signals_interrupt():
             status, _ = run_sweep(path, args.out, workers=args.workers,
-                                  scheduler=args.scheduler, duration=args.duration)
+                                  scheduler=args.scheduler, duration=args.duration,
+                                  progress="off" if args.quiet else None)
     except (SweepError, FileNotFoundError) as err:
         print(f"drake-mm fault-table: error: {err}", file=sys.stderr)
         return 2
