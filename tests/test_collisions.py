@@ -187,3 +187,19 @@ def test_sweep_row_counts_the_contacts(runs):
     assert row["status"] == "complete" and row["collisions"] == 1
     assert row["v_ref_limit_events"] == s["v_ref_limit_events"]["count"] > 0
     assert row["v_c_limit_events"] == 0
+
+
+def test_run_with_jobs_exits_4_on_a_collision_in_continue_mode(tmp_path):
+    """``drake-mm run --jobs 1`` (the sweep engine's path): a run that touched an obstacle
+    and went on (``on_collision: continue``) is complete, yet the exit status is 4."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    scenario = Path(__file__).resolve().parents[1] / "experiments" / "blocked_platform.yaml"
+    res = subprocess.run([sys.executable, "-m", "drake_mm", "run", str(scenario), "--jobs",
+                          "1", "--duration", "8", "--no-figures", "-q", "--out",
+                          str(tmp_path / "out")], capture_output=True, text=True, timeout=600)
+    assert res.returncode == EXIT_COLLISION, res.stdout[-1500:] + res.stderr[-1500:]
+    summary = json.loads((tmp_path / "out" / "blocked_platform" / "summary.json").read_text())
+    assert summary["complete"] is True and summary["collisions"]
