@@ -107,14 +107,23 @@ class MobileManipulatorKinematics:
         return [(inspector.GetShape(gid), inspector.GetPoseInFrame(gid))
                 for gid in self.plant.GetCollisionGeometriesForBody(self.indices.platform_body)]
 
+    def platform_box_geometry(self):
+        """(Box, X_PG) of the platform's first box collision geometry (its pose in the
+        platform's frame), or None if it has none."""
+        for shape, X in self.platform_collision_shapes():
+            if isinstance(shape, Box):
+                return shape, X
+        return None
+
     def platform_box(self):
         """(length, width, height, z_bottom) of the platform's box collision geometry (m),
         or None if it has none (the figures draw the platform as this box)."""
-        for shape, X in self.platform_collision_shapes():
-            if isinstance(shape, Box):
-                return (shape.width(), shape.depth(), shape.height(),
-                        float(X.translation()[2] - shape.height() / 2))
-        return None
+        found = self.platform_box_geometry()
+        if found is None:
+            return None
+        shape, X = found
+        return (shape.width(), shape.depth(), shape.height(),
+                float(X.translation()[2] - shape.height() / 2))
 
     # -- kinematics -----------------------------------------------------------
     def h(self, q) -> np.ndarray:

@@ -81,26 +81,27 @@ def obstacle_prisms(inspector, obstacle_ids) -> list:
     return prisms
 
 
+def _platform_box(kinematics, needed_for: str):
+    found = kinematics.platform_box_geometry()
+    if found is None:
+        raise ValueError(f"the platform has no box collision geometry: {needed_for}")
+    shape, X_PG = found
+    return shape, X_PG.translation()
+
+
 def default_scanner_mount(kinematics) -> np.ndarray:
     """The scanner's default place (ours): the centre of the front face of the platform's
     box collision geometry, at the box's mid height, in the platform's frame (m)."""
-    for shape, X_PG in kinematics.platform_collision_shapes():
-        if isinstance(shape, Box):
-            p = X_PG.translation()
-            return np.array([p[0] + shape.width() / 2, p[1], p[2]])
-    raise ValueError("the platform has no box collision geometry: give sensor.mount "
-                     "[x, y, z] (m, in the platform's frame)")
+    shape, p = _platform_box(kinematics, "give sensor.mount [x, y, z] (m, in the "
+                                         "platform's frame)")
+    return np.array([p[0] + shape.width() / 2, p[1], p[2]])
 
 
 def platform_footprint_box(kinematics) -> tuple:
     """(cx, cy, half_x, half_y): the platform's box collision geometry seen from above,
     in the platform's frame (m)."""
-    for shape, X_PG in kinematics.platform_collision_shapes():
-        if isinstance(shape, Box):
-            p = X_PG.translation()
-            return (float(p[0]), float(p[1]), shape.width() / 2, shape.depth() / 2)
-    raise ValueError("the platform has no box collision geometry: the scanner needs its "
-                     "footprint")
+    shape, p = _platform_box(kinematics, "the scanner needs its footprint")
+    return (float(p[0]), float(p[1]), shape.width() / 2, shape.depth() / 2)
 
 
 def scanner_mount(params: RangeSensorParams, kinematics) -> np.ndarray:
