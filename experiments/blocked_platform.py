@@ -7,14 +7,13 @@ projection``).  Runs ``experiments/blocked_platform.yaml`` both ways and draws
 """
 
 import argparse
-import copy
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from drake_mm.pipeline.run import run_scenario
+from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
@@ -23,20 +22,18 @@ LABELS = [r"$\hat\theta_1$", r"$\hat\theta_2$", r"$\hat\theta_3$", r"$\hat\theta
           r"$\hat\theta_5$", r"$\hat\theta_6$"]
 
 
-def run_both(out: Path, duration=None) -> dict:
-    """{mode: (summary, log)} for compensator.bound.mode "off" and "projection"."""
-    base = load_scenario(SCENARIO)
-    results = {}
-    for mode in ("off", "projection"):
-        sc = copy.deepcopy(base)
+def _bound(mode):
+    def change(sc):
         sc.compensator.bound.mode = mode
-        sc.name = f"blocked_platform_{mode}"
-        if duration is not None:
-            sc.duration = duration
-        summary = run_scenario(sc, out, figures=False, progress=False)
-        log = dict(np.load(out / sc.name / "log.npz"))
-        results[mode] = (sc, summary, log)
-    return results
+    return change
+
+
+def run_both(out: Path, duration=None) -> dict:
+    """{mode: (scenario, summary, log)} for compensator.bound.mode "off" and "projection"."""
+    return run_variants(load_scenario(SCENARIO),
+                        {mode: (f"blocked_platform_{mode}", _bound(mode))
+                         for mode in ("off", "projection")},
+                        out, duration=duration, progress=False)
 
 
 def draw(results: dict, path: Path) -> None:

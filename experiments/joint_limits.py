@@ -6,13 +6,12 @@ ours (margin 0.4 rad), side by side in ``docs/joint_limits.png``.
 """
 
 import argparse
-import copy
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from drake_mm.pipeline.run import run_scenario
+from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.validation import kinematics_for
 
@@ -21,19 +20,18 @@ SCENARIO = HERE / "joint_limits.yaml"
 MARGIN = 0.4  # rad (ours)
 
 
+def _margin(margin):
+    def change(sc):
+        sc.controller.joint_limit_margin = margin
+    return change
+
+
 def run_both(out: Path, duration=None) -> dict:
     """{margin: (scenario, summary, log)} for joint_limit_margin 0 (off) and MARGIN."""
-    base = load_scenario(SCENARIO)
-    results = {}
-    for margin in (0.0, MARGIN):
-        sc = copy.deepcopy(base)
-        sc.controller.joint_limit_margin = margin
-        sc.name = "joint_limits_off" if margin == 0 else "joint_limits_on"
-        if duration is not None:
-            sc.duration = duration
-        summary = run_scenario(sc, out, figures=False, progress=False)
-        results[margin] = (sc, summary, dict(np.load(out / sc.name / "log.npz")))
-    return results
+    return run_variants(load_scenario(SCENARIO),
+                        {0.0: ("joint_limits_off", _margin(0.0)),
+                         MARGIN: ("joint_limits_on", _margin(MARGIN))},
+                        out, duration=duration, progress=False)
 
 
 def joint_margins(sc, log) -> np.ndarray:

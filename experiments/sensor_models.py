@@ -11,7 +11,6 @@ eqs. (10)-(11) change the sign of the "repulsion".
 """
 
 import argparse
-import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -19,9 +18,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from drake_mm.common.geometry2d import rectangle
+from drake_mm.analysis.figures import obstacle_patch
 from drake_mm.experiments import experiment_path
-from drake_mm.pipeline.run import run_scenario
+from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 
 MODELS = ("scanner", "all_round")
@@ -34,30 +33,23 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     out = Path(args.out)
     base = load_scenario(experiment_path("obstacle_avoidance"))
-    logs, results = {}, {}
-    for model in MODELS:
-        sc = dataclasses.replace(base, name=f"obstacle_avoidance_{model}",
-                                 sensor=dataclasses.replace(base.sensor, model=model))
-        if args.duration:
-            sc.duration = args.duration
-        summary = run_scenario(sc, out, figures=False)
-        logs[model] = dict(np.load(out / sc.name / "log.npz"))
-        results[model] = summary
+    def sensor(model):
+        def change(sc):
+            sc.sensor.model = model
+        return change
+
+    runs = run_variants(base, {m: (f"obstacle_avoidance_{m}", sensor(m)) for m in MODELS},
+                        out, duration=args.duration)
+    logs = {m: log for m, (_, _, log) in runs.items()}
+    results = {m: summary for m, (_, summary, _) in runs.items()}
     r = base.obstacle_avoidance.r
     fig = Figure(figsize=(12, 7), layout="constrained")
     axes = fig.subplot_mosaic([["top", "top", "top"], ["d", "alpha", "w"]],
                               height_ratios=[1.1, 1])
     ax = axes["top"]
     for obs in base.obstacles:
-        if obs.shape == "cylinder":
-            from matplotlib.patches import Circle
-            ax.add_patch(Circle(obs.position, obs.radius, color="tab:orange", alpha=0.6))
-            ax.add_patch(Circle(obs.position, obs.radius + r, fill=False, ls=":",
-                                color="tab:orange"))
-        else:
-            from matplotlib.patches import Polygon
-            ax.add_patch(Polygon(rectangle(obs.position, obs.size, obs.yaw),
-                                 color="tab:orange", alpha=0.6))
+        ax.add_patch(obstacle_patch(obs, color="tab:orange", alpha=0.6))
+        ax.add_patch(obstacle_patch(obs, grow=r, fill=False, ls=":", color="tab:orange"))
     colors = {"scanner": "tab:blue", "all_round": "tab:red"}
     log0 = logs[MODELS[0]]
     ax.plot(log0["h_d"][:, 0], log0["h_d"][:, 1], "k--", lw=1, label="desired $h_d$")

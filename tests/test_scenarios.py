@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from drake_mm.experiments import EXPERIMENTS_DIR
@@ -216,3 +217,26 @@ def test_no_git_is_no_commit_and_no_failure(monkeypatch, tmp_path):
     assert run.git_commit() is None
     assert run.versions()["git_commit"] is None
     assert run.git_commit(tmp_path) is None  # and a folder that is not a checkout
+
+
+def test_run_variants_runs_each_changed_copy_and_loads_its_log(tmp_path):
+    from drake_mm.pipeline.run import run_variants
+
+    base = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
+
+    def mode(m):
+        def change(sc):
+            sc.compensator.mode = m
+        return change
+
+    runs = run_variants(base, {"a": ("with", mode("adaptive")), "n": ("without", mode("none"))},
+                        tmp_path, duration=0.5, progress=False)
+    assert base.name == "trajectory_tracking" and base.duration == 60.0   # untouched
+    for key, name, m in (("a", "with", "adaptive"), ("n", "without", "none")):
+        sc, summary, log = runs[key]
+        assert (sc.name, sc.compensator.mode, sc.duration) == (name, m, 0.5)
+        assert summary["complete"] and (tmp_path / name / "log.npz").is_file()
+        assert log["t"][-1] == pytest.approx(0.5) and len(log["t"]) == 11   # 0.5 / 0.05 + 1
+    # no compensation: v_ref = v_c (eq. 27 bypassed); with it they differ
+    assert np.array_equal(runs["n"][2]["v_ref"], runs["n"][2]["v_c"])
+    assert not np.array_equal(runs["a"][2]["v_ref"], runs["a"][2]["v_c"])

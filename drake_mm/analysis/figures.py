@@ -29,7 +29,7 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers "3d")
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-__all__ = ["make_figures", "PROBLEMS", "MAX_LINE_POINTS"]
+__all__ = ["make_figures", "obstacle_patch", "PROBLEMS", "MAX_LINE_POINTS"]
 
 from drake_mm.analysis.log_schema import CHI_UNITS
 from drake_mm.schema import PROBLEMS
@@ -624,6 +624,17 @@ def _fig_obstacle(d, clearance, sensed, problem, path, dpi):
 # --------------------------------------------------------------------------
 # public API
 # --------------------------------------------------------------------------
+def obstacle_patch(obs, grow: float = 0.0, **style):
+    """A matplotlib patch of an :class:`~drake_mm.schema.Obstacle` seen from above, grown
+    by ``grow`` metres (a circle for a cylinder, a rectangle for a box)."""
+    from drake_mm.common.geometry2d import rectangle
+
+    if obs.shape == "cylinder":
+        return Circle(obs.position, obs.radius + grow, **style)
+    size = [obs.size[0] + 2 * grow, obs.size[1] + 2 * grow]
+    return Polygon(rectangle(obs.position, size, obs.yaw), closed=True, **style)
+
+
 def make_figures(
     log: Mapping,
     out_dir,

@@ -23,6 +23,7 @@ Ctrl-C in the main thread stops a simulation as before.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import datetime
 import importlib.metadata
@@ -625,3 +626,32 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     if output_error is not None:
         raise output_error
     return summary
+
+
+def run_variants(base: Scenario, variants: dict, out_dir, *, duration=None,
+                 figures: bool = False, progress: bool = True) -> dict:
+    """Run copies of ``base`` side by side (one after the other) and load their logs.
+
+    Parameters
+    ----------
+    base : the scenario the variants start from (not changed).
+    variants : ``{key: (name, change)}``: each run is a copy of ``base`` named ``name``
+        (its folder under ``out_dir``) on which ``change(scenario)`` makes its edits.
+    duration : s, overrides every run's duration when given.
+    figures, progress : as for :func:`run_scenario`.
+
+    Returns
+    -------
+    ``{key: (scenario, summary, log)}`` with the log as a dict of arrays (``log.npz``).
+    """
+    out = Path(out_dir)
+    results = {}
+    for key, (name, change) in variants.items():
+        sc = copy.deepcopy(base)
+        change(sc)
+        sc.name = name
+        if duration is not None:
+            sc.duration = duration
+        summary = run_scenario(sc, out, figures=figures, progress=progress)
+        results[key] = (sc, summary, dict(np.load(out / sc.name / "log.npz")))
+    return results

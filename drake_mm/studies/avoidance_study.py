@@ -85,29 +85,19 @@ def _load_run(run_dir: Path):
     return log, load_scenario(run_dir / "scenario.yaml")
 
 
-def _draw_obstacle(ax, obs, **kw):
-    from matplotlib.patches import Circle, Polygon
-
-    from drake_mm.common.geometry2d import rectangle
-
-    if obs.shape == "cylinder":
-        ax.add_patch(Circle(obs.position, obs.radius, **kw))
-    else:
-        ax.add_patch(Polygon(rectangle(obs.position, obs.size, obs.yaw), closed=True, **kw))
-
-
 def _top_view(ax, run_dir: Path, row: dict, reasons) -> None:
     from matplotlib.patches import Polygon
 
+    from drake_mm.analysis.figures import obstacle_patch
     from drake_mm.analysis.metrics import platform_clearance
     from drake_mm.common.geometry2d import rectangle
     from drake_mm.robot.kinematics import shared_kinematics
 
     log, sc = _load_run(run_dir)
-    kin = shared_kinematics(sc.robot.model_url)
+    kin = shared_kinematics(sc.robot)
     q = log["q"]
     for obs in sc.obstacles:
-        _draw_obstacle(ax, obs, color="tab:orange", alpha=0.6)
+        ax.add_patch(obstacle_patch(obs, color="tab:orange", alpha=0.6))
     ax.plot(log["h_d"][:, 0], log["h_d"][:, 1], "r--", lw=1, label="desired $h_d$")
     ax.plot(log["h"][:, 0], log["h"][:, 1], "k-", lw=1, label="actual $h$")
     ax.plot(q[:, 0], q[:, 1], ":", color="tab:blue", lw=1, label="platform (x, y)")
