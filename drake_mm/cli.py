@@ -266,15 +266,12 @@ def main(argv=None) -> int:
 
 
 def _run_status(summaries) -> int:
-    """1 if a run was stopped by a signal; else 4 (:data:`EXIT_COLLISION`) if the robot
-    touched an obstacle in a run; else 1 if a run stopped early; else 0."""
-    from drake_mm.pipeline.collisions import EXIT_COLLISION
+    """The exit status of the runs one after the other
+    (:func:`~drake_mm.pipeline.collisions.batch_exit_status`)."""
+    from drake_mm.pipeline.collisions import batch_exit_status
 
-    if any(s.get("signal") for s in summaries):
-        return 1
-    if any(s.get("collisions") for s in summaries):
-        return EXIT_COLLISION
-    return 0 if all(s["complete"] for s in summaries) else 1
+    return batch_exit_status(summaries, all_complete=all(s["complete"] for s in summaries),
+                             interrupted=any(s.get("signal") for s in summaries))
 
 #: The exit statuses, shown by --help.
 EXIT_STATUS_HELP = """exit status:

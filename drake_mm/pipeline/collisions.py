@@ -39,6 +39,17 @@ from drake_mm.schema import GuardConfig
 EXIT_COLLISION = 4
 
 
+def batch_exit_status(summaries, *, all_complete: bool, interrupted: bool = False) -> int:
+    """The exit status of a batch of runs: 1 if it was stopped by a signal; else
+    :data:`EXIT_COLLISION` if the robot touched an obstacle in a run (``collisions`` in
+    one of the ``summaries``); else 0 if every run is complete, 1 if not."""
+    if interrupted:
+        return 1
+    if any(s.get("collisions") for s in summaries):
+        return EXIT_COLLISION
+    return 0 if all_complete else 1
+
+
 class Collision(RuntimeError):
     """The robot touched an obstacle (``guards.on_collision: stop``)."""
 

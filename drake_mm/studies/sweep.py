@@ -1111,11 +1111,11 @@ def run_scenarios(scenarios, out_dir, *, workers=None, scheduler=None, figures=T
 
     Returns
     -------
-    Exit status: 1 interrupted; else 4 (a run in which the robot touched an obstacle,
-    :data:`~drake_mm.pipeline.collisions.EXIT_COLLISION`); else 0 all complete, 1 a run
-    stopped early or failed.
+    Exit status: :func:`~drake_mm.pipeline.collisions.batch_exit_status` (1 interrupted;
+    else 4 a run in which the robot touched an obstacle; else 0 all complete, 1 a run
+    stopped early or failed).
     """
-    from drake_mm.pipeline.collisions import EXIT_COLLISION
+    from drake_mm.pipeline.collisions import batch_exit_status
 
     stream = stream if stream is not None else sys.stdout
     out = Path(out_dir)
@@ -1133,10 +1133,8 @@ def run_scenarios(scenarios, out_dir, *, workers=None, scheduler=None, figures=T
     if batch.interrupted:
         print(f"drake-mm: interrupted by {batch.interrupted}: the remaining runs are not "
               "started", file=sys.stderr, flush=True)
-        return 1
-    if any(r.get("collisions") for r in batch.rows):
-        return EXIT_COLLISION
-    return 0 if done == len(batch.rows) else 1
+    return batch_exit_status(summaries, all_complete=done == len(batch.rows),
+                             interrupted=bool(batch.interrupted))
 
 
 def _mean(values):
