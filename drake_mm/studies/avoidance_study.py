@@ -179,7 +179,7 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
     if not rows:
         raise ValueError(f"{sweep_dir / 'results.csv'}: no runs")
     cases = list(dict.fromkeys(r.get("case") or "" for r in rows))
-    failures = [(r, judge(r)) for r in rows if judge(r)]
+    failures = [(r, why) for r in rows if (why := judge(r))]
     clear = np.array([_num(r, "min_clearance_m") for r in rows])
     finite = clear[np.isfinite(clear)]
     report = {
