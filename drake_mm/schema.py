@@ -309,27 +309,37 @@ class AdaptationBound:
 
     Attributes
     ----------
-    mode : "off" (eq. 30 exactly) or "projection": chi_hat is kept in the box
-        ``|chi_hat_i - chi_hat_i(0)| <= relative * |chi_hat_i(0)|`` by the projection of
-        eq. (30) (``chi_hat_dot_i = 0`` while chi_hat_i is on a face of the box and
+    mode : "off" (eq. 30 exactly) or "projection": each bounded parameter is kept in the
+        box ``|chi_hat_i - chi_hat_i(0)| <= relative * |chi_hat_i(0)|`` by the projection
+        of eq. (30) (``chi_hat_dot_i = 0`` while chi_hat_i is on a face of the box and
         eq. 30 points out of it; eq. 30 inside;
         :func:`drake_mm.control.laws.compensation.projected_chi_hat_dot`).
     relative : the box's half-width as a fraction of |chi_hat(0)| (ours: 1, i.e.
         chi_hat_i between 0 and twice its initial value).
+    parameters : which parameters are bounded, numbered as the paper's theta_1 ..
+        theta_6 (default: all six); the others follow eq. (30) unbounded.
     """
 
     mode: str = "off"
     relative: float = 1.0
+    parameters: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 3, 4, 5, 6])
 
     def validate(self, where: str = "compensator.bound") -> None:
         if self.mode not in BOUND_MODES:
             raise ValueError(f"{where}.mode = {self.mode!r}: allowed {BOUND_MODES}")
         require_positive(self, ("relative",), where)
+        bad = [i for i in self.parameters if i not in range(1, 7)]
+        if bad or len(set(self.parameters)) != len(self.parameters) or not self.parameters:
+            raise ValueError(f"{where}.parameters = {list(self.parameters)}: needs distinct "
+                             f"numbers of theta_1 .. theta_6 (1 .. 6), at least one")
 
     def box(self, chi_hat0):
-        """(lower, upper) of the projection's box around ``chi_hat0``."""
+        """(lower, upper) of the projection's box around ``chi_hat0`` (-inf, inf for
+        the parameters not bounded)."""
         chi_hat0 = np.asarray(chi_hat0, dtype=float)
-        half = self.relative * np.abs(chi_hat0)
+        half = np.full(chi_hat0.shape, np.inf)
+        index = [i - 1 for i in self.parameters]
+        half[index] = self.relative * np.abs(chi_hat0[index])
         return chi_hat0 - half, chi_hat0 + half
 
 

@@ -285,11 +285,15 @@ def _projected(f, chi_hat, lower, upper):
         from pydrake.symbolic import max as s_max
         from pydrake.symbolic import min as s_min
 
-        return np.array([
-            if_then_else(chi_hat[i] >= upper[i], f[i] - s_max(f[i], 0.0),
-                         if_then_else(chi_hat[i] <= lower[i], f[i] - s_min(f[i], 0.0),
-                                      f[i]))
-            for i in range(f.shape[0])], dtype=object)
+        def face(i):  # an infinite face never holds: no branch for it
+            out = f[i]
+            if lower[i] > -np.inf:
+                out = if_then_else(chi_hat[i] <= lower[i], f[i] - s_min(f[i], 0.0), out)
+            if upper[i] < np.inf:
+                out = if_then_else(chi_hat[i] >= upper[i], f[i] - s_max(f[i], 0.0), out)
+            return out
+
+        return np.array([face(i) for i in range(f.shape[0])], dtype=object)
     f = np.asarray(f, dtype=float)
     out = np.where(chi_hat >= upper, np.minimum(f, 0.0), f)
     return np.where(chi_hat <= lower, np.maximum(out, 0.0), out)
