@@ -3,13 +3,16 @@
 Cases, each simulated for the same time (default 60 s), wall time the median of
 ``--repeats`` runs (figures and Meshcat off):
 
-(a) the bare robot subsystem under a constant v_ref (same plant, step and integrator
-    as the experiments);
+(0) the bare MultibodyPlant of the robot (same model, step and contact approximation; no
+    loops, no encoders, no controller): the floor, ``ratio_to_bare`` is against it;
+(a) the robot subsystem (plant + low-level loops + encoders) under a constant v_ref
+    (same plant, step and integrator as the experiments), ``ratio_to_robot``;
 (b) each of the four paper scenarios in full;
 (c) scaling: trajectory tracking for twice the time; obstacle avoidance with ten
     obstacles instead of one.
 
-Per case it prints the wall seconds, the real-time factor and the ratio to (a), and,
+Per case it prints the wall seconds, the real-time factor and the ratios to (0) and (a),
+and,
 from one extra instrumented run, the number of calls and the time spent in each of
 the Python LeafSystems (C++ blocks are not instrumented).  Then the wall time of one
 control cycle (reference + kinematic controller + compensator, called directly
@@ -28,7 +31,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from robot_alone import run_once  # benchmarks/robot_alone.py, beside this script
+from robot_alone import bare_plant_once, run_once  # benchmarks/robot_alone.py, beside this script
 
 from drake_mm.analysis.profiling import SystemProfiler
 from drake_mm.control.laws.compensation import (
@@ -53,6 +56,12 @@ def bare_robot(duration: float, scenario) -> float:
     """The robot alone, with the scenario's plant, start and integrator."""
     return run_once(duration, scenario.robot, v_ref=[0.2, 0.1, 0.0, 0.0, 0.0],
                     q0=scenario.initial_q, simulator_config=scenario.simulator)
+
+
+def bare_plant(duration: float, scenario) -> float:
+    """The bare MultibodyPlant of the robot, the scenario's step and start."""
+    return bare_plant_once(duration, scenario.robot, q0=scenario.initial_q,
+                           simulator_config=scenario.simulator)
 
 
 def closed_loop(scenario) -> float:
@@ -170,7 +179,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     D, R = args.duration, args.repeats
     base_sc = load("trajectory_tracking", D)
-    cases = [("(a) robot alone, constant v_ref", None, lambda: bare_robot(D, base_sc), D)]
+    cases = [("(0) bare MultibodyPlant", None, lambda: bare_plant(D, base_sc), D),
+             ("(a) robot alone, constant v_ref", None, lambda: bare_robot(D, base_sc), D)]
     cases += [(f"(b) {n}", lambda n=n: load(n, D), None, D) for n in PAPER]
     cases += [("(c) trajectory_tracking, 2x time", lambda: load("trajectory_tracking", 2 * D),
                None, 2 * D),
@@ -183,24 +193,35 @@ def main(argv=None):
         for label, make, direct, _ in cases:
             walls[label].append(direct() if direct else closed_loop(make()))
         print(f"repetition {rep + 1}/{R} done", file=sys.stderr, flush=True)
-    print(f"{'case':42s} {'sim s':>6s} {'wall s':>8s} {'RTF':>6s} {'x (a)':>6s}", flush=True)
+    print(f"{'case':42s} {'sim s':>6s} {'wall s':>8s} {'RTF':>6s} {'x (0)':>6s} {'x (a)':>6s}",
+          flush=True)
     rows = []
     for label, make, direct, simulated in cases:
         wall = statistics.median(walls[label])
         # Ratios from the repetitions run side by side (same round), then the median:
         # robust to the machine slowing down for a while.
         ratio = statistics.median(w / b for w, b in zip(walls[label], walls[cases[0][0]]))
+        to_robot = statistics.median(w / b for w, b in zip(walls[label], walls[cases[1][0]]))
         row = {"case": label, "simulated_s": simulated, "wall_s": wall, "walls": walls[label],
-               "real_time_factor": simulated / wall, "ratio_to_bare": ratio}
+               "real_time_factor": simulated / wall, "ratio_to_bare": ratio,
+               "ratio_to_robot": to_robot}
         print(f"{label:42s} {simulated:6.0f} {wall:8.3f} {row['real_time_factor']:6.1f} "
-              f"{row['ratio_to_bare']:6.2f}", flush=True)
+              f"{row['ratio_to_bare']:6.2f} {to_robot:6.2f}", flush=True)
         if make is not None:
             with SystemProfiler() as prof:
                 closed_loop(make())
             row["python_systems"] = prof.table()
             for name, st in row["python_systems"].items():
+                each = ", ".join(f"{k} {n}" for k, n in st["callbacks"].items())
                 print(f"      {name:28s} {st['calls']:8d} calls {st['seconds']:8.3f} s "
-                      f"({st['us_per_call']:.1f} us/call)", flush=True)
+                      f"({st['us_per_call']:.1f} us/call; {each})", flush=True)
+            ctrl = row["python_systems"].get("KinematicController")
+            if ctrl:
+                samples = ctrl["callbacks"].get("_Update", 0)
+                row["controller_us_per_sample"] = round(1e6 * ctrl["seconds"] / samples, 1)
+                print(f"      kinematic controller: {samples} samples, "
+                      f"{row['controller_us_per_sample']} us per sample (all its callbacks)",
+                      flush=True)
         rows.append(row)
 
     by = {r["case"]: r for r in rows}
@@ -223,14 +244,17 @@ def main(argv=None):
           f"p99 {cycle['p99_us']} us   (target median <= 200 us)")
     worst = max(by[f"(b) {n}"]["ratio_to_bare"] for n in PAPER)
     rtf = min(by[f"(b) {n}"]["real_time_factor"] for n in PAPER)
-    print(f"paper scenarios: worst ratio to the plant alone {worst:.2f} x (target <= 3), "
-          f"lowest real-time factor {rtf:.1f} (target >= 15)")
+    robot = by["(a) robot alone, constant v_ref"]["ratio_to_bare"]
+    print(f"robot subsystem: {robot:.2f} x the bare plant (target <= 1.3)")
+    print(f"paper scenarios: worst ratio to the bare plant {worst:.2f} x (target <= 2.0), "
+          f"lowest real-time factor {rtf:.1f}")
     result = {
         "machine": {"machine": platform.machine(), "cpus": os.cpu_count(),
                     "python": platform.python_version(), "platform": platform.platform()},
         "duration_s": D, "repeats": R, "cases": rows, "twice_time_ratio": linear,
         "ten_obstacles_ratio": obstacles, "control_cycle": cycle, "cpp_blocks": cpp,
         "worst_ratio_to_bare": worst, "lowest_real_time_factor": rtf,
+        "robot_ratio_to_bare": robot,
     }
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")

@@ -26,6 +26,38 @@ from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import RobotConfig, Scenario
 
 
+def bare_plant_once(duration: float, config: RobotConfig, q0=(0, 0, 0, 0, 0.6065, -1.2346),
+                    simulator_config=None) -> float:
+    """Wall seconds of ``duration`` simulated seconds of the bare MultibodyPlant of the
+    robot (the same model, step and contact approximation; no loops, no encoders, no
+    controller; actuation held at zero): the floor of every closed loop here."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+
+    from drake_mm.robot.model import add_mobile_manipulator
+
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=config.time_step,
+        discrete_contact_approximation=config.discrete_contact_approximation), builder)
+    add_mobile_manipulator(plant, config.model_url, base_damping=(
+        config.rolling_resistance, config.rolling_resistance, config.yaw_friction),
+        platform_body=config.platform_body)
+    plant.Finalize()
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    ApplySimulatorConfig(simulator_config or Scenario().simulator, sim)
+    context = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    plant.get_actuation_input_port().FixValue(context, np.zeros(plant.num_actuated_dofs()))
+    kin = MobileManipulatorKinematics(config.model_url, **config.model_options())
+    q_full = plant.GetPositions(context).copy()
+    q_full[kin.indices.q_index] = np.asarray(q0, dtype=float)
+    plant.SetPositions(context, q_full)
+    sim.Initialize()
+    start = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
 def run_once(duration: float, config: RobotConfig, v_ref=(0.5, 0.3, 0.1, 0.0, 0.0),
              q0=(0, 0, 0, 0, 0.6065, -1.2346), simulator_config=None, *,
              implementation: str = "symbolic", kinematics=None) -> float:

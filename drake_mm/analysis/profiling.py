@@ -55,6 +55,7 @@ class SystemProfiler:
         self._saved = []
         self.calls = collections.Counter()
         self.seconds = collections.Counter()
+        self.callback_calls = collections.Counter()   # (label, callback name) -> calls
 
     def __enter__(self):
         for cls in self._classes:
@@ -72,8 +73,9 @@ class SystemProfiler:
 
     def _timed(self, label, fn):
         """``fn`` counted and timed under ``label`` (or the label of its first argument)."""
-        calls, seconds = self.calls, self.seconds
+        calls, seconds, by_callback = self.calls, self.seconds, self.callback_calls
         clock = time.perf_counter
+        name = getattr(fn, "__name__", "calc")
 
         @functools.wraps(fn)
         def wrapper(*args, **kwargs):
@@ -84,6 +86,7 @@ class SystemProfiler:
                 key = label if label is not None else _label(args[0])
                 seconds[key] += clock() - start
                 calls[key] += 1
+                by_callback[key, name] += 1
         return wrapper
 
     def _wrap_method(self, fn):
@@ -98,7 +101,12 @@ class SystemProfiler:
         return factory
 
     def table(self) -> dict:
-        """{label: {"calls": n, "seconds": s, "us_per_call": ...}} (label: see the module)."""
+        """{label: {"calls": n, "seconds": s, "us_per_call": ..., "callbacks": {name: n}}}
+        (label: see the module; ``callbacks``: the calls of each callback, e.g. the
+        periodic update ``_Update`` and the output ports' ``calc``).  A callback's time
+        includes what it evaluates upstream (input ports of other Python systems)."""
         return {k: {"calls": self.calls[k], "seconds": round(self.seconds[k], 4),
-                    "us_per_call": round(1e6 * self.seconds[k] / self.calls[k], 1)}
+                    "us_per_call": round(1e6 * self.seconds[k] / self.calls[k], 1),
+                    "callbacks": {name: n for (label, name), n in
+                                  sorted(self.callback_calls.items()) if label == k}}
                 for k in sorted(self.calls, key=lambda k: -self.seconds[k])}

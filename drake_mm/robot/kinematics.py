@@ -23,6 +23,7 @@ from drake_mm.robot.model import (
     N_P,
     add_mobile_manipulator,
     finalize_indices,
+    jacobian_wrt_v,
     transformation_matrix,
 )
 from drake_mm.schema import DEFAULT_MODEL_URL
@@ -167,7 +168,7 @@ class MobileManipulatorKinematics:
             self._world,
         )
         # J = (df/dq) T(q): columns of the plant's q_dot in the order of q.
-        return Jq[:, self.indices.q_index] @ self.T(q)
+        return jacobian_wrt_v(Jq[:, self.indices.q_index], np.asarray(q, dtype=float))
 
     def rotation(self, q) -> np.ndarray:
         """R_WE, the end-effector frame's orientation in the world, shape (3, 3)."""
@@ -182,11 +183,16 @@ class MobileManipulatorKinematics:
         Jq = self.plant.CalcJacobianSpatialVelocity(
             self._context, JacobianWrtVariable.kQDot, self._ee, self._p_ee,
             self._world, self._world)
-        return Jq[:3, self.indices.q_index] @ self.T(q)
+        return jacobian_wrt_v(Jq[:3, self.indices.q_index], np.asarray(q, dtype=float))
 
     def h_and_J(self, q):
-        """Both h(q) and J(q) (one context update)."""
-        return self.h(q), self.J(q)
+        """Both h(q) and J(q): one context update, what the controller needs per sample."""
+        self._set_q(q)
+        context, ee, p_ee, world = self._context, self._ee, self._p_ee, self._world
+        h = self.plant.CalcPointsPositions(context, ee, p_ee, world).ravel()
+        Jq = self.plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kQDot, ee, p_ee, world, world)
+        return h, jacobian_wrt_v(Jq[:, self.indices.q_index], q)        # eq. 1
 
     def manipulability(self, q) -> float:
         """w = sqrt(det(J J^T)) of the whole mobile manipulator (paper eq. 9)."""

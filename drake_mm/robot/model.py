@@ -17,6 +17,7 @@ or another joint off that chain: :func:`finalize_indices`).
 from __future__ import annotations
 
 import dataclasses
+import math
 from importlib import resources
 from pathlib import Path
 
@@ -301,6 +302,17 @@ def platform_qdot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     out[0] = v[0] * np.cos(psi)
     out[1] = v[0] * np.sin(psi)
     out[2:] = v[1:]
+    return out
+
+
+def jacobian_wrt_v(J_qdot: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``J_qdot T(q)`` without forming T (paper eq. 1): a Jacobian with respect to
+    q_dot = [x_dot, y_dot, psi_dot, theta_dot...] turned into one with respect to
+    v = [u, omega, theta_dot...]; shape (m, 2 + na) from (m, 3 + na)."""
+    psi = q[2]
+    out = np.empty((J_qdot.shape[0], J_qdot.shape[1] - 1))
+    out[:, 0] = J_qdot[:, 0] * math.cos(psi) + J_qdot[:, 1] * math.sin(psi)
+    out[:, 1:] = J_qdot[:, 2:]
     return out
 
 

@@ -16,12 +16,15 @@ With ``params.v_c_dot = "exact"`` (default) the rate handed to the compensator i
 time derivative of eq. (8) at the sample along the ideal closed-loop motion: the
 robot moving at the command (``q_dot = T(q) v_c``), ``h_d`` moving at ``v_hd`` and
 ``v_hd`` changing at the reference's exact ``a_hd`` (``v_obs`` held).  It is the
-directional derivative of the sampled law itself, a central difference of
-:meth:`KinematicController.compute` over ``+-`` :data:`RATE_STEP` seconds of that motion
-at one instant, so a jump of the reference or a sample-to-sample jump of the command
+directional derivative of the sampled law itself, a forward difference of
+:meth:`KinematicController.compute` over :data:`RATE_STEP` seconds of that motion at one
+instant (one more evaluation of eq. 8 per sample; truncation ``RATE_STEP / 2 |d2 v_c/dt2|``,
+round-off about ``1e-16 / RATE_STEP``, both below 1e-8 here), so a jump of the reference or a sample-to-sample jump of the command
 never becomes a spike of ``v_c_dot``.  ``"difference"`` gives the backward difference
 of two samples, ``(v_c[k] - v_c[k-1]) / period``.
 """
+
+import math
 
 import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
@@ -34,10 +37,11 @@ from drake_mm.control.laws.kinematic_control import (
     SecondaryTask,
     ToolAxisTask,
 )
+from drake_mm.robot.model import platform_qdot
 from drake_mm.schema import KinematicControllerParams
 
-#: Half-width (s) of the central difference of eq. (8) along the ideal motion.
-RATE_STEP = 1e-5
+#: Step (s) of the forward difference of eq. (8) along the ideal motion.
+RATE_STEP = 1e-7
 
 
 class KinematicController(LeafSystem):
@@ -153,13 +157,13 @@ class KinematicController(LeafSystem):
         """d v_c / dt of eq. (8) along the ideal motion (the "exact" v_c_dot).
 
         ``q_dot = T(q) v_c``, ``h_d_dot = v_hd``, ``v_hd_dot = a_hd``, ``v_obs`` held: the
-        central difference of :meth:`compute` over ``+-`` :data:`RATE_STEP` s.
+        forward difference of :meth:`compute` over :data:`RATE_STEP` s from ``v_c``
+        (= ``compute(q, h_d, v_hd, v_obs)[0]``, the sample's command).
         """
-        q_dot = self._kin.T(q) @ v_c
+        q_dot = platform_qdot(q, v_c)                                  # T(q) v_c, eq. 1
         e = RATE_STEP
-        plus = self.compute(q + e * q_dot, h_d + e * v_hd, v_hd + e * a_hd, v_obs)[0]
-        minus = self.compute(q - e * q_dot, h_d - e * v_hd, v_hd - e * a_hd, v_obs)[0]
-        return (plus - minus) / (2.0 * e)
+        ahead = self.compute(q + e * q_dot, h_d + e * v_hd, v_hd + e * a_hd, v_obs)[0]
+        return (ahead - v_c) / e
 
     def _Initialize(self, context, discrete_state):
         self._Update(context, discrete_state)
@@ -178,12 +182,13 @@ class KinematicController(LeafSystem):
             x[self._t_init] = -1.0
             discrete_state.get_mutable_vector(self._state).SetFromVector(x)
             return
-        inputs = [(port, port.Eval(context)) for port in self._inputs]
-        for port, value in inputs:
-            if not np.isfinite(value).all():
+        values = [port.Eval(context) for port in self._inputs]
+        for port, value in zip(self._inputs, values):
+            # One dot product is NaN/inf when any entry is (an overflow is let pass).
+            if not math.isfinite(value @ value):
                 check_finite(self.get_name(), port.get_name(), value, t)
-        v_c, h_tilde, w, scaled, damped = self.compute(*(value for _, value in inputs))
-        if not np.isfinite(v_c).all():
+        v_c, h_tilde, w, scaled, damped = self.compute(*values)
+        if not math.isfinite(v_c @ v_c):
             raise NonFiniteSignal(f"{self.get_name()}: output 'v_c' = {v_c} is not finite "
                                   f"at t = {t:.3f} s (w = {w:.3g})")
         e = float(np.linalg.norm(h_tilde))
@@ -194,9 +199,9 @@ class KinematicController(LeafSystem):
         sl = self._sl
         if self._exact_rate:
             a_hd = self._a_hd.Eval(context) if self._a_hd.HasValue(context) else np.zeros(3)
-            if not np.isfinite(a_hd).all():
+            if not math.isfinite(a_hd @ a_hd):
                 check_finite(self.get_name(), "a_hd", a_hd, t)
-            new[sl["v_c_dot"]] = self.rate(*(value for _, value in inputs), a_hd, v_c)
+            new[sl["v_c_dot"]] = self.rate(*values, a_hd, v_c)
         else:
             new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0
         new[sl["v_c"]] = v_c
