@@ -77,6 +77,9 @@ def test_J_against_finite_differences_along_T(kinematics):
 def test_J_and_T_match_closed_form(kinematics):
     for q in random_states(10, seed=3):
         np.testing.assert_allclose(kinematics.J(q), J_closed_form(q), atol=1e-12)
+        h, J = kinematics.h_and_J(q)            # the controller's one-update path
+        np.testing.assert_allclose(J, J_closed_form(q), atol=1e-12)
+        np.testing.assert_allclose(h, h_closed_form(q), atol=1e-12)
         T = kinematics.T(q)
         v = np.arange(1.0, 6.0)
         np.testing.assert_allclose(

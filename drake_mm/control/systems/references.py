@@ -53,12 +53,7 @@ class TrajectoryReference(LeafSystem):
         self.DeclareVectorOutputPort("a_hd", m, self._CalcAhd, prerequisites_of_calc=deps)
 
     def _CalcAhd(self, context, output: BasicVector):
-        t = context.get_time()
-        try:
-            output.SetFromVector(self._traj.acceleration(t))
-        except ValueError as err:
-            raise NonFiniteSignal(f"{self.get_name()}: output 'a_hd' at "
-                                  f"t = {t:.3f} s: {err}") from err
+        output.SetFromVector(self._evaluate(context)[2])
 
     def _CalcHd(self, context, output: BasicVector):
         output.SetFromVector(self._evaluate(context)[0])
@@ -67,18 +62,18 @@ class TrajectoryReference(LeafSystem):
         output.SetFromVector(self._evaluate(context)[1])
 
     def _evaluate(self, context):
-        # Both outputs from one evaluation per time (memoised on t).
+        # The three outputs from one evaluation per time (memoised on t).
         t = context.get_time()
         if t != self._memo_t:
-            for port, fn in (("h_d", self._traj.value), ("v_hd", self._traj.derivative)):
+            values = []
+            for port, fn in (("h_d", self._traj.value), ("v_hd", self._traj.derivative),
+                             ("a_hd", self._traj.acceleration)):
                 try:
-                    value = fn(t)
+                    values.append(fn(t))
                 except ValueError as err:  # the trajectory gave NaN/inf (or failed) at t
                     raise NonFiniteSignal(f"{self.get_name()}: output '{port}' at "
                                           f"t = {t:.3f} s: {err}") from err
-                if port == "h_d":
-                    h_d = value
-            self._memo_t, self._memo = t, (h_d, value)
+            self._memo_t, self._memo = t, tuple(values)
         return self._memo
 
 
