@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -193,7 +194,9 @@ def main(argv=None) -> int:
         _add_run_options(p)
         p.add_argument("--jobs", type=int, default=None, metavar="N",
                        help="run the scenarios N at a time, each in a worker process of "
-                            "the sweep engine (Dask); default: one after the other here")
+                            "the sweep engine (Dask); 0: one after the other in this "
+                            "process. Default: 0 for run; for run-paper the core count "
+                            "(at most 4; 0 on one core)")
     p_id = sub.add_parser("identify", help="identify chi of the simulated robot")
     p_id.add_argument("--duration", type=float, default=40.0)
     p_id.add_argument("--seed", type=int, default=0)
@@ -257,12 +260,26 @@ def main(argv=None) -> int:
             return 2
     else:
         files = [EXPERIMENTS_DIR / f"{name}.yaml" for name in PAPER_EXPERIMENTS]
-    if args.jobs is not None and not args.check:
+    if args.jobs is None:
+        args.jobs = default_paper_jobs() if args.command == "run-paper" else 0
+    if args.jobs < 0:
+        _error(f"--jobs = {args.jobs}: must be >= 0 (0: one after the other here)")
+        return 2
+    if args.jobs and not args.check:
         return _run_jobs(files, out, args)
     return _run_files(files, out, args.html, not args.no_figures, args.duration,
                       quiet=args.quiet, force=args.force, check=args.check)
 
 
+
+
+def default_paper_jobs() -> int:
+    """run-paper's default ``--jobs``: the four experiments side by side on up to four
+    cores (each run is one single-threaded process); 0 (one after the other, in this
+    process) on a single core."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    n = min(len(PAPER_EXPERIMENTS), cores or 1)
+    return n if n > 1 else 0
 
 
 def _run_status(summaries) -> int:
@@ -317,9 +334,6 @@ def _run_jobs(files, out: Path, args) -> int:
     from drake_mm.studies.sweep import run_scenarios
     from drake_mm.studies.sweep_spec import SweepError
 
-    if args.jobs < 1:
-        _error(f"--jobs = {args.jobs}: must be >= 1")
-        return 2
     runs = _checked_batch(files, out, args.duration, args.force)
     if runs is None:
         return 2
