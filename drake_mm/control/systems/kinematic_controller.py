@@ -19,7 +19,8 @@ robot moving at the command (``q_dot = T(q) v_c``), ``h_d`` moving at ``v_hd`` a
 directional derivative of the sampled law itself, a forward difference of
 :meth:`KinematicController.compute` over :data:`RATE_STEP` seconds of that motion at one
 instant (one more evaluation of eq. 8 per sample; truncation ``RATE_STEP / 2 |d2 v_c/dt2|``,
-round-off about ``1e-16 / RATE_STEP``, both below 1e-8 here), so a jump of the reference or a sample-to-sample jump of the command
+round-off about ``1e-16 |v_c| / RATE_STEP``; ``tests/test_v_c_dot_exact.py`` holds it
+within 1e-7 of eq. (8) differentiated by hand), so a jump of the reference or a sample-to-sample jump of the command
 never becomes a spike of ``v_c_dot``.  ``"difference"`` gives the backward difference
 of two samples, ``(v_c[k] - v_c[k-1]) / period``.
 """
@@ -41,7 +42,7 @@ from drake_mm.robot.model import platform_qdot
 from drake_mm.schema import KinematicControllerParams
 
 #: Step (s) of the forward difference of eq. (8) along the ideal motion.
-RATE_STEP = 1e-7
+RATE_STEP = 1e-6
 
 
 class KinematicController(LeafSystem):
