@@ -17,11 +17,12 @@ time derivative of eq. (8) at the sample along the ideal closed-loop motion: the
 robot moving at the command (``q_dot = T(q) v_c``), ``h_d`` moving at ``v_hd`` and
 ``v_hd`` changing at the reference's exact ``a_hd`` (``v_obs`` held).  It is the
 directional derivative of the sampled law itself, a forward difference of
-:meth:`KinematicController.compute` over :data:`RATE_STEP` seconds of that motion at one
-instant (one more evaluation of eq. 8 per sample; truncation ``RATE_STEP / 2 |d2 v_c/dt2|``,
-round-off about ``1e-16 |v_c| / RATE_STEP``; ``tests/test_v_c_dot_exact.py`` holds it
-within 1e-7 of eq. (8) differentiated by hand), so a jump of the reference or a sample-to-sample jump of the command
-never becomes a spike of ``v_c_dot``.  ``"difference"`` gives the backward difference
+:meth:`KinematicController.compute` over :data:`RATE_STEP` seconds of that motion at
+one instant (one more evaluation of eq. 8 per sample; truncation
+``RATE_STEP / 2 |d2 v_c/dt2|``, round-off about ``1e-16 |v_c| / RATE_STEP``;
+``tests/test_v_c_dot_exact.py`` holds it within 1e-7 of eq. (8) differentiated by
+hand), so a jump of the reference or a sample-to-sample jump of the command never
+becomes a spike of ``v_c_dot``.  ``"difference"`` gives the backward difference
 of two samples, ``(v_c[k] - v_c[k-1]) / period``.
 """
 
