@@ -378,3 +378,33 @@ def test_bad_clearance_is_refused(tmp_path):
         make_figures(log, tmp_path, "bad", obstacles=OBSTACLES, clearance=np.full(50, np.nan))
     with pytest.raises(ValueError, match="'d'"):
         make_figures(dict(log, d=np.zeros(10)), tmp_path, "bad", obstacles=OBSTACLES)
+
+
+def test_chi_hat_panels_draw_the_bound_faces_the_estimate_came_near(tmp_path, monkeypatch):
+    import drake_mm.analysis.figures as figures_module
+
+    log = synthetic_log(n=300, t_end=30.0)
+    chi = log["chi_hat"]
+    # chi_1: its upper face at its maximum (reached); chi_2: a face far above (not drawn);
+    # chi_3..6 unbounded (inf).
+    upper = np.full(6, np.inf)
+    upper[0], upper[1] = chi[:, 0].max(), chi[:, 1].max() + 100 * np.ptp(chi[:, 1]) + 1.0
+    lower = -upper
+    faces = {}
+
+    def record(fig, path, dpi):
+        if path.name.endswith("_adaptive_parameters.png"):
+            for j, ax in enumerate(fig.axes[:6]):
+                faces[j] = [line.get_ydata()[0] for line in ax.get_lines()
+                            if line.get_linestyle() == "--"]
+        fig.clear()
+        return path
+
+    monkeypatch.setattr(figures_module, "_save", record)
+    make_figures(log, tmp_path, "b", dpi=40, chi_bounds=(lower, upper))
+    assert faces[0] == [pytest.approx(upper[0])]
+    assert all(faces[j] == [] for j in range(1, 6))
+    with pytest.raises(ValueError, match="chi_bounds must be"):
+        make_figures(log, tmp_path, "b", dpi=40, chi_bounds=(lower[:3], upper[:3]))
+    with pytest.raises(ValueError, match="chi_bounds must be"):
+        make_figures(log, tmp_path, "b", dpi=40, chi_bounds=(upper, lower))

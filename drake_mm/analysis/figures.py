@@ -513,7 +513,7 @@ def _fig_joints(d, problem, path, dpi):
     return _save(fig, path, dpi)
 
 
-def _fig_chi(d, problem, path, dpi):
+def _fig_chi(d, problem, path, dpi, chi_bounds=None):
     t, chi = d["t"], d["chi_hat"]
     dec = _decimate_index(t.shape[0])
     p = chi.shape[1]
@@ -532,6 +532,15 @@ def _fig_chi(d, problem, path, dpi):
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         half = max(half * 1.1, 0.02 * max(abs(mid), 1e-9), 1e-9)
         ax.set_ylim(mid - half, mid + half)
+        if chi_bounds is not None:  # the projection's faces that the estimate came near
+            drawn = False
+            for face in (chi_bounds[0][j], chi_bounds[1][j]):
+                if np.isfinite(face) and mid - half <= face <= mid + half:
+                    ax.axhline(face, color="0.35", ls="--", lw=0.9,
+                               label=None if drawn else "bound (compensator.bound)")
+                    drawn = True
+            if drawn:
+                ax.legend(loc="best", fontsize=8)
         if j >= p - ncols:
             ax.set_xlabel("time [s]")
     for ax in axs[p:]:
@@ -648,6 +657,7 @@ def make_figures(
     problem: str = "trajectory_tracking",
     n_snapshots: int = 8,
     dpi: int = 110,
+    chi_bounds=None,
 ) -> list[Path]:
     """Write the paper-style figures of one run as PNG files.
 
@@ -678,6 +688,10 @@ def make_figures(
     problem : "point_stabilization" | "trajectory_tracking" | "path_following".
     n_snapshots : number of robot poses in the stroboscopic view.
     dpi : PNG resolution.
+    chi_bounds : None or (lower, upper), each of the log's chi_hat width, the box of
+        the compensator's bound (``compensator.bound.box``; +-inf where a parameter is
+        not bounded): a face is drawn, dashed, on a chi_hat panel when it lies within
+        the panel's range (the estimate came near it).
 
     Returns
     -------
@@ -693,6 +707,15 @@ def make_figures(
     """
     if problem not in PROBLEMS:
         raise ValueError(f"problem must be one of {PROBLEMS}, got {problem!r}")
+    bounds = None
+    if chi_bounds is not None:
+        width = np.shape(log["chi_hat"])[-1] if "chi_hat" in log else None
+        bounds = tuple(np.asarray(b, dtype=float).reshape(-1) for b in chi_bounds)
+        if len(bounds) != 2 or any(b.shape != (width,) for b in bounds) or np.any(
+                np.isnan(bounds[0])) or np.any(np.isnan(bounds[1])) or np.any(
+                bounds[0] > bounds[1]):
+            raise ValueError(f"chi_bounds must be (lower, upper) of {width} values each, "
+                             f"lower <= upper, got {chi_bounds!r}")
     if not isinstance(name, str) or not name or any(c in name for c in "/\\"):
         raise ValueError(f"name must be a non-empty file-name prefix, got {name!r}")
     n_snapshots = int(n_snapshots)
@@ -730,7 +753,7 @@ def make_figures(
         _fig_errors(d, problem, p("errors"), dpi),
         _fig_platform(d, problem, p("platform_commands"), dpi),
         _fig_joints(d, problem, p("joint_commands"), dpi),
-        _fig_chi(d, problem, p("adaptive_parameters"), dpi),
+        _fig_chi(d, problem, p("adaptive_parameters"), dpi, bounds),
     ]
     if problem == "path_following":
         paths.append(_fig_rho(d, problem, p("rho"), dpi))
