@@ -44,7 +44,7 @@ from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
-from drake_mm.pipeline.station import make_reference
+from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Obstacle
 
@@ -89,8 +89,7 @@ def control_cycle_times(n: int = 10000) -> dict:
     """Wall time of reference + kinematic controller + compensator, called directly."""
     sc = load("trajectory_tracking", 60.0)
     robot = make_robot(sc.robot)
-    reference = make_reference(sc, sc.controller.period)
-    traj = reference._traj
+    traj = make_trajectory(sc.reference)
     controller = KinematicController(robot.kinematics, sc.controller)
     p = sc.compensator
     H, K_v, L_v = (np.asarray(x, float) for x in (p.H, p.K_v, p.L_v))

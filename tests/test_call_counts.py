@@ -17,9 +17,10 @@ from drake_mm.pipeline.scenario import load_scenario
 SAMPLES, SCANS, LOGS = 200, 51, 21
 
 
-def _counts(name):
+def _counts(name, implementation="symbolic"):
     sc = load_scenario(EXPERIMENTS_DIR / f"{name}.yaml")
     sc.duration = 1.0
+    sc.implementation = implementation
     assert sc.controller.period == 0.005 and sc.log_period == 0.05
     with SystemProfiler() as prof:
         run = prepare_run(sc)
@@ -40,7 +41,8 @@ def test_each_block_once_per_sample(name):
     assert sensor == {"_CalcAlpha": SCANS, "_CalcD": SCANS, "_Update": SCANS}
     assert counts["ObstacleRepulsion"]["_CalcF"] <= SCANS
     if name == "trajectory_tracking":
-        ref = counts["TrajectoryReference"]
+        assert "TrajectoryReference" not in counts        # C++ (TrajectorySource / SVS)
+        ref = _counts(name, "python")["TrajectoryReference"]
         for port in ("_CalcHd", "_CalcVhd", "_CalcAhd"):
             assert ref[port] <= SAMPLES + LOGS + 2, ref
     else:

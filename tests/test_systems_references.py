@@ -6,10 +6,70 @@ import numpy as np
 import pytest
 
 from drake_mm.control.laws.paths import PaperPath
-from drake_mm.control.laws.trajectories import PaperTrajectory
-from drake_mm.control.systems.references import PathReference, TrajectoryReference
+from drake_mm.control.laws.trajectories import (
+    ConstantPoint,
+    PaperTrajectory,
+    PiecewisePolynomialTrajectory,
+)
+from drake_mm.control.systems.references import (
+    PathReference,
+    TrajectoryReference,
+    make_trajectory_reference,
+)
 
 W = math.pi / 17.0
+
+
+# ----------------------------------------------------------------------------
+# the C++ reference block (implementation "symbolic") against hand values
+# ----------------------------------------------------------------------------
+def _outputs(system, t):
+    ctx = system.CreateDefaultContext()
+    ctx.SetTime(t)
+    return [system.GetOutputPort(n).Eval(ctx) for n in ("h_d", "v_hd", "a_hd")]
+
+
+@pytest.mark.parametrize("t", [0.0, 3.0, 8.5, 17.0, 40.0])
+def test_cpp_reference_is_the_papers_trajectory(t):
+    ref = make_trajectory_reference(PaperTrajectory(), "symbolic")
+    assert type(ref).__name__ == "Diagram" and ref.get_name() == "reference"
+    h_d, v_hd, a_hd = _outputs(ref, t)
+    np.testing.assert_allclose(h_d, [0.15 * t, math.sin(W * t), 0.47], atol=1e-14)
+    np.testing.assert_allclose(v_hd, [0.15, W * math.cos(W * t), 0.0], atol=1e-14)
+    np.testing.assert_allclose(a_hd, [0.0, -W * W * math.sin(W * t), 0.0], atol=1e-14)
+
+
+def test_cpp_reference_of_a_point_and_of_waypoints():
+    h_d, v_hd, a_hd = _outputs(make_trajectory_reference(ConstantPoint([3, -2, 0.55])), 7.0)
+    np.testing.assert_array_equal(h_d, [3, -2, 0.55])
+    np.testing.assert_array_equal(np.concatenate([v_hd, a_hd]), np.zeros(6))
+    # Rest-to-rest cubic through (0, 0) and (2, 1) on x: x(t) = 3 t^2/4 - t^3/4,
+    # x' = 3 t/2 - 3 t^2/4, x'' = 3/2 - 3 t/2 (by hand); held after t = 2.
+    traj = PiecewisePolynomialTrajectory.from_waypoints(
+        [0.0, 2.0], [[0.0, 0.0, 0.5], [1.0, 0.0, 0.5]], ends="rest")
+    ref = make_trajectory_reference(traj, "symbolic")
+    for t in (0.5, 1.0, 1.5):
+        h_d, v_hd, a_hd = _outputs(ref, t)
+        np.testing.assert_allclose(h_d, [0.75 * t**2 - 0.25 * t**3, 0, 0.5], atol=1e-12)
+        np.testing.assert_allclose(v_hd, [1.5 * t - 0.75 * t**2, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(a_hd, [1.5 - 1.5 * t, 0, 0], atol=1e-12)
+    h_d, v_hd, a_hd = _outputs(ref, 3.0)          # beyond the end: held, at rest
+    np.testing.assert_allclose(h_d, [1.0, 0.0, 0.5], atol=1e-12)
+    np.testing.assert_array_equal(np.concatenate([v_hd, a_hd]), np.zeros(6))
+    # The python implementation is the LeafSystem, with the same values.
+    py = make_trajectory_reference(traj, "python")
+    assert isinstance(py, TrajectoryReference)
+    for got, want in zip(_outputs(py, 1.5), _outputs(ref, 1.5)):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_a_trajectory_whose_formulas_need_floats_gets_the_python_block():
+    class Clipped(PaperTrajectory):
+        def _value(self, t):
+            return super()._value(min(t, 10.0))       # min() needs a float
+
+    ref = make_trajectory_reference(Clipped(), "symbolic")
+    assert isinstance(ref, TrajectoryReference)
 
 
 # ----------------------------------------------------------------------------

@@ -35,7 +35,7 @@ from drake_mm.control.systems.range_sensor import (
     platform_footprint_box,
     scanner_mount,
 )
-from drake_mm.control.systems.references import PathReference, TrajectoryReference
+from drake_mm.control.systems.references import PathReference, make_trajectory_reference
 from drake_mm.pipeline.curves import make_path, make_trajectory
 from drake_mm.pipeline.faults import add_noise, payload_events, seed_noise
 from drake_mm.pipeline.validation import check_scenario, kinematics_for
@@ -90,10 +90,12 @@ class Station:
 
 
 def make_reference(scenario: Scenario, period: float):
-    """The reference block of the scenario's motion problem (section 3)."""
+    """The reference block of the scenario's motion problem (section 3), in the
+    scenario's implementation where it has two (the time-parameterised ones)."""
     ref = scenario.reference
     if ref.problem in ("point_stabilization", "trajectory_tracking"):
-        return TrajectoryReference(make_trajectory(ref))                      # sec. 3.1, 3.2
+        return make_trajectory_reference(make_trajectory(ref),
+                                         scenario.implementation)            # sec. 3.1, 3.2
     windows = dict(window_back=1.0, window_fwd=2.0) if ref.curve == "paper" else {}
     return PathReference(make_path(ref), ref.v_P, ref.k1, period, **windows)  # sec. 3.3
 

@@ -14,7 +14,9 @@ assume.  :meth:`Trajectory.acceleration` is ``dv_hd/dt``, exact as well for the
 classes here; the kinematic controller's exact ``v_c_dot`` uses it.
 
 Plain numpy; :class:`PiecewisePolynomialTrajectory` is a thin adapter around
-``pydrake.trajectories.PiecewisePolynomial``.
+``pydrake.trajectories.PiecewisePolynomial``.  :class:`PaperTrajectory` and
+:class:`ConstantPoint` also run on a ``pydrake.symbolic`` time variable
+(:meth:`Trajectory.expressions`): the C++ reference block is generated from them.
 """
 
 from __future__ import annotations
@@ -69,6 +71,17 @@ class Trajectory(ABC):
         t = _finite_scalar("t", t)
         return _finite_vector(f"a_hd(t={t!r})", self._acceleration(t), self.dim)
 
+    def expressions(self, t):
+        """``[h_d; v_hd; a_hd]`` (3 m entries) as functions of a ``pydrake.symbolic``
+        time variable ``t``: the same ``_value``, ``_derivative`` and ``_acceleration``
+        called on ``t`` (for the C++ reference block).  Raises TypeError or ValueError
+        where a subclass's formulas need a float."""
+        # numpy's object loop reports a floating-point flag pydrake's sin/cos leave set;
+        # the expressions are exact (tests/test_systems_references.py).
+        with np.errstate(invalid="ignore"):
+            return np.concatenate([np.asarray(f(t), dtype=object).reshape(-1) for f in
+                                   (self._value, self._derivative, self._acceleration)])
+
     @abstractmethod
     def _value(self, t: float) -> np.ndarray: ...
 
@@ -110,17 +123,19 @@ class PaperTrajectory(Trajectory):
         self.z = _finite_scalar("z", z)
         self.dim = 3
 
+    # np.sin / np.cos: on a float t, and on a pydrake.symbolic time variable for the
+    # C++ reference block (drake_mm.control.systems.references.make_trajectory_reference).
     def _value(self, t):
         w = math.pi / self.period_factor
-        return np.array([self.a * t, self.b * math.sin(w * t), self.z])
+        return np.array([self.a * t, self.b * np.sin(w * t), self.z])
 
     def _derivative(self, t):
         w = math.pi / self.period_factor
-        return np.array([self.a, self.b * w * math.cos(w * t), 0.0])
+        return np.array([self.a, self.b * w * np.cos(w * t), 0.0])
 
     def _acceleration(self, t):
         w = math.pi / self.period_factor
-        return np.array([0.0, -self.b * w * w * math.sin(w * t), 0.0])
+        return np.array([0.0, -self.b * w * w * np.sin(w * t), 0.0])
 
 
 class PiecewisePolynomialTrajectory(Trajectory):

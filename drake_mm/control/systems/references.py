@@ -77,6 +77,60 @@ class TrajectoryReference(LeafSystem):
         return self._memo
 
 
+def make_trajectory_reference(trajectory, implementation: str = "symbolic"):
+    """The reference block of a time-parameterised trajectory (sections 3.1, 3.2): a
+    system with the output ports ``h_d``, ``v_hd``, ``a_hd`` of
+    :class:`TrajectoryReference`.
+
+    ``implementation``: "python" gives :class:`TrajectoryReference` (a LeafSystem calling
+    the trajectory's methods, with their checks); "symbolic" a C++ Diagram, no Python at
+    run time: ``TrajectorySource`` of a
+    :class:`~drake_mm.control.laws.trajectories.PiecewisePolynomialTrajectory`'s
+    polynomial (value and exact derivatives, held and zero outside its time span, as the
+    Python class does), otherwise a ``SymbolicVectorSystem`` of the trajectory's own
+    formulas on a symbolic time (:meth:`~drake_mm.control.laws.trajectories.Trajectory.
+    expressions`; one constant dummy state, since a stateless one cannot run among
+    continuous states).  A trajectory whose formulas need a float gets the Python block.
+    """
+    from pydrake.symbolic import Expression, Variable
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import (
+        Demultiplexer,
+        SymbolicVectorSystem,
+        TrajectorySource,
+    )
+
+    from drake_mm.control.laws.trajectories import PiecewisePolynomialTrajectory
+
+    assert implementation in ("symbolic", "python"), implementation
+    if implementation == "python":
+        return TrajectoryReference(trajectory)
+    m = trajectory.dim
+    if isinstance(trajectory, PiecewisePolynomialTrajectory):
+        source = TrajectorySource(trajectory.pp, output_derivative_order=2,
+                                  zero_derivatives_beyond_limits=True)
+    else:
+        t = Variable("t")
+        try:
+            exprs = [e if isinstance(e, Expression) else Expression(float(e))
+                     for e in trajectory.expressions(t)]
+        except (TypeError, ValueError, RuntimeError):
+            return TrajectoryReference(trajectory)
+        assert len(exprs) == 3 * m, (len(exprs), m)
+        dummy = Variable("reference_dummy_state")
+        source = SymbolicVectorSystem(time=t, state=[dummy], dynamics=[Expression(0.0)],
+                                      output=exprs)
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("reference_law", source)
+    demux = builder.AddNamedSystem("reference_outputs", Demultiplexer([m, m, m]))
+    builder.Connect(source.get_output_port(), demux.get_input_port())
+    for k, name in enumerate(("h_d", "v_hd", "a_hd")):
+        builder.ExportOutput(demux.get_output_port(k), name)
+    diagram = builder.Build()
+    diagram.set_name("reference")
+    return diagram
+
+
 class PathReference(LeafSystem):
     """Closest-point path reference for path following (section 3.3).
 
