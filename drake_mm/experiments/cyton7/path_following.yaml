@@ -25,17 +25,18 @@ controller:
   k_v: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   limits: [1.0, 2.0, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
   W: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]   # ours: the paper does not give W
-  period: 0.01                        # ours: 100 Hz sampled controller
+  period: 0.005                       # ours: 200 Hz sampled controller (as the 3-DOF files)
   theta_d: [0.0, 0.7974, 0.0, -1.1911, 0.0, -0.4592, 0.0]   # the arm's manipulability optimum (drake_mm.robot.kinematics)
 compensator:
   mode: adaptive                      # platform compensated, arm passed through (paper)
   H: [33.4, 16.7]                     # paper
   initial_error: 0.3                  # paper: 30 % error in the initial parameters
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
-  K_v: [10.0, 10.0]                   # ours
-  L_v: [1.0, 2.0]                     # ours
-  gamma: [2, 2, 2, 2, 2, 2]           # ours
-  Gamma: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001]   # ours (sigma-modification)
+  K_v: [30.0, 30.0]                   # ours: as the 3-DOF files (tuned there)
+  L_v: [1.0, 1.0]                     # ours: as the 3-DOF files
+  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: as the 3-DOF files
+  Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification), as the 3-DOF files
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: as the 3-DOF files (README, sensor noise)
 obstacle_avoidance:
   k_uobs: 0.5                         # paper
   k_wobs: 0.9                         # paper
