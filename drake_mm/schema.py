@@ -342,6 +342,11 @@ class AdaptationBound:
         half[index] = self.relative * np.abs(chi_hat0[index])
         return chi_hat0 - half, chi_hat0 + half
 
+    def projection_box(self, chi_hat0):
+        """:meth:`box` in mode "projection", None in mode "off" (what the compensator
+        projects onto and the chi_hat figure draws)."""
+        return self.box(chi_hat0) if self.mode == "projection" else None
+
 
 @dataclasses.dataclass
 class CompensatorParams:

@@ -607,9 +607,8 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
                     obstacles=[o.drawing() for o in scenario.obstacles], clearance=clearance,
                     limits=np.asarray(scenario.controller.limits),
                     problem=scenario.reference.problem,
-                    chi_bounds=(scenario.compensator.bound.box(run.station.chi_hat0)
-                                if scenario.compensator.bound.mode == "projection"
-                                else None))
+                    chi_bounds=scenario.compensator.bound.projection_box(
+                        run.station.chi_hat0))
                 summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
     except KeyboardInterrupt as err:
         name = signal.Signals(err.signum).name if isinstance(err, StopSignal) else "SIGINT"

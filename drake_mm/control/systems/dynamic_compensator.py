@@ -41,7 +41,7 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int) -> L
     """The ports and laws of the compensator (eqs. 26-30) for a robot with na arm joints."""
     nv = 2 + na
     chi_hat0 = np.asarray(chi_hat0, dtype=float)
-    box = params.bound.box(chi_hat0) if params.bound.mode == "projection" else None
+    box = params.bound.projection_box(chi_hat0)
     law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
                                   params.Gamma, box=box)
     assert chi_hat0.shape == (N_CHI_PLATFORM,) and np.isfinite(chi_hat0).all(), chi_hat0
