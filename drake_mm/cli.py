@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import sys
 import time
@@ -277,8 +276,9 @@ def default_paper_jobs() -> int:
     """run-paper's default ``--jobs``: the four experiments side by side on up to four
     cores (each run is one single-threaded process); 0 (one after the other, in this
     process) on a single core."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    n = min(len(PAPER_EXPERIMENTS), cores or 1)
+    from drake_mm.studies.sweep_options import default_workers
+
+    n = min(len(PAPER_EXPERIMENTS), default_workers())
     return n if n > 1 else 0
 
 

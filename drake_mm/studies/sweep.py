@@ -58,6 +58,7 @@ import traceback
 from collections import deque
 from pathlib import Path
 
+from drake_mm.studies.sweep_options import default_workers
 from drake_mm.studies.sweep_spec import (
     RunRequest,
     SweepError,
@@ -403,7 +404,7 @@ def connect(workers=None, scheduler=None, *, log=print):
               "distributed.scheduler.work-stealing": False,
               "distributed.worker.profile.enabled": False}
     if scheduler is None:
-        n = workers or os.cpu_count() or 1
+        n = workers or default_workers()
         import logging
 
         with dask.config.set(config):

@@ -1,7 +1,14 @@
 """The options of ``drake-mm sweep`` (imports nothing heavy: ``drake-mm --help``
 stays fast).  Used by the command line and by ``python -m drake_mm.studies.sweep``."""
 
-__all__ = ["add_sweep_arguments"]
+import os
+
+__all__ = ["add_sweep_arguments", "default_workers"]
+
+
+def default_workers() -> int:
+    """The default number of worker processes of an embedded cluster: the core count."""
+    return os.cpu_count() or 1
 
 
 def add_sweep_arguments(parser) -> None:
