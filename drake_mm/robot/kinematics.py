@@ -139,9 +139,20 @@ class MobileManipulatorKinematics:
         if q_array.dtype == object:
             return self._h_symbolic(q_array)
         self._set_q(q)
+        return self._h_at_q()
+
+    def _h_at_q(self) -> np.ndarray:
+        """h at the context's q (set by ``_set_q``)."""
         return self.plant.CalcPointsPositions(
-            self._context, self._ee, self._p_ee, self._world
-        ).ravel()
+            self._context, self._ee, self._p_ee, self._world).ravel()
+
+    def _J_at_q(self, q) -> np.ndarray:
+        """J at the context's q (set by ``_set_q``; ``q`` the same, as floats)."""
+        Jq = self.plant.CalcJacobianTranslationalVelocity(
+            self._context, JacobianWrtVariable.kQDot, self._ee, self._p_ee,
+            self._world, self._world)
+        # J = (df/dq) T(q): columns of the plant's q_dot in the order of q.
+        return jacobian_wrt_v(Jq[:, self.indices.q_index], q)             # eq. 1
 
     def _h_symbolic(self, q) -> np.ndarray:
         if q.shape != (self.nq,):
@@ -159,16 +170,7 @@ class MobileManipulatorKinematics:
     def J(self, q) -> np.ndarray:
         """Jacobian of h with respect to v (h_dot = J v, paper eq. 1), shape (3, 2 + na)."""
         self._set_q(q)
-        Jq = self.plant.CalcJacobianTranslationalVelocity(
-            self._context,
-            JacobianWrtVariable.kQDot,
-            self._ee,
-            self._p_ee,
-            self._world,
-            self._world,
-        )
-        # J = (df/dq) T(q): columns of the plant's q_dot in the order of q.
-        return jacobian_wrt_v(Jq[:, self.indices.q_index], np.asarray(q, dtype=float))
+        return self._J_at_q(np.asarray(q, dtype=float))
 
     def rotation(self, q) -> np.ndarray:
         """R_WE, the end-effector frame's orientation in the world, shape (3, 3)."""
@@ -188,11 +190,7 @@ class MobileManipulatorKinematics:
     def h_and_J(self, q):
         """Both h(q) and J(q): one context update, what the controller needs per sample."""
         self._set_q(q)
-        context, ee, p_ee, world = self._context, self._ee, self._p_ee, self._world
-        h = self.plant.CalcPointsPositions(context, ee, p_ee, world).ravel()
-        Jq = self.plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kQDot, ee, p_ee, world, world)
-        return h, jacobian_wrt_v(Jq[:, self.indices.q_index], q)        # eq. 1
+        return self._h_at_q(), self._J_at_q(np.asarray(q, dtype=float))
 
     def manipulability(self, q) -> float:
         """w = sqrt(det(J J^T)) of the whole mobile manipulator (paper eq. 9)."""
