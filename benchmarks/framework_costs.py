@@ -23,14 +23,12 @@ import argparse
 import json
 import platform
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
-from robot_alone import bare_plant_once  # benchmarks/robot_alone.py, beside this script
+from robot_alone import bare_plant_once, timed_advance  # benchmarks/robot_alone.py, beside this script
 
 from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
@@ -77,16 +75,13 @@ def simulate(sc, duration, *, compensator=False, sink=False, impedance=False, em
     for _ in range(empty):
         builder.AddSystem(EmptyPythonSystem())
     diagram = builder.Build()
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(sc.simulator, simulator)
-    context = simulator.get_mutable_context()
-    robot.set_initial_state(context, np.asarray(sc.initial_q, dtype=float))
-    if compensator:
-        set_initial_state(diagram.GetSubsystemByName("dynamic_compensator"), context)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    return time.perf_counter() - start
+
+    def set_state(root):
+        robot.set_initial_state(root, np.asarray(sc.initial_q, dtype=float))
+        if compensator:
+            set_initial_state(diagram.GetSubsystemByName("dynamic_compensator"), root)
+
+    return timed_advance(diagram, duration, sc.simulator, set_state)
 
 
 def main(argv=None):

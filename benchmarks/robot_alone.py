@@ -26,6 +26,19 @@ from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import RobotConfig, Scenario
 
 
+def timed_advance(diagram, duration: float, simulator_config, set_state) -> float:
+    """Wall seconds of ``Simulator.AdvanceTo(duration)`` on ``diagram`` (the build and
+    ``Initialize`` not timed): ``simulator_config`` (default: the experiments') applied,
+    ``set_state(root_context)`` called before ``Initialize``."""
+    sim = Simulator(diagram)
+    ApplySimulatorConfig(simulator_config or Scenario().simulator, sim)
+    set_state(sim.get_mutable_context())
+    sim.Initialize()
+    start = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
 def bare_plant_once(duration: float, config: RobotConfig, q0=(0, 0, 0, 0, 0.6065, -1.2346),
                     simulator_config=None) -> float:
     """Wall seconds of ``duration`` simulated seconds of the bare MultibodyPlant of the
@@ -33,29 +46,30 @@ def bare_plant_once(duration: float, config: RobotConfig, q0=(0, 0, 0, 0, 0.6065
     controller; actuation held at zero): the floor of every closed loop here."""
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 
-    from drake_mm.robot.model import add_mobile_manipulator
+    from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
 
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=config.time_step,
         discrete_contact_approximation=config.discrete_contact_approximation), builder)
-    add_mobile_manipulator(plant, config.model_url, base_damping=(
+    base, instance = add_mobile_manipulator(plant, config.model_url, base_damping=(
         config.rolling_resistance, config.rolling_resistance, config.yaw_friction),
         platform_body=config.platform_body)
     plant.Finalize()
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    ApplySimulatorConfig(simulator_config or Scenario().simulator, sim)
-    context = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    plant.get_actuation_input_port().FixValue(context, np.zeros(plant.num_actuated_dofs()))
-    kin = MobileManipulatorKinematics(config.model_url, **config.model_options())
-    q_full = plant.GetPositions(context).copy()
-    q_full[kin.indices.q_index] = np.asarray(q0, dtype=float)
-    plant.SetPositions(context, q_full)
-    sim.Initialize()
-    start = time.perf_counter()
-    sim.AdvanceTo(duration)
-    return time.perf_counter() - start
+    indices = finalize_indices(plant, base, instance,
+                               end_effector_frame=config.end_effector_frame,
+                               platform_body=config.platform_body,
+                               arm_joints=config.arm_joints)
+
+    def set_state(root):
+        context = plant.GetMyMutableContextFromRoot(root)
+        plant.get_actuation_input_port().FixValue(context,
+                                                  np.zeros(plant.num_actuated_dofs()))
+        q_full = plant.GetPositions(context).copy()
+        q_full[indices.q_index] = np.asarray(q0, dtype=float)
+        plant.SetPositions(context, q_full)
+
+    return timed_advance(builder.Build(), duration, simulator_config, set_state)
 
 
 def run_once(duration: float, config: RobotConfig, v_ref=(0.5, 0.3, 0.1, 0.0, 0.0),
@@ -72,14 +86,8 @@ def run_once(duration: float, config: RobotConfig, v_ref=(0.5, 0.3, 0.1, 0.0, 0.
     r = builder.AddSystem(robot.diagram)
     src = builder.AddSystem(ConstantVectorSource(np.asarray(v_ref, dtype=float)))
     builder.Connect(src.get_output_port(), r.GetInputPort("v_ref"))
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    ApplySimulatorConfig(simulator_config or Scenario().simulator, sim)
-    robot.set_initial_state(sim.get_mutable_context(), np.asarray(q0, dtype=float))
-    sim.Initialize()
-    start = time.perf_counter()
-    sim.AdvanceTo(duration)
-    return time.perf_counter() - start
+    return timed_advance(builder.Build(), duration, simulator_config, lambda root: (
+        robot.set_initial_state(root, np.asarray(q0, dtype=float))))
 
 
 def main(argv=None):
