@@ -2,7 +2,6 @@
 paper's law (eq. 30) runs away; the projection of ours keeps it in its box; the
 projection's switching law by hand, in both implementations of the compensator."""
 
-import copy
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +13,7 @@ from drake_mm.control.laws.compensation import (
     projected_chi_hat_dot,
 )
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
-from drake_mm.pipeline.run import collect_log, prepare_run, run_events, simulate
+from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.schema import AdaptationBound, CompensatorParams
 
@@ -86,18 +85,16 @@ def test_bound_is_checked():
 
 # -- the blocked run -----------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def blocked():
-    base = load_scenario(SCENARIO)
-    base.duration = DURATION
-    out = {}
-    for mode in ("off", "projection"):
-        sc = copy.deepcopy(base)
-        sc.compensator.bound.mode = mode
-        run = prepare_run(sc)
-        context, _, error = simulate(run, progress=False)
-        assert error is None, error
-        out[mode] = (sc, collect_log(run, context), run_events(run))
-    return out
+def blocked(tmp_path_factory):
+    """``{mode: (scenario, log, summary)}``; the summary holds the run's ``collisions``
+    and limit events."""
+    runs = run_variants(load_scenario(SCENARIO), {mode: (f"blocked_{mode}", lambda sc, m=mode:
+                        setattr(sc.compensator.bound, "mode", m))
+                        for mode in ("off", "projection")},
+                        tmp_path_factory.mktemp("blocked"), duration=DURATION, progress=False)
+    for _, summary, _ in runs.values():
+        assert summary["complete"], summary["stopped_because"]
+    return {mode: (sc, log, summary) for mode, (sc, summary, log) in runs.items()}
 
 
 def _contact(events):

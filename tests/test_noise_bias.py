@@ -12,15 +12,13 @@ theta_2 (gamma^-1 = 2): an upper estimate, since the robot partly follows the no
 reaches v_ref.  theta_3, theta_4, theta_6 see no n^2 term.
 """
 
-import copy
-
 import numpy as np
 import pytest
 
 from drake_mm.common.law_blocks import default_context
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
 from drake_mm.experiments import EXPERIMENTS_DIR
-from drake_mm.pipeline.run import collect_log, prepare_run, run_events, simulate
+from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.schema import AdaptationBound, CompensatorParams
 
@@ -63,23 +61,21 @@ def test_bound_parameters_are_checked():
                                                     parameters=bad)).validate()
 
 
+def _noisy(sc):
+    sc.faults.noise.v_sigma = [0.01, 0.02, 0.0, 0.0, 0.0]
+    sc.faults.noise.seed = 1
+
+
 @pytest.fixture(scope="module")
-def noisy_runs():
+def noisy_runs(tmp_path_factory):
     """5 s of trajectory tracking, bound off, with and without encoder noise on u, omega."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
-    base.duration = 5.0
     base.compensator.bound.mode = "off"
-    logs = {}
-    for noisy in (False, True):
-        sc = copy.deepcopy(base)
-        if noisy:
-            sc.faults.noise.v_sigma = [0.01, 0.02, 0.0, 0.0, 0.0]
-            sc.faults.noise.seed = 1
-        run = prepare_run(sc)
-        context, _, error = simulate(run, progress=False)
-        assert error is None, error
-        logs[noisy] = collect_log(run, context)
-    return logs
+    runs = run_variants(base, {False: ("quiet", lambda sc: None), True: ("noisy", _noisy)},
+                        tmp_path_factory.mktemp("noise"), duration=5.0, progress=False)
+    for _, summary, _ in runs.values():
+        assert summary["complete"], summary["stopped_because"]
+    return {noisy: log for noisy, (_, _, log) in runs.items()}
 
 
 def test_noise_makes_theta_1_and_theta_2_drift_up(noisy_runs):
@@ -94,25 +90,23 @@ def test_noise_makes_theta_1_and_theta_2_drift_up(noisy_runs):
 
 
 @pytest.mark.slow
-def test_the_paper_files_bound_keeps_v_ref_within_the_firmware_limits_under_noise():
+def test_the_paper_files_bound_keeps_v_ref_within_the_firmware_limits_under_noise(tmp_path):
     """The fault table's sensor-noise case for 20 s: eq. (30) alone asks v_ref beyond the
     firmware limits from about 6.5 s (theta_1_hat, theta_2_hat at 5 x their true values);
     with the file's bound (theta_1, theta_2 in [-chi_hat(0), 3 chi_hat(0)]) never."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
     assert base.compensator.bound.mode == "projection"
     assert base.compensator.bound.parameters == [1, 2]
-    base.duration = 20.0
     base.faults.noise.q_sigma = [0.002] * 6
     base.faults.noise.v_sigma = [0.01, 0.02, 0.01, 0.01, 0.01]
     base.faults.noise.seed = 1
+    runs = run_variants(base, {mode: (f"bound_{mode}", lambda sc, m=mode: setattr(
+        sc.compensator.bound, "mode", m)) for mode in ("off", "projection")},
+        tmp_path, duration=20.0, progress=False)
     out = {}
-    for mode in ("off", "projection"):
-        sc = copy.deepcopy(base)
-        sc.compensator.bound.mode = mode
-        run = prepare_run(sc)
-        context, _, error = simulate(run, progress=False)
-        assert error is None, error
-        out[mode] = (collect_log(run, context), run_events(run)["v_ref_limit_events"])
+    for mode, (_, summary, log) in runs.items():
+        assert summary["complete"], summary["stopped_because"]
+        out[mode] = (log, summary["v_ref_limit_events"])
     chi0 = base.compensator.initial_chi_hat(base.chi_true)
     log, events = out["projection"]
     assert events["count"] == 0, events
