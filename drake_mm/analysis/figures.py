@@ -711,9 +711,8 @@ def make_figures(
     if chi_bounds is not None:
         width = np.shape(log["chi_hat"])[-1] if "chi_hat" in log else None
         bounds = tuple(np.asarray(b, dtype=float).reshape(-1) for b in chi_bounds)
-        if len(bounds) != 2 or any(b.shape != (width,) for b in bounds) or np.any(
-                np.isnan(bounds[0])) or np.any(np.isnan(bounds[1])) or np.any(
-                bounds[0] > bounds[1]):
+        if (len(bounds) != 2 or any(b.shape != (width,) for b in bounds)
+                or np.isnan(np.concatenate(bounds)).any() or np.any(bounds[0] > bounds[1])):
             raise ValueError(f"chi_bounds must be (lower, upper) of {width} values each, "
                              f"lower <= upper, got {chi_bounds!r}")
     if not isinstance(name, str) or not name or any(c in name for c in "/\\"):
