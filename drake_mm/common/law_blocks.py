@@ -9,8 +9,11 @@ arrays of ``pydrake.symbolic`` expressions.  From that one description
 - :func:`build_python` makes a pydrake ``LeafSystem`` that calls the functions on
   numpy arrays (the reference implementation, readable in a debugger);
 - :func:`build_symbolic` calls the same functions once on symbolic variables and
-  makes C++ ``SymbolicVectorSystem``\\ s of the expressions (no Python at run time),
-  behind a Diagram with the same name and the same ports.
+  makes C++ systems of the expressions (no Python at run time), behind a Diagram with
+  the same name and the same ports: an ``AffineSystem`` whose matrices are read off
+  the expressions when the law is affine in its state and inputs (Drake's
+  ``DecomposeAffineExpressions``: a few matrix products per evaluation), a
+  ``SymbolicVectorSystem`` otherwise.
 
 :func:`build_block` picks one of them by the diagram's implementation switch.  Both
 are one box in the Graphviz picture of a diagram; a block's continuous state is set
@@ -22,7 +25,8 @@ block's ``initial_state`` into a context (the LeafSystem has it by default), and
 A ``SymbolicVectorSystem`` without state ends the process (a failed ``DRAKE_DEMAND``,
 ``SystemExit`` in pydrake) inside a diagram that integrates continuous states
 (``docs/symbolic_vector_system_without_state.md``): a stateless block's symbolic
-systems carry one constant state (derivative 0) that no output reads.
+SymbolicVectorSystems carry one constant state (derivative 0) that no output reads
+(an AffineSystem needs none).
 """
 
 from __future__ import annotations
@@ -32,9 +36,9 @@ import math
 from typing import Callable
 
 import numpy as np
-from pydrake.symbolic import Expression, MakeVectorVariable
+from pydrake.symbolic import DecomposeAffineExpressions, Expression, MakeVectorVariable
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
+from pydrake.systems.primitives import AffineSystem, Multiplexer, SymbolicVectorSystem
 
 from drake_mm.common.errors import check_finite
 
@@ -187,6 +191,25 @@ def _used(names, u, expressions) -> list:
     return [n for n in names if any(v.get_id() in free for v in u[n])]
 
 
+def _affine_system(x, u, dynamics, outputs):
+    """``x_dot = A x + B u + f0, y = C x + D u + y0`` as a C++ AffineSystem when the
+    expressions are affine in the state ``x`` and the input ``u`` (arrays of
+    variables), else None."""
+    variables = np.concatenate([np.asarray(x, dtype=object).reshape(-1),
+                                np.asarray(u, dtype=object).reshape(-1)])
+    n = len(x)
+    try:
+        if n:
+            M_f, f0 = DecomposeAffineExpressions(np.asarray(dynamics, dtype=object),
+                                                 variables)
+        M_y, y0 = DecomposeAffineExpressions(np.asarray(outputs, dtype=object), variables)
+    except RuntimeError:  # a non-linear expression
+        return None
+    if not n:
+        M_f, f0 = np.zeros((0, len(variables))), np.zeros(0)
+    return AffineSystem(M_f[:, :n], M_f[:, n:], f0, M_y[:, :n], M_y[:, n:], y0)
+
+
 def build_symbolic(block: LawBlock):
     """The C++ implementation of ``block``: SymbolicVectorSystems of its expressions.
 
@@ -222,13 +245,20 @@ def build_symbolic(block: LawBlock):
                 exported.add(name)
 
     def add(system_name, x, dynamics, outputs):
-        """One SymbolicVectorSystem for ``outputs`` (name -> expressions); exports them."""
+        """One system for ``outputs`` (name -> expressions); exports them.  An affine law
+        becomes an AffineSystem (its matrices read off the expressions), any other a
+        SymbolicVectorSystem."""
         flat = [e for exprs in outputs.values() for e in exprs]
         names = _used(list(block.inputs), u, dynamics + flat)
         stacked = np.concatenate([u[n] for n in names]) if names else np.zeros(0, object)
-        system = builder.AddNamedSystem(
-            system_name, SymbolicVectorSystem(state=x, input=stacked, dynamics=dynamics,
-                                              output=flat))
+        system = _affine_system(x, stacked, dynamics, flat)
+        if system is None:
+            if not len(x):  # see the module docstring
+                x = MakeVectorVariable(1, "unused")
+                dynamics = [0.0 * x[0]]
+            system = SymbolicVectorSystem(state=x, input=stacked, dynamics=dynamics,
+                                          output=flat)
+        system = builder.AddNamedSystem(system_name, system)
         if names:  # a SymbolicVectorSystem without input has no input port
             feed(system, names)
         if len(outputs) == 1:
@@ -255,8 +285,7 @@ def build_symbolic(block: LawBlock):
         for name, out in block.outputs.items():
             groups.setdefault(out.group or name, {})[name] = expressions(name, out, np.zeros(0))
         for group, outputs in groups.items():
-            constant = MakeVectorVariable(1, "unused")  # see the module docstring
-            add(group, constant, [0.0 * constant[0]], outputs)
+            add(group, np.zeros(0, object), [], outputs)
     for name in block.outputs:  # in the block's port order
         builder.ExportOutput(ports[name], name)
     for name in block.inputs:  # an input no law reads is still a port of the block

@@ -16,7 +16,9 @@ import numpy as np
 from pydrake.geometry import Box, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.symbolic import Expression
+from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable, cos, sin
+
+from drake_mm.common.codegen import python_function
 
 from drake_mm.control.laws.kinematic_control import manipulability
 from drake_mm.robot.model import (
@@ -72,6 +74,7 @@ class MobileManipulatorKinematics:
         self._q_last = None
         self._q_default = self._q_full.copy()
         self._symbolic_plant = None  # made on the first symbolic h
+        self._h_and_J = None         # generated on the first h_and_J
         self._optimal_arm = {}       # optimal_arm_configuration results by arguments
         self.na = self.indices.na
         self.nq = self.indices.nq
@@ -188,9 +191,30 @@ class MobileManipulatorKinematics:
         return jacobian_wrt_v(Jq[:3, self.indices.q_index], np.asarray(q, dtype=float))
 
     def h_and_J(self, q):
-        """Both h(q) and J(q): one context update, what the controller needs per sample."""
-        self._set_q(q)
-        return self._h_at_q(), self._J_at_q(np.asarray(q, dtype=float))
+        """Both h(q) and J(q), what the controller needs per sample: one call of a
+        function generated from the model's symbolic forward kinematics
+        (:meth:`h_and_J_function`), no plant call."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        if self._h_and_J is None:
+            self._h_and_J = self.h_and_J_function()
+        values = self._h_and_J(q.tolist())
+        return np.array(values[:3]), np.array(values[3:]).reshape(3, self.nv)
+
+    def h_and_J_function(self):
+        """A plain-Python function ``f(q) -> (h_x, h_y, h_z, J_00, J_01, ...)`` (J row by
+        row, with respect to v) generated from the symbolic model: h = the end
+        effector's position on ``MultibodyPlant_[Expression]``, J = (dh/dq) T(q) (eq. 1)
+        by symbolic differentiation (:func:`drake_mm.common.codegen.python_function`)."""
+        q = MakeVectorVariable(self.nq, "q")
+        h = self._h_symbolic(q)
+        J_q = Jacobian(h, q)
+        c, s = cos(q[2]), sin(q[2])
+        J = np.empty((3, self.nv), dtype=object)
+        J[:, 0] = J_q[:, 0] * c + J_q[:, 1] * s                           # T(q), eq. 1
+        J[:, 1:] = J_q[:, 2:]
+        return python_function([q], np.concatenate([h, J.reshape(-1)]), "h_and_J")
 
     def manipulability(self, q) -> float:
         """w = sqrt(det(J J^T)) of the whole mobile manipulator (paper eq. 9)."""

@@ -80,12 +80,13 @@ def odometry_and_encoders_block(kinematics, nq_plant: int, nv_plant: int) -> Law
         return np.array([platform_body_velocities(qd, q_[2])[1]])
 
     reads = ("plant_state",)
-    # q, v and slip are cheap and read at plant rate: one C++ system; h (the model's
-    # forward kinematics) is read by the path reference and the logger only.
+    # v and slip are cheap and read at plant rate: one C++ system; q (a selection of
+    # the state: an AffineSystem) and h (the model's forward kinematics, read by the
+    # path reference and the logger only) each their own.
     return LawBlock(
         name="odometry_and_encoders",
         inputs={"plant_state": nq_plant + nv_plant},
-        outputs={"q": Output(idx.nq, q, reads, group="odometry"),
+        outputs={"q": Output(idx.nq, q, reads),
                  "v": Output(idx.nv, v, reads, group="odometry"),
                  "h": Output(3, h, reads),
                  "slip": Output(1, slip, reads, group="odometry")})

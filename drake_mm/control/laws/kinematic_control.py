@@ -36,6 +36,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf as _potrf
+from scipy.linalg.lapack import dpotrs as _potrs
 
 from drake_mm.common.checks import positive_diagonal as _diagonal
 
@@ -104,6 +106,38 @@ def _positive_scalar(name, value):
 # ----------------------------------------------------------------------------
 # the bodies (no checks: float arrays of the right sizes)
 # ----------------------------------------------------------------------------
+def _cholesky(A):
+    """The upper Cholesky factor of the symmetric ``A`` (LAPACK ``potrf``), or None when
+    ``A`` is not numerically positive definite."""
+    c, info = _potrf(A)
+    return c if info == 0 else None
+
+
+def _det(A) -> float:
+    """``det(A)``: the cofactor expansion for ``m <= 3`` (exact zero for an exactly
+    singular matrix, a few float operations), LU (``numpy.linalg.det``) above."""
+    m = A.shape[0]
+    if m > 3:
+        return float(np.linalg.det(A))
+    a = A.tolist()
+    if m == 3:
+        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    if m == 2:
+        return a[0][0] * a[1][1] - a[0][1] * a[1][0]
+    return a[0][0]
+
+
+def _solve_spd(A, c, B):
+    """``A^-1 B`` for the symmetric ``A``: by its Cholesky factor ``c`` (LAPACK
+    ``potrs``), or by LU (``numpy.linalg.solve``, which raises ``LinAlgError`` if ``A``
+    is exactly singular) when ``c`` is None."""
+    if c is None:
+        return np.linalg.solve(A, B)
+    return _potrs(c, B)[0]
+
+
 def _pinv(J, W_inv, damping2):
     """``W^-1 J^T (J W^-1 J^T + damping2 I)^-1``: eq. (7) for ``damping2 = 0``, else
     the damped least-squares inverse.  ``W_inv`` is the diagonal of ``W^-1`` as an
@@ -112,12 +146,12 @@ def _pinv(J, W_inv, damping2):
     A = J @ Winv_JT  # J W^-1 J^T (symmetric)
     if damping2:
         A[np.diag_indices_from(A)] += damping2
-    return np.linalg.solve(A, Winv_JT.T).T  # eq. (7)
+    return _solve_spd(A, _cholesky(A), Winv_JT.T).T  # eq. (7)
 
 
 def _manipulability(J):
     """``sqrt(det(J J^T))`` (eq. 9); round-off negative determinants give 0."""
-    return math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))  # eq. (9)
+    return math.sqrt(max(_det(J @ J.T), 0.0))  # eq. (9)
 
 
 def _scale_to_limits(v_c, inv_limits):
