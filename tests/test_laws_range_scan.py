@@ -153,3 +153,25 @@ def test_platform_reading_measures_from_the_platform():
                                                                                  abs=1e-4)
     assert platform_reading(np.full(len(angles), np.inf), angles, mount, footprint) == \
         (math.inf, 0.0)
+
+
+def test_obstacles_beyond_the_range_are_skipped_without_changing_the_scan():
+    # The scan with the far obstacles culled equals every ray against every obstacle,
+    # returns beyond max_range read as inf; layouts straddle the range's edge.
+    rng = np.random.default_rng(11)
+    angles = scan_angles(math.pi, math.radians(0.5))
+    for _ in range(40):
+        origin, heading, max_range = rng.uniform(-1, 1, 2), rng.uniform(-3, 3), 2.0
+        circles = [(*rng.uniform(-3.5, 3.5, 2), rng.uniform(0.05, 0.6)) for _ in range(4)]
+        boxes = [(*rng.uniform(-3.5, 3.5, 2), *rng.uniform(0.05, 0.5, 2), rng.uniform(-3, 3))
+                 for _ in range(3)]
+        a = heading + angles
+        directions = np.column_stack([np.cos(a), np.sin(a)])
+        want = np.full(len(a), np.inf)
+        for cx, cy, r in circles:
+            want = np.minimum(want, ray_circle_ranges(origin, directions, (cx, cy), r))
+        for cx, cy, hx, hy, yaw in boxes:
+            want = np.minimum(want, ray_box_ranges(origin, directions, (cx, cy), (hx, hy), yaw))
+        want[want > max_range] = np.inf
+        got = scan_ranges(origin, heading, angles, circles, boxes, max_range)
+        np.testing.assert_array_equal(got, want)

@@ -24,7 +24,7 @@ block's ``initial_state`` into a context (the LeafSystem has it by default), and
 
 A ``SymbolicVectorSystem`` without state ends the process (a failed ``DRAKE_DEMAND``,
 ``SystemExit`` in pydrake) inside a diagram that integrates continuous states
-(``docs/symbolic_vector_system_without_state.md``): a stateless block's symbolic
+(``docs/symbolic_vector_system_without_state.md``): a stateless block's
 SymbolicVectorSystems carry one constant state (derivative 0) that no output reads
 (an AffineSystem needs none).
 """

@@ -297,10 +297,10 @@ def platform_qdot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
     ``x_dot = u cos psi``, ``y_dot = u sin psi``, ``psi_dot = omega``, joint rates as they are.
     """
-    psi = q[2]
+    psi = float(q[2])
     out = np.empty(len(v) + 1)
-    out[0] = v[0] * np.cos(psi)
-    out[1] = v[0] * np.sin(psi)
+    out[0] = v[0] * math.cos(psi)
+    out[1] = v[0] * math.sin(psi)
     out[2:] = v[1:]
     return out
 

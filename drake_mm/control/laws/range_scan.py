@@ -108,9 +108,16 @@ def scan_ranges(origin, heading, angles, circles=(), boxes=(), max_range=np.inf)
     -------
     ranges : (n,) the first hit along each ray (m), ``inf`` when none within range.
     """
+    ranges = np.full(len(angles), np.inf)
+    # An obstacle whose bounding circle lies wholly beyond max_range cannot give a return.
+    ox, oy = float(origin[0]), float(origin[1])
+    circles = [c for c in circles if math.hypot(c[0] - ox, c[1] - oy) - c[2] <= max_range]
+    boxes = [b for b in boxes
+             if math.hypot(b[0] - ox, b[1] - oy) - math.hypot(b[2], b[3]) <= max_range]
+    if not circles and not boxes:
+        return ranges
     a = heading + np.asarray(angles, dtype=float)
     directions = np.column_stack([np.cos(a), np.sin(a)])
-    ranges = np.full(len(a), np.inf)
     for cx, cy, radius in circles:
         ranges = np.minimum(ranges, ray_circle_ranges(origin, directions, (cx, cy), radius))
     for cx, cy, hx, hy, yaw in boxes:

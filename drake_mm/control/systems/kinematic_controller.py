@@ -193,24 +193,22 @@ class KinematicController(LeafSystem):
         if not math.isfinite(v_c @ v_c):
             raise NonFiniteSignal(f"{self.get_name()}: output 'v_c' = {v_c} is not finite "
                                   f"at t = {t:.3f} s (w = {w:.3g})")
-        e = float(np.linalg.norm(h_tilde))
+        e = math.sqrt(h_tilde @ h_tilde)
         if e > self._max_error:
             raise Divergence(f"{self.get_name()}: |h_tilde| = {e:.3f} m > guards.max_error = "
                              f"{self._max_error} m at t = {t:.3f} s")
-        new = x.copy()
         sl = self._sl
         if self._exact_rate:
             a_hd = self._a_hd.Eval(context) if self._a_hd.HasValue(context) else np.zeros(3)
             if not math.isfinite(a_hd @ a_hd):
                 check_finite(self.get_name(), "a_hd", a_hd, t)
-            new[sl["v_c_dot"]] = self.rate(*values, a_hd, v_c)
+            v_c_dot = self.rate(*values, a_hd, v_c)
+        elif x[self._started]:
+            v_c_dot = (v_c - x[sl["v_c"]]) / self._T
         else:
-            new[sl["v_c_dot"]] = (v_c - x[sl["v_c"]]) / self._T if x[self._started] else 0.0
-        new[sl["v_c"]] = v_c
-        new[sl["h_tilde"]] = h_tilde
-        new[sl["w"]] = w
-        new[sl["scaling_count"]] += float(scaled)
-        new[sl["damped_count"]] += float(damped)
-        new[self._started] = 1.0
-        new[self._t_init] = -1.0
-        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+            v_c_dot = np.zeros(self._nv)
+        counts = x[sl["scaling_count"].start:self._started]  # scaling_count, damped_count
+        # The state layout of __init__: v_c | v_c_dot | h_tilde | w | the counts | started
+        # | t_init.
+        discrete_state.get_mutable_vector(self._state).SetFromVector(np.concatenate((
+            v_c, v_c_dot, h_tilde, (w, counts[0] + scaled, counts[1] + damped, 1.0, -1.0))))
