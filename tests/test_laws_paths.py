@@ -561,3 +561,19 @@ def test_paper_path_never_worse_than_brute_force(s0, dy, dz):
     assert np.linalg.norm(path.point(s) - h) <= brute + 1e-12
     s_prev = min(max(s + 0.8, 0.0), 68.0)
     assert closest_point_local(path, h, s_prev, 1.5, 3.0) == pytest.approx(s, abs=1e-7)
+
+
+@pytest.mark.parametrize("make", [lambda: PaperPath(),
+                                  lambda: PaperPath(a=0.3, b=-0.5, period_factor=5.0, z=1.0)])
+def test_the_search_residual_is_half_the_derivative_of_the_squared_distance(make):
+    # g(s) = (P(s) - h) . P'(s), written out for the paper's path, against a central
+    # difference of |P(s) - h|^2 / 2.
+    path = make()
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        s = rng.uniform(path.s_min + 1e-3, path.s_max - 1e-3)
+        h = rng.uniform(-2, 2, 3)
+        e = 1e-6
+        half_f = [0.5 * float(np.sum((path.point(x) - h) ** 2)) for x in (s - e, s + e)]
+        assert path._residual(s, h) == pytest.approx((half_f[1] - half_f[0]) / (2 * e),
+                                                     rel=1e-6, abs=1e-8)

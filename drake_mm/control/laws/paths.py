@@ -215,10 +215,16 @@ class Path(ABC):
         """``P`` at an array of parameters (clamped to the range), shape ``(N, m)``."""
 
     def _point_and_tangent(self, s):
-        """``(P, dP/ds)`` at an in-range float ``s`` (no checks): all the
-        closest-point search evaluates besides :meth:`points`."""
+        """``(P, dP/ds)`` at an in-range float ``s`` (no checks)."""
         p, d, _ = self._eval(s)
         return p, d
+
+    def _residual(self, s, h) -> float:
+        """``g(s) = (P(s) - h) . P'(s)`` at an in-range float ``s`` (no checks): half the
+        derivative of ``|P(s) - h|^2``, what the closest-point search evaluates besides
+        :meth:`points`."""
+        p, d = self._point_and_tangent(s)
+        return float((p - h) @ d)
 
     # -- helpers ---------------------------------------------------------------
     def _clamp(self, s) -> float:
@@ -331,6 +337,12 @@ class PaperPath(Path):
         return (np.array([self.a * s, self.b * sn, self.z]),
                 np.array([self.a, self.b * self._w * cs, 0.0]))
 
+    def _residual(self, s, h) -> float:
+        # g(s) of Path._residual with the P and P' of _eval written out (scalar math)
+        w_s = self._w * s
+        return (self.a * (self.a * s - h[0])
+                + self.b * self._w * math.cos(w_s) * (self.b * math.sin(w_s) - h[1]))
+
     def points(self, s):
         # the P of _eval, vectorised (the dense sampling of the search)
         s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
@@ -342,8 +354,7 @@ class PaperPath(Path):
 # ----------------------------------------------------------------------------
 def _g(path: Path, h: np.ndarray, s: float) -> float:
     """g(s) = (P(s) - h).P'(s), half the derivative of f(s) = |P(s) - h|^2."""
-    p, d = path._point_and_tangent(s)
-    return float((p - h) @ d)
+    return path._residual(s, h)
 
 
 def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samples: int) -> float:
@@ -370,7 +381,7 @@ def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samp
         # best sample is the answer
         return min(max(s_k, path.s_min), path.s_max)
     tol = 1e-13 * max(1.0, hi - lo, abs(lo), abs(hi))
-    s = brentq(lambda x: _g(path, h, x), a, b, xtol=tol, rtol=4 * np.finfo(float).eps)
+    s = brentq(path._residual, a, b, args=(h,), xtol=tol, rtol=4 * np.finfo(float).eps)
     if not float(np.sum((path.point(s) - h) ** 2)) <= f_k[k]:
         s = s_k  # never worse than the best sample
     return min(max(s, path.s_min), path.s_max)
