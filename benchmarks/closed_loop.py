@@ -139,16 +139,16 @@ def cpp_block_costs(n: int = 20000) -> dict:
                                     sc.compensator.initial_chi_hat(sc.chi_true), 3)
     law = comp.GetSubsystemByName("dynamic_compensator_law")
     z_inv = make_impedance_filter(sc.obstacle_avoidance).GetSubsystemByName(
-        "impedance_Z_inverse").GetSubsystemByName("impedance_Z_inverse_law")
+        "impedance_filter_law")
     loops = robot.diagram.GetSubsystemByName("low_level_velocity_loops")
     pi_loops = loops.GetSubsystemByName("low_level_velocity_loops_law")
     gravity = robot.diagram.GetSubsystemByName("arm_gravity_feedforward")
     rng = np.random.default_rng(0)
     out = {}
-    for label, system in (("adaptive law (SymbolicVectorSystem)", law),
-                          ("impedance Z^-1 (SymbolicVectorSystem)", z_inv),
-                          ("PI loops and grip (SymbolicVectorSystem)", pi_loops),
-                          ("gravity feed-forward (InverseDynamics)", gravity)):
+    for name, system in (("adaptive law", law), ("impedance filter", z_inv),
+                         ("PI loops and grip", pi_loops), ("gravity feed-forward", gravity)):
+        kinds = [type(s).__name__ for s in getattr(system, "GetSystems", lambda: [system])()]
+        label = f"{name} ({' + '.join(kinds)})"  # the C++ systems the law became
         ctx = system.CreateDefaultContext()
         for i in range(system.num_input_ports()):
             system.get_input_port(i).FixValue(ctx, rng.uniform(-0.5, 0.5,

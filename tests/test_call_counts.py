@@ -39,7 +39,7 @@ def test_each_block_once_per_sample(name):
     assert ctrl["calc"] <= 2 * SAMPLES + 4 * LOGS + 6
     sensor = counts["RangeSensor"]
     assert sensor == {"_CalcAlpha": SCANS, "_CalcD": SCANS, "_Update": SCANS}
-    assert counts["ObstacleRepulsion"]["_CalcF"] <= SCANS
+    assert "impedance_filter" not in counts              # C++ in the default implementation
     if name == "trajectory_tracking":
         assert "TrajectoryReference" not in counts        # C++ (TrajectorySource / SVS)
         ref = _counts(name, "python")["TrajectoryReference"]

@@ -60,15 +60,18 @@ def hand_derivatives(p, x, f_u, f_w):
             x[3], (f_w - p.B * x[3] - p.K * x[2]) / p.I]
 
 
-def test_one_diagram_with_the_ports_and_the_state(impl):
+def test_one_block_with_the_ports_and_the_state(impl):
     filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
     assert filt.get_name() == "impedance_filter"
     assert [(filt.get_input_port(i).get_name(), filt.get_input_port(i).size())
             for i in range(filt.num_input_ports())] == [("d", 1), ("alpha", 1)]
     assert [(filt.get_output_port(i).get_name(), filt.get_output_port(i).size())
             for i in range(filt.num_output_ports())] == [("v_obs", 2)]
-    assert {s.get_name() for s in filt.GetSystems()} == {"obstacle_repulsion",
-                                                         "impedance_Z_inverse"}
+    # One law block: a LeafSystem, or one SymbolicVectorSystem behind a Diagram.
+    inner = {s.get_name() for s in filt.GetSystems()} if impl == "symbolic" else set()
+    assert inner == ({"impedance_filter_law", "impedance_filter_law_inputs"}
+                     if impl == "symbolic" else set())
+    assert filt.block.name == "impedance_filter" and filt.block.num_states == 4
     ctx = filt.CreateDefaultContext()
     np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), np.zeros(4))
     assert ctx.num_discrete_state_groups() == 0 and ctx.num_abstract_states() == 0
@@ -84,7 +87,7 @@ def test_one_box_in_the_picture_of_a_parent_diagram(impl):
         b.Connect(src.get_output_port(), filt.GetInputPort(name))
     dot = b.Build().GetGraphvizString(max_depth=1)
     assert "impedance_filter" in dot
-    assert "obstacle_repulsion" not in dot and "impedance_Z_inverse" not in dot
+    assert "impedance_filter_law" not in dot
 
 
 def test_step_response_default_params_matches_analytic(impl):
@@ -207,28 +210,45 @@ def test_sign_convention(alpha, sign, impl):
 def test_non_finite_reading_raises(d, alpha, port, impl):
     filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
     ctx = fixed(filt, d, alpha)
-    with pytest.raises(NonFiniteSignal, match=rf"obstacle_repulsion: input port '{port}'"):
-        filt.EvalTimeDerivatives(ctx)
+    if impl == "python":
+        with pytest.raises(NonFiniteSignal, match=rf"impedance_filter: input port '{port}'"):
+            filt.EvalTimeDerivatives(ctx)
+        return
+    # C++: no check in the block; the value reaches the derivatives (then the state and
+    # v_obs, which the kinematic controller checks: tests/test_guards.py), never a
+    # silent "no obstacle".
+    derivatives = filt.EvalTimeDerivatives(ctx).CopyToVector()
+    assert not np.all(np.isfinite(derivatives[[1, 3]]))
 
 
-def test_repulsion_runs_only_when_the_reading_changes(impl, monkeypatch):
+def test_infinite_d_is_no_obstacle(impl):
+    filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
+    ctx = fixed(filt, math.inf, 0.0)
+    np.testing.assert_array_equal(filt.EvalTimeDerivatives(ctx).CopyToVector(), np.zeros(4))
+
+
+def test_the_cpp_filter_runs_no_python(impl, monkeypatch):
     calls = []
-    force = impedance_filter_module.obstacle_force
+    force = impedance_filter_module.repulsion
 
     def counting(*args):
         calls.append(args[:2])
         return force(*args)
 
-    monkeypatch.setattr(impedance_filter_module, "obstacle_force", counting)
+    monkeypatch.setattr(impedance_filter_module, "repulsion", counting)
     filt = make_impedance_filter(ObstacleAvoidanceParams(), impl)
+    # The C++ block is made by calling the law once, on symbolic variables; the
+    # LeafSystem calls it at every evaluation of its derivatives, with the held reading.
+    traced = len(calls)
+    assert traced == (1 if impl == "symbolic" else 0)
     ctx = fixed(filt, 0.4, 0.2)
     sim = Simulator(filt, ctx)
     sim.get_mutable_integrator().set_maximum_step_size(1e-2)
     sim.AdvanceTo(1.0)   # at least 100 steps of the integrator
-    assert calls == [(0.4, 0.2)]
-    filt.GetInputPort("d").FixValue(ctx, [0.6])
-    sim.AdvanceTo(2.0)
-    assert calls == [(0.4, 0.2), (0.6, 0.2)]
+    if impl == "symbolic":
+        assert len(calls) == traced
+    else:
+        assert len(calls) >= 100 and set(calls) == {(0.4, 0.2)}
 
 
 def test_validation(impl):

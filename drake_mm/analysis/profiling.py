@@ -15,7 +15,6 @@ import functools
 import time
 
 from drake_mm.common.law_blocks import PythonLawSystem
-from drake_mm.control.systems.impedance_filter import ObstacleRepulsion
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.range_sensor import RangeSensor
 from drake_mm.control.systems.references import PathReference, TrajectoryReference
@@ -23,7 +22,7 @@ from drake_mm.control.systems.references import PathReference, TrajectoryReferen
 #: The hand-written LeafSystems, and the one class of every law block's Python
 #: implementation (the dynamic compensator, the impedance filter, the robot's
 #: low-level loops and odometry/encoders when built with implementation="python").
-CLASSES = (KinematicController, ObstacleRepulsion, RangeSensor, TrajectoryReference,
+CLASSES = (KinematicController, RangeSensor, TrajectoryReference,
            PathReference, PythonLawSystem)
 
 #: Methods that return a calc callback at construction (the callback is what is timed).

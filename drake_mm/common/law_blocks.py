@@ -81,6 +81,8 @@ class LawBlock:
     check_inputs : the Python implementation raises
         :class:`~drake_mm.common.errors.NonFiniteSignal` naming the block and the port
         when an input it reads is NaN or inf.
+    infinite_allowed : inputs where +-inf is a legal value (e.g. "no obstacle seen"):
+        only NaN raises there.
     """
 
     name: str
@@ -89,12 +91,14 @@ class LawBlock:
     initial_state: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     dynamics: Callable | None = None
     check_inputs: bool = True
+    infinite_allowed: tuple = ()
 
     def __post_init__(self):
         self.initial_state = np.asarray(self.initial_state, dtype=float).reshape(-1)
         assert (self.dynamics is None) == (self.initial_state.size == 0), self.name
         for out in self.outputs.values():
             assert set(out.reads) <= set(self.inputs), (self.name, out.reads)
+        assert set(self.infinite_allowed) <= set(self.inputs), self.infinite_allowed
 
     @property
     def num_states(self) -> int:
@@ -128,7 +132,8 @@ class PythonLawSystem(LeafSystem):
             # One dot product is NaN/inf when any entry is (or overflows: then the
             # full check below finds nothing and lets it pass).
             if self.block.check_inputs and not math.isfinite(value @ value):
-                check_finite(self.get_name(), name, value, context.get_time())
+                if name not in self.block.infinite_allowed or np.isnan(value).any():
+                    check_finite(self.get_name(), name, value, context.get_time())
             u[name] = value
         return u
 
