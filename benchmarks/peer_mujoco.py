@@ -22,18 +22,22 @@ the ratio ours / MuJoCo is the median of the ratios of the repetitions run side 
       configurations (printed);
     - every plant step (1 ms), in Python: the adaptive compensator
       (:class:`~drake_mm.control.laws.compensation.PlatformCompensationLaw`, eqs. 26-30,
-      chi_hat by explicit Euler), the firmware's clamp of v_ref, the low-level PI loops
+      chi_hat by explicit Euler, projected onto the scenario's bound as the loop's block
+      is), the firmware's clamp of v_ref, the low-level PI loops
       and the tyre grip (a lateral damping force) with the robot's gains
       (:func:`drake_mm.robot.subsystem.compute_low_level_gains`; written in numpy, checked
       against the loop's law :func:`drake_mm.robot.low_level_loops.low_level_generalized_forces`
       at random inputs; PI integrals by explicit Euler), the arm's gravity feed-forward
       (MuJoCo's ``mj_rne`` at zero velocity) as ``qfrc_applied``, then ``mj_step2`` and
       ``mj_step1``;
-    - every 10 ms: eq. (8) (:class:`~drake_mm.control.laws.kinematic_control.KinematicControlLaw`
+    - every controller period (the scenario's, 5 ms): eq. (8)
+      (:class:`~drake_mm.control.laws.kinematic_control.KinematicControlLaw`
       and :class:`~drake_mm.control.laws.kinematic_control.SecondaryTask` with the
       scenario's gains), h from the end-effector site and J = ``mj_jacSite`` T(q) (w.r.t.
       v = [u, omega, theta_dot]), the reference from
-      :func:`drake_mm.pipeline.curves.make_trajectory`.
+      :func:`drake_mm.pipeline.curves.make_trajectory`; and v_c_dot as the loop's
+      controller has it ("exact"): eq. (8) once more, RATE_STEP s ahead along the ideal
+      motion, on a second MjData.
 
     The order of the updates within a step is the one Drake's simulator follows in our
     run: the plant's forces from the state x_n at the start of the step; the controller's
@@ -80,13 +84,13 @@ from pydrake.multibody.parsing import PackageMap
 from drake_mm.analysis.metrics import compute_metrics
 from drake_mm.control.laws.compensation import PlatformCompensationLaw
 from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
-from drake_mm.control.systems.kinematic_controller import KinematicController
+from drake_mm.control.systems.kinematic_controller import RATE_STEP, KinematicController
 from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.run import collect_log, prepare_run, simulate, versions
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.robot.low_level_loops import low_level_generalized_forces
-from drake_mm.robot.model import models_dir, transformation_matrix
+from drake_mm.robot.model import models_dir, platform_qdot, transformation_matrix
 from drake_mm.robot.subsystem import compute_low_level_gains, robot_velocity_limits
 
 SCENARIO = "trajectory_tracking"
@@ -233,10 +237,13 @@ class MujocoPeer:
         self.law = KinematicControlLaw(c.K, c.L_K, c.D, c.L_D, c.W, limits=c.limits,
                                        w_threshold=c.w_threshold, damping=c.damping)
         p = sc.compensator
-        self.comp = PlatformCompensationLaw(p.H, p.K_v, p.L_v, p.gamma, p.Gamma)
         self.chi_hat0 = p.initial_chi_hat(sc.chi_true)
+        # the scenario's bound on chi_hat (compensator.bound), as the loop's block has it
+        self.comp = PlatformCompensationLaw(p.H, p.K_v, p.L_v, p.gamma, p.Gamma,
+                                            box=p.bound.projection_box(self.chi_hat0))
         self.traj = make_trajectory(sc.reference)
         self.gravity_data = mujoco.MjData(m)   # qvel stays 0: mj_rne gives gravity only
+        self.rate_data = mujoco.MjData(m)      # the state RATE_STEP s ahead (v_c_dot)
         self.kp = np.asarray(self.gains.kp, dtype=float)
         self.ki = np.asarray(self.gains.ki, dtype=float)
         self.grip = float(self.gains.lateral_damping)
@@ -278,16 +285,29 @@ class MujocoPeer:
         mujoco.mj_rne(m, dg, 0, out)
         return out[3:]
 
-    def sample(self, d, t):
-        """One eq. (8) sample at time ``t`` from the kinematics of ``d``: (v_c, h_tilde)."""
+    def _eq8(self, d, h_d, v_hd):
+        """Eq. (8) from the kinematics of ``d``: (v_c, h_tilde)."""
         q = d.qpos
         jacp = np.empty((3, self.model.nv))
         mujoco.mj_jacSite(self.model, d, jacp, None, self.site)
         J = jacp @ transformation_matrix(q, self.na)                   # w.r.t. v = [u, w, theta_dot]
-        h_tilde = self.traj.value(t) - d.site_xpos[self.site]
+        h_tilde = h_d - d.site_xpos[self.site]
         v0 = self.secondary(q[3:], 0.0, 0.0)                            # eq. 12, no obstacle
-        v_c = self.law(J, h_tilde, self.traj.derivative(t), v0).v_c     # eqs. 7-9 + limits
-        return v_c, h_tilde
+        return self.law(J, h_tilde, v_hd, v0).v_c, h_tilde              # eqs. 7-9 + limits
+
+    def sample(self, d, t):
+        """One eq. (8) sample at time ``t`` from the kinematics of ``d``: (v_c, v_c_dot,
+        h_tilde).  v_c_dot as the loop's controller has it ("exact"): the forward
+        difference of eq. (8) over RATE_STEP s of the ideal motion (q_dot = T(q) v_c,
+        h_d moving at v_hd, v_hd at a_hd), on a second MjData."""
+        h_d, v_hd, a_hd = self.traj.value(t), self.traj.derivative(t), self.traj.acceleration(t)
+        v_c, h_tilde = self._eq8(d, h_d, v_hd)
+        e, ahead = RATE_STEP, self.rate_data
+        ahead.qpos[:] = d.qpos + e * platform_qdot(d.qpos, v_c)
+        mujoco.mj_kinematics(self.model, ahead)
+        mujoco.mj_comPos(self.model, ahead)
+        v_c_ahead, _ = self._eq8(ahead, h_d + e * v_hd, v_hd + e * a_hd)
+        return v_c, (v_c_ahead - v_c) / e, h_tilde
 
     def loops(self, qvel, psi, v_ref, integral, tau_g, qfrc):
         """The robot's low-level PI loops and tyre grip, in numpy; writes ``qfrc``.
@@ -347,7 +367,6 @@ class MujocoPeer:
         steps = round(duration / h_step)
         every = round(sc.controller.period / h_step)
         log_every = round(sc.log_period / h_step)
-        T = sc.controller.period
         comp, gravity, loops, encoders = self.comp, self.arm_gravity, self.loops, \
             self.encoders
         regressor, chi_hat_dot = comp.regressor, comp.chi_hat_dot
@@ -371,8 +390,7 @@ class MujocoPeer:
         engine = samples = 0.0
         start = clock()
         step1(m, d)                            # kinematics at the initial state
-        v_c, h_tilde = self.sample(d, 0.0)  # the controller's initialization sample
-        v_c_dot = np.zeros_like(v_c)
+        v_c, v_c_dot, h_tilde = self.sample(d, 0.0)  # the controller's initialization sample
         Phi, _ = regressor(v_c, v_c_dot, encoders(qvel, qpos[2]))
         for n in range(steps):
             # here d holds x_n and its kinematics (mj_step1 done)
@@ -398,11 +416,9 @@ class MujocoPeer:
                 # after the plant's update at t_n
                 if timed:
                     t0 = clock()
-                v_c_new, h_tilde = self.sample(d, n * h_step)
+                v_c, v_c_dot, h_tilde = self.sample(d, n * h_step)
                 if timed:
                     samples += clock() - t0
-                v_c_dot = (v_c_new - v_c) / T
-                v_c = v_c_new
             # continuous states (explicit Euler) from the new state and command
             v = encoders(qvel, qpos[2])
             Phi, v_tilde = regressor(v_c, v_c_dot, v)                      # eqs. 26, 28
@@ -471,7 +487,7 @@ def eq8_sample_costs(peer: MujocoPeer, kinematics, states, repeat: int = 5) -> d
             d.qpos[:] = q
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-            peer.sample(d, t)
+            peer._eq8(d, traj.value(t), traj.derivative(t))
         times["peer_mujoco_us"].append(1e6 * (clock() - start) / len(states))
     return {key: statistics.median(value) for key, value in times.items()}
 
