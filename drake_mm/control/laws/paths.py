@@ -222,9 +222,13 @@ class Path(ABC):
     def _residual(self, s, h) -> float:
         """``g(s) = (P(s) - h) . P'(s)`` at an in-range float ``s`` (no checks): half the
         derivative of ``|P(s) - h|^2``, what the closest-point search evaluates besides
-        :meth:`points`."""
+        :meth:`_squared_distances`."""
         p, d = self._point_and_tangent(s)
         return float((p - h) @ d)
+
+    def _squared_distances(self, s, h) -> np.ndarray:
+        """``|P(s_k) - h|^2`` at an array of in-range parameters (the search's samples)."""
+        return np.sum((self.points(s) - h) ** 2, axis=1)
 
     # -- helpers ---------------------------------------------------------------
     def _clamp(self, s) -> float:
@@ -343,6 +347,11 @@ class PaperPath(Path):
         return (self.a * (self.a * s - h[0])
                 + self.b * self._w * math.cos(w_s) * (self.b * math.sin(w_s) - h[1]))
 
+    def _squared_distances(self, s, h) -> np.ndarray:
+        # Path._squared_distances with the P of _eval written out (no (N, 3) array)
+        return ((self.a * s - h[0]) ** 2 + (self.b * np.sin(self._w * s) - h[1]) ** 2
+                + (self.z - h[2]) ** 2)
+
     def points(self, s):
         # the P of _eval, vectorised (the dense sampling of the search)
         s = np.clip(np.asarray(s, dtype=float).reshape(-1), self.s_min, self.s_max)
@@ -361,7 +370,7 @@ def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samp
     """Dense sampling of f(s) = |P(s) - h|^2 on [lo, hi], then the root of g = f'/2
     next to the best sample (SciPy's brentq on a bracket where g goes - to +)."""
     ss = np.linspace(lo, hi, n_samples)
-    f_k = np.sum((path.points(ss) - h) ** 2, axis=1)
+    f_k = path._squared_distances(ss, h)
     k = int(np.argmin(f_k))
     s_k = float(ss[k])
     g_k = _g(path, h, s_k)
