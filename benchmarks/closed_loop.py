@@ -132,6 +132,7 @@ def cpp_block_costs(n: int = 20000) -> dict:
     """
     from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
     from drake_mm.control.systems.impedance_filter import make_impedance_filter
+    from drake_mm.robot.low_level_loops import make_arm_gravity_feedforward
 
     sc = load("trajectory_tracking", 60.0)
     robot = make_robot(sc.robot)
@@ -142,7 +143,8 @@ def cpp_block_costs(n: int = 20000) -> dict:
         "impedance_filter_law")
     loops = robot.diagram.GetSubsystemByName("low_level_velocity_loops")
     pi_loops = loops.GetSubsystemByName("low_level_velocity_loops_law")
-    gravity = robot.diagram.GetSubsystemByName("arm_gravity_feedforward")
+    # the block a long arm's loops read (the 3-joint arm has its gravity in the loops' law)
+    gravity = make_arm_gravity_feedforward(robot.kinematics)
     rng = np.random.default_rng(0)
     out = {}
     for name, system in (("adaptive law", law), ("impedance filter", z_inv),

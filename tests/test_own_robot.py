@@ -255,3 +255,14 @@ def test_package_data_carries_the_second_robot():
     for package, files in needed.items():
         for name in files:
             assert any(fnmatch.fnmatch(name, g) for g in data[package]), (package, name)
+
+
+def test_the_long_arm_keeps_the_gravity_feedforward_block(cyton):
+    # 7 joints > GRAVITY_IN_LAW_MAX_JOINTS: Drake's InverseDynamics block feeds tau_g.
+    from drake_mm.robot.subsystem import make_robot
+
+    robot = make_robot(RobotConfig(model_url=CYTON_URL, end_effector_frame="tool_center"),
+                       kinematics=cyton)
+    loops = robot.diagram.GetSubsystemByName("low_level_velocity_loops")
+    assert robot.diagram.HasSubsystemNamed("arm_gravity_feedforward")
+    assert loops.GetInputPort("tau_g").size() == 7

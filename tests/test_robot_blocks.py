@@ -93,6 +93,39 @@ def test_low_level_loops_by_hand(kinematics, implementation):
                                [0.1, 0.2, -0.2, 0.2, -0.5], atol=1e-15)
 
 
+@pytest.mark.parametrize("implementation", IMPLEMENTATIONS)
+def test_gravity_inside_the_law_is_drakes_inverse_dynamics(kinematics, implementation):
+    # The short arm's loops carry the gravity torque in their law (symbolic plant for the
+    # C++ block, the plant for the LeafSystem): the same force as the loops fed by
+    # Drake's InverseDynamics block in gravity mode.
+    gains = LowLevelGains(kp=np.array([100.0, 20.0, 2.0, 3.0, 4.0]),
+                          ki=np.array([4.0, 1.0, 10.0, 20.0, 30.0]), lateral_damping=1000.0)
+    idx = kinematics.indices
+    inside = make_low_level_loops(gains, idx, NQ, NV, implementation,
+                                  gravity=kinematics.arm_gravity_torque)
+    fed = make_low_level_loops(gains, idx, NQ, NV, implementation)
+    assert [inside.get_input_port(k).get_name() for k in range(inside.num_input_ports())] \
+        == ["v_ref", "plant_state"]
+    feedforward = make_arm_gravity_feedforward(kinematics)
+    contexts = [default_context(b) for b in (inside, fed)]
+    ff_ctx = feedforward.CreateDefaultContext()
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        x = plant_state(kinematics, rng.uniform(-1.5, 1.5, 6), rng.uniform(-1, 1, 6))
+        v_ref, integral = rng.uniform(-0.5, 0.5, 5), rng.uniform(-0.1, 0.1, 5)
+        feedforward.GetInputPort("plant_state").FixValue(ff_ctx, x)
+        for block, ctx in zip((inside, fed), contexts):
+            block.GetMyMutableContextFromRoot(ctx).SetContinuousState(integral)
+            block.GetInputPort("plant_state").FixValue(ctx, x)
+            block.GetInputPort("v_ref").FixValue(ctx, v_ref)
+        fed.GetInputPort("tau_g").FixValue(contexts[1],
+                                           feedforward.GetOutputPort("tau_g").Eval(ff_ctx))
+        forces = [b.GetOutputPort("generalized_force").Eval(c) for b, c in zip((inside, fed),
+                                                                               contexts)]
+        np.testing.assert_allclose(forces[0], forces[1], atol=1e-12)
+        assert abs(forces[0][idx.qd_index[4]]) > 0.1      # the shoulder carries weight
+
+
 def test_gravity_feedforward_is_the_models(kinematics):
     block = make_arm_gravity_feedforward(kinematics)
     ctx = block.CreateDefaultContext()
@@ -117,9 +150,13 @@ def test_robot_ports_and_shared_kinematics(kinematics):
     assert [d.get_input_port(k).get_name() for k in range(d.num_input_ports())] == ["v_ref"]
     assert [d.get_output_port(k).get_name() for k in range(d.num_output_ports())] == [
         "q", "v", "h", "slip", "plant_state", "query"]
-    for name in ("low_level_velocity_loops", "arm_gravity_feedforward",
-                 "odometry_and_encoders", "firmware_limits", "plant", "scene_graph"):
+    for name in ("low_level_velocity_loops", "odometry_and_encoders", "firmware_limits",
+                 "plant", "scene_graph"):
         d.GetSubsystemByName(name)
+    # The 3-joint arm's gravity torque is inside the loops' law: no separate block.
+    assert not d.HasSubsystemNamed("arm_gravity_feedforward")
+    assert "tau_g" not in [d.GetSubsystemByName("low_level_velocity_loops").get_input_port(k)
+                           .get_name() for k in range(2)]
     other = MobileManipulatorKinematics(str(models_dir() / "urdf" / "mobile_manipulator.urdf"))
     with pytest.raises(ValueError, match="kinematics of"):
         make_robot(RobotConfig(), kinematics=other)

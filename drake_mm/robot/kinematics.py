@@ -243,7 +243,19 @@ class MobileManipulatorKinematics:
         return np.array(pts)
 
     def arm_gravity_torque(self, theta) -> np.ndarray:
-        """Arm joint torques that hold the arm still against gravity at angles ``theta``."""
+        """Arm joint torques that hold the arm still against gravity at angles ``theta``.
+
+        ``theta`` of floats: the plant's ``CalcGravityGeneralizedForces``; of
+        ``pydrake.symbolic`` variables or expressions: the same on the model's symbolic
+        plant (array of Expressions), e.g. for a SymbolicVectorSystem.
+        """
+        if np.asarray(theta).dtype == object:
+            plant, context, _, _ = self._symbolic()
+            q_full = np.array([Expression(v) for v in self._q_default], dtype=object)
+            q_full[self.indices.q_index[3:]] = [
+                v if isinstance(v, Expression) else Expression(v) for v in theta]
+            plant.SetPositions(context, q_full)
+            return -plant.CalcGravityGeneralizedForces(context)[self.indices.qd_index[3:]]
         theta = np.asarray(theta, dtype=float)
         q = self._q_last.copy() if self._q_last is not None else np.zeros(self.nq)
         q[3:] = theta  # gravity on the arm does not depend on the platform pose

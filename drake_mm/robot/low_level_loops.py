@@ -11,14 +11,18 @@ The law is written once, as the plain functions below (numpy operations only, so
 run on float arrays and on arrays of ``pydrake.symbolic`` expressions), and
 :func:`low_level_loops_block` describes the block from them; ``build_block`` makes
 the LeafSystem or the C++ SymbolicVectorSystem implementation of it.  The arm's gravity
-feed-forward is the model's own computation: Drake's ``InverseDynamics`` in
-gravity-compensation mode (:func:`make_arm_gravity_feedforward`), a separate block
-feeding the loops' ``tau_g`` input in both implementations.
+feed-forward is the model's own computation: for a short arm (up to
+:data:`GRAVITY_IN_LAW_MAX_JOINTS` joints) the model's gravity torque inside the law
+(``MultibodyPlant_[Expression]``'s gravity forces for the C++ block, the plant's for the
+LeafSystem); for a longer one Drake's ``InverseDynamics`` in gravity-compensation mode
+(:func:`make_arm_gravity_feedforward`), a separate block feeding the loops' ``tau_g``
+input, in both implementations (:func:`drake_mm.robot.subsystem.make_robot` chooses).
 
 Block ``low_level_velocity_loops``
 ----------------------------------
 Inputs: ``v_ref`` (2 + na) [u_ref, omega_ref, theta_dot_ref ...]; ``plant_state``
-(nq_plant + nv_plant); ``tau_g`` (na) the arm torque holding it against gravity.
+(nq_plant + nv_plant); ``tau_g`` (na) the arm torque holding it against gravity (only
+when the gravity torque is not inside the law).
 Output: ``generalized_force`` (nv_plant) for the plant's ``applied_generalized_force``
 port: [f_x, f_y, tau_psi] on the planar joint and the arm's joint torques (the arm
 motors act on their joints directly; the actuators carry the reflected rotor inertia).
@@ -40,6 +44,13 @@ from drake_mm.robot.sensors import (
     platform_body_velocities,
     split_plant_state,
 )
+
+
+#: Arms of up to this many joints get the gravity torque inside the loops' law (ours):
+#: their symbolic gravity forces are a few hundred terms, cheaper to evaluate than a
+#: second plant (the 3-joint arm: 2 us against 8 us a plant step in the loop); the
+#: 7-joint arm's are ~12 000 characters (31 us against 10 us): it keeps the block.
+GRAVITY_IN_LAW_MAX_JOINTS = 3
 
 
 @dataclasses.dataclass
@@ -103,35 +114,45 @@ def low_level_generalized_forces(qd, psi, v_ref, integral, gains: LowLevelGains,
 
 
 def low_level_loops_block(gains: LowLevelGains, indices, nq_plant: int,
-                          nv_plant: int) -> LawBlock:
-    """The ports and laws of ``low_level_velocity_loops`` (see the module docstring)."""
+                          nv_plant: int, gravity=None) -> LawBlock:
+    """The ports and laws of ``low_level_velocity_loops`` (see the module docstring).
+
+    ``gravity`` : None (the arm's gravity torque comes in on the ``tau_g`` input), or a
+    function ``theta -> tau_g`` on floats and on symbolic expressions (e.g.
+    :meth:`MobileManipulatorKinematics.arm_gravity_torque`): then the block has no
+    ``tau_g`` input and its law adds ``gravity(theta)`` itself.
+    """
     nv, na = indices.nv, indices.na
     dof = np.asarray(indices.qd_index)  # plant velocity index of each qd entry
 
-    def generalized_force(integral, v_ref, plant_state, tau_g):
+    def generalized_force(integral, v_ref, plant_state, tau_g=None):
         q, qd = split_plant_state(plant_state, indices, nq_plant)
+        if gravity is not None:
+            tau_g = gravity(q[3:])                                  # the model's gravity
         base, arm, _ = low_level_generalized_forces(qd, q[2], v_ref, integral, gains, tau_g)
         out = np.full(nv_plant, 0.0, dtype=np.result_type(base, arm))
         out[dof[:3]] = base
         out[dof[3:]] = arm
         return out
 
-    def dynamics(integral, v_ref, plant_state, tau_g):
+    def dynamics(integral, v_ref, plant_state, tau_g=None):
         q, qd = split_plant_state(plant_state, indices, nq_plant)
         return v_ref - encoder_velocities(qd, q[2])                 # d/dt integral
 
+    inputs = {"v_ref": nv, "plant_state": nq_plant + nv_plant}
+    if gravity is None:
+        inputs["tau_g"] = na
     return LawBlock(
-        name="low_level_velocity_loops",
-        inputs={"v_ref": nv, "plant_state": nq_plant + nv_plant, "tau_g": na},
-        outputs={"generalized_force": Output(
-            nv_plant, generalized_force, ("v_ref", "plant_state", "tau_g"))},
+        name="low_level_velocity_loops", inputs=inputs,
+        outputs={"generalized_force": Output(nv_plant, generalized_force, tuple(inputs))},
         initial_state=np.zeros(nv), dynamics=dynamics)
 
 
 def make_low_level_loops(gains: LowLevelGains, indices, nq_plant: int, nv_plant: int,
-                         implementation: str = "symbolic"):
-    """The loops as a system named ``low_level_velocity_loops`` ("symbolic" or "python")."""
-    return build_block(low_level_loops_block(gains, indices, nq_plant, nv_plant),
+                         implementation: str = "symbolic", gravity=None):
+    """The loops as a system named ``low_level_velocity_loops`` ("symbolic" or "python");
+    ``gravity`` as in :func:`low_level_loops_block`."""
+    return build_block(low_level_loops_block(gains, indices, nq_plant, nv_plant, gravity),
                        implementation)
 
 

@@ -23,6 +23,7 @@ from pydrake.systems.primitives import Saturation
 from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.robot.kinematics import MobileManipulatorKinematics, model_key
 from drake_mm.robot.low_level_loops import (
+    GRAVITY_IN_LAW_MAX_JOINTS,
     LowLevelGains,
     make_arm_gravity_feedforward,
     make_low_level_loops,
@@ -174,16 +175,22 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
     gains = compute_low_level_gains(
         plant, plant.CreateDefaultContext(), indices, config, q_nominal)
 
-    loops = builder.AddSystem(make_low_level_loops(gains, indices, nq_p, nv_p, implementation))
-    gravity = builder.AddSystem(
-        make_arm_gravity_feedforward(kinematics, enabled=gains.gravity_compensation))
+    # The arm's gravity torque: inside the loops' law for a short arm, else Drake's
+    # InverseDynamics block (see low_level_loops.GRAVITY_IN_LAW_MAX_JOINTS).
+    gravity_in_law = gains.gravity_compensation and indices.na <= GRAVITY_IN_LAW_MAX_JOINTS
+    loops = builder.AddSystem(make_low_level_loops(
+        gains, indices, nq_p, nv_p, implementation,
+        gravity=kinematics.arm_gravity_torque if gravity_in_law else None))
     sensors = builder.AddSystem(
         make_odometry_and_encoders(kinematics, nq_p, nv_p, implementation))
     state = plant.get_state_output_port()
     builder.Connect(state, loops.GetInputPort("plant_state"))
-    builder.Connect(state, gravity.GetInputPort("plant_state"))
     builder.Connect(state, sensors.GetInputPort("plant_state"))
-    builder.Connect(gravity.GetOutputPort("tau_g"), loops.GetInputPort("tau_g"))
+    if not gravity_in_law:
+        gravity = builder.AddSystem(
+            make_arm_gravity_feedforward(kinematics, enabled=gains.gravity_compensation))
+        builder.Connect(state, gravity.GetInputPort("plant_state"))
+        builder.Connect(gravity.GetOutputPort("tau_g"), loops.GetInputPort("tau_g"))
     builder.Connect(loops.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
     # The firmware's clamp of the velocity references (a C++ Saturation).
