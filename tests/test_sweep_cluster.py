@@ -184,7 +184,10 @@ def test_a_killed_worker_run_is_retried_once(dask_cluster, tmp_path):
     from distributed import Client
 
     out = tmp_path / "out"
-    proc = subprocess.Popen(_cli("sweep", str(_sweep_file(tmp_path)), "--out", str(out),
+    # Runs long enough (10 s simulated, ~2 s of wall each) to be caught running alone
+    # on a worker however fast the loop and however loaded the machine.
+    sweep = _sweep_file(tmp_path, SIX_RUNS.replace("value: 3.0", "value: 10.0"))
+    proc = subprocess.Popen(_cli("sweep", str(sweep), "--out", str(out),
                                  "--scheduler", dask_cluster),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     killed = []
@@ -208,7 +211,7 @@ def test_a_killed_worker_run_is_retried_once(dask_cluster, tmp_path):
         assert not psutil.pid_exists(pid) or \
             psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
     # Run again: the lost run is recorded as finished (failed); --retry-failed runs it.
-    again = subprocess.run(_cli("sweep", str(_sweep_file(tmp_path)), "--out", str(out),
+    again = subprocess.run(_cli("sweep", str(sweep), "--out", str(out),
                                 "--scheduler", dask_cluster, "--retry-failed"),
                            capture_output=True, text=True, timeout=300, check=False)
     assert again.returncode == 0, again.stdout + again.stderr
