@@ -158,23 +158,29 @@ def test_six_runs_through_an_existing_scheduler(dask_cluster, tmp_path):
         rows[4]["final_error_m"], rel=1e-9)
 
 
+def _executing(dask_worker):
+    """On a worker: its pid and the keys of the tasks it is executing (not only queued)."""
+    return os.getpid(), [str(ts.key) for ts in dask_worker.state.executing]
+
+
 def _kill_worker_running(client, run_id, killed_pids, deadline, proc):
-    """SIGKILL the worker process running ``run_id`` (and nothing else); its pid."""
+    """SIGKILL the worker process executing ``run_id``; its pid."""
     while time.monotonic() < deadline and proc.poll() is None:
-        for worker, keys in client.processing().items():
-            keys = [str(k) for k in keys]
-            if len(keys) == 1 and keys[0].startswith(f"drake_mm-run-{run_id}-"):
-                try:
-                    pid = client.run(os.getpid, workers=[worker])[worker]
-                except Exception:  # noqa: BLE001, S112 - the worker went meanwhile: look again
-                    continue
-                if pid in killed_pids:
-                    continue
+        try:
+            found = client.run(_executing, on_error="return")
+        except Exception:  # noqa: BLE001, S112 - a worker went meanwhile: look again
+            found = {}
+        for result in found.values():
+            if isinstance(result, BaseException):
+                continue  # that worker is restarting
+            pid, keys = result
+            if pid not in killed_pids and any(
+                    k.startswith(f"drake_mm-run-{run_id}-") for k in keys):
                 os.kill(pid, signal.SIGKILL)
                 killed_pids.append(pid)
                 return pid
         time.sleep(0.01)
-    raise AssertionError(f"{run_id} was never seen running alone on a worker")
+    raise AssertionError(f"{run_id} was never seen executing on a worker")
 
 
 @pytest.mark.slow
@@ -184,9 +190,9 @@ def test_a_killed_worker_run_is_retried_once(dask_cluster, tmp_path):
     from distributed import Client
 
     out = tmp_path / "out"
-    # Runs long enough (10 s simulated, ~2 s of wall each) to be caught running alone
-    # on a worker however fast the loop and however loaded the machine.
-    sweep = _sweep_file(tmp_path, SIX_RUNS.replace("value: 3.0", "value: 10.0"))
+    # Runs of 5 s simulated (~1 s of wall each): caught executing by a 10 ms poll however
+    # loaded the machine.
+    sweep = _sweep_file(tmp_path, SIX_RUNS.replace("value: 3.0", "value: 5.0"))
     proc = subprocess.Popen(_cli("sweep", str(sweep), "--out", str(out),
                                  "--scheduler", dask_cluster),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
