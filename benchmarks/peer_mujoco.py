@@ -50,8 +50,8 @@ Printed: wall time and real-time factor of each, the ratio, the RMS of ||h_tilde
 the second half of each run (they must agree within 0.5 mm; the exit status is 1 if they
 do not), the largest difference of h between the runs, and, from one more instrumented
 MuJoCo run, the cost of one MuJoCo step and of one eq. (8) sample in the loop; then one
-eq. (8) sample outside the loop on both sides (h and J from Drake's plant, or MuJoCo's
-kinematics from scratch), at the states of the run.
+eq. (8) sample outside the loop on both sides (h and J from the function generated from
+the symbolic model, or MuJoCo's kinematics from scratch), at the states of the run.
 
 MuJoCo is an optional dependency (``pip install -e ".[bench]"``); without it the script
 says so and exits with status 0.
@@ -467,8 +467,8 @@ def compare_logs(ours: dict, peer: dict) -> dict:
 
 def eq8_sample_costs(peer: MujocoPeer, kinematics, states, repeat: int = 5) -> dict:
     """us of one eq. (8) sample outside the loop, at the run's states, on both sides:
-    reference + h, J + the law; ours with h and J from Drake's plant
-    (:meth:`KinematicController.compute`), the peer's with MuJoCo's kinematics computed
+    reference + h, J + the law; ours with h and J from the function generated from the
+    model's symbolic plant (:meth:`KinematicController.compute`), the peer's with MuJoCo's kinematics computed
     for the state (``mj_kinematics``, ``mj_comPos``)."""
     sc = peer.sc
     controller = KinematicController(kinematics, sc.controller)
@@ -578,7 +578,7 @@ def main(argv=None) -> int:
           f"{timed['python_per_step_us']:.1f} us per plant step")
     print(f"one eq. (8) sample outside the loop (reference, h and J, the law), "
           f"{len(log_o['q'])} states of the run:")
-    print(f"  ours (h, J from Drake's plant) {eq8['ours_drake_us']:.1f} us, "
+    print(f"  ours (h, J generated from the model) {eq8['ours_drake_us']:.1f} us, "
           f"MuJoCo {eq8['peer_mujoco_us']:.1f} us")
     print(f"build (not in the wall times): ours "
           f"{statistics.median(r['build_s'] for r in ours_rounds):.2f} s per run, "
