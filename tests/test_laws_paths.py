@@ -590,3 +590,27 @@ def test_the_searchs_squared_distances_written_out_equal_the_points():
     # by hand at s = 0: P = [0, 0, 1]
     assert path._squared_distances(np.array([0.0]), h)[0] == pytest.approx(
         0.49 + 0.04 + 0.36, rel=1e-15)
+
+
+def test_the_loops_references_are_the_checked_functions():
+    # PathReference calls path_following_references (one evaluation of P at s); it
+    # gives what path_following_reference and path_following_acceleration give,
+    # along the path, in its braking zone and at its end.
+    from drake_mm.control.laws.paths import (
+        path_following_acceleration,
+        path_following_references,
+    )
+
+    path = PaperPath()
+    rng = np.random.default_rng(9)
+    for s in [*rng.uniform(path.s_min, path.s_max, 20), path.s_max - 0.5, path.s_max]:
+        h = path.point(s) + rng.uniform(-0.05, 0.05, 3)
+        for stop in (0.0, 0.3):
+            h_d, v_hd, rho, a_hd = path_following_references(path, s, h, 0.1, 2.0, stop)
+            want = path_following_reference(path, s, h, 0.1, 2.0, stop)
+            np.testing.assert_allclose(h_d, want[0], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(v_hd, want[1], rtol=1e-14, atol=1e-17)
+            assert rho == pytest.approx(want[2], rel=1e-14)
+            np.testing.assert_allclose(
+                a_hd, path_following_acceleration(path, s, rho, 0.1, 2.0, stop),
+                rtol=1e-14, atol=1e-17)

@@ -215,8 +215,8 @@ def test_path_reference_one_search_per_sample(monkeypatch):
     from drake_mm.control.systems import references
 
     calls = []
-    real = references.closest_point_local
-    monkeypatch.setattr(references, "closest_point_local",
+    real = references.closest_point_local_body
+    monkeypatch.setattr(references, "closest_point_local_body",
                         lambda *a, **k: calls.append(a[2]) or real(*a, **k))
     ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
     ctx = ref.CreateDefaultContext()

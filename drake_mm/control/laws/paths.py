@@ -86,6 +86,7 @@ about 90 us on :class:`PaperPath` (8 evaluations of ``g``), 190 us on a
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 
@@ -105,6 +106,8 @@ __all__ = [
     "closest_point_global",
     "path_following_reference",
     "path_following_acceleration",
+    "path_following_references",
+    "closest_point_local_body",
     "braking_factor",
     "DEFAULT_STOP_DISTANCE",
 ]
@@ -195,6 +198,11 @@ class Path(ABC):
     def second_derivative(self, s: float) -> np.ndarray:
         """``d2P/ds2 (s)``, shape ``(m,)``."""
         return self._eval(self._clamp(s))[2]
+
+    @functools.cached_property
+    def _end_speed(self) -> float:
+        """``|P'(s_max)|`` (at least 1e-12): the braking span's scale, computed once."""
+        return max(float(np.linalg.norm(self.tangent(self.s_max))), 1e-12)
 
     def unit_tangent(self, s: float) -> np.ndarray:
         """``dP/ds / |dP/ds|``; raises ValueError where ``dP/ds = 0``."""
@@ -439,14 +447,21 @@ def closest_point_local(path: Path, h, s_prev: float, window_back: float,
         ``s`` in ``[s_min, s_max]``; ``h_d = path.point(s)``.
     """
     h = _check_h(path, h)
-    s = min(max(_finite_scalar("s_prev", s_prev), path.s_min), path.s_max)
+    s = _finite_scalar("s_prev", s_prev)
     wb = _nonnegative_scalar("window_back", window_back)
     wf = _nonnegative_scalar("window_fwd", window_fwd)
     if wb + wf <= 0.0:
         raise ValueError(f"window_back + window_fwd must be > 0, got {wb!r} + {wf!r}")
     n = _int_at_least("n_samples", n_samples, 3)
     extensions = _int_at_least("max_extensions", max_extensions, 0)
+    return closest_point_local_body(path, h, s, wb, wf, n, extensions)
+
+
+def closest_point_local_body(path: Path, h, s_prev, wb, wf, n, extensions) -> float:
+    """The body of :func:`closest_point_local` (arguments valid, not checked: what the
+    loop's PathReference calls at every sample)."""
     s_min, s_max = path.s_min, path.s_max
+    s = min(max(s_prev, s_min), s_max)
     for _ in range(extensions + 1):
         lo = max(s_min, s - wb)
         hi = min(s_max, s + wf)
@@ -494,7 +509,7 @@ def braking_factor(path: Path, s: float, stop_distance: float) -> tuple[float, f
         return 0.0, 0.0
     if stop_distance <= 0.0:
         return 1.0, 0.0
-    span = stop_distance / max(float(np.linalg.norm(path.tangent(path.s_max))), 1e-12)
+    span = stop_distance / path._end_speed
     x = (path.s_max - s) / span
     if x >= 1.0:
         return 1.0, 0.0
@@ -541,16 +556,38 @@ def path_following_reference(path: Path, s: float, h, v_P: float, k1: float,
     v_P = _positive_scalar("v_P", v_P)
     k1 = _nonnegative_scalar("k1", k1)  # k1 = 0: constant speed v_P
     stop_distance = _nonnegative_scalar("stop_distance", stop_distance)
+    return path_following_references(path, s, h, v_P, k1, stop_distance)[:3]
+
+
+def path_following_references(path: Path, s, h, v_P, k1, stop_distance):
+    """``(h_d, v_hd, rho, a_hd)`` of :func:`path_following_reference` and
+    :func:`path_following_acceleration` (with this rho) from one evaluation of P and its
+    derivatives at ``s`` (arguments valid, not checked; ``s`` clamped)."""
     s = min(max(s, path.s_min), path.s_max)
-    h_d = path.point(s)
-    h_tilde = h_d - h
-    rho = float(np.linalg.norm(h_tilde))
-    b, _ = braking_factor(path, s, stop_distance)
-    if b == 0.0:
-        v_hd = np.zeros(path.dim)  # end of the path: stop on P(s_max)
-    else:
-        v_hd = path.unit_tangent(s) * (b * v_P / (1.0 + k1 * rho))  # |v_hd| = b v_P/(1 + k1|h~|)
-    return h_d, v_hd, rho
+    h_d, d1, d2 = path._eval(s)
+    rho = float(np.linalg.norm(h_d - h))
+    b, db_ds = braking_factor(path, s, stop_distance)
+    if b == 0.0:  # end of the path: stop on P(s_max)
+        return h_d, np.zeros(path.dim), rho, np.zeros(path.dim)
+    T, n1 = _unit_tangent(d1, s)
+    V = v_P / (1.0 + k1 * rho)
+    v_hd = T * (b * V)                                         # |v_hd| = b v_P/(1 + k1|h~|)
+    return h_d, v_hd, rho, _a_hd(T, n1, d2, b, db_ds, V)
+
+
+def _unit_tangent(d1, s):
+    """``(P'/|P'|, |P'|)``; ValueError where ``P' = 0``."""
+    n1 = float(np.linalg.norm(d1))
+    if not n1 > 0.0:
+        raise ValueError(f"path tangent dP/ds is zero at s={s!r}: no direction for v_hd")
+    return d1 / n1, n1
+
+
+def _a_hd(T, n1, d2, b, db_ds, V):
+    """``a_hd = ds/dt (V db/ds T + V b dT/ds)`` (:func:`path_following_acceleration`)."""
+    dT_ds = (d2 - T * float(T @ d2)) / n1
+    s_dot = V * b / n1
+    return s_dot * (V * db_ds * T + V * b * dT_ds)
 
 
 def path_following_acceleration(path: Path, s: float, rho: float, v_P: float, k1: float,
@@ -574,11 +611,5 @@ def path_following_acceleration(path: Path, s: float, rho: float, v_P: float, k1
     if b == 0.0:
         return np.zeros(path.dim)
     _, d1, d2 = path._eval(s)
-    n1 = float(np.linalg.norm(d1))
-    if not n1 > 0.0:
-        raise ValueError(f"path tangent dP/ds is zero at s={s!r}: no direction for v_hd")
-    T = d1 / n1
-    dT_ds = (d2 - T * float(T @ d2)) / n1
-    V = v_P / (1.0 + k1 * rho)
-    s_dot = V * b / n1
-    return s_dot * (V * db_ds * T + V * b * dT_ds)
+    T, n1 = _unit_tangent(d1, s)
+    return _a_hd(T, n1, d2, b, db_ds, v_P / (1.0 + k1 * rho))

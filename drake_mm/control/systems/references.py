@@ -26,9 +26,8 @@ from drake_mm.control.laws.paths import (
     DEFAULT_STOP_DISTANCE,
     Path,
     closest_point_global,
-    closest_point_local,
-    path_following_acceleration,
-    path_following_reference,
+    closest_point_local_body,
+    path_following_references,
 )
 
 
@@ -223,15 +222,14 @@ class PathReference(LeafSystem):
         if not np.isfinite(h).all():
             check_finite(self.get_name(), "h", h, context.get_time())
         s_prev, initialized = context.get_discrete_state(self._s_state).get_value()
+        # The laws' bodies: the parameters were checked at construction, h just above.
         if initialized:
-            s = closest_point_local(self._path, h, s_prev, self._back, self._fwd, self._n,
-                                    self._max_extensions)
+            s = closest_point_local_body(self._path, h, s_prev, self._back, self._fwd, self._n,
+                                     self._max_extensions)
         else:
             s = closest_point_global(self._path, h)
-        h_d, v_hd, rho = path_following_reference(self._path, s, h, self._v_P, self._k1,
-                                                  self._stop)
-        a_hd = path_following_acceleration(self._path, s, rho, self._v_P, self._k1,
-                                           self._stop)
+        h_d, v_hd, rho, a_hd = path_following_references(self._path, s, h, self._v_P, self._k1,
+                                           self._stop)      # sec. 3.3, and dv_hd/dt
         value.set_value((s, h_d, v_hd, rho, a_hd))
 
     def _UpdateS(self, context, discrete_state):
