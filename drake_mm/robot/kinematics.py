@@ -7,7 +7,10 @@ Jacobian ``J_angular(q)`` (for the orientation task), the manipulability ``w(q)`
 section 5; the whole robot's where the arm alone has none).
 
 Everything is evaluated on a private MultibodyPlant of the same model, so it
-serves the controller, tests and post-processing without a diagram.
+serves the controller, tests and post-processing without a diagram.  The controller's
+``h_and_J(q)`` is one plain-Python function generated from that plant's symbolic
+version (``MultibodyPlant_[Expression]``, :mod:`drake_mm.common.codegen`), equal to the
+plant's own ``h`` and ``J`` to round-off (``tests/test_codegen.py``).
 """
 
 from __future__ import annotations
