@@ -22,7 +22,6 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable, cos, sin
 
 from drake_mm.common.codegen import python_function
-
 from drake_mm.control.laws.kinematic_control import manipulability
 from drake_mm.robot.model import (
     N_P,
@@ -163,11 +162,17 @@ class MobileManipulatorKinematics:
     def _h_symbolic(self, q) -> np.ndarray:
         if q.shape != (self.nq,):
             raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        plant, context, ee, world = self._symbolic_at(self.indices.q_index, q)
+        return plant.CalcPointsPositions(context, ee, self._p_ee, world).ravel()
+
+    def _symbolic_at(self, index, values):
+        """:meth:`_symbolic` with the plant's positions ``index`` set to ``values``
+        (variables or expressions), the others at the model's defaults."""
         plant, context, ee, world = self._symbolic()
         q_full = np.array([Expression(v) for v in self._q_default], dtype=object)
-        q_full[self.indices.q_index] = [Expression(v) for v in q]
+        q_full[index] = [v if isinstance(v, Expression) else Expression(v) for v in values]
         plant.SetPositions(context, q_full)
-        return plant.CalcPointsPositions(context, ee, self._p_ee, world).ravel()
+        return plant, context, ee, world
 
     def T(self, q) -> np.ndarray:
         """T(q) of q_dot = T(q) v, shape (3 + na, 2 + na)."""
@@ -253,11 +258,7 @@ class MobileManipulatorKinematics:
         plant (array of Expressions), e.g. for a SymbolicVectorSystem.
         """
         if np.asarray(theta).dtype == object:
-            plant, context, _, _ = self._symbolic()
-            q_full = np.array([Expression(v) for v in self._q_default], dtype=object)
-            q_full[self.indices.q_index[3:]] = [
-                v if isinstance(v, Expression) else Expression(v) for v in theta]
-            plant.SetPositions(context, q_full)
+            plant, context, _, _ = self._symbolic_at(self.indices.q_index[3:], theta)
             return -plant.CalcGravityGeneralizedForces(context)[self.indices.qd_index[3:]]
         theta = np.asarray(theta, dtype=float)
         q = self._q_last.copy() if self._q_last is not None else np.zeros(self.nq)

@@ -206,11 +206,7 @@ class Path(ABC):
 
     def unit_tangent(self, s: float) -> np.ndarray:
         """``dP/ds / |dP/ds|``; raises ValueError where ``dP/ds = 0``."""
-        d = self.tangent(s)
-        n = float(np.linalg.norm(d))
-        if not n > 0.0:
-            raise ValueError(f"path tangent dP/ds is zero at s={s!r}: no direction for v_hd")
-        return d / n
+        return _unit_tangent(self.tangent(s), s)[0]
 
     # -- to implement ----------------------------------------------------------
     @abstractmethod
@@ -369,11 +365,6 @@ class PaperPath(Path):
 # ----------------------------------------------------------------------------
 # closest point
 # ----------------------------------------------------------------------------
-def _g(path: Path, h: np.ndarray, s: float) -> float:
-    """g(s) = (P(s) - h).P'(s), half the derivative of f(s) = |P(s) - h|^2."""
-    return path._residual(s, h)
-
-
 def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samples: int) -> float:
     """Dense sampling of f(s) = |P(s) - h|^2 on [lo, hi], then the root of g = f'/2
     next to the best sample (SciPy's brentq on a bracket where g goes - to +)."""
@@ -381,7 +372,7 @@ def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samp
     f_k = path._squared_distances(ss, h)
     k = int(np.argmin(f_k))
     s_k = float(ss[k])
-    g_k = _g(path, h, s_k)
+    g_k = path._residual(s_k, h)  # g = f'/2
     if k == 0 and g_k >= 0.0:
         return lo  # f increasing away from the window's start: minimum at lo
     if k == n_samples - 1 and g_k <= 0.0:
@@ -392,7 +383,8 @@ def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samp
     # (behind), yet is not lower at that neighbour: the minimum lies in between.
     other = float(ss[k + 1] if g_k < 0.0 else ss[k - 1])
     a, b = (s_k, other) if g_k < 0.0 else (other, s_k)
-    g_a, g_b = (g_k, _g(path, h, b)) if g_k < 0.0 else (_g(path, h, a), g_k)
+    g_a = g_k if g_k < 0.0 else path._residual(a, h)
+    g_b = path._residual(b, h) if g_k < 0.0 else g_k
     if not (g_a < 0.0 < g_b):
         # f is not unimodal between the samples (more than one extremum there): the
         # best sample is the answer

@@ -224,12 +224,12 @@ class PathReference(LeafSystem):
         s_prev, initialized = context.get_discrete_state(self._s_state).get_value()
         # The laws' bodies: the parameters were checked at construction, h just above.
         if initialized:
-            s = closest_point_local_body(self._path, h, s_prev, self._back, self._fwd, self._n,
-                                     self._max_extensions)
+            s = closest_point_local_body(self._path, h, s_prev, self._back, self._fwd,
+                                         self._n, self._max_extensions)
         else:
             s = closest_point_global(self._path, h)
-        h_d, v_hd, rho, a_hd = path_following_references(self._path, s, h, self._v_P, self._k1,
-                                           self._stop)      # sec. 3.3, and dv_hd/dt
+        h_d, v_hd, rho, a_hd = path_following_references(          # sec. 3.3, dv_hd/dt
+            self._path, s, h, self._v_P, self._k1, self._stop)
         value.set_value((s, h_d, v_hd, rho, a_hd))
 
     def _UpdateS(self, context, discrete_state):
