@@ -468,8 +468,8 @@ def compare_logs(ours: dict, peer: dict) -> dict:
 def eq8_sample_costs(peer: MujocoPeer, kinematics, states, repeat: int = 5) -> dict:
     """us of one eq. (8) sample outside the loop, at the run's states, on both sides:
     reference + h, J + the law; ours with h and J from the function generated from the
-    model's symbolic plant (:meth:`KinematicController.compute`), the peer's with MuJoCo's kinematics computed
-    for the state (``mj_kinematics``, ``mj_comPos``)."""
+    model's symbolic plant (:meth:`KinematicController.compute`), the peer's with
+    MuJoCo's kinematics computed for the state (``mj_kinematics``, ``mj_comPos``)."""
     sc = peer.sc
     controller = KinematicController(kinematics, sc.controller)
     traj, v_obs = peer.traj, np.zeros(2)
