@@ -36,8 +36,8 @@ the ratio ours / MuJoCo is the median of the ratios of the repetitions run side 
       scenario's gains), h from the end-effector site and J = ``mj_jacSite`` T(q) (w.r.t.
       v = [u, omega, theta_dot]), the reference from
       :func:`drake_mm.pipeline.curves.make_trajectory`; and v_c_dot as the loop's
-      controller has it ("exact"): eq. (8) once more, RATE_STEP s ahead along the ideal
-      motion, on a second MjData.
+      controller has it ("exact"): eq. (8) differentiated along the ideal motion by the
+      law's own rate, J_dot from ``mj_jacDot`` on a second MjData.
 
     The order of the updates within a step is the one Drake's simulator follows in our
     run: the plant's forces from the state x_n at the start of the step; the controller's
@@ -49,9 +49,10 @@ the ratio ours / MuJoCo is the median of the ratios of the repetitions run side 
 Printed: wall time and real-time factor of each, the ratio, the RMS of ||h_tilde|| over
 the second half of each run (they must agree within 0.5 mm; the exit status is 1 if they
 do not), the largest difference of h between the runs, and, from one more instrumented
-MuJoCo run, the cost of one MuJoCo step and of one eq. (8) sample in the loop; then one
-eq. (8) sample outside the loop on both sides (h and J from the function generated from
-the symbolic model, or MuJoCo's kinematics from scratch), at the states of the run.
+MuJoCo run, the cost of one MuJoCo step and of one eq. (8) sample (with its rate) in the
+loop; then one such sample outside the loop on both sides (h, J and J_dot from the
+functions generated from the symbolic model, or MuJoCo's kinematics from scratch), at the
+states of the run.
 
 MuJoCo is an optional dependency (``pip install -e ".[bench]"``); without it the script
 says so and exits with status 0.
@@ -84,7 +85,7 @@ from pydrake.multibody.parsing import PackageMap
 from drake_mm.analysis.metrics import compute_metrics
 from drake_mm.control.laws.compensation import PlatformCompensationLaw
 from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
-from drake_mm.control.systems.kinematic_controller import RATE_STEP, KinematicController
+from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.run import collect_log, prepare_run, simulate, versions
@@ -224,6 +225,7 @@ class MujocoPeer:
         m = self.model
         self.na = m.nv - 3
         self.site = m.site("end_effector").id
+        self.site_body = int(m.site_bodyid[self.site])
         self.kin = kinematics
         # The same gains as the robot's loops (tuned at theta_d of the model).
         q_nominal = np.zeros(kinematics.nq)
@@ -243,7 +245,7 @@ class MujocoPeer:
                                             box=p.bound.projection_box(self.chi_hat0))
         self.traj = make_trajectory(sc.reference)
         self.gravity_data = mujoco.MjData(m)   # qvel stays 0: mj_rne gives gravity only
-        self.rate_data = mujoco.MjData(m)      # the state RATE_STEP s ahead (v_c_dot)
+        self.rate_data = mujoco.MjData(m)      # q moving at T(q) v_c (J_dot, v_c_dot)
         self.kp = np.asarray(self.gains.kp, dtype=float)
         self.ki = np.asarray(self.gains.ki, dtype=float)
         self.grip = float(self.gains.lateral_damping)
@@ -285,29 +287,38 @@ class MujocoPeer:
         mujoco.mj_rne(m, dg, 0, out)
         return out[3:]
 
-    def _eq8(self, d, h_d, v_hd):
-        """Eq. (8) from the kinematics of ``d``: (v_c, h_tilde)."""
-        q = d.qpos
-        jacp = np.empty((3, self.model.nv))
-        mujoco.mj_jacSite(self.model, d, jacp, None, self.site)
-        J = jacp @ transformation_matrix(q, self.na)                   # w.r.t. v = [u, w, theta_dot]
-        h_tilde = h_d - d.site_xpos[self.site]
-        v0 = self.secondary(q[3:], 0.0, 0.0)                            # eq. 12, no obstacle
-        return self.law(J, h_tilde, v_hd, v0).v_c, h_tilde              # eqs. 7-9 + limits
-
     def sample(self, d, t):
         """One eq. (8) sample at time ``t`` from the kinematics of ``d``: (v_c, v_c_dot,
-        h_tilde).  v_c_dot as the loop's controller has it ("exact"): the forward
-        difference of eq. (8) over RATE_STEP s of the ideal motion (q_dot = T(q) v_c,
-        h_d moving at v_hd, v_hd at a_hd), on a second MjData."""
+        h_tilde).  v_c_dot as the loop's controller has it ("exact"): eq. (8)
+        differentiated along the ideal motion (q_dot = T(q) v_c, h_d moving at v_hd, v_hd
+        at a_hd) by the law's own rate (:meth:`KinematicControlLaw.rate`), with J_dot from
+        MuJoCo's ``mj_jacDot`` on a second MjData moving at q_dot."""
+        m, q = self.model, d.qpos
         h_d, v_hd, a_hd = self.traj.value(t), self.traj.derivative(t), self.traj.acceleration(t)
-        v_c, h_tilde = self._eq8(d, h_d, v_hd)
-        e, ahead = RATE_STEP, self.rate_data
-        ahead.qpos[:] = d.qpos + e * platform_qdot(d.qpos, v_c)
-        mujoco.mj_kinematics(self.model, ahead)
-        mujoco.mj_comPos(self.model, ahead)
-        v_c_ahead, _ = self._eq8(ahead, h_d + e * v_hd, v_hd + e * a_hd)
-        return v_c, (v_c_ahead - v_c) / e, h_tilde
+        jacp = np.empty((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, None, self.site)
+        T = transformation_matrix(q, self.na)
+        J = jacp @ T                                                   # w.r.t. v = [u, w, theta_dot]
+        h_tilde = h_d - d.site_xpos[self.site]
+        theta = q[3:]
+        v0 = self.secondary(theta, 0.0, 0.0)                            # eq. 12, no obstacle
+        (v_c, _, _, _), terms = self.law.evaluate(J, h_tilde, v_hd, v0)  # eqs. 7-9 + limits
+        # J_dot along q_dot = T(q) v_c: d/dt (jacp T) = jacp_dot T + jacp T_dot
+        moving = self.rate_data
+        q_dot = platform_qdot(q, v_c)
+        moving.qpos[:], moving.qvel[:] = q, q_dot
+        mujoco.mj_kinematics(m, moving)
+        mujoco.mj_comPos(m, moving)
+        mujoco.mj_comVel(m, moving)
+        jacp_dot = np.empty((3, m.nv))
+        mujoco.mj_jacDot(m, moving, jacp_dot, None, moving.site_xpos[self.site],
+                         self.site_body)
+        J_dot = jacp_dot @ T
+        c, s = math.cos(q[2]), math.sin(q[2])
+        J_dot[:, 0] += (-s * jacp[:, 0] + c * jacp[:, 1]) * q_dot[2]   # dT/dt, column u
+        v_c_dot = self.law.rate(terms, J_dot, v_hd - J @ v_c, a_hd,
+                                self.secondary.rate(theta, v_c[2:]))
+        return v_c, v_c_dot, h_tilde
 
     def loops(self, qvel, psi, v_ref, integral, tau_g, qfrc):
         """The robot's low-level PI loops and tyre grip, in numpy; writes ``qfrc``.
@@ -466,10 +477,11 @@ def compare_logs(ours: dict, peer: dict) -> dict:
 
 
 def eq8_sample_costs(peer: MujocoPeer, kinematics, states, repeat: int = 5) -> dict:
-    """us of one eq. (8) sample outside the loop, at the run's states, on both sides:
-    reference + h, J + the law; ours with h and J from the function generated from the
-    model's symbolic plant (:meth:`KinematicController.compute`), the peer's with
-    MuJoCo's kinematics computed for the state (``mj_kinematics``, ``mj_comPos``)."""
+    """us of one controller sample outside the loop, at the run's states, on both sides:
+    reference + h, J + eq. (8) + its exact rate; ours with h, J and J_dot from the
+    functions generated from the model's symbolic plant
+    (:meth:`KinematicController.compute_with_rate`), the peer's with MuJoCo's kinematics
+    computed for the state (``mj_kinematics``, ``mj_comPos``) and ``mj_jacDot``."""
     sc = peer.sc
     controller = KinematicController(kinematics, sc.controller)
     traj, v_obs = peer.traj, np.zeros(2)
@@ -480,14 +492,15 @@ def eq8_sample_costs(peer: MujocoPeer, kinematics, states, repeat: int = 5) -> d
     for _ in range(repeat):
         start = clock()
         for t, q in zip(ts, states):
-            controller.compute(q, traj.value(t), traj.derivative(t), v_obs)
+            controller.compute_with_rate(q, traj.value(t), traj.derivative(t), v_obs,
+                                         traj.acceleration(t))
         times["ours_drake_us"].append(1e6 * (clock() - start) / len(states))
         start = clock()
         for t, q in zip(ts, states):
             d.qpos[:] = q
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-            peer._eq8(d, traj.value(t), traj.derivative(t))
+            peer.sample(d, t)
         times["peer_mujoco_us"].append(1e6 * (clock() - start) / len(states))
     return {key: statistics.median(value) for key, value in times.items()}
 
@@ -576,7 +589,7 @@ def main(argv=None) -> int:
           f"{timed['engine_step_us']:.1f} us,")
     print(f"  eq. (8) sample {timed['eq8_sample_in_loop_us']:.1f} us; the rest in Python "
           f"{timed['python_per_step_us']:.1f} us per plant step")
-    print(f"one eq. (8) sample outside the loop (reference, h and J, the law), "
+    print(f"one controller sample outside the loop (reference, h, J, eq. (8) and its rate), "
           f"{len(log_o['q'])} states of the run:")
     print(f"  ours (h, J generated from the model) {eq8['ours_drake_us']:.1f} us, "
           f"MuJoCo {eq8['peer_mujoco_us']:.1f} us")

@@ -77,6 +77,7 @@ class MobileManipulatorKinematics:
         self._q_default = self._q_full.copy()
         self._symbolic_plant = None  # made on the first symbolic h
         self._h_and_J = None         # generated on the first h_and_J
+        self._J_dot = None           # generated on the first J_dot
         self._optimal_arm = {}       # optimal_arm_configuration results by arguments
         self.na = self.indices.na
         self.nq = self.indices.nq
@@ -216,13 +217,43 @@ class MobileManipulatorKinematics:
         effector's position on ``MultibodyPlant_[Expression]``, J = (dh/dq) T(q) (eq. 1)
         by symbolic differentiation (:func:`drake_mm.common.codegen.python_function`)."""
         q = MakeVectorVariable(self.nq, "q")
+        h, J = self._h_and_J_symbolic(q)
+        return python_function([q], np.concatenate([h, J.reshape(-1)]), "h_and_J")
+
+    def _h_and_J_symbolic(self, q):
+        """h(q) and J(q) (3 x nv, with respect to v) as Expressions of the variables q."""
         h = self._h_symbolic(q)
         J_q = Jacobian(h, q)
         c, s = cos(q[2]), sin(q[2])
         J = np.empty((3, self.nv), dtype=object)
         J[:, 0] = J_q[:, 0] * c + J_q[:, 1] * s                           # T(q), eq. 1
         J[:, 1:] = J_q[:, 2:]
-        return python_function([q], np.concatenate([h, J.reshape(-1)]), "h_and_J")
+        return h, J
+
+    def J_dot(self, q, q_dot) -> np.ndarray:
+        """dJ/dt = sum_i dJ/dq_i q_dot_i, the rate of J (eq. 1, with respect to v) when q
+        moves at ``q_dot`` (3 + na entries, e.g. T(q) v), shape (3, 2 + na): one call of
+        a function generated from the symbolic model (:meth:`J_dot_function`)."""
+        q = np.asarray(q, dtype=float)
+        q_dot = np.asarray(q_dot, dtype=float)
+        if q.shape != (self.nq,) or q_dot.shape != (self.nq,):
+            raise ValueError(f"q and q_dot must have shape ({self.nq},), got {q.shape} "
+                             f"and {q_dot.shape}")
+        if self._J_dot is None:
+            self._J_dot = self.J_dot_function()
+        return np.array(self._J_dot(q.tolist(), q_dot.tolist())).reshape(3, self.nv)
+
+    def J_dot_function(self):
+        """A plain-Python function ``f(q, q_dot) -> (J_dot_00, J_dot_01, ...)`` (row by
+        row) generated from the symbolic J of :meth:`h_and_J_function` by symbolic
+        differentiation: ``J_dot = sum_i (dJ/dq_i) q_dot_i``."""
+        q = MakeVectorVariable(self.nq, "q")
+        q_dot = MakeVectorVariable(self.nq, "q_dot")
+        _, J = self._h_and_J_symbolic(q)
+        J_flat = J.reshape(-1)
+        with np.errstate(invalid="ignore"):  # see law_blocks._trace: a false warning
+            J_dot = Jacobian(J_flat, q) @ q_dot                # d/dt J(q(t)), chain rule
+        return python_function([q, q_dot], J_dot, "J_dot")
 
     def manipulability(self, q) -> float:
         """w = sqrt(det(J J^T)) of the whole mobile manipulator (paper eq. 9)."""

@@ -16,7 +16,9 @@ every sample, without re-checking anything.  The functions
 :func:`damped_weighted_pseudo_inverse`, :func:`manipulability` and
 :func:`scale_to_limits` are thin checked wrappers: they validate their arguments and
 then run the same bodies (:func:`_pinv`, :func:`_manipulability`,
-:func:`_scale_to_limits`, the two ``__call__``).
+:func:`_scale_to_limits`, the two ``__call__``).  The two classes also give the law's
+time derivative (``KinematicControlLaw.evaluate`` then ``.rate``, ``SecondaryTask.rate``):
+eq. (8) differentiated term by term, the controller's exact ``v_c_dot``.
 
 Conventions
 -----------
@@ -142,11 +144,18 @@ def _pinv(J, W_inv, damping2):
     """``W^-1 J^T (J W^-1 J^T + damping2 I)^-1``: eq. (7) for ``damping2 = 0``, else
     the damped least-squares inverse.  ``W_inv`` is the diagonal of ``W^-1`` as an
     ``(n, 1)`` column."""
+    return _pinv_factored(J, W_inv, damping2)[0]
+
+
+def _pinv_factored(J, W_inv, damping2):
+    """``(J_plus, A, chol)``: :func:`_pinv`, the matrix ``A = J W^-1 J^T + damping2 I``
+    it inverts and ``A``'s Cholesky factor (None when not positive definite)."""
     Winv_JT = J.T * W_inv  # W^-1 J^T
     A = J @ Winv_JT  # J W^-1 J^T (symmetric)
     if damping2:
         A[np.diag_indices_from(A)] += damping2
-    return _solve_spd(A, _cholesky(A), Winv_JT.T).T  # eq. (7)
+    chol = _cholesky(A)
+    return _solve_spd(A, chol, Winv_JT.T).T, A, chol  # eq. (7)
 
 
 def _manipulability(J):
@@ -157,10 +166,17 @@ def _manipulability(J):
 def _scale_to_limits(v_c, inv_limits):
     """``(v_c / r, True)`` with ``r = max_i |v_c[i]| / limits[i]`` if ``r > 1``, else
     ``(v_c, False)`` (the same array); ``inv_limits = 1 / limits``."""
+    v, ratio = _scaled_by_ratio(v_c, inv_limits)
+    return v, ratio is not None
+
+
+def _scaled_by_ratio(v_c, inv_limits):
+    """``(v_c / r, r)`` with ``r = max_i |v_c[i]| / limits[i]`` if ``r > 1``, else
+    ``(v_c, None)``."""
     ratio = float((np.abs(v_c) * inv_limits).max())
     if ratio > 1.0:
-        return v_c / ratio, True  # 1/ratio = min(limits / |v_c|)
-    return v_c, False
+        return v_c / ratio, ratio  # 1/ratio = min(limits / |v_c|)
+    return v_c, None
 
 
 # ----------------------------------------------------------------------------
@@ -492,6 +508,19 @@ class SecondaryTask:
                                  f"got {joint_limits!r}")
             self._limits = (lower, upper)
 
+    def rate(self, theta, theta_dot):
+        """d v0 / dt with ``u_obs``, ``omega_obs`` held and the joints moving at
+        ``theta_dot``: ``[0, 0, -k_v theta_dot - limit_gain d/dt(dP/dtheta)]`` (the
+        limit term's slope is 1 outside the band's inner edges, 0 between)."""
+        v0_dot = np.zeros(self.n)
+        arm = -self.k_v * theta_dot  # eq. (12)
+        if self._limits is not None:
+            outside = ((theta < self._limits[0] + self.limit_margin)
+                       | (theta > self._limits[1] - self.limit_margin))
+            arm = arm - self.limit_gain * np.where(outside, theta_dot, 0.0)
+        v0_dot[N_PLATFORM:] = arm
+        return v0_dot
+
     def __call__(self, theta, u_obs, omega_obs):
         v0 = np.empty(self.n)
         v0[0] = -u_obs  # eq. (12): -u_obs slows the platform down
@@ -622,17 +651,53 @@ class KinematicControlLaw:
         self._damping2 = self.damping * self.damping
 
     def __call__(self, J, h_tilde, v_hd, v0) -> KinematicControlResult:
+        return self.evaluate(J, h_tilde, v_hd, v0)[0]
+
+    def evaluate(self, J, h_tilde, v_hd, v0):
+        """``(result, terms)``: the :class:`KinematicControlResult` of eq. (8) and the
+        intermediate values :meth:`rate` needs (an opaque tuple)."""
         w = _manipulability(J)  # eq. (9)
         damped = w < self.w_threshold
-        J_plus = _pinv(J, self._W_inv, self._damping2 if damped else 0.0)  # eq. (7)
-        primary = v_hd + self.L_K * np.tanh(self._K_over_L * h_tilde)  # eq. (8), first term
-        secondary = self.L_D * np.tanh(self._D_over_L * v0)  # L_D tanh(L_D^-1 D v0)
+        J_plus, A, chol = _pinv_factored(J, self._W_inv,
+                                         self._damping2 if damped else 0.0)  # eq. (7)
+        t_p = np.tanh(self._K_over_L * h_tilde)
+        primary = v_hd + self.L_K * t_p  # eq. (8), first term
+        t_s = np.tanh(self._D_over_L * v0)
+        secondary = self.L_D * t_s  # L_D tanh(L_D^-1 D v0)
+        r = primary - J @ secondary
         # (I - J+ J) secondary without forming the n x n projector
-        v_c = J_plus @ (primary - J @ secondary) + secondary  # eq. (8)
-        scaled = False
+        v_c = v_raw = J_plus @ r + secondary  # eq. (8)
+        ratio = None
         if self._inv_limits is not None:
-            v_c, scaled = _scale_to_limits(v_c, self._inv_limits)
-        return KinematicControlResult(v_c, w, damped, scaled)
+            v_c, ratio = _scaled_by_ratio(v_raw, self._inv_limits)
+        terms = (J, A, chol, J_plus, t_p, t_s, r, v_raw, ratio)
+        return KinematicControlResult(v_c, w, damped, ratio is not None), terms
+
+    def rate(self, terms, J_dot, h_tilde_dot, a_hd, v0_dot):
+        """d v_c / dt of eq. (8), from :meth:`evaluate`'s ``terms`` and the rates of its
+        inputs: ``J_dot`` (m x n), ``h_tilde_dot``, ``a_hd`` = d v_hd/dt (m) and
+        ``v0_dot`` (n).  The branch taken by :meth:`evaluate` (eq. 7 or the damped
+        inverse, scaled or not) is held.
+
+        With ``A = J W^-1 J^T`` and ``y = A^-1 r``, ``r = p - J s`` (``p`` the primary,
+        ``s`` the secondary term): ``d(J+)/dt r = g - J+ (J_dot J+ r + J g)``, ``g = W^-1
+        J_dot^T y``; so with ``k = g + s_dot``,
+        ``v_raw_dot = k + J+ (p_dot - J_dot v_raw - J k)``, ``p_dot = a_hd + K (1 -
+        tanh^2) h_tilde_dot``, ``s_dot = D (1 - tanh^2) v0_dot``; the scaled command
+        ``v_raw / rho`` has the rate ``(v_raw_dot - v_c rho_dot) / rho``.
+        """
+        J, A, chol, J_plus, t_p, t_s, r, v_raw, ratio = terms
+        y = _solve_spd(A, chol, r)
+        g = self._W_inv[:, 0] * (J_dot.T @ y)
+        p_dot = a_hd + self.K * (1.0 - t_p * t_p) * h_tilde_dot
+        s_dot = self.D * (1.0 - t_s * t_s) * v0_dot
+        k = g + s_dot
+        v_dot = k + J_plus @ (p_dot - J_dot @ v_raw - J @ k)
+        if ratio is None:
+            return v_dot
+        i = int(np.argmax(np.abs(v_raw) * self._inv_limits))  # the channel at its limit
+        ratio_dot = math.copysign(1.0, v_raw[i]) * v_dot[i] * self._inv_limits[i]
+        return (v_dot - v_raw / ratio * ratio_dot) / ratio
 
 
 def kinematic_control_law(

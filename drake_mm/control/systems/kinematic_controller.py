@@ -15,15 +15,20 @@ v_c_dot
 With ``params.v_c_dot = "exact"`` (default) the rate handed to the compensator is the
 time derivative of eq. (8) at the sample along the ideal closed-loop motion: the
 robot moving at the command (``q_dot = T(q) v_c``), ``h_d`` moving at ``v_hd`` and
-``v_hd`` changing at the reference's exact ``a_hd`` (``v_obs`` held).  It is the
-directional derivative of the sampled law itself, a forward difference of
-:meth:`KinematicController.compute` over :data:`RATE_STEP` seconds of that motion at
-one instant (one more evaluation of eq. 8 per sample; truncation
-``RATE_STEP / 2 |d2 v_c/dt2|``, round-off about ``1e-16 |v_c| / RATE_STEP``;
-``tests/test_v_c_dot_exact.py`` holds it within 1e-7 of eq. (8) differentiated by
-hand), so a jump of the reference or a sample-to-sample jump of the command never
-becomes a spike of ``v_c_dot``.  ``"difference"`` gives the backward difference
-of two samples, ``(v_c[k] - v_c[k-1]) / period``.
+``v_hd`` changing at the reference's exact ``a_hd`` (``v_obs`` held).  For the position
+task it is computed in the same pass as v_c (:meth:`KinematicController.compute_with_rate`):
+eq. (8) differentiated term by term
+(:meth:`~drake_mm.control.laws.kinematic_control.KinematicControlLaw.rate`) with the
+model's ``J_dot`` (a function generated from the symbolic plant,
+:meth:`~drake_mm.robot.kinematics.MobileManipulatorKinematics.J_dot`), so eq. (8) is
+evaluated once per sample.  With orientation rows (``tool_axis``, ``orientation_rpy``)
+it is the forward difference of :meth:`KinematicController.compute` over
+:data:`RATE_STEP` seconds of that motion (one more evaluation of eq. 8; truncation
+``RATE_STEP / 2 |d2 v_c/dt2|``).  ``tests/test_v_c_dot_exact.py`` holds both within
+1e-7 of eq. (8) written out and differentiated numerically, so a jump of the reference
+or a sample-to-sample jump of the command never becomes a spike of ``v_c_dot``.
+``"difference"`` gives the backward difference of two samples,
+``(v_c[k] - v_c[k-1]) / period``.
 """
 
 import math
@@ -112,6 +117,7 @@ class KinematicController(LeafSystem):
         self._v_obs = self.DeclareVectorInputPort("v_obs", 2)
         self._a_hd = self.DeclareVectorInputPort("a_hd", 3)
         self._inputs = (self._q, self._h_d, self._v_hd, self._v_obs)
+        self._zero3 = np.zeros(3)
         nv = self._nv
         # State layout: v_c | v_c_dot | h_tilde | w | scaling_count | damped_count | started
         self._sl = {
@@ -146,21 +152,47 @@ class KinematicController(LeafSystem):
         h_tilde = h_d - h
         v0 = self._secondary(q[3:], v_obs[0], v_obs[1])          # eq. 12
         if self._tool is None:
-            v_c, w, damped, scaled = self._law(J, h_tilde, v_hd, v0)  # eqs. 7-9 + limits
-        else:  # h = [h_pos, h_or]: the orientation rows (ToolAxisTask, FullOrientationTask)
-            R = self._kin.rotation(q)
-            J = np.vstack([J, self._tool.jacobian(R, self._kin.J_angular(q))])
-            v_c, w, damped, scaled = self._law(
-                J, np.concatenate([h_tilde, self._tool.error(R)]),
-                np.concatenate([v_hd, np.zeros(self._tool.m)]), v0)
+            (v_c, w, damped, scaled), _ = self._law.evaluate(J, h_tilde, v_hd, v0)
+            return v_c, h_tilde, w, scaled, damped
+        # h = [h_pos, h_or]: the orientation rows (ToolAxisTask, FullOrientationTask)
+        R = self._kin.rotation(q)
+        J = np.vstack([J, self._tool.jacobian(R, self._kin.J_angular(q))])
+        v_c, w, damped, scaled = self._law(
+            J, np.concatenate([h_tilde, self._tool.error(R)]),
+            np.concatenate([v_hd, np.zeros(self._tool.m)]), v0)
         return v_c, h_tilde, w, scaled, damped
 
+    def compute_with_rate(self, q, h_d, v_hd, v_obs, a_hd):
+        """:meth:`compute` and the exact v_c_dot in one pass: ``(v_c, h_tilde, w, scaled,
+        damped, v_c_dot)``.
+
+        For the position task, v_c_dot is eq. (8) differentiated along the ideal motion
+        (``q_dot = T(q) v_c``, ``h_d_dot = v_hd``, ``v_hd_dot = a_hd``, ``v_obs`` held):
+        :meth:`KinematicControlLaw.rate` with ``J_dot`` of the model
+        (:meth:`MobileManipulatorKinematics.J_dot`), ``h_tilde_dot = v_hd - J v_c`` and
+        :meth:`SecondaryTask.rate`; no second evaluation of eq. (8).  With orientation
+        rows, the forward difference :meth:`rate`.
+        """
+        if self._tool is not None:
+            v_c, h_tilde, w, scaled, damped = self.compute(q, h_d, v_hd, v_obs)
+            return v_c, h_tilde, w, scaled, damped, self.rate(q, h_d, v_hd, v_obs, a_hd, v_c)
+        h, J = self._kin.h_and_J(q)
+        h_tilde = h_d - h
+        theta = q[3:]
+        v0 = self._secondary(theta, v_obs[0], v_obs[1])          # eq. 12
+        (v_c, w, damped, scaled), terms = self._law.evaluate(J, h_tilde, v_hd, v0)
+        J_dot = self._kin.J_dot(q, platform_qdot(q, v_c))         # along q_dot = T(q) v_c
+        v_c_dot = self._law.rate(terms, J_dot, v_hd - J @ v_c, a_hd,
+                                 self._secondary.rate(theta, v_c[2:]))
+        return v_c, h_tilde, w, scaled, damped, v_c_dot
+
     def rate(self, q, h_d, v_hd, v_obs, a_hd, v_c):
-        """d v_c / dt of eq. (8) along the ideal motion (the "exact" v_c_dot).
+        """d v_c / dt of eq. (8) along the ideal motion, by a forward difference.
 
         ``q_dot = T(q) v_c``, ``h_d_dot = v_hd``, ``v_hd_dot = a_hd``, ``v_obs`` held: the
         forward difference of :meth:`compute` over :data:`RATE_STEP` s from ``v_c``
-        (= ``compute(q, h_d, v_hd, v_obs)[0]``, the sample's command).
+        (= ``compute(q, h_d, v_hd, v_obs)[0]``, the sample's command).  What the
+        controller uses with orientation rows; :meth:`compute_with_rate` otherwise.
         """
         q_dot = platform_qdot(q, v_c)                                  # T(q) v_c, eq. 1
         e = RATE_STEP
@@ -189,7 +221,13 @@ class KinematicController(LeafSystem):
             # One dot product is NaN/inf when any entry is (an overflow is let pass).
             if not math.isfinite(value @ value):
                 check_finite(self.get_name(), port.get_name(), value, t)
-        v_c, h_tilde, w, scaled, damped = self.compute(*values)
+        if self._exact_rate:
+            a_hd = self._a_hd.Eval(context) if self._a_hd.HasValue(context) else self._zero3
+            if not math.isfinite(a_hd @ a_hd):
+                check_finite(self.get_name(), "a_hd", a_hd, t)
+            v_c, h_tilde, w, scaled, damped, v_c_dot = self.compute_with_rate(*values, a_hd)
+        else:
+            v_c, h_tilde, w, scaled, damped = self.compute(*values)
         if not math.isfinite(v_c @ v_c):
             raise NonFiniteSignal(f"{self.get_name()}: output 'v_c' = {v_c} is not finite "
                                   f"at t = {t:.3f} s (w = {w:.3g})")
@@ -198,15 +236,9 @@ class KinematicController(LeafSystem):
             raise Divergence(f"{self.get_name()}: |h_tilde| = {e:.3f} m > guards.max_error = "
                              f"{self._max_error} m at t = {t:.3f} s")
         sl = self._sl
-        if self._exact_rate:
-            a_hd = self._a_hd.Eval(context) if self._a_hd.HasValue(context) else np.zeros(3)
-            if not math.isfinite(a_hd @ a_hd):
-                check_finite(self.get_name(), "a_hd", a_hd, t)
-            v_c_dot = self.rate(*values, a_hd, v_c)
-        elif x[self._started]:
-            v_c_dot = (v_c - x[sl["v_c"]]) / self._T
-        else:
-            v_c_dot = np.zeros(self._nv)
+        if not self._exact_rate:  # (the exact rate came with v_c)
+            v_c_dot = ((v_c - x[sl["v_c"]]) / self._T if x[self._started]
+                       else np.zeros(self._nv))
         counts = x[sl["scaling_count"].start:self._started]  # scaling_count, damped_count
         # The state layout of __init__: v_c | v_c_dot | h_tilde | w | the counts | started
         # | t_init.
