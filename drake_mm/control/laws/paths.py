@@ -365,10 +365,18 @@ class PaperPath(Path):
 # ----------------------------------------------------------------------------
 # closest point
 # ----------------------------------------------------------------------------
+@functools.lru_cache(maxsize=8)
+def _unit_grid(n_samples: int) -> np.ndarray:
+    """``n_samples`` equally spaced points on [0, 1] (read-only, made once per size)."""
+    grid = np.linspace(0.0, 1.0, n_samples)
+    grid.flags.writeable = False
+    return grid
+
+
 def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samples: int) -> float:
     """Dense sampling of f(s) = |P(s) - h|^2 on [lo, hi], then the root of g = f'/2
     next to the best sample (SciPy's brentq on a bracket where g goes - to +)."""
-    ss = np.linspace(lo, hi, n_samples)
+    ss = lo + (hi - lo) * _unit_grid(n_samples)  # np.linspace(lo, hi, n_samples)
     f_k = path._squared_distances(ss, h)
     k = int(np.argmin(f_k))
     s_k = float(ss[k])
