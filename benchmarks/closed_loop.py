@@ -86,7 +86,8 @@ def load(name, duration):
 
 
 def control_cycle_times(n: int = 10000) -> dict:
-    """Wall time of reference + kinematic controller + compensator, called directly."""
+    """Wall time of reference + kinematic controller (eq. 8 with its exact rate, as the
+    loop's controller samples it) + compensator, called directly."""
     sc = load("trajectory_tracking", 60.0)
     robot = make_robot(sc.robot)
     traj = make_trajectory(sc.reference)
@@ -99,7 +100,6 @@ def control_cycle_times(n: int = 10000) -> dict:
     q = np.array(sc.initial_q, dtype=float)
     v = np.zeros(robot.na + 2)
     v_obs = np.zeros(2)
-    v_c_prev = np.zeros(robot.na + 2)
     T = sc.controller.period
     times = np.empty(n)
     clock = time.perf_counter
@@ -108,9 +108,9 @@ def control_cycle_times(n: int = 10000) -> dict:
         q[:3] += rng.normal(scale=1e-3, size=3)
         v[:2] = rng.normal(scale=0.1, size=2)
         start = clock()
-        h_d, v_hd = traj.value(t), traj.derivative(t)                        # reference
-        v_c, h_tilde, w, scaled, damped = controller.compute(q, h_d, v_hd, v_obs)  # eq. 8
-        v_c_dot = (v_c - v_c_prev) / T
+        h_d, v_hd, a_hd = traj.value(t), traj.derivative(t), traj.acceleration(t)  # ref.
+        v_c, h_tilde, w, scaled, damped, v_c_dot = controller.compute_with_rate(
+            q, h_d, v_hd, v_obs, a_hd)                                # eq. 8, exact rate
         v_tilde = v_c[:2] - v[:2]                                            # eq. 26
         sigma = sigma_term(v_c_dot[:2], v_tilde, K_v, L_v)                   # eq. 28
         Phi = platform_regressor(v, v_c, sigma)
@@ -118,7 +118,6 @@ def control_cycle_times(n: int = 10000) -> dict:
         chi_hat = chi_hat + T * chi_hat_derivative(Phi, H, v_tilde, gamma, Gamma,
                                                    chi_hat)                   # eq. 30
         times[k] = clock() - start
-        v_c_prev = v_c
         del v_ref, h_tilde, w, scaled, damped
     return {"cycles": n, "median_us": round(1e6 * float(np.median(times)), 1),
             "p99_us": round(1e6 * float(np.percentile(times, 99)), 1)}

@@ -11,8 +11,11 @@ median of ``--repeats`` interleaved repetitions:
   parameters) between a constant v_c and the robot;
 - ``+ v_ref sink``: and the 1 ms logger of v_ref (the limit events);
 - ``+ impedance filter``: and the impedance filter fed d, alpha held at 50 Hz by a
-  ZeroOrderHold, as the range sensor holds its reading (its Python repulsion runs at
-  the hold's rate);
+  ZeroOrderHold, as the range sensor holds its reading;
+- ``+ trajectory reference``: and the trajectory reference (a C++ system of time) with
+  nothing reading it: every C++ block of the trajectory-tracking loop, no Python system.
+  Its ratio to the bare plant is printed: the floor of the full closed loop as built
+  here (the Python blocks, controller, range sensor and watchdog, come on top);
 - ``robot + N empty Python systems``: LeafSystems written in Python with one output that
   nothing reads: the Simulator's cost of a Python system merely being in the diagram.
 
@@ -33,7 +36,9 @@ from robot_alone import bare_plant_once, timed_advance  # benchmarks/robot_alone
 from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
+from drake_mm.control.systems.references import make_trajectory_reference
 from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.robot.subsystem import make_robot
 
@@ -47,7 +52,8 @@ class EmptyPythonSystem(LeafSystem):
                                      prerequisites_of_calc={self.nothing_ticket()})
 
 
-def simulate(sc, duration, *, compensator=False, sink=False, impedance=False, empty=0):
+def simulate(sc, duration, *, compensator=False, sink=False, impedance=False, reference=False,
+             empty=0):
     builder = DiagramBuilder()
     robot = make_robot(sc.robot)
     r = builder.AddSystem(robot.diagram)
@@ -72,6 +78,8 @@ def simulate(sc, duration, *, compensator=False, sink=False, impedance=False, em
             hold = builder.AddSystem(ZeroOrderHold(sc.sensor.period, 1))
             builder.Connect(source.get_output_port(), hold.get_input_port())
             builder.Connect(hold.get_output_port(), f.GetInputPort(name))
+    if reference:
+        builder.AddSystem(make_trajectory_reference(make_trajectory(sc.reference)))
     for _ in range(empty):
         builder.AddSystem(EmptyPythonSystem())
     diagram = builder.Build()
@@ -100,6 +108,8 @@ def main(argv=None):
         "+ v_ref sink": lambda: simulate(sc, D, compensator=True, sink=True),
         "+ impedance filter": lambda: simulate(sc, D, compensator=True, sink=True,
                                                impedance=True),
+        "+ trajectory reference": lambda: simulate(sc, D, compensator=True, sink=True,
+                                                   impedance=True, reference=True),
         "robot + 1 empty Python system": lambda: simulate(sc, D, empty=1),
         "robot + 4 empty Python systems": lambda: simulate(sc, D, empty=4),
     }
@@ -115,8 +125,13 @@ def main(argv=None):
         rows.append({"case": name, "us_per_plant_step": round(us, 2),
                      "walls": walls[name]})
         print(f"{name:34s} {us:8.1f}", flush=True)
+    us = {row["case"]: row["us_per_plant_step"] for row in rows}
+    floor = us["+ trajectory reference"] / us["bare plant"]
+    print(f"every C++ block of the loop, no Python system: {floor:.2f} x the bare plant "
+          f"(the floor of the full closed loop as built; its target: <= 2.0 x)")
     result = {"machine": f"{platform.machine()}, Python {platform.python_version()}",
-              "duration_s": D, "repeats": args.repeats, "cases": rows}
+              "duration_s": D, "repeats": args.repeats, "cases": rows,
+              "cpp_blocks_ratio_to_bare": round(floor, 3)}
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return result
