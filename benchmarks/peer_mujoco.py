@@ -41,10 +41,12 @@ the ratio ours / MuJoCo is the median of the ratios of the repetitions run side 
 
     The order of the updates within a step is the one Drake's simulator follows in our
     run: the plant's forces from the state x_n at the start of the step; the controller's
-    sample at t_n from the state after the plant's update (x_{n+1}, as measured on our
-    run); the continuous states (PI integrals, chi_hat) integrated over the step with
-    the derivatives at x_{n+1} and the new command.  The two runs then agree sample by
-    sample to round-off (printed).
+    sample at t_n from the state after the plant's update (x_{n+1}: ours samples
+    SAMPLE_OFFSET = 1 ns after the plant's step, drake_mm.common.timing); the continuous
+    states (PI integrals, chi_hat) integrated over the step with the derivatives at
+    x_{n+1} and the new command.  The two runs then agree sample by sample (printed; to
+    about 1e-10 m: ours integrates the first nanosecond after a sample with the previous
+    command).
 
 Printed: wall time and real-time factor of each, the ratio, the RMS of ||h_tilde|| over
 the second half of each run (they must agree within 0.5 mm; the exit status is 1 if they

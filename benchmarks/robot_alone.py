@@ -42,16 +42,16 @@ def timed_advance(diagram, duration: float, simulator_config, set_state) -> floa
 def bare_plant_once(duration: float, config: RobotConfig, q0=(0, 0, 0, 0, 0.6065, -1.2346),
                     simulator_config=None) -> float:
     """Wall seconds of ``duration`` simulated seconds of the bare MultibodyPlant of the
-    robot (the same model, step and contact approximation; no loops, no encoders, no
+    robot (the same model, step, contact approximation and plant configuration,
+    :func:`~drake_mm.robot.subsystem.robot_plant_config`; no loops, no encoders, no
     controller; actuation held at zero): the floor of every closed loop here."""
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.plant import AddMultibodyPlant
 
     from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
+    from drake_mm.robot.subsystem import robot_plant_config
 
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=config.time_step,
-        discrete_contact_approximation=config.discrete_contact_approximation), builder)
+    plant, _ = AddMultibodyPlant(robot_plant_config(config), builder)
     base, instance = add_mobile_manipulator(plant, config.model_url, base_damping=(
         config.rolling_resistance, config.rolling_resistance, config.yaw_friction),
         platform_body=config.platform_body)

@@ -117,6 +117,22 @@ def robot_velocity_limits(config: RobotConfig, kinematics) -> np.ndarray:
                            kinematics.joint_velocity_limits()])
 
 
+def robot_plant_config(config: RobotConfig) -> MultibodyPlantConfig:
+    """The robot's ``MultibodyPlantConfig``: ``config``'s step and contact approximation,
+    the outputs computed from the state (``use_sampled_output_ports = False``).
+
+    Drake's default, sampled output ports, makes the plant's step an unrestricted update:
+    a copy of the whole diagram's state and the invalidation of every cache at every
+    step (the bare plant: 27 against 20 us a step, ``benchmarks/robot_alone.py``).  The
+    loop's sampled blocks read the state just after the plant's step instead
+    (:mod:`drake_mm.common.timing`).
+    """
+    return MultibodyPlantConfig(
+        time_step=config.time_step,
+        discrete_contact_approximation=config.discrete_contact_approximation,
+        use_sampled_output_ports=False)
+
+
 def make_robot(config: RobotConfig | None = None, obstacles=(), *,
                implementation: str = "symbolic",
                kinematics: MobileManipulatorKinematics | None = None) -> Robot:
@@ -143,11 +159,7 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
         raise ValueError(f"kinematics of {kinematics.key!r} given for a robot of "
                          f"{model_key(config.model_url, config.model_options())!r}")
     builder = DiagramBuilder()
-    plant_config = MultibodyPlantConfig(
-        time_step=config.time_step,
-        discrete_contact_approximation=config.discrete_contact_approximation,
-    )
-    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    plant, scene_graph = AddMultibodyPlant(robot_plant_config(config), builder)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     base, instance = add_mobile_manipulator(

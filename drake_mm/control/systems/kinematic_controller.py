@@ -38,6 +38,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
+from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.kinematic_control import (
     FullOrientationTask,
     KinematicControlLaw,
@@ -130,7 +131,8 @@ class KinematicController(LeafSystem):
         self._t_init = 2 * nv + 7          # time of the initialization sample (or -1)
         self._state = self.DeclareDiscreteState(
             np.concatenate([np.zeros(2 * nv + 7), [-1.0]]))
-        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._Update)
+        # Sampled just after the plant's step (drake_mm.common.timing).
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, SAMPLE_OFFSET, self._Update)
         # The first sample is taken at initialization, so t = 0 already holds a command.
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         deps = {self.discrete_state_ticket(self._state)}
@@ -209,9 +211,9 @@ class KinematicController(LeafSystem):
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()
         t = context.get_time()
-        if x[self._t_init] == t:
-            # The periodic sample at the initialization instant: the same inputs, the same
-            # command; taken once, counted once.
+        if t - x[self._t_init] <= 2.0 * SAMPLE_OFFSET:
+            # The periodic sample at the initialization instant (SAMPLE_OFFSET after it):
+            # the command of the initialization sample is kept; taken once, counted once.
             x = x.copy()
             x[self._t_init] = -1.0
             discrete_state.get_mutable_vector(self._state).SetFromVector(x)

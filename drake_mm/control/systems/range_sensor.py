@@ -31,6 +31,7 @@ from pydrake.geometry import Box, Cylinder, QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_mm.common.errors import check_finite
+from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.range_scan import platform_reading, scan_angles, scan_ranges
 from drake_mm.schema import RangeSensorParams
 
@@ -164,7 +165,8 @@ class RangeSensor(LeafSystem):
             "query", AbstractValue.Make(QueryObject()))
         self._q = self.DeclareVectorInputPort("q", nq)
         self._state = self.DeclareDiscreteState(np.array([np.inf, 0.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._Update)
+        # Sampled just after the plant's step (drake_mm.common.timing).
+        self.DeclarePeriodicDiscreteUpdateEvent(params.period, SAMPLE_OFFSET, self._Update)
         self.DeclareInitializationDiscreteUpdateEvent(self._Update)  # first scan at t = 0
         deps = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort("d", 1, self._CalcD, prerequisites_of_calc=deps)

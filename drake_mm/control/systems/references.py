@@ -21,6 +21,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from drake_mm.common.errors import NonFiniteSignal, check_finite
+from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.paths import (
     DEFAULT_MAX_EXTENSIONS,
     DEFAULT_STOP_DISTANCE,
@@ -204,7 +205,8 @@ class PathReference(LeafSystem):
         self._h = self.DeclareVectorInputPort("h", m)
         # [s, initialized]
         self._s_state = self.DeclareDiscreteState(np.array([path.s_min, 0.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._UpdateS)
+        # Sampled just after the plant's step (drake_mm.common.timing).
+        self.DeclarePeriodicDiscreteUpdateEvent(period, SAMPLE_OFFSET, self._UpdateS)
         self._reference = self.DeclareCacheEntry(
             "closest point s and the references (s, h_d, v_hd, rho, a_hd)",
             ValueProducer(allocate=lambda: AbstractValue.Make(None),
