@@ -32,7 +32,14 @@ Y_BESIDE = 0.3985
 CLEARANCE_BESIDE = Y_BESIDE - R_CYL - HALF_WIDTH   # 0.050 m
 
 
-def _scenario_text(name, y_obstacle, on_collision):
+#: Two more obstacles far from the line (the monitor's pairwise query of several pairs)
+FAR = """
+  - {shape: box, position: [3.0, 3.0], size: [0.3, 0.3], height: 0.25, appear_time: 1000.0}
+  - {shape: cylinder, position: [-2.0, 2.5], radius: 0.2, height: 0.25, appear_time: 1000.0}
+"""
+
+
+def _scenario_text(name, y_obstacle, on_collision, far=False):
     line = [[H0[0] + 0.5 * k, 0.0, H0[2]] for k in range(3)]
     return f"""
 name: {name}
@@ -45,13 +52,14 @@ reference:
   waypoint_times: [0.0, 2.5, 5.0]
 obstacles:
   - {{shape: cylinder, position: [{X_CYL}, {y_obstacle}], radius: {R_CYL}, height: 0.25,
-      appear_time: 1000.0}}
+      appear_time: 1000.0}}{FAR.rstrip() if far else ""}
 guards: {{on_collision: {on_collision}}}
 """
 
 
 RUNS = {"into_stop": (0.0, "stop"), "into_continue": (0.0, "continue"),
-        "beside": (Y_BESIDE, "continue")}
+        "beside": (Y_BESIDE, "continue"), "into_continue_far": (0.0, "continue", True),
+        "beside_far": (Y_BESIDE, "continue", True)}
 
 
 def _cli(args):
@@ -65,9 +73,9 @@ def _cli(args):
 def runs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("collisions")
     files = []
-    for name, (y, mode) in RUNS.items():
+    for name, (y, mode, *far) in RUNS.items():
         path = folder / f"{name}.yaml"
-        path.write_text(_scenario_text(name, y, mode))
+        path.write_text(_scenario_text(name, y, mode, *far))
         files.append(str(path))
     status, text = _cli(["run", *files, "--out", str(folder / "out"), "--no-figures", "-q"])
     summaries = {n: json.loads((folder / "out" / n / "summary.json").read_text())
@@ -127,6 +135,16 @@ def test_continue_mode_records_the_episode(runs):
     assert np.all(clearance <= 0.0)
     assert -clearance.min() <= c["max_penetration_m"] + 1e-9
     assert s["metrics"]["min_clearance_m"] == pytest.approx(-c["max_penetration_m"])
+
+
+def test_more_obstacles_far_away_change_nothing(runs):
+    """With several robot-obstacle pairs the monitor asks the scene graph for all of them
+    at once, culling those farther than the smallest distance seen: the same episode,
+    to the last digit, and the same clearance as with the one obstacle."""
+    for name in ("into_continue", "beside"):
+        one, many = (runs["summaries"][n] for n in (name, f"{name}_far"))
+        assert many["collisions"] == one["collisions"]
+        assert many["metrics"]["min_clearance_m"] == one["metrics"]["min_clearance_m"]
 
 
 def test_passing_at_a_known_clearance_reports_none(runs):

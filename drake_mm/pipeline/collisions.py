@@ -7,7 +7,10 @@ plant step) and computes the signed distance between every collision geometry of
 robot (each body of its model instance that has one; in the shipped model only the
 platform's box — the arm's links carry visual geometry only) and every obstacle
 (:func:`drake_mm.robot.obstacles.register_obstacles`, ``obstacle_i``).  *Contact* is a
-signed distance <= ``guards.collision_tolerance`` (ours: 0).  This is the same
+signed distance <= ``guards.collision_tolerance`` (ours: 0).  With several pairs one
+pairwise query of the scene graph computes, at each check, only the pairs closer than
+the smallest distance seen so far (or the tolerance): the pairs it culls can change
+neither the contacts nor that smallest distance.  This is the same
 geometric quantity as the clearance of :mod:`drake_mm.analysis.metrics` (there at the
 logged poses, here at every check).
 
@@ -105,6 +108,11 @@ class CollisionMonitor(LeafSystem):
         self._tolerance = float(guards.collision_tolerance)
         self._pairs = [(gid, body, oid, i) for gid, body in robot_geometries
                        for i, oid in enumerate(obstacle_ids)]
+        # (id_A, id_B) of the scene graph's pairwise query, either order -> pair index
+        self._pair_index = {}
+        for k, (gid, _, oid, _) in enumerate(self._pairs):
+            self._pair_index[gid, oid] = self._pair_index[oid, gid] = k
+        self._pairwise = True   # False once the pairwise query refused a shape pair
         self._query = self.DeclareAbstractInputPort("query", AbstractValue.Make(QueryObject()))
         self._open: dict = {}
         self._episodes: list = []
@@ -117,13 +125,37 @@ class CollisionMonitor(LeafSystem):
     def _Reset(self, context):
         self._open, self._episodes, self.checks, self.min_distance = {}, [], 0, np.inf
 
+    def _distances(self, query, bound: float) -> list:
+        """[(pair index, signed distance)] of every robot-obstacle pair closer than
+        ``bound`` (others may be in it too), in the order of the pairs.
+
+        With more than one pair, one pairwise query of the scene graph, which culls the
+        pairs farther than ``bound`` in its broad phase (if it refuses a shape pair
+        anywhere in the scene, e.g. two meshes of the robot: the pairs one by one from
+        then on); with one pair, that pair.
+        """
+        if self._pairwise and len(self._pairs) > 1:
+            try:
+                found = query.ComputeSignedDistancePairwiseClosestPoints(bound)
+            except RuntimeError:
+                self._pairwise = False
+            else:
+                index = self._pair_index
+                return sorted((index[r.id_A, r.id_B], r.distance) for r in found
+                              if (r.id_A, r.id_B) in index)
+        return [(k, query.ComputeSignedDistancePairClosestPoints(gid, oid).distance)
+                for k, (gid, _, oid, _) in enumerate(self._pairs)]
+
     def _Check(self, context):
         query = self._query.Eval(context)
         t = context.get_time()
         self.checks += 1
         touching = set()
-        for gid, body, oid, i in self._pairs:
-            distance = query.ComputeSignedDistancePairClosestPoints(gid, oid).distance
+        # A pair farther than both the smallest distance seen and the tolerance changes
+        # neither: only the pairs within that bound need computing (all at the first).
+        bound = max(self.min_distance, self._tolerance)
+        for k, distance in self._distances(query, bound):
+            _, body, _, i = self._pairs[k]
             self.min_distance = min(self.min_distance, distance)
             if distance > self._tolerance:
                 continue
