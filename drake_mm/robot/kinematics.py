@@ -10,7 +10,9 @@ Everything is evaluated on a private MultibodyPlant of the same model, so it
 serves the controller, tests and post-processing without a diagram.  The controller's
 ``h_and_J(q)`` is one plain-Python function generated from that plant's symbolic
 version (``MultibodyPlant_[Expression]``, :mod:`drake_mm.common.codegen`), equal to the
-plant's own ``h`` and ``J`` to round-off (``tests/test_codegen.py``).
+plant's own ``h`` and ``J`` to round-off (``tests/test_codegen.py``); ``J_dot(q, q_dot)``
+(the rate of J along q_dot, for the exact v_c_dot) is generated the same way from the
+symbolic J (``tests/test_v_c_dot_exact.py``: against the hand-derived J).
 """
 
 from __future__ import annotations
