@@ -115,23 +115,24 @@ WIDE = np.full(5, 10.0)
 
 
 @pytest.mark.parametrize("case, options, params", [
-    ("weights", dict(W=W_OURS, limits=WIDE), dict(W=list(W_OURS))),
-    ("scaled", dict(W=W_OURS, limits=np.array([0.05, 2.0, 1.5, 1.5, 1.5])),
-     dict(W=list(W_OURS), limits=[0.05, 2.0, 1.5, 1.5, 1.5])),
-    ("damped", dict(W=np.ones(5), limits=WIDE, damping=0.05),
-     dict(w_threshold=10.0, damping=0.05)),
-    ("joint-limit band", dict(W=np.ones(5), limits=WIDE, band=(None, None, 0.3, 10.0)),
-     dict(joint_limit_margin=0.3, joint_limit_gain=10.0)),
+    ("weights", {"W": W_OURS, "limits": WIDE}, {"W": list(W_OURS)}),
+    ("scaled", {"W": W_OURS, "limits": np.array([0.05, 2.0, 1.5, 1.5, 1.5])},
+     {"W": list(W_OURS), "limits": [0.05, 2.0, 1.5, 1.5, 1.5]}),
+    ("damped", {"W": np.ones(5), "limits": WIDE, "damping": 0.05},
+     {"w_threshold": 10.0, "damping": 0.05}),
+    ("joint-limit band", {"W": np.ones(5), "limits": WIDE, "band": (None, None, 0.3, 10.0)},
+     {"joint_limit_margin": 0.3, "joint_limit_gain": 10.0}),
 ])
 def test_exact_rate_in_every_branch_of_the_law(kinematics, case, options, params):
     """The one-pass rate (J_dot of the model, the law's rate) against eq. (8) with that
     branch written out and differentiated by a central difference."""
     q, h_d, v_hd, a_hd, v_obs = [np.asarray(x, float) for x in STATES[1]]
+    options = dict(options)
     if "band" in options:  # the elbow inside the band next to its upper limit
         lower, upper = kinematics.joint_limits()
         q[5] = upper[2] - 0.1
         options["band"] = (np.asarray(lower), np.asarray(upper), 0.3, 10.0)
-    base = dict(limits=[10.0] * 5)
+    base = {"limits": [10.0] * 5}
     ctrl = KinematicController(kinematics, KinematicControllerParams(**{**base, **params}))
     v_c, _, _, scaled, damped, got = ctrl.compute_with_rate(q, h_d, v_hd, v_obs, a_hd)
     want_v, want = expected_general_rate((q, h_d, v_hd, a_hd, v_obs), **options)

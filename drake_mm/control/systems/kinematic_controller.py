@@ -150,12 +150,12 @@ class KinematicController(LeafSystem):
 
         ``q`` (3 + na), ``h_d``, ``v_hd`` (3) and ``v_obs`` (2) are float arrays.
         """
+        if self._tool is None:
+            _, h_tilde, (v_c, w, damped, scaled), _ = self._position_task(q, h_d, v_hd, v_obs)
+            return v_c, h_tilde, w, scaled, damped
         h, J = self._kin.h_and_J(q)
         h_tilde = h_d - h
         v0 = self._secondary(q[3:], v_obs[0], v_obs[1])          # eq. 12
-        if self._tool is None:
-            (v_c, w, damped, scaled), _ = self._law.evaluate(J, h_tilde, v_hd, v0)
-            return v_c, h_tilde, w, scaled, damped
         # h = [h_pos, h_or]: the orientation rows (ToolAxisTask, FullOrientationTask)
         R = self._kin.rotation(q)
         J = np.vstack([J, self._tool.jacobian(R, self._kin.J_angular(q))])
@@ -178,15 +178,19 @@ class KinematicController(LeafSystem):
         if self._tool is not None:
             v_c, h_tilde, w, scaled, damped = self.compute(q, h_d, v_hd, v_obs)
             return v_c, h_tilde, w, scaled, damped, self.rate(q, h_d, v_hd, v_obs, a_hd, v_c)
-        h, J = self._kin.h_and_J(q)
-        h_tilde = h_d - h
-        theta = q[3:]
-        v0 = self._secondary(theta, v_obs[0], v_obs[1])          # eq. 12
-        (v_c, w, damped, scaled), terms = self._law.evaluate(J, h_tilde, v_hd, v0)
+        J, h_tilde, (v_c, w, damped, scaled), terms = self._position_task(q, h_d, v_hd, v_obs)
         J_dot = self._kin.J_dot(q, platform_qdot(q, v_c))         # along q_dot = T(q) v_c
         v_c_dot = self._law.rate(terms, J_dot, v_hd - J @ v_c, a_hd,
-                                 self._secondary.rate(theta, v_c[2:]))
+                                 self._secondary.rate(q[3:], v_c[2:]))
         return v_c, h_tilde, w, scaled, damped, v_c_dot
+
+    def _position_task(self, q, h_d, v_hd, v_obs):
+        """``(J, h_tilde, result, terms)`` of eq. (8) for the position task (h of the
+        model, ``KinematicControlLaw.evaluate``)."""
+        h, J = self._kin.h_and_J(q)
+        h_tilde = h_d - h
+        v0 = self._secondary(q[3:], v_obs[0], v_obs[1])          # eq. 12
+        return (J, h_tilde) + self._law.evaluate(J, h_tilde, v_hd, v0)
 
     def rate(self, q, h_d, v_hd, v_obs, a_hd, v_c):
         """d v_c / dt of eq. (8) along the ideal motion, by a forward difference.
