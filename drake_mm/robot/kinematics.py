@@ -91,10 +91,16 @@ class MobileManipulatorKinematics:
         self._chain_frames = [j.frame_on_parent() for j in self.indices.arm_joints] + [self._ee]
 
     # -- state handling -------------------------------------------------------
-    def _set_q(self, q) -> None:
-        q = np.asarray(q, dtype=float)
+    def _checked_q(self, q, name: str = "q", dtype=float) -> np.ndarray:
+        """``q`` as an array of ``dtype``; ValueError naming ``name`` unless its shape is
+        ``(nq,)``."""
+        q = np.asarray(q, dtype=dtype)
         if q.shape != (self.nq,):
-            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+            raise ValueError(f"{name} must have shape ({self.nq},), got {q.shape}")
+        return q
+
+    def _set_q(self, q) -> None:
+        q = self._checked_q(q)
         if self._q_last is not None and (q == self._q_last).all():
             return
         self._q_full[self.indices.q_index] = q
@@ -163,8 +169,7 @@ class MobileManipulatorKinematics:
         return jacobian_wrt_v(Jq[:, self.indices.q_index], q)             # eq. 1
 
     def _h_symbolic(self, q) -> np.ndarray:
-        if q.shape != (self.nq,):
-            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        q = self._checked_q(q, dtype=object)
         plant, context, ee, world = self._symbolic_at(self.indices.q_index, q)
         return plant.CalcPointsPositions(context, ee, self._p_ee, world).ravel()
 
@@ -205,9 +210,7 @@ class MobileManipulatorKinematics:
         """Both h(q) and J(q), what the controller needs per sample: one call of a
         function generated from the model's symbolic forward kinematics
         (:meth:`h_and_J_function`), no plant call."""
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.nq,):
-            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        q = self._checked_q(q)
         if self._h_and_J is None:
             self._h_and_J = self.h_and_J_function()
         values = self._h_and_J(q.tolist())
@@ -236,11 +239,7 @@ class MobileManipulatorKinematics:
         """dJ/dt = sum_i dJ/dq_i q_dot_i, the rate of J (eq. 1, with respect to v) when q
         moves at ``q_dot`` (3 + na entries, e.g. T(q) v), shape (3, 2 + na): one call of
         a function generated from the symbolic model (:meth:`J_dot_function`)."""
-        q = np.asarray(q, dtype=float)
-        q_dot = np.asarray(q_dot, dtype=float)
-        if q.shape != (self.nq,) or q_dot.shape != (self.nq,):
-            raise ValueError(f"q and q_dot must have shape ({self.nq},), got {q.shape} "
-                             f"and {q_dot.shape}")
+        q, q_dot = self._checked_q(q), self._checked_q(q_dot, "q_dot")
         if self._J_dot is None:
             self._J_dot = self.J_dot_function()
         return np.array(self._J_dot(q.tolist(), q_dot.tolist())).reshape(3, self.nv)

@@ -340,11 +340,6 @@ class PaperPath(Path):
         return (np.array([self.a * s, self.b * sn, self.z]), np.array([self.a, bw * cs, 0.0]),
                 np.array([0.0, -bw * self._w * sn, 0.0]))
 
-    def _point_and_tangent(self, s):
-        sn, cs = math.sin(self._w * s), math.cos(self._w * s)
-        return (np.array([self.a * s, self.b * sn, self.z]),
-                np.array([self.a, self.b * self._w * cs, 0.0]))
-
     def _residual(self, s, h) -> float:
         # g(s) of Path._residual with the P and P' of _eval written out (scalar math)
         w_s = self._w * s
