@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
-from robot_alone import bare_plant_once, timed_advance  # benchmarks/robot_alone.py, beside this script
+# benchmarks/robot_alone.py, beside this script
+from robot_alone import bare_plant_once, timed_advance
 
 from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator

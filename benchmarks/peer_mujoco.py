@@ -300,7 +300,7 @@ class MujocoPeer:
         jacp = np.empty((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, None, self.site)
         T = transformation_matrix(q, self.na)
-        J = jacp @ T                                                   # w.r.t. v = [u, w, theta_dot]
+        J = jacp @ T                                    # w.r.t. v = [u, w, theta_dot]
         h_tilde = h_d - d.site_xpos[self.site]
         theta = q[3:]
         v0 = self.secondary(theta, 0.0, 0.0)                            # eq. 12, no obstacle

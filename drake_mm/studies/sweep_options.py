@@ -7,7 +7,11 @@ __all__ = ["add_sweep_arguments", "default_workers"]
 
 
 def default_workers() -> int:
-    """The default number of worker processes of an embedded cluster: the core count."""
+    """The default number of worker processes of an embedded cluster: the cores this
+    process may run on (its CPU affinity where the system has one, else the core
+    count)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0)) or 1
     return os.cpu_count() or 1
 
 
