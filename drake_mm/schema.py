@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_mm.common.checks import require_positive
+from drake_mm.control.laws.compensation import intersect_boxes, physical_parameter_box
 from drake_mm.control.laws.kinematic_control import DEFAULT_DAMPING, DEFAULT_W_THRESHOLD
 
 #: Package URL of the shipped robot model.
@@ -305,12 +306,12 @@ class KinematicControllerParams:
 
 @dataclasses.dataclass
 class AdaptationBound:
-    """A bound on the compensator's estimate chi_hat (ours; off: the paper's eq. 30).
+    """Bounds on the compensator's estimate chi_hat (ours; both off: the paper's eq. 30).
 
     Attributes
     ----------
-    mode : "off" (eq. 30 exactly) or "projection": each bounded parameter is kept in the
-        box ``|chi_hat_i - chi_hat_i(0)| <= relative * |chi_hat_i(0)|`` by the projection
+    mode : "off" or "projection": each bounded parameter is kept in the box
+        ``|chi_hat_i - chi_hat_i(0)| <= relative * |chi_hat_i(0)|`` by the projection
         of eq. (30) (``chi_hat_dot_i = 0`` while chi_hat_i is on a face of the box and
         eq. 30 points out of it; eq. 30 inside;
         :func:`drake_mm.control.laws.compensation.projected_chi_hat_dot`).
@@ -318,11 +319,20 @@ class AdaptationBound:
         chi_hat_i between 0 and twice its initial value).
     parameters : which parameters are bounded, numbered as the paper's theta_1 ..
         theta_6 (default: all six); the others follow eq. (30) unbounded.
+    physical : the set the model (3) allows, on by default: theta_1, theta_2, theta_4,
+        theta_6 > 0, theta_3 and theta_5 with the sign of b (the platform's centre of
+        mass ahead of the wheel axle, from the robot's model), every magnitude within
+        ``[|chi_hat_i(0)| / factor, factor |chi_hat_i(0)|]``, by the same projection
+        (:func:`drake_mm.control.laws.compensation.physical_parameter_box`).  With
+        ``mode: projection`` too, chi_hat is projected onto the intersection.
+    factor : > 1, the physical set's factor (ours: 3).
     """
 
     mode: str = "off"
     relative: float = 1.0
     parameters: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 3, 4, 5, 6])
+    physical: bool = True
+    factor: float = 3.0
 
     def validate(self, where: str = "compensator.bound") -> None:
         if self.mode not in BOUND_MODES:
@@ -332,6 +342,8 @@ class AdaptationBound:
         if bad or len(set(self.parameters)) != len(self.parameters) or not self.parameters:
             raise ValueError(f"{where}.parameters = {list(self.parameters)}: needs distinct "
                              f"numbers of theta_1 .. theta_6 (1 .. 6), at least one")
+        if not (np.isfinite(self.factor) and self.factor > 1.0):
+            raise ValueError(f"{where}.factor = {self.factor}: must be > 1")
 
     def box(self, chi_hat0):
         """(lower, upper) of the projection's box around ``chi_hat0`` (-inf, inf for
@@ -342,10 +354,17 @@ class AdaptationBound:
         half[index] = self.relative * np.abs(chi_hat0[index])
         return chi_hat0 - half, chi_hat0 + half
 
-    def projection_box(self, chi_hat0):
-        """:meth:`box` in mode "projection", None in mode "off" (what the compensator
-        projects onto and the chi_hat figure draws)."""
-        return self.box(chi_hat0) if self.mode == "projection" else None
+    def physical_box(self, chi_hat0, b=None):
+        """(lower, upper) of the physical set around ``chi_hat0`` (``b``: m, the centre
+        of mass ahead of the wheel axle; None: the signs of ``chi_hat0``)."""
+        return physical_parameter_box(chi_hat0, self.factor, b)
+
+    def projection_box(self, chi_hat0, b=None):
+        """The box the compensator projects onto and the chi_hat figure draws: :meth:`box`
+        in mode "projection", :meth:`physical_box` if ``physical``, their intersection
+        when both; None when neither."""
+        return intersect_boxes(self.box(chi_hat0) if self.mode == "projection" else None,
+                               self.physical_box(chi_hat0, b) if self.physical else None)
 
 
 @dataclasses.dataclass
@@ -363,8 +382,12 @@ class CompensatorParams:
     initial_error : relative error of the initial chi_hat on the identified chi
         (paper: 30 %): chi_hat(0) = (1 + initial_error * sign_pattern) * chi.
     error_signs : (6,) sign of the error on each parameter (+1 over-, -1 under-estimate).
-    bound : a bound on chi_hat (ours; default off: the paper's eq. 30), see
+    bound : bounds on chi_hat (ours; by default the physical set only), see
         :class:`AdaptationBound`.
+    anti_windup : v_ref saturates at the robot's firmware limits and the adaptation is
+        frozen on the saturated platform channels (ours, default on; False: the paper's
+        v_ref, which the firmware clamps).  Either way every sample whose demand is
+        beyond the limits is a limit event.
     """
 
     mode: str = "adaptive"
@@ -377,6 +400,7 @@ class CompensatorParams:
     error_signs: list[float] = dataclasses.field(
         default_factory=lambda: [1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
     bound: AdaptationBound = dataclasses.field(default_factory=AdaptationBound)
+    anti_windup: bool = True
 
     def validate(self, where: str = "compensator") -> None:
         if self.mode not in MODES:
@@ -426,6 +450,85 @@ class ObstacleAvoidanceParams:
 
     def validate(self, where: str = "obstacle_avoidance") -> None:
         require_positive(self, ("r", "k_uobs", "k_wobs", "I", "B", "K"), where)
+
+
+@dataclasses.dataclass
+class SafetyParams:
+    """The safety layer (ours, not the paper's): velocity dampers on the platform, held
+    by a QP (see :mod:`drake_mm.control.laws.safety` and
+    :mod:`drake_mm.control.systems.safety_layer`).  Every value is ours.
+
+    Attributes
+    ----------
+    enabled : on by default; off gives the paper's loop exactly.
+    source : where the obstacle points come from: "scan" (default: the range sensor's
+        returns, kept for ``memory`` s in the world frame by odometry, like a local
+        costmap; needs ``sensor.model: scanner``) or "scene_graph" (the scene graph's
+        signed distances between every robot collision geometry and every obstacle).
+    influence_distance : m, d_i: no constraint beyond it (the layer is inactive).
+    safety_distance : m, d_s: the robot never comes closer (but for the velocity
+        loop's lag; d_s is also the margin for it).
+    approach_speed : m/s, xi: the largest approach speed allowed, at d = d_i.
+    task_weight : rho of M = diag(W) + rho J^T J, the weight of the task's slack.  0
+        (default): the command closest to v_c in the W metric alone; the tracking task
+        yields wholly to the constraints and eq. (8) takes the error back.  A large rho
+        keeps the end effector's line while the platform goes round, but was measured
+        to turn the platform into the obstacle and stall it there (README, safety layer).
+    cell : m, cell of the scan memory.
+    memory : s, how long a scan return is kept after it was last seen.
+    memory_radius : m, returns farther than this from the platform are forgotten.
+    bins : the footprint's perimeter is cut into this many arcs; each keeps the
+        constraint of its nearest obstacle point.
+    solver : "clarabel" or "osqp" (pydrake's MathematicalProgram), for the samples
+        where the exact one-constraint projection does not hold.
+    blocked_after : s; the robot is declared blocked when the layer has held the task
+        back (end-effector velocity lost > ``blocked_task_loss``) with the platform below
+        ``blocked_speed`` for this long, or at once when no command satisfies the
+        constraints.
+    blocked_speed : m/s.
+    blocked_task_loss : m/s.
+    stop_time : s; once blocked, the robot is commanded to rest for this long, then the
+        run ends with ``blocked``.
+    """
+
+    enabled: bool = True
+    source: str = "scan"
+    influence_distance: float = 0.35
+    safety_distance: float = 0.05
+    approach_speed: float = 0.15
+    task_weight: float = 0.0
+    cell: float = 0.02
+    memory: float = 10.0
+    memory_radius: float = 2.5
+    bins: int = 24
+    solver: str = "clarabel"
+    blocked_after: float = 2.0
+    blocked_speed: float = 0.005
+    blocked_task_loss: float = 0.02
+    stop_time: float = 1.0
+
+    def validate(self, where: str = "safety") -> None:
+        if self.source not in SAFETY_SOURCES:
+            raise ValueError(f"{where}.source = {self.source!r}: allowed {SAFETY_SOURCES}")
+        if self.solver not in SAFETY_SOLVERS:
+            raise ValueError(f"{where}.solver = {self.solver!r}: allowed {SAFETY_SOLVERS}")
+        require_positive(self, ("influence_distance", "safety_distance", "approach_speed",
+                                "cell", "memory_radius", "blocked_after",
+                                "blocked_speed", "blocked_task_loss", "stop_time"), where)
+        require_positive(self, ("task_weight",), where, allow_zero=True)
+        if not (math.isfinite(self.memory) and self.memory >= 0):
+            raise ValueError(f"{where}.memory = {self.memory}: must be finite and >= 0")
+        if self.safety_distance >= self.influence_distance:
+            raise ValueError(f"{where}.safety_distance = {self.safety_distance}: must be "
+                             f"below influence_distance = {self.influence_distance}")
+        if not (isinstance(self.bins, int) and 1 <= self.bins <= 1000):
+            raise ValueError(f"{where}.bins = {self.bins!r}: must be an integer in [1, 1000]")
+
+
+#: Where the safety layer's obstacle points come from.
+SAFETY_SOURCES = ("scan", "scene_graph")
+#: The QP solvers of the safety layer.
+SAFETY_SOLVERS = ("clarabel", "osqp")
 
 
 @dataclasses.dataclass
@@ -639,6 +742,7 @@ class Scenario:
     controller : kinematic controller (eq. 8).
     obstacle_avoidance : eqs. 10-11 and the impedance.
     sensor : the range sensor.
+    safety : the safety layer (ours).
     obstacles : obstacles on the floor.
     compensator : dynamic compensator (eqs. 27-30).
     chi_true : identified chi of the simulated robot (the reference of the initial error).
@@ -665,6 +769,7 @@ class Scenario:
     obstacle_avoidance: ObstacleAvoidanceParams = dataclasses.field(
         default_factory=ObstacleAvoidanceParams)
     sensor: RangeSensorParams = dataclasses.field(default_factory=RangeSensorParams)
+    safety: SafetyParams = dataclasses.field(default_factory=SafetyParams)
     obstacles: list[Obstacle] = dataclasses.field(default_factory=list)
     compensator: CompensatorParams = dataclasses.field(default_factory=CompensatorParams)
     chi_true: list[float] = dataclasses.field(default_factory=lambda: list(IDENTIFIED_CHI))
@@ -693,6 +798,11 @@ class Scenario:
                              f"the run ({self.duration} s)")
         self.obstacle_avoidance.validate()
         self.sensor.validate()
+        self.safety.validate()
+        if self.safety.enabled and self.safety.source == "scan" \
+                and self.sensor.model != "scanner":
+            raise ValueError(f"safety.source = 'scan' needs sensor.model = 'scanner' (it is "
+                             f"{self.sensor.model!r}): set safety.source: scene_graph")
         if self.sensor.period > self.duration:
             raise ValueError(f"sensor.period = {self.sensor.period}: must be in "
                              "(0, duration]")

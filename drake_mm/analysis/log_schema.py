@@ -28,6 +28,7 @@ class Signal:
     unit : SI units, per entry where they differ.
     meaning : one line.
     problems : the motion problems that log it (empty: all).
+    safety : logged only with the safety layer on (``safety.enabled``).
     """
 
     name: str
@@ -36,6 +37,7 @@ class Signal:
     unit: str
     meaning: str
     problems: tuple = ()
+    safety: bool = False
 
     @property
     def system(self) -> str:
@@ -45,11 +47,13 @@ class Signal:
     def port(self) -> str:
         return self.source.split(".")[1]
 
-    def logged_in(self, problem: str) -> bool:
-        return self.source is not None and (not self.problems or problem in self.problems)
+    def logged_in(self, problem: str, safety: bool = True) -> bool:
+        return (self.source is not None and (not self.problems or problem in self.problems)
+                and (safety or not self.safety))
 
 
 #: name | source (system.port, "-": added by the run) | shape | unit | meaning [| problems]
+#: (problems "safety": logged with the safety layer on, in every problem)
 _TABLE = """
 t | - | (N,) | s | time
 q | mobile_manipulator.q | (N, 3+na) | m, m, rad, rad… | [x, y, ψ, θ1…]; x, y: the platform's reference point (whose velocity is u)
@@ -59,7 +63,10 @@ h_d | reference.h_d | (N, 3) | m | desired end-effector position
 v_hd | reference.v_hd | (N, 3) | m/s | desired end-effector velocity
 h_tilde | kinematic_controller.h_tilde | (N, 3) | m | h_d − h (at the controller's last sample)
 v_c | kinematic_controller.v_c | (N, 2+na) | m/s, rad/s | kinematic controller command (eq. 8)
+v_s | safety_layer.v_s | (N, 2+na) | m/s, rad/s | the safety layer's command (ours): v_c, or the closest command to it that keeps every obstacle point beyond the safety distance | safety
+safety | safety_layer.status | (N, 5) | –, m, –, –, – | safety layer (ours): [active constraints, clearance of the closest obstacle point, corrected samples so far, QP solves so far, blocked] | safety
 v_ref | dynamic_compensator.v_ref | (N, 2+na) | m/s, rad/s | command to the robot after dynamic compensation (eq. 27)
+v_ref_demand | dynamic_compensator.v_ref_demand | (N, 2+na) | m/s, rad/s | v_ref before its saturation at the firmware limits (what the limit events count)
 v_obs | impedance_filter.v_obs | (N, 2) | m/s, rad/s | [u_obs, ω_obs] (eqs. 10–11)
 chi_hat | dynamic_compensator.chi_hat | (N, 6) | CHI | χ̂ = [θ̂1 … θ̂6]
 w | kinematic_controller.w | (N,) | – | manipulability √det(J Jᵀ) (eq. 9; J's columns mix units: m and m/rad)
@@ -79,9 +86,11 @@ def _parse(table: str) -> tuple:
     signals = []
     for row in table.strip().splitlines():
         name, source, shape, unit_, meaning, *problems = (f.strip() for f in row.split(" | "))
+        safety = bool(problems) and problems[0] == "safety"
         signals.append(Signal(name, None if source == "-" else source, shape,
                               ", ".join(CHI_UNITS) if unit_ == "CHI" else unit_, meaning,
-                              tuple(problems[0].split(",")) if problems else ()))
+                              tuple(problems[0].split(",")) if problems and not safety
+                              else (), safety))
     return tuple(signals)
 
 
@@ -91,9 +100,10 @@ SIGNALS = _parse(_TABLE)
 BY_NAME = {s.name: s for s in SIGNALS}
 
 
-def logged_signals(problem: str) -> list[Signal]:
-    """The signals the logger records for a motion problem, in log order."""
-    return [s for s in SIGNALS if s.logged_in(problem)]
+def logged_signals(problem: str, safety: bool = False) -> list[Signal]:
+    """The signals the logger records for a motion problem (with the safety layer on:
+    ``safety``), in log order."""
+    return [s for s in SIGNALS if s.logged_in(problem, safety)]
 
 
 def unit(name: str) -> str:

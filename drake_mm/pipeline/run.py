@@ -3,21 +3,35 @@
 For a run named NAME, :func:`run_scenario` writes in ``OUT/NAME/``: ``log.npz``,
 ``scenario.yaml`` (as run, defaults filled in), ``summary.json`` (metrics, wall
 time, real-time factor, versions), ``diagram.dot`` (+ ``diagram.svg``), the
-figures (PNG) and, on request, ``meshcat.html``.  Files are written atomically (a
-temporary file renamed): a file that exists is whole.  A file that cannot be written
-(a full disk, a folder made read-only) is an :class:`OutputError` naming it; the
-files written before it stay as they are.
+figures (PNG) and, on request, ``meshcat.html``.
+
+A run is a transaction (:mod:`drake_mm.common.atomic`).  It holds the lock of its
+folder (``OUT/.NAME.lock``: a second process on the same folder is refused with
+:class:`~drake_mm.common.atomic.FolderBusy`), writes everything in a staging folder
+beside it (``OUT/.NAME.staging-PID``) and, once the last summary is written, puts it
+in place of the old folder in one rename.  Until then the old run is untouched: a
+process killed (SIGKILL, a power cut) leaves the old run whole, and the next run of
+the folder removes the stale staging folder and says so on stderr.  The new run
+replaces the old one whenever its summary could be written, also when it stopped
+early, was interrupted or could not write a file (the summary says so); a file that
+cannot be written (a full disk, a folder made read-only) is an :class:`OutputError`
+naming it.  Files of the old folder that are not a run's outputs (:data:`RUN_OUTPUTS`)
+are carried over.
 
 Stop signals.  Inside :func:`stop_signals` (the command line's main thread) SIGINT,
 SIGTERM and SIGHUP stop a run the way Ctrl-C does: the simulation stops at once (the
 handler raises :class:`StopSignal`, a KeyboardInterrupt, in the next Python callback
 of the loop), the log up to that moment and a summary with ``"complete": false`` and
 ``"stopped_because"`` naming the signal are written, and the summary's ``"signal"``
-tells the caller not to start further runs.  While the log and the summary are being
-written a first signal is held until they are; a second signal exits the process at
-once (status 128 + the signal's number), leaving the files already written whole.
-Outside it (a library call, e.g. from a worker thread) nothing is installed and
-Ctrl-C in the main thread stops a simulation as before.
+tells the caller not to start further runs.  A signal during the build (before the
+simulation) writes a summary saying what was being built.  From the end of the
+simulation until the run's folder is in place (the final write) a first signal is
+held until the log and the summary are written (during the figures it stops the
+figures); a second one is deferred until the final write ends, at most
+:data:`DEFER_LIMIT_S`, then exits the process (status 128 + the signal's number) with
+the run in place; a third signal, or the limit passed, exits at once with the old run
+left as it was.  Outside it (a library call, e.g. from a worker thread) nothing is
+installed and Ctrl-C in the main thread stops a simulation as before.
 """
 
 from __future__ import annotations
@@ -26,6 +40,7 @@ import contextlib
 import copy
 import dataclasses
 import datetime
+import fnmatch
 import importlib.metadata
 import json
 import os
@@ -46,6 +61,8 @@ from drake_mm import __version__
 from drake_mm.analysis.diagrams import write_diagram
 from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.analysis.metrics import compute_metrics, platform_clearance
+from drake_mm.common import atomic
+from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_reason
 from drake_mm.pipeline.collisions import CollisionMonitor, robot_collision_geometries
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names
@@ -84,39 +101,77 @@ def signal_name(signum: int) -> str:
     return "SIGINT (Ctrl-C)" if name == "SIGINT" else name
 
 
+#: Seconds a second stop signal during a run's final write waits for the write to end.
+DEFER_LIMIT_S = 30.0
+
+
 class _StopState:
-    """What the handler of :func:`stop_signals` knows: the first signal received and
-    whether a write-out is holding it; the temporary files being written."""
+    """What the handler of :func:`stop_signals` knows: the first signal received,
+    whether a final write is under way (``hold``) and whether a first signal stops
+    what is being written (``interruptible``: the figures), the deferred second
+    signal and the timer that bounds its wait."""
 
     def __init__(self):
         self.installed = False
         self.received: int | None = None
         self.hold = 0
-        self.writing: set = set()
+        self.interruptible = False
+        self.deferred: int | None = None
+        self.timer = None
+
+    def reset(self, installed: bool) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+        self.installed, self.received, self.hold = installed, None, 0
+        self.interruptible, self.deferred, self.timer = False, None, None
 
 
 _STOP = _StopState()
 
 
+def _exit_now(signum: int, why: str) -> None:
+    """Leave the process at once (status 128 + signum), removing the temporary files
+    being written; a staging folder not yet in place is left for the next run."""
+    for tmp in list(atomic.WRITING):
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    try:
+        os.write(2, f"drake-mm: {why}\n".encode())
+    finally:
+        os._exit(128 + signum)
+
+
+def _deferred_too_long(signum: int) -> None:
+    """The bound of a deferred signal (run by a timer thread)."""
+    if _STOP.hold:
+        _exit_now(signum, f"{signal_name(signum)}: the run's files were still being "
+                          f"written after {DEFER_LIMIT_S:.0f} s: exiting (the run's folder "
+                          "is left as it was before this run)")
+
+
 def _on_stop_signal(signum, frame):
     state = _STOP
-    if state.received is not None:  # the second signal: leave now, files stay whole
-        for tmp in list(state.writing):
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-        try:
-            os.write(2, f"drake-mm: {signal_name(signum)} again: exiting at once (the "
-                        "files already written are whole)\n".encode())
-        finally:
-            os._exit(128 + signum)
-    state.received = signum
-    if state.hold:  # taken into account once the log and the summary are written
-        os.write(2, f"drake-mm: {signal_name(signum)}: writing the log and the summary "
-                    "first (a second signal exits at once)\n".encode())
+    if state.received is None:
+        state.received = signum
+        if state.hold and not state.interruptible:  # once the log and summary are written
+            os.write(2, f"drake-mm: {signal_name(signum)}: writing the log and the "
+                        "summary first (a second signal exits once they are)\n".encode())
+            return
+        raise StopSignal(signum)
+    if state.hold and state.deferred is None:  # the final write: finish it, then exit
+        state.deferred = signum
+        state.timer = threading.Timer(DEFER_LIMIT_S, _deferred_too_long, (signum,))
+        state.timer.daemon = True
+        state.timer.start()
+        os.write(2, f"drake-mm: {signal_name(signum)} again: exiting once the run's files "
+                    f"are written (at most {DEFER_LIMIT_S:.0f} s; a third signal exits at "
+                    "once)\n".encode())
         return
-    raise StopSignal(signum)
+    _exit_now(signum, f"{signal_name(signum)} again: exiting at once (the files already "
+                      "in place are whole; a run not yet in place is left as it was "
+                      "before it)")
 
 
 @contextlib.contextmanager
@@ -137,23 +192,59 @@ def stop_signals():
             continue
         previous[signum] = handler
         signal.signal(signum, _on_stop_signal)
-    _STOP.installed, _STOP.received, _STOP.hold = True, None, 0
+    _STOP.reset(True)
     try:
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
-        _STOP.installed, _STOP.received, _STOP.hold = False, None, 0
+        _STOP.reset(False)
 
 
-@contextlib.contextmanager
-def _holding_signals():
-    """A first stop signal inside waits until the block is done (see stop_signals)."""
-    _STOP.hold += 1
-    try:
-        yield
-    finally:
-        _STOP.hold -= 1
+class _FinalWrite:
+    """The final write of a run, from :meth:`begin` (the simulation has ended) to the
+    end of the ``with`` block (the run's folder in place): stop signals are held or
+    deferred meanwhile (see :func:`stop_signals`)."""
+
+    def __init__(self):
+        self._held = False
+
+    def begin(self) -> None:
+        if not self._held:
+            self._held = True
+            _STOP.hold += 1
+
+    @contextlib.contextmanager
+    def interruptible(self):
+        """A first stop signal inside stops it (the figures: they can be dropped)."""
+        before = _STOP.interruptible
+        _STOP.interruptible = True
+        try:
+            yield
+        finally:
+            _STOP.interruptible = before
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._held:
+            self._held = False
+            _STOP.hold -= 1
+        return False
+
+
+def _exit_if_deferred() -> None:
+    """A second signal deferred until the run's folder was in place: exit now."""
+    signum = _STOP.deferred
+    if signum is None or _STOP.hold:
+        return
+    if _STOP.timer is not None:
+        _STOP.timer.cancel()
+    sys.stdout.flush()
+    print(f"drake-mm: {signal_name(signum)} again: the run's files are written; exiting",
+          file=sys.stderr, flush=True)
+    raise SystemExit(128 + signum)
 
 
 def received_signal() -> int | None:
@@ -161,41 +252,26 @@ def received_signal() -> int | None:
     return _STOP.received
 
 
-def _atomic_write(path: Path, write) -> None:
-    """``write(tmp)``, then rename tmp to ``path``.  On any failure the temporary file
-    is removed and ``path`` is left as it was; an OSError becomes :class:`OutputError`
-    naming ``path``."""
-    tmp = path.with_name(path.name + ".tmp")
-    _STOP.writing.add(str(tmp))
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException as err:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(err, OSError):
-            raise OutputError(f"cannot write {path}: {_reason(err)}") from err
-        raise
-    finally:
-        _STOP.writing.discard(str(tmp))
-
-
-def _reason(err: OSError) -> str:
-    return err.strerror or str(err)
-
-
 def save_npz(path: Path, arrays: dict) -> None:
     """np.savez to a temporary file, then rename (never a half-written log.npz)."""
-    def write(tmp):
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-    _atomic_write(path, write)
+    atomic.save_npz(path, arrays)
 
 
 def save_text(path: Path, text: str) -> None:
-    _atomic_write(path, lambda tmp: tmp.write_text(text))
+    """Write a text file atomically (:func:`drake_mm.common.atomic.write_text`)."""
+    atomic.write_text(path, text)
+
+
+#: The names of a run's outputs in its folder (``NAME`` the run's name): a new run
+#: replaces them all; any other file of the folder is carried over.
+RUN_OUTPUTS = ("summary.json", "log.npz", "scenario.yaml", "meshcat.html", "diagram.*",
+               "diagram_full.*", "NAME_*.png", "*.tmp")
+
+
+def is_run_output(filename: str, name: str) -> bool:
+    """Whether ``filename`` in a run's folder is one of the run ``name``'s outputs."""
+    return any(fnmatch.fnmatchcase(filename, pattern.replace("NAME", name))
+               for pattern in RUN_OUTPUTS)
 
 
 @dataclasses.dataclass
@@ -239,7 +315,8 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
     scenario = station.scenario
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
-    names = [s.name for s in logged_signals(scenario.reference.problem)]
+    names = [s.name for s in logged_signals(scenario.reference.problem,
+                                            scenario.safety.enabled)]
     ports = [st.GetOutputPort(name) for name in names]
     sizes = [p.size() for p in ports]
     # One logger for all signals (each logger costs the simulator a little at every
@@ -264,14 +341,16 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
             robot_collision_geometries(plant, station.robot.indices.model_instance),
             station.robot.obstacle_ids, scenario.guards))
         builder.Connect(st.GetOutputPort("query"), collision_monitor.GetInputPort("query"))
-    # v_ref and v_c sampled for their limit events (C++ sinks, drained by simulate).
+    # v_ref and v_c sampled for their limit events (C++ sinks, drained by simulate);
+    # for v_ref its demand, before the compensator's saturation at the same limits.
     limit_loggers = {}
-    for name, limits, period in (
-            ("v_ref", robot_velocity_limits(scenario.robot, station.kinematics),
+    for name, port, limits, period in (
+            ("v_ref", "v_ref_demand",
+             robot_velocity_limits(scenario.robot, station.kinematics),
              scenario.robot.time_step),
-            ("v_c", np.asarray(scenario.controller.limits, dtype=float),
+            ("v_c", "v_c", np.asarray(scenario.controller.limits, dtype=float),
              scenario.controller.period)):
-        sink = LogVectorOutput(st.GetOutputPort(name), builder, period)
+        sink = LogVectorOutput(st.GetOutputPort(port), builder, period)
         sink.set_name(f"{name}_limit_events")
         limit_loggers[name] = (sink, limits, period)
     if meshcat is not None:
@@ -487,24 +566,38 @@ def _stop_signal_of(error: str | None) -> str | None:
     return None
 
 
-def _write_summary(run_dir: Path, summary: dict, output_error):
-    """Write summary.json; returns the run's first output error (or None)."""
+class _Written:
+    """Whether the run's last summary.json write succeeded (the run is put in place
+    only then), and the run's first output error."""
+
+    def __init__(self):
+        self.summary = False
+        self.error = None
+
+
+def _write_summary(run_dir: Path, summary: dict, written: _Written) -> None:
+    """Write summary.json; note whether it was written and the first output error."""
     try:
         save_text(run_dir / "summary.json", _summary_text(summary))
     except OutputError as err:
-        return output_error or err
-    return output_error
+        written.summary = False
+        written.error = written.error or err
+        return
+    written.summary = True
 
 
 def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: bool = False,
                  progress: bool = True) -> dict:
     """Run one scenario and write its outputs in ``out_dir / scenario.name``.
 
-    The log and the summary are written as soon as the simulation ends (also when it
-    stopped early or was interrupted), then the figures and the summary again.  A
-    stop signal (see :func:`stop_signals`) or Ctrl-C during the simulation stops it:
-    the log so far and the summary are still written, with ``"complete": false``,
-    ``"stopped_because"`` and ``"signal"`` naming it, and no figures are made.
+    The run holds the lock of its folder and writes in a staging folder, put in place
+    of the old run in one rename once the last summary is written (see the module's
+    docstring).  The log and the summary are written as soon as the simulation ends
+    (also when it stopped early or was interrupted), then the figures and the summary
+    again.  A stop signal (see :func:`stop_signals`) or Ctrl-C during the simulation
+    stops it: the log so far and the summary are still written, with ``"complete":
+    false``, ``"stopped_because"`` and ``"signal"`` naming it, and no figures are made;
+    during the build, a summary says what was being built.
 
     Returns
     -------
@@ -512,104 +605,148 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
 
     Raises
     ------
+    FolderBusy
+        Another process holds the folder's lock (nothing is written).
     OutputError
         A file of the run cannot be written (a full disk, a read-only folder), naming
-        it; the files written before are left whole (the summary, if it could be
-        written, says ``"output_error"``).
+        it.  If the summary could be written (it says ``"output_error"``) the run is
+        put in place; else the old run is left as it was.
+    SystemExit
+        A second stop signal came during the final write: 128 + its number, once the
+        run is in place.
     """
     run_dir = Path(out_dir) / scenario.name
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        # Outputs of an earlier run in this folder must not pass for this run's.
-        for stale in [run_dir / "summary.json", run_dir / "log.npz",
-                      run_dir / "meshcat.html", *run_dir.glob(f"{scenario.name}_*.png"),
-                      *run_dir.glob("*.tmp")]:
-            stale.unlink(missing_ok=True)
-    except OSError as err:
-        raise OutputError(f"cannot write in {run_dir}: {_reason(err)}") from err
-    meshcat = None
-    if html:
-        from pydrake.geometry import Meshcat, MeshcatParams
+    written = _Written()
+    with folder_lock(run_dir):
+        clean_stale(run_dir)
+        stage = StagedFolder(run_dir,
+                             owned=lambda entry: is_run_output(entry, scenario.name))
+        try:
+            with _FinalWrite() as final:
+                summary = _write_run(scenario, stage.path, run_dir, final, written,
+                                     figures=figures, html=html, progress=progress)
+                if written.summary:
+                    stage.commit()
+        finally:
+            stage.abandon()  # nothing once committed
+    _exit_if_deferred()
+    if written.error is not None:
+        raise written.error
+    return summary
 
-        meshcat = Meshcat(MeshcatParams(host="localhost"))
-    run = prepare_run(scenario, meshcat=meshcat)
-    save_text(run_dir / "scenario.yaml", dump_scenario(scenario))
-    # The block diagram of Fig. 4 (the station), and the whole diagram as run.
+
+def _build_stopped_summary(scenario: Scenario, err: KeyboardInterrupt, doing: str) -> dict:
+    """The summary of a run stopped by a signal before its simulation started."""
+    name = err.name if isinstance(err, StopSignal) else "SIGINT (Ctrl-C)"
+    return {
+        "name": scenario.name, "description": scenario.description, "complete": False,
+        "stopped_because": f"interrupted by {name} while {doing}, before the simulation "
+                           "started",
+        "signal": _stop_signal_of("interrupted"), "simulated_s": 0.0, "wall_s": 0.0,
+        "real_time_factor": None,
+        "metrics": {"error": "no samples: the simulation did not start"},
+        "collisions": [], "versions": versions()}
+
+
+def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrite,
+               written: _Written, *, figures: bool, html: bool, progress: bool) -> dict:
+    """Build, simulate and write the run's files in ``stage`` (``run_dir`` is where
+    they will be, for the messages); returns the summary."""
+    doing = "building the diagram"
     try:
-        write_diagram(run.station.diagram, run_dir / "diagram", max_depth=1,
-                      exported_ports=False)
-        write_diagram(run.diagram, run_dir / "diagram_full", max_depth=2, quiet=True)
-    except (OSError, subprocess.CalledProcessError) as err:
-        for tmp in run_dir.glob("*.tmp"):
-            tmp.unlink(missing_ok=True)
-        reason = (_reason(err) if isinstance(err, OSError) else
-                  f"Graphviz dot failed: {' '.join((err.stderr or b'').decode().split())}")
-        raise OutputError(f"cannot write the block diagrams in {run_dir}: {reason}") from err
+        meshcat = None
+        if html:
+            from pydrake.geometry import Meshcat, MeshcatParams
+
+            meshcat = Meshcat(MeshcatParams(host="localhost"))
+        run = prepare_run(scenario, meshcat=meshcat)
+        doing = "writing scenario.yaml"
+        save_text(stage / "scenario.yaml", dump_scenario(scenario))
+        # The block diagram of Fig. 4 (the station), and the whole diagram as run.
+        doing = "writing the block diagrams"
+        try:
+            write_diagram(run.station.diagram, stage / "diagram", max_depth=1,
+                          exported_ports=False)
+            write_diagram(run.diagram, stage / "diagram_full", max_depth=2, quiet=True)
+        except (OSError, subprocess.CalledProcessError) as err:
+            dot_text = " ".join((getattr(err, "stderr", None) or b"").decode().split())
+            reason = (os_reason(err) if isinstance(err, OSError) else
+                      f"Graphviz dot failed: {dot_text}")
+            raise OutputError(f"cannot write the block diagrams in {run_dir}: "
+                              f"{reason}") from err
+    except KeyboardInterrupt as err:  # a stop signal during the build: say where
+        final.begin()
+        summary = _build_stopped_summary(scenario, err, doing)
+        if not (stage / "scenario.yaml").exists():
+            with contextlib.suppress(OutputError):
+                save_text(stage / "scenario.yaml", dump_scenario(scenario))
+        _write_summary(stage, summary, written)
+        return summary
     if meshcat is not None:
         meshcat.StartRecording()
     context, wall, error = simulate(run, progress=progress)
+    final.begin()  # from here a stop signal waits until the run's files are in place
     stopped_by = _stop_signal_of(error)
-    output_error = None
     # The log and the summary first; a stop signal meanwhile waits until they are written.
-    with _holding_signals():
-        log = collect_log(run, context)
-        t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
-        summary = {
-            "name": scenario.name,
-            "description": scenario.description,
-            "complete": error is None,
-            "stopped_because": error,
-            "signal": stopped_by,
-            "simulated_s": t_end,
-            "wall_s": round(wall, 3),
-            "real_time_factor": round(t_end / wall, 2) if wall > 0 else None,
-        }
-        try:
-            save_npz(run_dir / "log.npz", log)
-        except OutputError as err:
-            output_error = err
-            summary["complete"] = False
-            summary["output_error"] = str(err)
-        # The clearance (platform collision geometry to obstacles): metrics and figure.
-        clearance = platform_clearance(
-            log["q"], run.station.kinematics.platform_collision_shapes(), scenario.obstacles)
-        summary["metrics"] = compute_metrics(log, scenario, clearance=clearance)
-        _clearance_with_checks(summary["metrics"], run.collision_monitor)
-        summary.update(run_events(run))
-        summary["versions"] = versions()
-        output_error = _write_summary(run_dir, summary, output_error)
-    if output_error is not None:
-        raise output_error
+    log = collect_log(run, context)
+    t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
+    summary = {
+        "name": scenario.name,
+        "description": scenario.description,
+        "complete": error is None,
+        "stopped_because": error,
+        "signal": stopped_by,
+        "simulated_s": t_end,
+        "wall_s": round(wall, 3),
+        "real_time_factor": round(t_end / wall, 2) if wall > 0 else None,
+    }
+    try:
+        save_npz(stage / "log.npz", log)
+    except OutputError as err:
+        written.error = err
+        summary["complete"] = False
+        summary["output_error"] = str(err)
+    # The clearance (platform collision geometry to obstacles): metrics and figure.
+    clearance = platform_clearance(
+        log["q"], run.station.kinematics.platform_collision_shapes(), scenario.obstacles)
+    summary["metrics"] = compute_metrics(log, scenario, clearance=clearance)
+    _clearance_with_checks(summary["metrics"], run.collision_monitor)
+    summary.update(run_events(run))
+    summary["versions"] = versions()
+    _write_summary(stage, summary, written)
+    if written.error is not None:
+        return summary
     late = _stop_signal_of(error)
     if late is not None and stopped_by is None:  # came while writing the log
         summary.update(complete=False, signal=late, stopped_because=(
             f"interrupted by {late} while writing the log (the simulation had ended; "
             "no figures made)"))
     try:
-        if summary["signal"] is None:
-            if meshcat is not None:
-                meshcat.StopRecording()
-                meshcat.PublishRecording()
-                from drake_mm.analysis.viewer import static_html
+        with final.interruptible():
+            if summary["signal"] is None:
+                if meshcat is not None:
+                    meshcat.StopRecording()
+                    meshcat.PublishRecording()
+                    from drake_mm.analysis.viewer import static_html
 
-                save_text(run_dir / "meshcat.html", static_html(
-                    meshcat, log, scenario.name, description=scenario.description,
-                    problem=scenario.reference.problem))
-            if figures and len(log["t"]) >= 2:
-                from drake_mm.analysis.figures import make_figures
+                    save_text(stage / "meshcat.html", static_html(
+                        meshcat, log, scenario.name, description=scenario.description,
+                        problem=scenario.reference.problem))
+                if figures and len(log["t"]) >= 2:
+                    from drake_mm.analysis.figures import make_figures
 
-                fig_start = time.perf_counter()
-                box = run.station.kinematics.platform_box()
-                make_figures(
-                    log, run_dir, scenario.name,
-                    platform_size=None if box is None else box[:3],
-                    platform_height_offset=0.0 if box is None else box[3],
-                    obstacles=[o.drawing() for o in scenario.obstacles], clearance=clearance,
-                    limits=np.asarray(scenario.controller.limits),
-                    problem=scenario.reference.problem,
-                    chi_bounds=scenario.compensator.bound.projection_box(
-                        run.station.chi_hat0))
-                summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
+                    fig_start = time.perf_counter()
+                    box = run.station.kinematics.platform_box()
+                    make_figures(
+                        log, stage, scenario.name,
+                        platform_size=None if box is None else box[:3],
+                        platform_height_offset=0.0 if box is None else box[3],
+                        obstacles=[o.drawing() for o in scenario.obstacles],
+                        clearance=clearance, limits=np.asarray(scenario.controller.limits),
+                        problem=scenario.reference.problem,
+                        chi_bounds=scenario.compensator.bound.projection_box(
+                            run.station.chi_hat0))
+                    summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
     except KeyboardInterrupt as err:
         name = signal.Signals(err.signum).name if isinstance(err, StopSignal) else "SIGINT"
         summary.update(complete=False, signal=name, stopped_because=(
@@ -617,16 +754,15 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
             + f"interrupted by {signal_name(signal.Signals[name])} while writing the "
             "figures"))
     except OutputError as err:
-        output_error = err
+        written.error = err
         summary["output_error"] = str(err)
     except OSError as err:  # matplotlib writing a figure
-        output_error = OutputError(f"cannot write the figures in {run_dir}: {_reason(err)}")
-        summary["output_error"] = str(output_error)
+        written.error = OutputError(f"cannot write the figures in {run_dir}: "
+                                    f"{os_reason(err)}")
+        summary["output_error"] = str(written.error)
     except ValueError as err:  # e.g. a log the figures cannot draw (NaN after a stop)
         summary["figures_error"] = str(err)
-    output_error = _write_summary(run_dir, summary, output_error)
-    if output_error is not None:
-        raise output_error
+    _write_summary(stage, summary, written)
     return summary
 
 

@@ -2,13 +2,16 @@
 
 ::
 
-    reference ──h_d, v_hd──► kinematic_controller ──v_c, v_c_dot──► dynamic_compensator
-        ▲                          ▲       ▲                               │ v_ref
-        │ h (path following)       │ q     │ v_obs                         ▼
-        └──────────────────── mobile_manipulator ◄─────────────────────────┘
-                                   │ query, q
-                                   ▼
+    reference ──h_d, v_hd──► kinematic_controller ──v_c──► safety_layer ──v_s──► dynamic_compensator
+        ▲                          ▲       ▲    │ v_c_dot     (ours) ▲ scan            ▲  │ v_ref
+        │ h (path following)       │ q     │    └──────────────────────────────────────┘  ▼
+        └──────────────────── mobile_manipulator ◄────────────────────────────────────────┘
+                                   │ query, q                        │
+                                   ▼                                 │
                              range_sensor ──d, alpha──► impedance_filter ──v_obs──┘
+
+The safety layer (ours, ``safety.enabled``, on by default) sits between eq. (8) and the
+compensator: off, v_c goes straight to the compensator as in Fig. 4.
 
 :func:`build_station` returns the bare loop as one Diagram (like ``manipulation``'s
 ``MakeHardwareStation``) whose output ports are the logged signals of
@@ -26,7 +29,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.common.law_blocks import set_initial_state
-from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
+from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator, robot_terms
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.range_sensor import (
@@ -36,6 +39,8 @@ from drake_mm.control.systems.range_sensor import (
     scanner_mount,
 )
 from drake_mm.control.systems.references import PathReference, make_trajectory_reference
+from drake_mm.control.systems.safety_layer import make_safety_layer
+from drake_mm.pipeline.collisions import robot_collision_geometries
 from drake_mm.pipeline.curves import make_path, make_trajectory
 from drake_mm.pipeline.faults import add_noise, payload_events, seed_noise
 from drake_mm.pipeline.validation import check_scenario, kinematics_for
@@ -45,6 +50,8 @@ from drake_mm.schema import Scenario
 #: The blocks of Fig. 4, by their names in the diagram.
 BLOCKS = ("mobile_manipulator", "reference", "kinematic_controller", "range_sensor",
           "impedance_filter", "dynamic_compensator")
+#: Ours, between the kinematic controller and the compensator (``safety.enabled``).
+SAFETY_BLOCK = "safety_layer"
 
 
 @dataclasses.dataclass
@@ -60,6 +67,8 @@ class Station:
     chi_hat0 : the compensator's initial estimate.
     events : ``(time, apply(root_context), description)`` to apply during the run.
     noise_sources : random sources to seed (sensor-noise faults).
+    safety_filter : the safety layer's :class:`~drake_mm.control.systems.safety_layer.SafetyFilter`
+        (its ``blocked`` report), or None with the layer off.
     """
 
     diagram: object
@@ -68,6 +77,7 @@ class Station:
     chi_hat0: np.ndarray
     events: list = dataclasses.field(default_factory=list)
     noise_sources: list = dataclasses.field(default_factory=list)
+    safety_filter: object = None
 
     @property
     def kinematics(self):
@@ -133,9 +143,16 @@ def build_station(scenario: Scenario) -> Station:
         footprint=platform_footprint_box(kinematics),
         appear_times=[o.appear_time for o in scenario.obstacles], nq=3 + na))
     impedance = builder.AddSystem(make_impedance_filter(scenario.obstacle_avoidance, impl))
+    safety = safety_filter = None
+    if scenario.safety.enabled:                                   # ours, after eq. (8)
+        safety, safety_filter = make_safety_layer_for(scenario, robot, kinematics, sensor)
+        safety = builder.AddSystem(safety)
     chi_hat0 = scenario.compensator.initial_chi_hat(scenario.chi_true)
-    compensator = builder.AddSystem(
-        make_dynamic_compensator(scenario.compensator, chi_hat0, na, impl))
+    # The firmware limits of v_ref (its saturation) and the centre of mass's offset b
+    # (the physical set's signs) from the robot's model, the arm at theta_d.
+    compensator = builder.AddSystem(make_dynamic_compensator(
+        scenario.compensator, chi_hat0, na, impl,
+        **robot_terms(scenario.robot, kinematics, ctrl_p.theta_d)))
 
     # What the controller sees of the robot: odometry and encoders, noisy on request.
     noise = scenario.faults.noise
@@ -160,7 +177,16 @@ def build_station(scenario: Scenario) -> Station:
     c(sensor.GetOutputPort("d"), impedance.GetInputPort("d"))
     c(sensor.GetOutputPort("alpha"), impedance.GetInputPort("alpha"))
     c(impedance.GetOutputPort("v_obs"), controller.GetInputPort("v_obs"))
-    c(controller.GetOutputPort("v_c"), compensator.GetInputPort("v_c"))
+    if safety is None:
+        c(controller.GetOutputPort("v_c"), compensator.GetInputPort("v_c"))
+    else:
+        c(controller.GetOutputPort("v_c"), safety.GetInputPort("v_c"))
+        c(q_meas, safety.GetInputPort("q"))
+        if scenario.safety.source == "scan":
+            c(sensor.GetOutputPort("scan"), safety.GetInputPort("scan"))
+        else:
+            c(robot_sys.GetOutputPort("query"), safety.GetInputPort("query"))
+        c(safety.GetOutputPort("v_s"), compensator.GetInputPort("v_c"))
     c(controller.GetOutputPort("v_c_dot"), compensator.GetInputPort("v_c_dot"))
     c(v_meas, compensator.GetInputPort("v"))
     c(q_meas, compensator.GetInputPort("q"))
@@ -169,8 +195,9 @@ def build_station(scenario: Scenario) -> Station:
     # The station's ports: the logged signals by name, and what a run adds around it.
     blocks = {"mobile_manipulator": robot_sys, "reference": reference,
               "kinematic_controller": controller, "range_sensor": sensor,
-              "impedance_filter": impedance, "dynamic_compensator": compensator}
-    for signal in logged_signals(scenario.reference.problem):
+              "impedance_filter": impedance, "dynamic_compensator": compensator,
+              "safety_layer": safety}
+    for signal in logged_signals(scenario.reference.problem, scenario.safety.enabled):
         builder.ExportOutput(blocks[signal.system].GetOutputPort(signal.port), signal.name)
     for name in ("plant_state", "query"):
         builder.ExportOutput(robot_sys.GetOutputPort(name), name)
@@ -179,4 +206,23 @@ def build_station(scenario: Scenario) -> Station:
     events = payload_events(robot.plant, robot.indices.platform_body,
                             scenario.faults.payload, scenario.duration)
     return Station(diagram=diagram, robot=robot, scenario=scenario, chi_hat0=chi_hat0,
-                   events=events, noise_sources=noise_sources)
+                   events=events, noise_sources=noise_sources, safety_filter=safety_filter)
+
+
+def make_safety_layer_for(scenario: Scenario, robot, kinematics, sensor):
+    """The safety layer (ours) of ``scenario``: ``(diagram, filter)`` of
+    :func:`~drake_mm.control.systems.safety_layer.make_safety_layer`, its obstacle points
+    from the range sensor's scans ("scan") or from the scene graph ("scene_graph")."""
+    params, ctrl = scenario.safety, scenario.controller
+    if params.source == "scan":
+        kw = dict(footprint=platform_footprint_box(kinematics), angles=sensor.angles,
+                  mount=scanner_mount(scenario.sensor, kinematics))
+    else:
+        inspector = robot.scene_graph.model_inspector()
+        kw = dict(robot_geometries=[
+            (gid, name, inspector.GetPoseInFrame(gid))
+            for gid, name in robot_collision_geometries(robot.plant,
+                                                        robot.indices.model_instance)],
+            obstacle_ids=robot.obstacle_ids,
+            appear_times=[o.appear_time for o in scenario.obstacles])
+    return make_safety_layer(params, kinematics, ctrl.W, ctrl.limits, ctrl.period, **kw)

@@ -191,6 +191,16 @@ class MobileManipulatorKinematics:
         self._set_q(q)
         return self._J_at_q(np.asarray(q, dtype=float))
 
+    def point_jacobian(self, q, body_name: str, p_B) -> np.ndarray:
+        """Jacobian with respect to v of the world velocity of the point ``p_B`` (m, in
+        the frame of the body ``body_name``), shape (3, 2 + na) (paper eq. 1)."""
+        self._set_q(q)
+        frame = self.plant.GetBodyByName(body_name, self.indices.model_instance).body_frame()
+        Jq = self.plant.CalcJacobianTranslationalVelocity(
+            self._context, JacobianWrtVariable.kQDot, frame,
+            np.asarray(p_B, dtype=float).reshape(3, 1), self._world, self._world)
+        return jacobian_wrt_v(Jq[:, self.indices.q_index], np.asarray(q, dtype=float))
+
     def rotation(self, q) -> np.ndarray:
         """R_WE, the end-effector frame's orientation in the world, shape (3, 3)."""
         self._set_q(q)

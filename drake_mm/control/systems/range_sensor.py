@@ -125,6 +125,9 @@ class RangeSensor(LeafSystem):
     d : (1,) distance (m) to the closest obstacle seen, ``inf`` when none is: from the
         scanner ("scanner") or from the platform's collision geometry ("all_round").
     alpha : (1,) its incidence angle (rad, clockwise from the heading); 0 when none.
+    scan : ("scanner" only) [d, alpha, t_scan, ranges...]: the whole state, the last
+        scan's time (s; inf before the first) and its ranges along :attr:`angles`
+        (m, inf: no return), for the safety layer's memory.
 
     Parameters
     ----------
@@ -164,13 +167,19 @@ class RangeSensor(LeafSystem):
         self._query = self.DeclareAbstractInputPort(
             "query", AbstractValue.Make(QueryObject()))
         self._q = self.DeclareVectorInputPort("q", nq)
-        self._state = self.DeclareDiscreteState(np.array([np.inf, 0.0]))
+        # State: d | alpha, then for the scanner its scan: time | ranges (one per ray).
+        n_scan = 1 + len(self._angles) if self._model == "scanner" else 0
+        self._state = self.DeclareDiscreteState(
+            np.concatenate([[np.inf, 0.0], np.full(n_scan, np.inf)]))
         # Sampled just after the plant's step (drake_mm.common.timing).
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, SAMPLE_OFFSET, self._Update)
         self.DeclareInitializationDiscreteUpdateEvent(self._Update)  # first scan at t = 0
         deps = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort("d", 1, self._CalcD, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("alpha", 1, self._CalcAlpha, prerequisites_of_calc=deps)
+        if n_scan:
+            # The last scan for the safety layer, served from the state (no Python).
+            self.DeclareStateOutputPort("scan", self._state)
 
     @property
     def angles(self) -> np.ndarray:
@@ -214,7 +223,14 @@ class RangeSensor(LeafSystem):
         q = self._q.Eval(context)
         if not np.isfinite(q).all():
             check_finite(self.get_name(), "q", q, context.get_time())
-        d, alpha = self.measure(self._query.Eval(context), q, context.get_time())
+        t = context.get_time()
+        if self._model == "scanner":
+            ranges = self.scan(self._query.Eval(context), t)[0]
+            d, alpha = platform_reading(ranges, self._angles, self._mount, self._footprint)
+            discrete_state.get_mutable_vector(self._state).SetFromVector(
+                np.concatenate([[d, alpha, t], ranges]))
+            return
+        d, alpha = self.measure(self._query.Eval(context), q, t)
         discrete_state.get_mutable_vector(self._state).SetFromVector([d, alpha])
 
     def _CalcD(self, context, output: BasicVector):

@@ -1,0 +1,366 @@
+"""The safety layer (ours): the command closest to eq. (8)'s v_c that cannot hit an obstacle.
+
+A box of its own between the kinematic controller and the dynamic compensator of Fig. 4
+(not the paper's; the paper's avoidance, eqs. 10-12 through the impedance filter, stays
+as it is and acts first).  Every controller sample, just after the controller's:
+
+1. the obstacle points near the platform: by default the range sensor's returns kept
+   for a while in the world frame by odometry (:class:`~drake_mm.control.laws.scan_memory.ScanMemory`,
+   ``safety.source: scan``), or the scene graph's closest points between every robot
+   collision geometry and every obstacle (``scene_graph``);
+2. one velocity damper (S1) per point within the influence distance (the nearest per
+   arc of the footprint's perimeter), the command's limits, and the W metric plus the
+   task's slack (S2) (:mod:`drake_mm.control.laws.safety`);
+3. the command v_s: v_c itself when it satisfies them all (beyond d_i always: the layer
+   is then inactive and the loop is the paper's), else the exact one-constraint
+   projection where that is the QP's solution, else the QP solved by Clarabel (or OSQP)
+   through ``MathematicalProgram``.
+
+The block's output is ``v_s = v_c + correction`` (a C++ Adder; the correction is this
+block's state, 0 when inactive), so an inactive layer passes v_c through unchanged.
+
+When no command satisfies the constraints (the QP is infeasible, or the solver fails),
+or when the layer has held the task back with the platform at rest for
+``safety.blocked_after`` seconds (a deadlock before a gap it cannot pass), the robot is
+*blocked*: the command is 0 from then on, and ``safety.stop_time`` later the run ends
+with :class:`Blocked` (``summary.json``'s ``blocked``: time, point, distance, reason).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Adder
+
+from drake_mm.common.errors import check_finite
+from drake_mm.common.timing import SAMPLE_OFFSET
+from drake_mm.control.laws.safety import (
+    closed_form_command,
+    damper_bound,
+    feasible,
+    footprint_closest,
+    perimeter_bins,
+    platform_damper_rows,
+    reduce_rows,
+    task_metric,
+)
+from drake_mm.control.laws.scan_memory import (
+    ScanMemory,
+    body_to_world,
+    scan_points_body,
+    world_to_body,
+)
+from drake_mm.schema import SafetyParams
+
+__all__ = ["Blocked", "SafetyQP", "SafetyFilter", "make_safety_layer", "STATUS"]
+
+#: The entries of the ``status`` output, in order.
+STATUS = ("active", "clearance", "corrected", "qp_solves", "blocked")
+
+
+class Blocked(RuntimeError):
+    """No command satisfies the safety constraints (or the robot is held at rest by
+    them): the robot was stopped.  ``report`` is summary.json's ``blocked``."""
+
+    def __init__(self, message: str, report: dict):
+        super().__init__(message)
+        self.report = report
+
+
+class SafetyQP:
+    """(S2) as a MathematicalProgram built once and updated at every solve.
+
+    ``max_rows`` damper rows (unused rows are ``-inf <= 0 v``), the limits as bounds.
+    """
+
+    def __init__(self, nv: int, max_rows: int, limits, solver: str = "clarabel"):
+        self.nv, self.max_rows = nv, max_rows
+        self.prog = MathematicalProgram()
+        self.v = self.prog.NewContinuousVariables(nv, "v")
+        self.cost = self.prog.AddQuadraticCost(np.eye(nv), np.zeros(nv), self.v,
+                                               is_convex=True)
+        self.rows = self.prog.AddLinearConstraint(
+            np.zeros((max_rows, nv)), np.full(max_rows, -np.inf), np.full(max_rows, np.inf),
+            self.v)
+        limits = np.asarray(limits, dtype=float)
+        self.prog.AddBoundingBoxConstraint(-limits, limits, self.v)
+        self.limits = limits
+        self.solver = ClarabelSolver() if solver == "clarabel" else OsqpSolver()
+        self.solver_name = solver
+
+    def solve(self, v_c, A, b, M):
+        """``(v, status)``: the solution of (S2) and "solved"; ``(None, reason)`` when
+        the problem is infeasible or the solver fails (a solution it returns that
+        violates a constraint by more than 1e-6 counts as a failure)."""
+        m = len(b)
+        assert m <= self.max_rows, (m, self.max_rows)
+        A_full = np.zeros((self.max_rows, self.nv))
+        lb = np.full(self.max_rows, -np.inf)
+        A_full[:m], lb[:m] = A, b
+        self.rows.evaluator().UpdateCoefficients(A_full, lb, np.full(self.max_rows, np.inf))
+        self.cost.evaluator().UpdateCoefficients(2.0 * M, -2.0 * M @ v_c)
+        result = self.solver.Solve(self.prog)
+        if not result.is_success():
+            return None, f"{self.solver_name}: {result.get_solution_result().name}"
+        v = result.GetSolution(self.v)
+        if not feasible(v, A, b, self.limits, tol=1e-6):
+            return None, f"{self.solver_name}: its solution violates a constraint"
+        return v, "solved"
+
+
+class SafetyFilter(LeafSystem):
+    """The sampled part of the safety layer: the correction ``v_s - v_c`` as state.
+
+    Input ports
+    -----------
+    v_c : (nv,) the kinematic controller's command (eq. 8).
+    q : (3 + na,) odometry and encoders (the pose the points are registered with).
+    scan : the range sensor's ``scan`` port ("scan" source).
+    query : the scene graph's QueryObject ("scene_graph" source).
+
+    Output ports
+    ------------
+    correction : (nv,) v_s - v_c, held between samples (served from the state).
+    status : (5,) :data:`STATUS`: [active constraints, clearance (m: the smallest
+        distance of an obstacle point to the robot; inf: none within the memory),
+        corrected samples so far, QP solves so far, blocked (0/1)].
+
+    Parameters
+    ----------
+    params : :class:`~drake_mm.schema.SafetyParams` (valid).
+    kinematics : the robot's kinematics (J for the task's slack, point Jacobians).
+    W : (nv,) the controller's weights of eq. (7).
+    limits : (nv,) the command's limits.
+    period : s, the controller's sampling period.
+    footprint : (cx, cy, half_x, half_y) of the platform in its frame ("scan").
+    angles, mount : the scanner's rays and mount ("scan").
+    robot_geometries : [(GeometryId, body name, X_BG)] of the robot's collision
+        geometries ("scene_graph").
+    obstacle_ids : the obstacles' GeometryIds ("scene_graph").
+    appear_times : per obstacle, s ("scene_graph").
+    """
+
+    def __init__(self, params: SafetyParams, kinematics, W, limits, period: float, *,
+                 footprint=None, angles=None, mount=None, robot_geometries=(),
+                 obstacle_ids=(), appear_times=None):
+        super().__init__()
+        self._p = params
+        self._kin = kinematics
+        na = kinematics.na
+        self._nv = nv = 2 + na
+        self._W = np.asarray(W, dtype=float)
+        self._limits = np.asarray(limits, dtype=float)
+        self._source = params.source
+        self._v_c = self.DeclareVectorInputPort("v_c", nv)
+        self._q = self.DeclareVectorInputPort("q", 3 + na)
+        if self._source == "scan":
+            assert angles is not None and mount is not None and footprint is not None
+            self._footprint = tuple(float(x) for x in footprint)
+            self._angles = np.asarray(angles, dtype=float)
+            self._mount = np.asarray(mount, dtype=float)
+            self._memory = ScanMemory(params.cell, params.memory, params.memory_radius)
+            self._scan = self.DeclareVectorInputPort("scan", 3 + len(self._angles))
+            max_rows = params.bins
+        else:
+            self._robot_geometries = list(robot_geometries)
+            self._obstacles = list(obstacle_ids)
+            self._appear = (np.zeros(len(self._obstacles)) if appear_times is None
+                            else np.asarray(appear_times, dtype=float))
+            self._query = self.DeclareAbstractInputPort(
+                "query", AbstractValue.Make(QueryObject()))
+            max_rows = max(1, len(self._robot_geometries) * len(self._obstacles))
+        self._qp = SafetyQP(nv, max_rows, self._limits, params.solver)
+        self._no_rows = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros((0, 2)))
+        # Two state groups: the correction (served to the Adder with no Python), and
+        # status (5) | last scan time | start of a hold at rest | time blocked.
+        self._correction = self.DeclareDiscreteState(np.zeros(nv))
+        self._x0 = np.array([0.0, np.inf, 0.0, 0.0, 0.0, -np.inf, np.nan, np.nan])
+        self._internal = self.DeclareDiscreteState(self._x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 2.0 * SAMPLE_OFFSET, self._Update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
+        self.DeclareStateOutputPort("correction", self._correction)
+        self.DeclareVectorOutputPort(
+            "status", len(STATUS), self._CalcStatus,
+            prerequisites_of_calc={self.discrete_state_ticket(self._internal)})
+        #: summary.json's ``blocked`` once the robot was blocked (kept by the object,
+        #: like the collision monitor's episodes; cleared at initialization).
+        self.blocked = None
+        #: Samples corrected by the one-constraint projection, and by the QP.
+        self.counts = {"closed_form": 0, "qp": 0}
+
+    def _CalcStatus(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._internal).get_value()[:5])
+
+    # -- the constraints ---------------------------------------------------------------
+    def scan_points(self, context, q, t, last_scan: float):
+        """The remembered scan returns in the platform's frame (n, 2), after merging the
+        newest scan (if newer than ``last_scan``); and that scan's time."""
+        x, y, psi = float(q[0]), float(q[1]), float(q[2])
+        scan = self._scan.Eval(context)
+        t_scan = float(scan[2])
+        if math.isfinite(t_scan) and t_scan > last_scan and math.isfinite(scan[0]):
+            # (d = inf: the scan saw nothing, there are no returns to add)
+            self._memory.add(body_to_world(
+                scan_points_body(scan[3:], self._angles, self._mount), x, y, psi), t_scan)
+        if not len(self._memory.seen):
+            return self._no_rows[3], t_scan
+        self._memory.forget(t, x, y)
+        return world_to_body(self._memory.points, x, y, psi), t_scan
+
+    def constraints(self, context, q, t, last_scan: float):
+        """``(A, b, d, points_W, t_scan)``: the damper rows (S1) ``A v >= b`` of the
+        obstacle points within the influence distance, their distances, those points
+        in the world (for reports) and the newest scan's time (None: no scan)."""
+        p = self._p
+        if self._source == "scan":
+            points_B, t_scan = self.scan_points(context, q, t, last_scan)
+            if not len(points_B):
+                return self._no_rows + (t_scan,)
+            A, b, d, closest, index = platform_damper_rows(
+                points_B, self._footprint, self._nv, p.influence_distance,
+                p.safety_distance, p.approach_speed)
+            keep = reduce_rows(perimeter_bins(closest, self._footprint, p.bins), d)
+            points_W = body_to_world(points_B[index[keep]], q[0], q[1], q[2])
+            return A[keep], b[keep], d[keep], points_W, t_scan
+        query = self._query.Eval(context)
+        rows, dists, points = [], [], []
+        for gid, t_appear in zip(self._obstacles, self._appear):
+            if t < t_appear:
+                continue
+            for rid, body, X_BG in self._robot_geometries:
+                res = query.ComputeSignedDistancePairClosestPoints(rid, gid)
+                if res.distance >= p.influence_distance:
+                    continue
+                robot_is_A = res.id_A == rid
+                p_R = (query.GetPoseInWorld(rid) @ (res.p_ACa if robot_is_A else res.p_BCb))
+                p_O = (query.GetPoseInWorld(gid) @ (res.p_BCb if robot_is_A else res.p_ACa))
+                d = max(float(res.distance), 0.0)
+                n = (p_R - p_O) / d if d > 0 else np.zeros(3)
+                p_B = X_BG @ (res.p_ACa if robot_is_A else res.p_BCb)
+                rows.append(n @ self._kin.point_jacobian(q, body, p_B))
+                dists.append(d)
+                points.append(p_O[:2])
+        d = np.asarray(dists, dtype=float)
+        A = np.reshape(rows, (-1, self._nv))
+        b = damper_bound(d, p.influence_distance, p.safety_distance, p.approach_speed)
+        return A, b, d, np.reshape(points, (-1, 2)), None
+
+    # -- one sample ---------------------------------------------------------------------
+    def command(self, v_c, q, A, b, d):
+        """``(v_s, how)``: the command of (S2) for ``v_c`` at ``q`` under the rows
+        ``A v >= b`` of points at distances ``d``; ``v_s`` None when no command satisfies
+        them (``how`` says why).  ``how``: "inactive" (v_c satisfies them),
+        "closed_form", "solved" (the QP)."""
+        if not len(d) or feasible(v_c, A, b, self._limits):
+            return v_c, "inactive"
+        if np.min(d) <= 0.0:
+            return None, "an obstacle point touches the robot"
+        M = task_metric(self._W, self._kin.h_and_J(q)[1], self._p.task_weight)
+        v = closed_form_command(v_c, A, b, M, self._limits)
+        if v is not None:
+            self.counts["closed_form"] += 1
+            return v, "closed_form"
+        self.counts["qp"] += 1
+        return self._qp.solve(v_c, A, b, M)
+
+    def _Initialize(self, context, discrete_state):
+        self.blocked = None
+        self.counts = {"closed_form": 0, "qp": 0}
+        if self._source == "scan":
+            self._memory.clear()
+        self._sample(context, discrete_state, self._x0.copy())
+
+    def _Update(self, context, discrete_state):
+        self._sample(context, discrete_state,
+                     context.get_discrete_state(self._internal).get_value().copy())
+
+    def _sample(self, context, discrete_state, x):
+        """One sample from the internal state ``x`` (status | last scan | hold | blocked)."""
+        t = context.get_time()
+        v_c = self._v_c.Eval(context)
+        q = self._q.Eval(context)
+        for name, value in (("v_c", v_c), ("q", q)):
+            if not math.isfinite(value @ value):
+                check_finite(self.get_name(), name, value, t)
+        if x[4]:                                        # blocked: at rest, then the end
+            discrete_state.get_mutable_vector(self._correction).SetFromVector(-v_c)
+            if t - x[7] >= self._p.stop_time - 1e-12:
+                raise Blocked(self._message(), self.blocked)
+            return
+        A, b, d, points_W, t_scan = self.constraints(context, q, t, x[5])
+        if t_scan is not None and math.isfinite(t_scan):
+            x[5] = t_scan
+        v_s, how = self.command(v_c, q, A, b, d)
+        x[0] = float(np.count_nonzero(A @ (v_c if v_s is None else v_s) <= b + 1e-9))
+        x[1] = float(np.min(d)) if len(d) else math.inf
+        if v_s is None:
+            self._block(x, t, q, d, points_W, f"no command satisfies the safety "
+                        f"constraints ({how})")
+        else:
+            x[2] += how != "inactive"
+            x[3] = self.counts["qp"]
+            if self._held(x, v_s, v_c, q, t):
+                self._block(x, t, q, d, points_W, (
+                    f"held at rest by the safety constraints for {self._p.blocked_after:g} "
+                    "s (no way past the obstacle with the safety distance)"))
+        correction = -v_c if x[4] else v_s - v_c
+        discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
+        discrete_state.get_mutable_vector(self._internal).SetFromVector(x)
+
+    def _held(self, x, v_s, v_c, q, t) -> bool:
+        """Whether the layer has held the task back (end-effector velocity lost >
+        ``blocked_task_loss``) with the platform at rest (|u| < ``blocked_speed``) for
+        ``blocked_after`` s: a deadlock.  Keeps the start of the hold in ``x[6]``."""
+        p = self._p
+        held = abs(v_s[0]) < p.blocked_speed and np.linalg.norm(
+            self._kin.h_and_J(q)[1] @ (v_c - v_s)) > p.blocked_task_loss
+        if not held:
+            x[6] = np.nan
+            return False
+        if math.isnan(x[6]):
+            x[6] = t
+        return t - x[6] >= p.blocked_after - 1e-12
+
+    def _block(self, x, t, q, d, points_W, reason: str) -> None:
+        x[4], x[7] = 1.0, t
+        k = int(np.argmin(d)) if len(d) else None
+        self.blocked = {
+            "t": float(t), "reason": reason,
+            "clearance_m": None if k is None else float(d[k]),
+            "point": None if k is None else [float(v) for v in points_W[k]],
+            "platform_pose": [float(v) for v in q[:3]],
+            "stop_time_s": float(self._p.stop_time)}
+
+    def _message(self) -> str:
+        b = self.blocked
+        where = "" if b["point"] is None else (
+            f" by the obstacle point ({b['point'][0]:.3f}, {b['point'][1]:.3f}) m at "
+            f"{b['clearance_m']:.3f} m")
+        return (f"{self.get_name()}: blocked at t = {b['t']:.3f} s{where}: {b['reason']}; "
+                "the robot was stopped")
+
+
+def make_safety_layer(params: SafetyParams, kinematics, W, limits, period: float, **kw):
+    """The safety layer as one Diagram named ``safety_layer``: inputs ``v_c``, ``q`` and
+    ``scan`` (or ``query``), outputs ``v_s`` = v_c + correction (a C++ Adder) and the
+    filter's ``status``.  Returns ``(diagram, filter)``."""
+    builder = DiagramBuilder()
+    filt = builder.AddNamedSystem("safety_qp", SafetyFilter(
+        params, kinematics, W, limits, period, **kw))
+    add = builder.AddNamedSystem("v_s", Adder(2, 2 + kinematics.na))
+    builder.ExportInput(add.get_input_port(0), "v_c")
+    builder.ConnectInput("v_c", filt.GetInputPort("v_c"))
+    builder.Connect(filt.GetOutputPort("correction"), add.get_input_port(1))
+    builder.ExportInput(filt.GetInputPort("q"), "q")
+    source = "scan" if params.source == "scan" else "query"
+    builder.ExportInput(filt.GetInputPort(source), source)
+    builder.ExportOutput(add.get_output_port(), "v_s")
+    builder.ExportOutput(filt.GetOutputPort("status"), "status")
+    diagram = builder.Build()
+    diagram.set_name("safety_layer")
+    return diagram, filt
