@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from drake_mm import cli
+from drake_mm.common.atomic import atomic_write
 from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline import run as run_module
 from drake_mm.pipeline import scenario as scenario_module
@@ -568,7 +569,7 @@ def test_a_failed_write_leaves_the_old_file(tmp_path):
         tmp.write_text("half")
         raise OSError(errno.ENOSPC, "No space left on device")
     with pytest.raises(OutputError, match=f"cannot write {f}: No space left on device"):
-        run_module._atomic_write(f, write)
+        atomic_write(f, write)
     assert f.read_text() == "old\n" and list(tmp_path.iterdir()) == [f]
 
 

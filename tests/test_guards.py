@@ -155,14 +155,16 @@ def test_ctrl_c_keeps_the_log_and_says_why(tmp_path, signum):
 
 
 @pytest.mark.parametrize("during", ["the log", "the summary"])
-def test_a_second_signal_while_writing_exits_at_once(tmp_path, during):
-    """The first SIGTERM stops the simulation; the write-out is slowed down here (60 s);
-    a second SIGTERM ends the process at once, and leaves no half-written file."""
+def test_a_write_that_hangs_still_lets_the_signals_end_the_process(tmp_path, during):
+    """The first SIGTERM stops the simulation; the write-out hangs here (60 s).  A second
+    SIGTERM waits for it at most DEFER_LIMIT_S (2 s here), a third exits at once; either
+    way status 128 + 15, no half-written file and nothing of the run put in place (it
+    stays in its staging folder, which the next run removes)."""
     target = "np.savez" if during == "the log" else "compute_metrics"
     script = f"""
         import sys, time
         import drake_mm.pipeline.run as run
-        original = run.np.savez
+        run.DEFER_LIMIT_S = 2.0
         def slow(*args, **kwargs):
             if {target!r} == "np.savez":
                 args[0].write(b"partial")
@@ -183,18 +185,20 @@ def test_a_second_signal_while_writing_exits_at_once(tmp_path, during):
     _wait_for(proc, "WRITING")
     sent = time.time()
     proc.send_signal(signal.SIGTERM)
+    if during == "the summary":
+        _wait_for(proc, "exiting once the run's files are written")
+        proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=30)
-    assert time.time() - sent < 10  # not the 60 s of the write-out
+    assert time.time() - sent < 20  # not the 60 s of the write-out
     assert proc.returncode == 128 + signal.SIGTERM, stdout + stderr
-    assert "SIGTERM again: exiting at once" in stderr and "Traceback" not in stderr
-    run_dir = out / "trajectory_tracking"
-    assert not list(run_dir.glob("*.tmp"))
-    assert not (run_dir / "summary.json").exists()
+    assert "Traceback" not in stderr
     if during == "the log":
-        assert not (run_dir / "log.npz").exists()
-    else:  # written before the second signal: whole
-        assert len(np.load(run_dir / "log.npz")["t"]) > 10
-    assert (run_dir / "scenario.yaml").read_text().startswith("name: trajectory_tracking")
+        assert "still being written after 2 s" in stderr
+    else:
+        assert "SIGTERM again: exiting at once" in stderr
+    assert not (out / "trajectory_tracking").exists()
+    staged = list(out.glob(".trajectory_tracking.staging-*"))
+    assert len(staged) == 1 and not list(staged[0].glob("*.tmp"))
 
 
 def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):

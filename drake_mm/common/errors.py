@@ -1,4 +1,5 @@
-"""The errors a run can stop with, and the finite-value check of the blocks' inputs."""
+"""The errors a run can stop with (its outputs' included), and the finite-value check of
+the blocks' inputs."""
 
 import numpy as np
 
@@ -9,6 +10,10 @@ class NonFiniteSignal(RuntimeError):
 
 class Divergence(RuntimeError):
     """A state or an error went beyond its guard bound."""
+
+
+class OutputError(RuntimeError):
+    """An output folder or file that cannot be written; the message names the path."""
 
 
 def check_finite(block: str, port: str, value, time: float) -> None:

@@ -59,6 +59,7 @@ from drake_mm.robot.kinematics import KINEMATICS_BY_URL, shared_kinematics
 from drake_mm.robot.model import check_drivable
 
 from drake_mm.analysis.log_schema import SIGNALS
+from drake_mm.common.errors import OutputError
 from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 
@@ -85,10 +86,6 @@ __all__ = [
 TRAJECTORY_SAMPLE_PERIOD = 0.1
 #: Tolerance (m) of the reach check.
 REACH_TOLERANCE = 1e-6
-
-
-class OutputError(RuntimeError):
-    """An output folder or file that cannot be written; the message names the path."""
 
 
 #: Conservative real-time factors (simulated s per wall s) of a run at the paper's

@@ -58,6 +58,7 @@ import traceback
 from collections import deque
 from pathlib import Path
 
+from drake_mm.common.atomic import StagedFolder, clean_stale_in, write_bytes, write_text
 from drake_mm.studies.sweep_options import default_workers
 from drake_mm.studies.sweep_spec import (
     RunRequest,
@@ -95,7 +96,8 @@ RECORD = "result.json"
 #: Status of a run in results.csv: ran to the end; stopped early (a guard, a
 #: divergence); raised an exception; its process died on both tries (e.g. a pydrake
 #: abort); refused by the validation; the Dask worker running it died on both tries.
-STATUSES = ("complete", "stopped", "error", "crashed", "invalid", "worker_lost")
+STATUSES = ("complete", "stopped", "blocked", "error", "crashed", "invalid",
+            "worker_lost")
 FAILED = ("error", "crashed", "invalid", "worker_lost")
 #: Times a run is retried after its worker died (Dask's allowed-failures), and after
 #: its own process died.
@@ -469,16 +471,6 @@ def _check_workers(client, log) -> None:
 # ----------------------------------------------------------------------------
 # rows, records, files
 # ----------------------------------------------------------------------------
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    _atomic_write_bytes(path, text.encode())
-
-
 def _flatten_metrics(metrics: dict) -> dict:
     out = {}
     for name, value in metrics.items():
@@ -500,7 +492,8 @@ def _row_from_result(req: RunRequest, result: dict, attempts: int) -> dict:
     row = _base_row(req)
     if result["outcome"] == "ran":
         s = result["summary"]
-        status = "complete" if s["complete"] else "stopped"
+        status = ("complete" if s["complete"] else
+                  "blocked" if s.get("blocked") else "stopped")
         row.update(status=status, complete=bool(s["complete"]),
                    stopped_because=s["stopped_because"] or "")
     else:
@@ -519,6 +512,8 @@ def _row_from_result(req: RunRequest, result: dict, attempts: int) -> dict:
         # Contacts with obstacles and commands beyond the limits (summary.json has the
         # details: drake_mm.pipeline.collisions, drake_mm.pipeline.limit_events).
         row["collisions"] = len(s.get("collisions") or [])
+        # Stopped by the safety layer (drake_mm.control.systems.safety_layer): when.
+        row["blocked_t"] = (s.get("blocked") or {}).get("t")
         for name in ("v_ref", "v_c"):
             row[f"{name}_limit_events"] = (s.get(f"{name}_limit_events") or {}).get("count")
     row["key"] = req.key
@@ -528,14 +523,6 @@ def _row_from_result(req: RunRequest, result: dict, attempts: int) -> dict:
 def _failed_row(req: RunRequest, status: str, reason: str, attempts: int) -> dict:
     return {**_base_row(req), "status": status, "complete": False,
             "stopped_because": reason, "attempts": attempts, "key": req.key}
-
-
-def _clear_run_dir(run_dir: Path, name: str) -> None:
-    """Remove the outputs of an earlier run in this folder (not scenario.yaml)."""
-    for stale in [run_dir / RECORD, run_dir / "summary.json", run_dir / "log.npz",
-                  run_dir / "meshcat.html", *run_dir.glob(f"{name}_*.png"),
-                  *run_dir.glob("*.tmp")]:
-        stale.unlink(missing_ok=True)
 
 
 def _read_record(run_dir: Path):
@@ -698,6 +685,7 @@ def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False
 
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
+    clean_stale_in(runs_dir)  # what a batch killed while storing a run left
     start = time.perf_counter()
     batch_start = time.time()  # file times: the records this batch wrote
     rows: dict = {}
@@ -775,10 +763,6 @@ def _submit_all(client, todo, runs_dir, rows, summaries, prog, runner, figures, 
         while pending or in_flight:
             while pending and len(in_flight) < max(1, slots):
                 req = pending.popleft()
-                run_dir = runs_dir / req.run_id
-                run_dir.mkdir(parents=True, exist_ok=True)
-                _clear_run_dir(run_dir, req.run_id)
-                _atomic_write_text(run_dir / "scenario.yaml", req.scenario_yaml)
                 extra = () if runner is None else (runner,)
                 fut = client.submit(execute_isolated, req.scenario_yaml, figures, html,
                                     *extra, key=f"drake_mm-run-{req.run_id}-{tag}",
@@ -829,18 +813,29 @@ def _submit_all(client, todo, runs_dir, rows, summaries, prog, runner, figures, 
 
 
 def _store(run_dir: Path, req: RunRequest, row: dict, result, resume: bool) -> None:
-    """Write a finished run's files (from the worker), then its record."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if result is not None:
-        for name, data in result.get("files", {}).items():
-            path = run_dir / name
-            path.parent.mkdir(parents=True, exist_ok=True)
-            _atomic_write_bytes(path, data)
-    if resume:
-        record = {"key": req.key, "row": row}
-        if result is not None and result.get("traceback"):
-            record["traceback"] = result["traceback"]
-        _atomic_write_text(run_dir / RECORD, json.dumps(record, indent=2) + "\n")
+    """Write a finished run's folder: its scenario.yaml, its files (from the worker),
+    then its record; staged beside the folder and put in place of the old run in one
+    rename (:class:`~drake_mm.common.atomic.StagedFolder`): an interrupted store
+    leaves the old run as it was."""
+    from drake_mm.pipeline.run import is_run_output
+
+    stage = StagedFolder(run_dir, owned=lambda name: name == RECORD
+                         or is_run_output(name, req.run_id))
+    try:
+        write_text(stage.path / "scenario.yaml", req.scenario_yaml)
+        if result is not None:
+            for name, data in result.get("files", {}).items():
+                path = stage.path / name
+                path.parent.mkdir(parents=True, exist_ok=True)
+                write_bytes(path, data)
+        if resume:
+            record = {"key": req.key, "row": row}
+            if result is not None and result.get("traceback"):
+                record["traceback"] = result["traceback"]
+            write_text(stage.path / RECORD, json.dumps(record, indent=2) + "\n")
+        stage.commit()
+    finally:
+        stage.abandon()  # nothing once committed
 
 
 # ----------------------------------------------------------------------------
@@ -881,7 +876,7 @@ def write_csv(path, rows, value_fields) -> None:
     writer.writerow(cols)
     for row in rows:
         writer.writerow([_cell(row.get(c)) for c in cols])
-    _atomic_write_text(Path(path), buf.getvalue())
+    write_text(Path(path), buf.getvalue())
 
 
 def read_csv(path) -> list[dict]:
@@ -1081,7 +1076,7 @@ def run_sweep(sweep_file, out_dir, *, workers=None, scheduler=None, figures=Fals
     from drake_mm.pipeline.run import versions
 
     summary["versions"] = versions()
-    _atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     print(format_table(rows, _design_fields(spec), metrics), file=stream)
     print(f"{counts['complete']} complete, {counts['stopped']} stopped early, "
           f"{counts['error'] + counts['worker_lost'] + counts['invalid']} failed"
@@ -1126,7 +1121,7 @@ def run_scenarios(scenarios, out_dir, *, workers=None, scheduler=None, figures=T
                           figures=figures, html=html, resume=False, progress=progress)
     summaries = [batch.summaries[r.run_id] for r in requests if r.run_id in batch.summaries]
     if len(summaries) > 1:
-        _atomic_write_text(out / "summary_all.json", json.dumps(summaries, indent=2) + "\n")
+        write_text(out / "summary_all.json", json.dumps(summaries, indent=2) + "\n")
     print(run_table(batch.rows), file=stream)
     done = sum(r["status"] == "complete" for r in batch.rows)
     print(f"{done} of {len(batch.rows)} complete; {batch.wall_s:.1f} s wall -> {out}",

@@ -1,0 +1,191 @@
+"""Runs are transactions: a rerun killed at any moment leaves the old run whole, two
+processes never write one folder at once, a second stop signal during the final write
+never loses a finished simulation, and the JSON files are standard JSON.
+
+The subprocesses are synchronised on what they print (a progress line, a marker line of
+a patched function) or on files, never on sleeps: the tests hold under load.
+"""
+
+import hashlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from drake_mm.common import atomic
+from drake_mm.experiments import EXPERIMENTS_DIR
+
+TRAJECTORY = EXPERIMENTS_DIR / "trajectory_tracking.yaml"
+
+
+def _scenario(tmp_path, duration, name="tracking"):
+    """trajectory_tracking renamed ``name``, ``duration`` s long, as a file."""
+    f = tmp_path / f"{name}_{duration:g}.yaml"
+    f.write_text(TRAJECTORY.read_text().replace("name: trajectory_tracking", f"name: {name}")
+                 .replace("duration: 60.0", f"duration: {duration}"))
+    return f
+
+
+def _default_signals():
+    """In the child: the stop signals back to their defaults (a child started while
+    SIGINT is ignored, as by a background job of a shell, would inherit the ignore)."""
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
+
+
+#: A child ``drake-mm`` whose function named by PATCH (a module attribute) first prints
+#: MARK on stderr, then waits until the file GO exists (or returns at once without GO).
+_HELD_RUN = """
+    import os, sys, time
+    import drake_mm.pipeline.run as run
+    module, name, mark, go = sys.argv[1:5]
+    target = {"run": run, "np": run.np}[module]
+    original = getattr(target, name)
+    def held(*args, **kwargs):
+        print(mark, file=sys.stderr, flush=True)
+        while go != "-" and not os.path.exists(go):
+            time.sleep(0.01)
+        return original(*args, **kwargs)
+    setattr(target, name, held)
+    sys.argv = ["drake-mm", *sys.argv[5:]]
+    from drake_mm.cli import console_main
+    sys.exit(console_main())
+"""
+
+
+def _start(*args, held=None):
+    """``drake-mm ARGS`` in a child process; ``held=(module, name, mark, go)`` patches
+    a function as in :data:`_HELD_RUN`."""
+    if held is None:
+        cmd = [sys.executable, "-m", "drake_mm", *map(str, args)]
+    else:
+        cmd = [sys.executable, "-c", textwrap.dedent(_HELD_RUN), *map(str, held),
+               *map(str, args)]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals)
+
+
+def _wait_for(proc, text, timeout=180):
+    """Read the child's stderr until a line holds ``text``; the lines read."""
+    deadline, lines = time.time() + timeout, []
+    while time.time() < deadline:
+        line = proc.stderr.readline()
+        lines.append(line)
+        if text in line or (not line and proc.poll() is not None):
+            break
+    assert text in lines[-1], "".join(lines)
+    return lines
+
+
+def _digests(folder):
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "drake_mm", *map(str, args)],
+                          capture_output=True, text=True, timeout=300,
+                          preexec_fn=_default_signals)
+
+
+# ----------------------------------------------------------------------------
+# the staging folder
+# ----------------------------------------------------------------------------
+def test_a_staged_folder_replaces_the_old_one_at_commit_only(tmp_path):
+    dest = tmp_path / "run"
+    dest.mkdir()
+    (dest / "summary.json").write_text("old")
+    (dest / "notes.txt").write_text("mine")
+    stage = atomic.StagedFolder(dest, owned=lambda name: name.endswith(".json"))
+    assert stage.path == tmp_path / f".run.staging-{os.getpid()}"
+    atomic.write_text(stage.path / "summary.json", "new")
+    (stage.path / "figure.png.tmp").write_text("half")
+    assert (dest / "summary.json").read_text() == "old"  # untouched until the commit
+    stage.commit()
+    assert sorted(p.name for p in dest.iterdir()) == ["notes.txt", "summary.json"]
+    assert (dest / "summary.json").read_text() == "new"
+    assert (dest / "notes.txt").read_text() == "mine"  # not a run's output: carried over
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_an_abandoned_staging_leaves_the_old_folder(tmp_path):
+    dest = tmp_path / "run"
+    dest.mkdir()
+    (dest / "log.npz").write_text("old")
+    stage = atomic.StagedFolder(dest)
+    atomic.write_text(stage.path / "log.npz", "new")
+    stage.abandon()
+    assert (dest / "log.npz").read_text() == "old" and not stage.path.exists()
+
+
+def test_a_commit_cut_between_its_two_renames_is_completed(tmp_path):
+    """On a file system without an exchange a commit is two renames: a crash between
+    them leaves the folder missing, which the next writer repairs with the staged run
+    (whole by then)."""
+    dest = tmp_path / "run"
+    (tmp_path / ".run.replaced-77").mkdir()
+    (tmp_path / ".run.replaced-77" / "summary.json").write_text("old")
+    (tmp_path / ".run.staging-77").mkdir()
+    (tmp_path / ".run.staging-77" / "summary.json").write_text("new")
+    said = []
+    atomic.clean_stale(dest, log=said.append)
+    assert (dest / "summary.json").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert "process 77" in said[0]
+
+
+def test_error_messages_name_the_destination_not_the_staging(tmp_path):
+    stage = atomic.StagedFolder(tmp_path / "run")
+
+    def full(tmp):
+        raise OSError(28, "No space left on device")
+    with pytest.raises(atomic.OutputError,
+                       match=f"cannot write {tmp_path / 'run' / 'log.npz'}: No space"):
+        atomic.atomic_write(stage.path / "log.npz", full)
+    stage.abandon()
+
+
+# ----------------------------------------------------------------------------
+# a rerun killed
+# ----------------------------------------------------------------------------
+@pytest.mark.parametrize("when", ["simulating", "writing"])
+def test_a_rerun_killed_leaves_the_old_run_whole(tmp_path, when):
+    """SIGKILL (nothing can be written any more) during a rerun's simulation, or after
+    its log was written: the old run is untouched; the next run removes the stale
+    staging folder, says so, and replaces the old run."""
+    out = tmp_path / "out"
+    first = _run("run", _scenario(tmp_path, 0.3), "--out", out, "--no-figures", "-q")
+    assert first.returncode == 0, first.stderr
+    run_dir = out / "tracking"
+    before = _digests(run_dir)
+    assert {"log.npz", "summary.json", "scenario.yaml"} <= set(before)
+    rerun = _scenario(tmp_path, 30.0)
+    if when == "simulating":
+        proc = _start("run", rerun, "--out", out, "--no-figures")
+        _wait_for(proc, "t =")  # a progress line: the simulation is under way
+    else:  # compute_metrics runs after log.npz is in the staging folder
+        proc = _start("run", rerun, "--out", out, "--no-figures", "--duration", "0.5",
+                      held=("run", "compute_metrics", "HELD", tmp_path / "never"))
+        _wait_for(proc, "HELD")
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert _digests(run_dir) == before
+    staged = list(out.glob(".tracking.staging-*"))
+    assert len(staged) == 1
+    if when == "writing":
+        assert (staged[0] / "log.npz").exists()
+    again = _run("run", _scenario(tmp_path, 0.2), "--out", out, "--no-figures", "-q")
+    assert again.returncode == 0, again.stderr
+    assert f"removed {staged[0]}" in again.stderr and "did not end" in again.stderr
+    assert not list(out.glob(".tracking.staging-*"))
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] and math.isclose(summary["simulated_s"], 0.2)
+    assert np.load(run_dir / "log.npz")["t"][-1] == pytest.approx(0.2)
