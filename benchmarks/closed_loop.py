@@ -129,14 +129,19 @@ def cpp_block_costs(n: int = 20000) -> dict:
     Inside a run each is called about twice (outputs) and once (derivatives) per plant
     step; the Simulator's own overhead per call is not included.
     """
-    from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
+    from drake_mm.control.systems.dynamic_compensator import (
+        make_dynamic_compensator,
+        robot_terms,
+    )
     from drake_mm.control.systems.impedance_filter import make_impedance_filter
     from drake_mm.robot.low_level_loops import make_arm_gravity_feedforward
 
     sc = load("trajectory_tracking", 60.0)
     robot = make_robot(sc.robot)
     comp = make_dynamic_compensator(sc.compensator,
-                                    sc.compensator.initial_chi_hat(sc.chi_true), 3)
+                                    sc.compensator.initial_chi_hat(sc.chi_true), 3,
+                                    **robot_terms(sc.robot, robot.kinematics,
+                                                  sc.controller.theta_d))
     law = comp.GetSubsystemByName("dynamic_compensator_law")
     z_inv = make_impedance_filter(sc.obstacle_avoidance).GetSubsystemByName(
         "impedance_filter_law")

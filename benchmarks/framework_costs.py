@@ -35,7 +35,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Ze
 from robot_alone import bare_plant_once, timed_advance
 
 from drake_mm.common.law_blocks import set_initial_state
-from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
+from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator, robot_terms
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.control.systems.references import make_trajectory_reference
 from drake_mm.experiments import EXPERIMENTS_DIR
@@ -61,7 +61,8 @@ def simulate(sc, duration, *, compensator=False, sink=False, impedance=False, re
     v_c = builder.AddSystem(ConstantVectorSource(np.array([0.2, 0.1, 0.0, 0.0, 0.0])))
     if compensator:
         comp = builder.AddSystem(make_dynamic_compensator(
-            sc.compensator, sc.compensator.initial_chi_hat(sc.chi_true), robot.na))
+            sc.compensator, sc.compensator.initial_chi_hat(sc.chi_true), robot.na,
+            **robot_terms(sc.robot, robot.kinematics, sc.controller.theta_d)))
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(2 + robot.na)))
         builder.Connect(v_c.get_output_port(), comp.GetInputPort("v_c"))
         builder.Connect(zero.get_output_port(), comp.GetInputPort("v_c_dot"))

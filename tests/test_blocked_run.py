@@ -64,7 +64,7 @@ def test_switching_law_by_hand():
 @pytest.mark.parametrize("mode", ["off", "projection"])
 def test_compensator_block_derivatives(impl, mode):
     chi, eq30, projected = _blocked_case()
-    p = CompensatorParams(bound=AdaptationBound(mode=mode, relative=0.5))
+    p = CompensatorParams(bound=AdaptationBound(mode=mode, relative=0.5, physical=False))
     comp = make_dynamic_compensator(p, CHI_HAT0, 3, impl)
     ctx = default_context(comp)
     for name, value in (("v_c", [0.1, 0, 0, 0, 0]), ("v_c_dot", np.zeros(5)),
@@ -87,10 +87,17 @@ def test_bound_is_checked():
 @pytest.fixture(scope="module")
 def blocked(tmp_path_factory):
     """``{mode: (scenario, log, summary)}``; the summary holds the run's ``collisions``
-    and limit events."""
+    and limit events.  "off": the paper's eq. (30) and v_ref (no physical set, no
+    saturation in the compensator); "projection": the box, with the defaults (the
+    physical set, v_ref saturated with anti-windup)."""
+    def variant(sc, mode):
+        sc.compensator.bound.mode = mode
+        if mode == "off":
+            sc.compensator.bound.physical = False
+            sc.compensator.anti_windup = False
+
     runs = run_variants(load_scenario(SCENARIO), {mode: (f"blocked_{mode}", lambda sc, m=mode:
-                        setattr(sc.compensator.bound, "mode", m))
-                        for mode in ("off", "projection")},
+                        variant(sc, m)) for mode in ("off", "projection")},
                         tmp_path_factory.mktemp("blocked"), duration=DURATION, progress=False)
     for _, summary, _ in runs.values():
         assert summary["complete"], summary["stopped_because"]

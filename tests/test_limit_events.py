@@ -77,10 +77,12 @@ def test_every_plant_step_is_sampled(pushed):
 
 def test_v_ref_events_contain_the_logged_samples(pushed):
     """The logged samples (every 50 ms) are among the counted ones (every 1 ms): their
-    count, first time and peak bound the events' from below / above."""
+    count, first time and peak bound the events' from below / above.  What is counted
+    is the compensator's demand; the v_ref it sends saturates at the same limits."""
     _, _, log, events, *_ = pushed
     ev = events["v_ref_limit_events"]
-    ratio = np.abs(log["v_ref"]) / log["firmware_limits"]
+    assert np.all(np.abs(log["v_ref"]) <= log["firmware_limits"] * (1 + 1e-12))
+    ratio = np.abs(log["v_ref_demand"]) / log["firmware_limits"]
     over = np.max(ratio, axis=1) > 1.0
     assert over.sum() >= 5                  # the pushed platform asks far beyond
     assert ev["count"] >= over.sum()

@@ -34,8 +34,8 @@ def test_a_bound_on_some_parameters_leaves_the_others_to_eq_30():
     # On theta_1's upper face with eq. 30 > 0 (held); theta_4 far beyond CHI_HAT0 (free).
     chi = np.array([0.495, 0.3, -0.02, 5.0, 0.01, 0.8])
     params = CompensatorParams(bound=AdaptationBound(mode="projection", relative=0.5,
-                                                     parameters=[1, 2]))
-    free = CompensatorParams()
+                                                     parameters=[1, 2], physical=False))
+    free = CompensatorParams(bound=AdaptationBound(physical=False))
     for impl in ("python", "symbolic"):
         out = {}
         for name, p in (("bound", params), ("free", free)):
@@ -71,6 +71,7 @@ def noisy_runs(tmp_path_factory):
     """5 s of trajectory tracking, bound off, with and without encoder noise on u, omega."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
     base.compensator.bound.mode = "off"
+    base.compensator.bound.physical = False     # eq. (30) as it is
     runs = run_variants(base, {False: ("quiet", lambda sc: None), True: ("noisy", _noisy)},
                         tmp_path_factory.mktemp("noise"), duration=5.0, progress=False)
     for _, summary, _ in runs.values():
@@ -100,8 +101,14 @@ def test_the_paper_files_bound_keeps_v_ref_within_the_firmware_limits_under_nois
     base.faults.noise.q_sigma = [0.002] * 6
     base.faults.noise.v_sigma = [0.01, 0.02, 0.01, 0.01, 0.01]
     base.faults.noise.seed = 1
-    runs = run_variants(base, {mode: (f"bound_{mode}", lambda sc, m=mode: setattr(
-        sc.compensator.bound, "mode", m)) for mode in ("off", "projection")},
+    def variant(sc, mode):
+        sc.compensator.bound.mode = mode
+        if mode == "off":   # eq. (30) and the paper's v_ref as they are
+            sc.compensator.bound.physical = False
+            sc.compensator.anti_windup = False
+
+    runs = run_variants(base, {mode: (f"bound_{mode}", lambda sc, m=mode: variant(sc, m))
+                               for mode in ("off", "projection")},
         tmp_path, duration=20.0, progress=False)
     out = {}
     for mode, (_, summary, log) in runs.items():

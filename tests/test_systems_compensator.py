@@ -9,7 +9,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_mm.common.law_blocks import default_context, set_initial_state
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
-from drake_mm.schema import CompensatorParams
+from drake_mm.schema import AdaptationBound, CompensatorParams
 
 IMPLEMENTATIONS = ["python", "symbolic"]
 NA = 3
@@ -42,6 +42,8 @@ def hand_chi_hat_dot(p, Phi, v_tilde, chi_hat):
 
 
 def make(impl, mode="adaptive", inputs=None, **kw):
+    # The paper's eq. (30): without the physical set (ours; tests/test_compensator_limits.py).
+    kw.setdefault("bound", AdaptationBound(physical=False))
     p = CompensatorParams(mode=mode, **kw)
     comp = make_dynamic_compensator(p, CHI_HAT0, NA, impl)
     ctx = default_context(comp)
@@ -62,7 +64,8 @@ def test_ports_names_and_initial_state(impl):
             for i in range(comp.num_input_ports())] == [("v_c", 5), ("v_c_dot", 5), ("v", 5),
                                                          ("q", 6)]
     assert [(comp.get_output_port(i).get_name(), comp.get_output_port(i).size())
-            for i in range(comp.num_output_ports())] == [("v_ref", 5), ("chi_hat", 6)]
+            for i in range(comp.num_output_ports())] == [("v_ref", 5), ("chi_hat", 6),
+                                                          ("v_ref_demand", 5)]
     np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), CHI_HAT0)
     # v_ref feeds through from the velocities (eqs. 26-29).
     v_ref = comp.GetOutputPort("v_ref").get_index()
@@ -156,7 +159,15 @@ def test_validation(impl):
         with pytest.raises(AssertionError):
             make_dynamic_compensator(CompensatorParams(), chi_hat0, NA, impl)
     with pytest.raises(AssertionError):
-        make_dynamic_compensator(CompensatorParams(), CHI_HAT0, NA, "bogus")
+        make_dynamic_compensator(CompensatorParams(bound=AdaptationBound(physical=False)),
+                                 CHI_HAT0, NA, "bogus")
+    # The physical set (the default) needs the robot's b.
+    with pytest.raises(ValueError, match="bound.physical needs b"):
+        make_dynamic_compensator(CompensatorParams(), CHI_HAT0, NA, impl)
+    # CHI_HAT0's theta_3 < 0 and theta_5 > 0: outside the set whatever the sign of b.
+    for b in (0.01, -0.01):
+        with pytest.raises(ValueError, match="chi_hat0 theta_[35] = .*the sign of b"):
+            make_dynamic_compensator(CompensatorParams(), CHI_HAT0, NA, impl, b=b)
 
 
 # ----------------------------------------------------------------------------
@@ -217,7 +228,8 @@ class TruePlatform(LeafSystem):
 
 
 def test_lyapunov_function_is_non_increasing(impl):
-    params = CompensatorParams(mode="adaptive", Gamma=[0.0] * 6)
+    params = CompensatorParams(mode="adaptive", Gamma=[0.0] * 6,
+                               bound=AdaptationBound(physical=False))   # eq. (30) exactly
     chi_hat0 = params.initial_chi_hat(CHI_TRUE) + [0.0, 0.0, 0.05, 0.0, -0.05, 0.0]
     b = DiagramBuilder()
     src = b.AddSystem(VcSource())

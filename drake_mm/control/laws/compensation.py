@@ -25,6 +25,57 @@ out of it, eq. (30) otherwise.  The box is invariant (the estimate cannot run aw
 when the platform is blocked and ``v_tilde`` stays large), and inside it the law is
 eq. (30) unchanged.
 
+The set the model allows (ours, on by default in a scenario;
+:func:`physical_parameter_box`).  Eq. (3)'s ``M = H^-1 (M_bar + D)`` and ``C = H^-1
+(C_bar + P)`` written out for the unicycle (De La Cruz & Carelli 2008, eq. 3; Martins et
+al. 2008) give the thetas in terms of the platform's physics: mass ``m``, yaw inertia
+``I_z``, wheel radius ``r``, track ``d``, the distance ``b`` of the centre of mass ahead of
+the wheel axle, the motors' constants ``k_a``, ``k_b``, ``R_a``, the wheels' inertia
+``I_e`` and friction ``B_e``, and the low-level PD gains ``k_PT, k_PR > 0``, ``k_DT, k_DR
+>= 0``::
+
+    theta_1 = [R_a/k_a (m r^2 + 2 I_e) + 2 r k_DT] / (2 r k_PT)                 > 0
+    theta_2 = [R_a/k_a (I_e d^2 + 2 r^2 (I_z + m b^2)) + 2 r d k_DR] / (2 r d k_PR) > 0
+    theta_3 = R_a m b r / (2 k_a k_PT)                                           ~ b
+    theta_4 = R_a/k_a (k_a k_b/R_a + B_e) / (r k_PT) + 1                         > 0
+    theta_5 = R_a m b r / (d k_a k_PR)                                           ~ b
+    theta_6 = R_a/k_a (k_a k_b/R_a + B_e) d / (2 r k_PR) + 1                     > 0
+
+theta_1, theta_2 (time constants: inertia over gain), theta_4, theta_6 (damping over gain,
+plus one) are positive whatever the robot; theta_3 and theta_5 are ``m b`` times
+positive constants, so they carry the sign of ``b`` (zero for ``b = 0``).  The set is
+the box ``s_i theta_i in [|theta_i(0)| / f, f |theta_i(0)|]`` with ``s = [1, 1, sign b,
+1, sign b, 1]`` (for ``b = 0``, theta_3 and theta_5 only in ``[-f |theta_i(0)|,
+f |theta_i(0)|]``) and ``f > 1`` a factor: within it the estimate keeps the model's
+signs and stays within a factor of what was identified.  The update law is projected
+onto it as onto any box (:func:`projected_chi_hat_dot`), the intersection of all the
+boxes in use (:func:`intersect_boxes`).  A projection keeps Theorem 2's argument when
+the true chi is in the box: ``V`` (eq. 34) holds the parameters through ``1/2
+(chi_hat - chi)^T gamma (chi_hat - chi)`` with ``gamma`` diagonal, so ``V_dot`` holds
+``(chi_hat_i - chi_i) gamma_i chi_hat_dot_i`` for each i.  On a face the rate removed
+points out of the box, the way ``chi_hat_i - chi_i`` points when chi is inside: the
+term it contributed is >= 0, and removing it only makes ``V_dot`` smaller (Ioannou &
+Sun 1996, sec. 8.5.2).
+
+In continuous time the projected law never leaves the box; a discrete integration
+(explicit Euler at the plant step) can step past a face by one step's change, which for
+theta_3 (a box a few thousandths wide, a rate of several per second) is a sign change.
+The estimate is therefore the state clipped to the box (:func:`clip_to_box`; equal to
+the state in exact arithmetic), used in v_ref, in eq. (30) and as the block's output,
+and a state past a face returns to it with the time constant
+:data:`RETURN_TIME` (a term that is zero inside the box).
+
+Saturation with anti-windup (ours, on by default; :func:`saturate`,
+:func:`anti_windup`).  ``v_ref`` is limited to the robot's firmware limits (what the
+firmware would clamp it to anyway) and the unsaturated demand ``Phi chi_hat`` stays
+available.  While a channel saturates, the robot does not receive what the law asks,
+so ``v_tilde`` no longer measures the parameters' error on that channel: the parameters
+its row of Phi drives are frozen (the u row: theta_1, theta_3, theta_4; the omega row:
+theta_2, theta_5, theta_6; :data:`PLATFORM_ROW_PARAMETERS`).  Freezing sets
+``chi_hat_dot_i = 0``, which keeps ``chi_hat`` in any box it is projected onto.  (While
+a channel saturates the loop is not the paper's, and no theorem speaks for it; the
+freeze only keeps the estimate from winding up meanwhile.)
+
 Diagonal matrices (``K_v``, ``L_v``, ``H``, ``gamma``, ``Gamma``) are passed as
 1-D arrays of their diagonals (scalars are broadcast).  The signals (velocities,
 ``sigma``, ``Phi``, ``chi_hat``) may be float arrays or arrays of
@@ -48,11 +99,26 @@ __all__ = [
     "compensation_law",
     "chi_hat_derivative",
     "projected_chi_hat_dot",
+    "PLATFORM_ROW_PARAMETERS",
+    "physical_parameter_box",
+    "intersect_boxes",
+    "clip_to_box",
+    "saturate",
+    "saturated_channels",
+    "anti_windup",
     "PlatformCompensationLaw",
 ]
 
 #: Number of platform dynamic parameters ``theta_1 .. theta_6``.
 N_CHI_PLATFORM = 6
+
+#: s, the time constant with which a state stepped past a face of the projection's box
+#: returns to it (ours; explicit Euler is stable on it for steps below 2 RETURN_TIME).
+RETURN_TIME = 0.05
+
+#: The parameters (0-based indices of chi) each row of the platform regressor drives:
+#: the u row theta_1, theta_3, theta_4; the omega row theta_2, theta_5, theta_6.
+PLATFORM_ROW_PARAMETERS = ((0, 2, 3), (1, 4, 5))
 
 
 def _signal(value):
@@ -299,13 +365,199 @@ def _projected(f, chi_hat, lower, upper):
     return np.where(chi_hat <= lower, np.maximum(out, 0.0), out)
 
 
+def physical_parameter_box(chi_hat0, factor, b=None):
+    """The box of the platform's chi that the model (3) allows (ours; module docstring).
+
+    ``s_i chi_i in [|chi_hat0_i| / factor, factor |chi_hat0_i|]`` with the signs
+    ``s = [1, 1, sign b, 1, sign b, 1]`` of eq. (3)'s definitions of theta_1 .. theta_6;
+    for ``b = 0``, theta_3 and theta_5 within ``[-factor |chi_hat0_i|, factor
+    |chi_hat0_i|]``.
+
+    Parameters
+    ----------
+    chi_hat0 : array_like, shape (6,)
+        The initial estimate (the identified chi with its error).
+    factor : float
+        > 1: how far (as a factor) each magnitude may move from ``|chi_hat0_i|``.
+    b : float or None
+        m, the distance of the platform's centre of mass ahead of the wheel axle, from
+        the robot's model.  None: the signs of theta_3, theta_5 are those of
+        ``chi_hat0`` (e.g. to draw the box of a compensator built with ``b``).
+
+    Returns
+    -------
+    (lower, upper) : two float arrays, shape (6,).
+
+    Raises
+    ------
+    ValueError
+        when ``factor <= 1``, an entry of ``chi_hat0`` is zero (where a sign is needed)
+        or has the sign opposite to the model's (chi_hat0 outside the set).
+    """
+    chi0 = np.asarray(_vector("chi_hat0", chi_hat0, N_CHI_PLATFORM), dtype=float)
+    factor = float(factor)
+    if not (np.isfinite(factor) and factor > 1.0):
+        raise ValueError(f"factor must be finite and > 1, got {factor!r}")
+    if b is not None and not np.isfinite(b):
+        raise ValueError(f"b must be finite, got {b!r}")
+    s_b = np.sign(chi0[[2, 4]]) if b is None else np.full(2, np.sign(float(b)))
+    signs = np.array([1.0, 1.0, s_b[0], 1.0, s_b[1], 1.0])     # eq. (3)'s thetas
+    magnitude = np.abs(chi0)
+    lower, upper = signs * magnitude / factor, signs * magnitude * factor
+    lower, upper = np.minimum(lower, upper), np.maximum(lower, upper)   # s = -1 faces
+    free_sign = signs == 0.0                                   # b = 0: theta_3, theta_5
+    lower[free_sign], upper[free_sign] = -factor * magnitude[free_sign], \
+        factor * magnitude[free_sign]
+    names = [f"theta_{i + 1}" for i in range(N_CHI_PLATFORM)]
+    for i in np.flatnonzero(~free_sign):
+        if chi0[i] == 0.0 or np.sign(chi0[i]) != signs[i]:
+            want = "> 0" if signs[i] > 0 else "< 0"
+            why = f" (the sign of b = {b:g} m)" if i in (2, 4) and b is not None else ""
+            raise ValueError(f"chi_hat0 {names[i]} = {chi0[i]:g}: the model's set needs "
+                             f"{want}{why}")
+    return lower, upper
+
+
+def intersect_boxes(*boxes):
+    """The intersection of boxes ``(lower, upper)``, None entries skipped.
+
+    Returns
+    -------
+    (lower, upper) or None (no box given).
+
+    Raises
+    ------
+    ValueError
+        when the intersection is empty.
+    """
+    boxes = [b for b in boxes if b is not None]
+    if not boxes:
+        return None
+    lower = np.max([np.asarray(b[0], dtype=float) for b in boxes], axis=0)
+    upper = np.min([np.asarray(b[1], dtype=float) for b in boxes], axis=0)
+    if not np.all(lower <= upper):
+        raise ValueError(f"the boxes do not intersect: lower = {lower.tolist()}, upper = "
+                         f"{upper.tolist()}")
+    return lower, upper
+
+
+def _choose(condition, if_true, if_false):
+    """``if_true if condition else if_false`` for a bool, ``if_then_else`` for a symbolic
+    ``Formula``."""
+    if isinstance(condition, (bool, np.bool_)):
+        return if_true if condition else if_false
+    from pydrake.symbolic import if_then_else
+
+    return if_then_else(condition, if_true, if_false)
+
+
+def clip_to_box(x, lower, upper):
+    """``x`` clipped component-wise to ``[lower, upper]`` (floats or symbolic; an
+    infinite face never clips).
+
+    Parameters
+    ----------
+    x : array_like, shape (l,)
+    lower, upper : array_like, shape (l,), floats, ``lower <= upper``.
+
+    Returns
+    -------
+    ndarray, shape (l,)
+    """
+    x = _vector("x", x)
+    lower = np.asarray(_vector("lower", lower, x.shape[0]), dtype=float)
+    upper = np.asarray(_vector("upper", upper, x.shape[0]), dtype=float)
+    return _clip(x, lower, upper)
+
+
+def _clip(x, lower, upper):
+    if x.dtype != object:
+        return np.clip(x, lower, upper)
+
+    def one(i):
+        out = x[i]
+        if lower[i] > -np.inf:
+            out = _choose(x[i] < lower[i], lower[i] + 0.0 * x[i], out)
+        if upper[i] < np.inf:
+            out = _choose(x[i] > upper[i], upper[i] + 0.0 * x[i], out)
+        return out
+
+    return np.array([one(i) for i in range(x.shape[0])], dtype=object)
+
+
+def saturate(v, limits):
+    """``v`` limited to ``[-limits, limits]`` component-wise (the firmware's clamp).
+
+    Parameters
+    ----------
+    v : array_like, shape (n,)
+        Floats or ``pydrake.symbolic`` expressions.
+    limits : array_like, shape (n,)
+        Positive floats.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    v = _vector("v", v)
+    limits = np.asarray(_vector("limits", limits, v.shape[0]), dtype=float)
+    return _saturate(v, limits)
+
+
+def _saturate(v, limits):
+    return _clip(v, -limits, limits)
+
+
+def saturated_channels(v, limits):
+    """``|v_i| > limits_i`` for each channel (bools, or symbolic Formulas)."""
+    v = _vector("v", v)
+    limits = np.asarray(_vector("limits", limits, v.shape[0]), dtype=float)
+    return [abs(v[i]) > limits[i] for i in range(v.shape[0])]
+
+
+def anti_windup(chi_hat_dot, v_demand, limits):
+    """The update law frozen on the saturated platform channels (ours).
+
+    ``chi_hat_dot_j = 0`` for the parameters j of the u row of Phi (theta_1, theta_3,
+    theta_4) while ``|u_demand| > u_max``, and of the omega row (theta_2, theta_5,
+    theta_6) while ``|omega_demand| > omega_max``; the law unchanged otherwise.
+
+    Parameters
+    ----------
+    chi_hat_dot : array_like, shape (6,)
+        The update law (eq. 30, projected or not).
+    v_demand : array_like, shape (>= 2,)
+        The unsaturated v_ref (``Phi chi_hat`` on the platform channels).
+    limits : array_like, shape (>= 2,)
+        Positive limits of the same channels (the firmware's).
+
+    Returns
+    -------
+    ndarray, shape (6,): floats, or symbolic expressions (``if_then_else``).
+    """
+    f = _vector("chi_hat_dot", chi_hat_dot, N_CHI_PLATFORM)
+    v_demand = _vector("v_demand", v_demand, min_size=2)
+    limits = np.asarray(_vector("limits", limits, min_size=2), dtype=float)
+    return _anti_windup(f, v_demand, limits)
+
+
+def _anti_windup(f, v_demand, limits):
+    out = np.array(f, dtype=object if object in (f.dtype, v_demand.dtype) else float)
+    for row, params in enumerate(PLATFORM_ROW_PARAMETERS):
+        over = abs(v_demand[row]) > limits[row]
+        for j in params:
+            out[j] = _choose(over, 0.0 * f[j], f[j])
+    return out
+
+
 class PlatformCompensationLaw:
     """Eqs. (26)-(30) for the platform, with the gains checked once (the loop's law).
 
     The calls run the same bodies as :func:`velocity_error`, :func:`sigma_term`,
-    :func:`platform_regressor`, :func:`compensation_law` and
-    :func:`chi_hat_derivative`, without re-checking their arguments: on float arrays
-    in the Python implementation, on symbolic arrays to generate the C++ one.
+    :func:`platform_regressor`, :func:`compensation_law`, :func:`chi_hat_derivative`,
+    :func:`projected_chi_hat_dot`, :func:`saturate` and :func:`anti_windup`, without
+    re-checking their arguments: on float arrays in the Python implementation, on
+    symbolic arrays to generate the C++ one.
 
     Parameters
     ----------
@@ -314,9 +566,15 @@ class PlatformCompensationLaw:
     gamma : (6,) adaptation gains' inverse scale; Gamma : (6,) leakage (>= 0).
     box : None (the paper's eq. 30) or (lower, upper), each (6,): the update law is
         projected onto that box (:func:`projected_chi_hat_dot`; ours).
+    limits : None (the paper's v_ref) or (n,) positive limits of v_ref's channels
+        (platform first): v_ref saturates there and the adaptation is frozen on the
+        saturated platform channels (:func:`saturate`, :func:`anti_windup`; ours).
+
+    With a box, the estimate is the state ``x`` clipped to it (:meth:`estimate`) and
+    :meth:`chi_hat_dot` is the state's rate (module docstring).
     """
 
-    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None):
+    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None, limits=None):
         self.H = _diagonal("H", H, 2)
         self.K_v = _diagonal("K_v", K_v, 2)
         self.L_v = _diagonal("L_v", L_v, 2)
@@ -330,6 +588,12 @@ class PlatformCompensationLaw:
                 raise ValueError(f"box: lower must be <= upper, got {lower.tolist()}, "
                                  f"{upper.tolist()}")
             self.box = (lower, upper)
+        self.limits = None
+        if limits is not None:
+            limits = np.asarray(_vector("limits", limits, min_size=2), dtype=float)
+            if not np.all(np.isfinite(limits) & (limits > 0)):
+                raise ValueError(f"limits must be finite and > 0, got {limits.tolist()}")
+            self.limits = limits
 
     def regressor(self, v_c, v_c_dot, v):
         """(Phi, v_tilde) from the full velocity vectors (platform entries used)."""
@@ -337,18 +601,34 @@ class PlatformCompensationLaw:
         sigma = _sigma(v_c_dot[:2], v_tilde, self.K_v, self.L_v)              # eq. 28
         return _platform_regressor(v, v_c, sigma), v_tilde
 
+    def estimate(self, x):
+        """chi_hat: the state ``x`` clipped to the box (``x`` itself without one)."""
+        if self.box is None:
+            return x
+        return _clip(_signal(x), *self.box)
+
     def v_ref_platform(self, Phi, chi_hat):
-        """[u_ref, omega_ref] = Phi chi_hat (eq. 29)."""
+        """[u_ref, omega_ref] = Phi chi_hat (eq. 29), unsaturated (the demand)."""
         return Phi @ chi_hat
 
-    def chi_hat_dot(self, Phi, v_tilde, chi_hat):
-        """The update law with sigma-modification (eq. 30), projected onto the box if
-        one is given (ours)."""
+    def saturate(self, v_demand):
+        """``v_demand`` (the full v_ref, platform first) within the limits; unchanged
+        without limits."""
+        if self.limits is None:
+            return v_demand
+        return _saturate(_signal(v_demand), self.limits)
+
+    def chi_hat_dot(self, Phi, v_tilde, x, v_demand=None):
+        """The state's rate: the update law with sigma-modification (eq. 30) at the
+        estimate ``chi_hat = estimate(x)``; with a box, projected onto it, plus ``(chi_hat
+        - x) / RETURN_TIME`` (zero inside it); frozen on the platform channels where
+        ``v_demand`` (the unsaturated v_ref) is beyond the limits if limits are given
+        (ours)."""
+        chi_hat = self.estimate(x)
         f = _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)  # eq. 30
-        if self.box is None:
-            return f
-        return _projected(f, _signal(chi_hat), *self.box)
-
-
-
-
+        if self.limits is not None and v_demand is not None:
+            f = _anti_windup(_signal(f), _signal(v_demand), self.limits)
+        if self.box is not None:
+            chi_hat = _signal(chi_hat)
+            f = _projected(f, chi_hat, *self.box) + (chi_hat - _signal(x)) / RETURN_TIME
+        return f

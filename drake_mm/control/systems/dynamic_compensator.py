@@ -6,9 +6,20 @@ chi_hat_dot = gamma^-1 Phi^T H v_tilde - gamma^-1 Gamma chi_hat; chi_hat is the
 block's continuous state.  As in the paper's experiments only the platform is
 compensated: the arm channels of v_ref are v_c itself.
 
+Two additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
+
+- given the robot's firmware limits (``limits``) and ``compensator.anti_windup`` (the
+  default), v_ref saturates at them and the adaptation is frozen on a saturated
+  platform channel; the unsaturated demand is the output ``v_ref_demand`` (what the
+  limit events count, :mod:`drake_mm.pipeline.limit_events`);
+- with ``compensator.bound.physical`` (the default), chi_hat is projected onto the set
+  the model allows, whose signs of theta_3 and theta_5 are those of ``b``, the distance
+  of the centre of mass ahead of the wheel axle (:func:`platform_com_offset`).
+
 The block is described once (:func:`dynamic_compensator_block`, calling the laws of
 :mod:`drake_mm.control.laws.compensation`) and built as a LeafSystem or as a C++
 SymbolicVectorSystem from the same functions (:mod:`drake_mm.common.law_blocks`).
+:func:`robot_terms` gives the robot's ``limits`` and ``b`` from its model.
 
 Input ports
 -----------
@@ -20,57 +31,117 @@ q : (3 + na,) configuration (the platform regressor does not use it; kept so an
 
 Output ports
 ------------
-v_ref : (2 + na,) the velocity references sent to the robot.
+v_ref : (2 + na,) the velocity references sent to the robot (within ``limits``).
 chi_hat : (6,) the current parameter estimate.
+v_ref_demand : (2 + na,) v_ref before the saturation (equal to v_ref within the limits,
+    and always without limits or anti-windup).
 
 State
 -----
-Continuous chi_hat (6,), constant in the "fixed" and "none" modes.  With
-``compensator.bound.mode: projection`` (ours) the update law is projected onto the box
-of :meth:`~drake_mm.schema.AdaptationBound.box` around chi_hat(0).
+Continuous chi_hat (6,), constant in the "fixed" and "none" modes.  The update law is
+projected onto :meth:`~drake_mm.schema.AdaptationBound.projection_box` (the physical
+set, and with ``bound.mode: projection`` the box around chi_hat(0) too); the output
+chi_hat is the state clipped to that box (equal to it but for an integration step past
+a face, which the state then returns from: ``compensation.RETURN_TIME``).
 """
 
 import numpy as np
 
 from drake_mm.common.law_blocks import LawBlock, Output, build_block
 from drake_mm.control.laws.compensation import N_CHI_PLATFORM, PlatformCompensationLaw
+from drake_mm.robot.subsystem import robot_velocity_limits
 from drake_mm.schema import MODES, CompensatorParams
 
 
-def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int) -> LawBlock:
-    """The ports and laws of the compensator (eqs. 26-30) for a robot with na arm joints."""
+def platform_com_offset(kinematics, theta) -> float:
+    """b: m, how far the robot's centre of mass lies ahead of the wheel axle.
+
+    The x coordinate, in the platform's frame, of the whole model's centre of mass
+    with the arm at ``theta``; the platform frame's origin is its reference point, the
+    point the lateral tyre grip holds (the axle of the unicycle model, eq. 1).
+
+    Parameters
+    ----------
+    kinematics : :class:`~drake_mm.robot.kinematics.MobileManipulatorKinematics`.
+    theta : (na,) arm joint angles (e.g. the controller's theta_d).
+    """
+    q = np.zeros(kinematics.nq)
+    q[3:] = np.asarray(theta, dtype=float)  # platform at the origin, heading along x
+    plant = kinematics.plant
+    context = plant.CreateDefaultContext()
+    full = plant.GetPositions(context).copy()
+    full[kinematics.indices.q_index] = q
+    plant.SetPositions(context, full)
+    p_WCm = plant.CalcCenterOfMassPositionInWorld(context)
+    X_WP = plant.EvalBodyPoseInWorld(context, kinematics.indices.platform_body)
+    return float((X_WP.inverse() @ p_WCm)[0])
+
+
+def robot_terms(robot_config, kinematics, theta) -> dict:
+    """The compensator's robot-dependent arguments: ``{"limits": the firmware limits of
+    v_ref (robot_velocity_limits), "b": platform_com_offset(kinematics, theta)}``."""
+    return {"limits": robot_velocity_limits(robot_config, kinematics),
+            "b": platform_com_offset(kinematics, theta)}
+
+
+def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
+                              limits=None, b=None) -> LawBlock:
+    """The ports and laws of the compensator (eqs. 26-30) for a robot with na arm joints.
+
+    ``limits`` : None or (2 + na,) the firmware limits of v_ref (saturation and
+    anti-windup when ``params.anti_windup``); ``b`` : m, needed when
+    ``params.bound.physical`` (:func:`robot_terms` gives both).
+    """
     nv = 2 + na
     chi_hat0 = np.asarray(chi_hat0, dtype=float)
-    box = params.bound.projection_box(chi_hat0)
-    law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
-                                  params.Gamma, box=box)
     assert chi_hat0.shape == (N_CHI_PLATFORM,) and np.isfinite(chi_hat0).all(), chi_hat0
     assert params.mode in MODES, params.mode
+    if params.bound.physical and b is None:
+        raise ValueError("compensator.bound.physical needs b, the robot's centre of mass "
+                         "ahead of the wheel axle (robot_terms), or bound.physical: false")
+    box = params.bound.projection_box(chi_hat0, b)
+    if limits is not None:
+        limits = np.asarray(limits, dtype=float)
+        assert limits.shape == (nv,) and np.all(limits > 0), limits
+    law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
+                                  params.Gamma, box=box,
+                                  limits=limits if params.anti_windup else None)
 
-    def v_ref(chi_hat, v_c, v_c_dot, v):
+    # The state x is chi_hat but for a discrete step past a face of the box: the
+    # estimate is x clipped to the box (law.estimate; x itself without a box).
+    def demand(x, v_c, v_c_dot, v):
         if params.mode == "none":
             return v_c
         Phi, _ = law.regressor(v_c, v_c_dot, v)                               # eqs. 26, 28
-        return np.concatenate([law.v_ref_platform(Phi, chi_hat), v_c[2:]])   # eq. 29
+        return np.concatenate([law.v_ref_platform(Phi, law.estimate(x)), v_c[2:]])  # 29
 
-    def dynamics(chi_hat, v_c, v_c_dot, v, q):
+    def v_ref(x, v_c, v_c_dot, v):
+        return law.saturate(demand(x, v_c, v_c_dot, v))             # the limits (ours)
+
+    def dynamics(x, v_c, v_c_dot, v, q):
         if params.mode != "adaptive":
             return np.zeros(N_CHI_PLATFORM)
         Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
-        return law.chi_hat_dot(Phi, v_tilde, chi_hat)         # eq. 30 (+ the bound, ours)
+        v_demand = law.v_ref_platform(Phi, law.estimate(x))
+        # eq. 30, frozen on the saturated channels, projected (both ours)
+        return law.chi_hat_dot(Phi, v_tilde, x, v_demand)
 
+    reads = ("v_c", "v_c_dot", "v")
     return LawBlock(
         name="dynamic_compensator",
         inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
-        outputs={"v_ref": Output(nv, v_ref, ("v_c", "v_c_dot", "v")),
-                 "chi_hat": Output(N_CHI_PLATFORM, lambda chi_hat: chi_hat)},
+        outputs={"v_ref": Output(nv, v_ref, reads),
+                 "chi_hat": Output(N_CHI_PLATFORM, law.estimate),
+                 "v_ref_demand": Output(nv, demand, reads)},
         initial_state=chi_hat0, dynamics=dynamics)
 
 
 def make_dynamic_compensator(params: CompensatorParams, chi_hat0, na: int,
-                             implementation: str = "symbolic"):
+                             implementation: str = "symbolic", *, limits=None, b=None):
     """The compensator as a system named ``dynamic_compensator`` (see the module docstring).
 
-    ``implementation``: "symbolic" (C++ SymbolicVectorSystem) or "python" (LeafSystem).
+    ``implementation``: "symbolic" (C++ SymbolicVectorSystem) or "python" (LeafSystem);
+    ``limits``, ``b``: as :func:`dynamic_compensator_block`.
     """
-    return build_block(dynamic_compensator_block(params, chi_hat0, na), implementation)
+    return build_block(dynamic_compensator_block(params, chi_hat0, na, limits=limits, b=b),
+                       implementation)
