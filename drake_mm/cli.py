@@ -2,14 +2,16 @@
 
 Exit status: 0 done; 1 a run stopped early, was stopped by a signal (SIGINT, SIGTERM,
 SIGHUP: its log and summary are written, the remaining runs are not started) or could
-not write its outputs; 2 bad input (nothing was run); 4 the robot touched an obstacle
-in a run (``collisions`` in its summary); 128 + N a second signal N while the log was
-being written (the files already written are whole).
+not write its outputs; 2 bad input, or a run folder in use by another process (nothing
+was run); 4 the robot touched an obstacle in a run (``collisions`` in its summary);
+128 + N a second signal N during a run's final write (the process exits once the run
+is in place, see :func:`drake_mm.pipeline.run.stop_signals`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import sys
@@ -88,8 +90,10 @@ def _version_text() -> str:
 
 
 def _run_files(files, out: Path, html: bool, figures: bool, duration=None, *,
-               quiet: bool = False, force: bool = False, check: bool = False) -> int:
-    """Check every file and the output folder, then run them one after the other.
+               quiet: bool = False, force: bool = False, check: bool = False,
+               wait: bool = False) -> int:
+    """Check every file and the output folder, lock the run folders, then run them one
+    after the other.
 
     Stop signals (SIGINT, SIGTERM, SIGHUP) stop the run under way like Ctrl-C (see
     :func:`drake_mm.pipeline.run.stop_signals`); the remaining runs are not started.
@@ -99,10 +103,29 @@ def _run_files(files, out: Path, html: bool, figures: bool, duration=None, *,
     with stop_signals():
         try:
             return _check_and_run(files, out, html, figures, duration, quiet=quiet,
-                                  force=force, check=check)
+                                  force=force, check=check, wait=wait)
         except StopSignal as err:
             _error(f"interrupted by {err.name}: the remaining runs are not started")
             return 1
+
+
+@contextlib.contextmanager
+def _locked_runs(out: Path, runs, wait: bool):
+    """Hold the lock of every run folder ``out/NAME`` of the batch (taken up front, in
+    name order, so that two batches sharing runs never wait for each other in a
+    circle); :class:`~drake_mm.common.atomic.FolderBusy` if one is in use (``wait``:
+    wait for it, saying so once)."""
+    from drake_mm.common.atomic import describe_holder, folder_lock
+
+    def waiting(folder):
+        return lambda holder: _error(f"waiting for {folder}: in use by "
+                                     f"{describe_holder(holder)}")
+
+    with contextlib.ExitStack() as stack:
+        for name in sorted({r.scenario.name for r in runs}):
+            stack.enter_context(folder_lock(out / name, wait=wait,
+                                            on_wait=waiting(out / name)))
+        yield
 
 
 def _checked_batch(files, out, duration, force):
@@ -119,9 +142,9 @@ def _checked_batch(files, out, duration, force):
     return None
 
 
-def _check_and_run(files, out, html, figures, duration, *, quiet, force, check) -> int:
-    from drake_mm.pipeline.run import run_scenario, save_text
-    from drake_mm.pipeline.validation import OutputError
+def _check_and_run(files, out, html, figures, duration, *, quiet, force, check,
+                   wait=False) -> int:
+    from drake_mm.common.atomic import FolderBusy
 
     runs = _checked_batch(files, None if check else out, duration, force)
     if runs is None:
@@ -133,6 +156,19 @@ def _check_and_run(files, out, html, figures, duration, *, quiet, force, check) 
         for r in runs:
             print(f"{r.source}: {r.scenario.name}: ok; {r.estimate.describe()}", flush=True)
         return 0
+    try:
+        with _locked_runs(out, runs, wait):
+            return _run_checked(runs, out, html, figures, quiet=quiet)
+    except FolderBusy as err:
+        _error(f"error: {err}")
+        return 2
+
+
+def _run_checked(runs, out, html, figures, *, quiet) -> int:
+    """Run checked runs one after the other (their folders locked); the exit status."""
+    from drake_mm.pipeline.run import run_scenario, save_text
+    from drake_mm.pipeline.validation import OutputError
+
     status = 0
     start = time.perf_counter()
     results = []
@@ -217,6 +253,9 @@ def main(argv=None) -> int:
                           help="another fault-table sweep file (default: the packaged one)")
     p_faults.add_argument("-q", "--quiet", action="store_true",
                           help="no progress per run (errors and the table still printed)")
+    p_faults.add_argument("--wait", action="store_true",
+                          help="if another drake-mm process is writing --out, wait for it "
+                               "(default: refuse at once, exit 2)")
     p_budget = sub.add_parser("error-budget", help="error budget of trajectory tracking "
                               "and path following (drake_mm.studies.error_budget)")
     p_budget.add_argument("--out", default="out/error_budget")
@@ -235,7 +274,8 @@ def main(argv=None) -> int:
                             ("--duration", args.duration), ("--sweep", args.sweep)):
             if value is not None:
                 forwarded += [flag, str(value)]
-        return fault_main(forwarded + (["--quiet"] if args.quiet else []))
+        return fault_main(forwarded + (["--quiet"] if args.quiet else [])
+                          + (["--wait"] if args.wait else []))
     if args.command == "sweep":
         from drake_mm.studies.sweep import main_from_args
 
@@ -267,7 +307,7 @@ def main(argv=None) -> int:
     if args.jobs and not args.check:
         return _run_jobs(files, out, args)
     return _run_files(files, out, args.html, not args.no_figures, args.duration,
-                      quiet=args.quiet, force=args.force, check=args.check)
+                      quiet=args.quiet, force=args.force, check=args.check, wait=args.wait)
 
 
 
@@ -296,11 +336,16 @@ EXIT_STATUS_HELP = """exit status:
   1    a run stopped early (a guard, a divergence) or failed, or the command was
        stopped by a signal (SIGINT / Ctrl-C, SIGTERM, SIGHUP); what finished is
        written (a sweep resumes from there when run again)
-  2    bad input: nothing was run
+  2    bad input, or an output folder in use by another drake-mm process (its
+       PID named; --wait waits for it instead): nothing was run
   4    collision: in a run the robot touched an obstacle (summary.json's
        collisions; stopped there with guards.on_collision: stop, the default)
-  128+N  a second stop signal N while a run's log was being written (the files
-       already written are whole)
+  5    blocked: in a run the safety layer found no safe command (or the robot
+       was held at rest before a gap it cannot pass) and stopped the robot
+       (summary.json's blocked: time, obstacle point, distance)
+  128+N  a second stop signal N during a run's final write: the process exits
+       once the run's files are in place (at most 30 s later; past that, or at a
+       third signal, at once, the run's folder left as it was before the run)
   130  interrupted outside a run"""
 
 
@@ -331,6 +376,7 @@ def _print_final_table(summaries) -> None:
 def _run_jobs(files, out: Path, args) -> int:
     """``--jobs N``: check every file as the one-after-the-other path does, then run
     them through the sweep engine, N worker processes (exit status as above)."""
+    from drake_mm.common.atomic import FolderBusy
     from drake_mm.studies.sweep import run_scenarios
     from drake_mm.studies.sweep_spec import SweepError
 
@@ -338,10 +384,11 @@ def _run_jobs(files, out: Path, args) -> int:
     if runs is None:
         return 2
     try:
-        return run_scenarios([r.scenario for r in runs], out, workers=args.jobs,
-                             figures=not args.no_figures, html=args.html,
-                             progress="off" if args.quiet else None)
-    except SweepError as err:
+        with _locked_runs(out, runs, args.wait):
+            return run_scenarios([r.scenario for r in runs], out, workers=args.jobs,
+                                 figures=not args.no_figures, html=args.html,
+                                 progress="off" if args.quiet else None)
+    except (SweepError, FolderBusy) as err:
         _error(f"error: {err}")
         return 2
 
@@ -353,6 +400,9 @@ def _add_run_options(p) -> None:
                    help="run even a scenario estimated to take longer than a day")
     p.add_argument("--check", action="store_true",
                    help="only check the scenario(s) and print what each run would take")
+    p.add_argument("--wait", action="store_true",
+                   help="if another drake-mm process is writing a run folder of these "
+                        "runs, wait for it to end (default: refuse at once, exit 2)")
 
 
 def experiment_main(scenario_file, argv=None) -> int:
@@ -365,7 +415,8 @@ def experiment_main(scenario_file, argv=None) -> int:
     _add_run_options(parser)
     args = parser.parse_args(argv)
     return _run_files([Path(scenario_file)], Path(args.out), args.html, not args.no_figures,
-                      args.duration, quiet=args.quiet, force=args.force, check=args.check)
+                      args.duration, quiet=args.quiet, force=args.force, check=args.check,
+                      wait=args.wait)
 
 
 def console_main() -> int:

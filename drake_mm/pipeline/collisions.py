@@ -40,16 +40,21 @@ from drake_mm.schema import GuardConfig
 
 #: Exit status of a command in which the robot touched an obstacle in a run.
 EXIT_COLLISION = 4
+#: Exit status of a command in which the safety layer stopped the robot in a run.
+EXIT_BLOCKED = 5
 
 
 def batch_exit_status(summaries, *, all_complete: bool, interrupted: bool = False) -> int:
     """The exit status of a batch of runs: 1 if it was stopped by a signal; else
     :data:`EXIT_COLLISION` if the robot touched an obstacle in a run (``collisions`` in
-    one of the ``summaries``); else 0 if every run is complete, 1 if not."""
+    one of the ``summaries``); else :data:`EXIT_BLOCKED` if the safety layer stopped the
+    robot in a run (``blocked``); else 0 if every run is complete, 1 if not."""
     if interrupted:
         return 1
     if any(s.get("collisions") for s in summaries):
         return EXIT_COLLISION
+    if any(s.get("blocked") for s in summaries):
+        return EXIT_BLOCKED
     return 0 if all_complete else 1
 
 

@@ -495,12 +495,21 @@ def run_events(run: RunDiagram) -> dict:
 
     ``collisions``: the contact episodes of the robot with obstacles
     (:mod:`drake_mm.pipeline.collisions`; [] without obstacles);
+    ``blocked``: where the safety layer stopped the robot (None: it did not; see
+    :mod:`drake_mm.control.systems.safety_layer`), ``safety_layer``: its corrected
+    samples and QP solves;
     ``v_ref_limit_events``, ``v_c_limit_events``: the samples of v_ref beyond the
     firmware limits and of v_c beyond the controller's limits
     (:mod:`drake_mm.pipeline.limit_events`).
     """
     monitor = run.collision_monitor
     out = {"collisions": monitor.episodes() if monitor is not None else []}
+    safety = run.station.safety_filter
+    # The safety layer's stop (ours): time, reason, the closest obstacle point.
+    out["blocked"] = None if safety is None else safety.blocked
+    if safety is not None:
+        out["safety_layer"] = {"corrected_samples": int(sum(safety.counts.values())),
+                               "qp_solves": int(safety.counts["qp"])}
     for name, events in run.limit_events.items():
         out[f"{name}_limit_events"] = events.summary()
     return out

@@ -39,7 +39,11 @@ from drake_mm.control.systems.range_sensor import (
     scanner_mount,
 )
 from drake_mm.control.systems.references import PathReference, make_trajectory_reference
-from drake_mm.control.systems.safety_layer import make_safety_layer
+from drake_mm.control.systems.safety_layer import (
+    make_safety_layer,
+    obstacle_outlines,
+    sample_offset,
+)
 from drake_mm.pipeline.collisions import robot_collision_geometries
 from drake_mm.pipeline.curves import make_path, make_trajectory
 from drake_mm.pipeline.faults import add_noise, payload_events, seed_noise
@@ -214,15 +218,21 @@ def make_safety_layer_for(scenario: Scenario, robot, kinematics, sensor):
     :func:`~drake_mm.control.systems.safety_layer.make_safety_layer`, its obstacle points
     from the range sensor's scans ("scan") or from the scene graph ("scene_graph")."""
     params, ctrl = scenario.safety, scenario.controller
+    footprint = platform_footprint_box(kinematics)
     if params.source == "scan":
-        kw = dict(footprint=platform_footprint_box(kinematics), angles=sensor.angles,
+        kw = dict(footprint=footprint, angles=sensor.angles,
                   mount=scanner_mount(scenario.sensor, kinematics))
     else:
         inspector = robot.scene_graph.model_inspector()
-        kw = dict(robot_geometries=[
+        box = kinematics.platform_box()             # (length, width, height, z_bottom)
+        kw = dict(footprint=footprint, outlines=obstacle_outlines(
+            obstacle_prisms(inspector, robot.obstacle_ids), params.cell,
+            (box[3], box[3] + box[2])), robot_geometries=[
             (gid, name, inspector.GetPoseInFrame(gid))
             for gid, name in robot_collision_geometries(robot.plant,
                                                         robot.indices.model_instance)],
             obstacle_ids=robot.obstacle_ids,
             appear_times=[o.appear_time for o in scenario.obstacles])
-    return make_safety_layer(params, kinematics, ctrl.W, ctrl.limits, ctrl.period, **kw)
+    return make_safety_layer(params, kinematics, ctrl.W, ctrl.limits, ctrl.period,
+                             offset=sample_offset(ctrl.period, scenario.robot.time_step),
+                             **kw)

@@ -894,6 +894,47 @@ class CheckedRun:
     warning: str | None = None
 
 
+#: Below this fraction of a unit omega_obs kept by eq. (8)'s null-space projector, the
+#: paper's avoidance (eqs. 10-12) is reported as ineffective (ours).
+NULL_SPACE_KEPT_MIN = 0.1
+
+
+def null_space_kept(scenario, kinematics) -> tuple[float, float]:
+    """The fractions of a unit u_obs and of a unit omega_obs that eq. (8)'s null-space
+    projector ``I - J+ J`` (J+ of eq. 7 with the scenario's W) keeps in their own
+    channels at the start pose: ``((P e_u)_u, (P e_omega)_omega)``.
+
+    v0 of eq. (12) is [-u_obs, omega_obs, ...]; a W that makes the arm dear makes the
+    projector cancel the platform part of v0 (the platform then makes up for any end-
+    effector motion v0 would cause), so the avoidance of eqs. (10)-(12) does nothing.
+    """
+    J = kinematics.J(np.asarray(scenario.initial_q, dtype=float))
+    W_inv = np.diag(1.0 / np.asarray(scenario.controller.W, dtype=float))
+    J_plus = W_inv @ J.T @ np.linalg.inv(J @ W_inv @ J.T)                    # eq. 7
+    P = np.eye(J.shape[1]) - J_plus @ J
+    return float(P[0, 0]), float(P[1, 1])
+
+
+def null_space_avoidance_warning(scenario, kinematics) -> str | None:
+    """A warning when the scenario has obstacles and its W makes the null-space
+    avoidance (eqs. 10-12) ineffective (:func:`null_space_kept` below
+    :data:`NULL_SPACE_KEPT_MIN`), else None."""
+    if not scenario.obstacles:
+        return None
+    kept_u, kept_w = null_space_kept(scenario, kinematics)
+    # The turn is what takes the platform round (u_obs moves the end effector along the
+    # heading, so little of it is ever kept: 1 % with W = I at the paper's start).
+    if kept_w >= NULL_SPACE_KEPT_MIN:
+        return None
+    guard = ("the safety layer still keeps the platform from touching them, but it can "
+             "only slow it down" if scenario.safety.enabled else "and the safety layer "
+             "is off")
+    return (f"controller.W = {list(scenario.controller.W)} makes the null-space avoidance "
+            f"of eqs. (10)-(12) ineffective: at the start pose the projector keeps "
+            f"{100 * kept_u:.0f} % of u_obs and {100 * kept_w:.0f} % of omega_obs "
+            f"({guard}); W = [1, 1, 1, ...] lets the platform go round")
+
+
 def load_checked(path, *, duration: float | None = None, force: bool = False) -> CheckedRun:
     """Read, load and check one scenario file (``duration`` overrides its duration).
 
@@ -915,6 +956,9 @@ def load_checked(path, *, duration: float | None = None, force: bool = False) ->
         check_scenario(sc)
         est = estimate_run(sc, kinematics_for(sc.robot).na)
         warning = check_run_time(sc, est, force=force)
+        avoidance = null_space_avoidance_warning(sc, kinematics_for(sc.robot))
+        if avoidance:
+            warning = avoidance if warning is None else f"{warning}; {avoidance}"
     except ScenarioError as err:
         raise (err if err.source else err.with_source(path)) from None
     return CheckedRun(source=path, scenario=sc, estimate=est, warning=warning)

@@ -58,7 +58,15 @@ import traceback
 from collections import deque
 from pathlib import Path
 
-from drake_mm.common.atomic import StagedFolder, clean_stale_in, write_bytes, write_text
+from drake_mm.common.atomic import (
+    FolderBusy,
+    StagedFolder,
+    clean_stale_in,
+    describe_holder,
+    folder_lock,
+    write_bytes,
+    write_text,
+)
 from drake_mm.studies.sweep_options import default_workers
 from drake_mm.studies.sweep_spec import (
     RunRequest,
@@ -1003,8 +1011,11 @@ def _design_fields(spec) -> list[str]:
 
 def run_sweep(sweep_file, out_dir, *, workers=None, scheduler=None, figures=False,
               duration=None, retry_failed=False, progress=None, make_plots=True,
-              runner=None, stream=None) -> tuple[int, dict]:
+              runner=None, stream=None, wait=False) -> tuple[int, dict]:
     """Expand and run a sweep file; write results.csv, summary.json and figures.
+
+    The sweep holds the lock of its folder (``.DIR.lock`` beside it,
+    :func:`~drake_mm.common.atomic.folder_lock`) from the expansion to the last file.
 
     Parameters
     ----------
@@ -1018,13 +1029,32 @@ def run_sweep(sweep_file, out_dir, *, workers=None, scheduler=None, figures=Fals
     make_plots : write the sweep's figures.
     runner : see :func:`run_batch`.
     stream : where the table and messages go (default stdout).
+    wait : if another process holds the folder's lock, wait for it (default: refuse).
 
     Returns
     -------
     (exit status, the sweep summary dict).  Raises :class:`SweepError` /
-    ``FileNotFoundError`` for a bad sweep file (nothing run).
+    ``FileNotFoundError`` for a bad sweep file (nothing run),
+    :class:`~drake_mm.common.atomic.FolderBusy` for a folder in use (nothing run).
     """
     stream = stream if stream is not None else sys.stdout
+
+    def waiting(holder):
+        print(f"drake-mm sweep: waiting for {out_dir}: in use by "
+              f"{describe_holder(holder)}", file=sys.stderr, flush=True)
+
+    with folder_lock(out_dir, wait=wait, on_wait=waiting):
+        for stale in Path(out_dir).glob("*.tmp"):  # a write cut short by a kill
+            stale.unlink(missing_ok=True)
+        return _run_sweep_locked(sweep_file, out_dir, workers=workers,
+                                 scheduler=scheduler, figures=figures, duration=duration,
+                                 retry_failed=retry_failed, progress=progress,
+                                 make_plots=make_plots, runner=runner, stream=stream)
+
+
+def _run_sweep_locked(sweep_file, out_dir, *, workers, scheduler, figures, duration,
+                      retry_failed, progress, make_plots, runner, stream):
+    """:func:`run_sweep`, its folder locked."""
     sweep_file = Path(sweep_file)
     spec = load_sweep(sweep_file)
     requests = expand_sweep(spec, sweep_file.parent, duration=duration)
@@ -1177,8 +1207,9 @@ def main_from_args(args) -> int:
             status, _ = run_sweep(args.sweep, args.out, workers=args.workers,
                                   scheduler=args.scheduler, figures=args.figures,
                                   duration=args.duration, retry_failed=args.retry_failed,
-                                  progress=False if args.no_progress_bar else None)
-    except (SweepError, FileNotFoundError) as err:
+                                  progress=False if args.no_progress_bar else None,
+                                  wait=args.wait)
+    except (SweepError, FileNotFoundError, FolderBusy) as err:
         print(f"drake-mm sweep: error: {err}", file=sys.stderr)
         return 2
     return status

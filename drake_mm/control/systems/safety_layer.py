@@ -2,7 +2,7 @@
 
 A box of its own between the kinematic controller and the dynamic compensator of Fig. 4
 (not the paper's; the paper's avoidance, eqs. 10-12 through the impedance filter, stays
-as it is and acts first).  Every controller sample, just after the controller's:
+as it is and acts first).  Every controller sample:
 
 1. the obstacle points near the platform: by default the range sensor's returns kept
    for a while in the world frame by odometry (:class:`~drake_mm.control.laws.scan_memory.ScanMemory`,
@@ -11,7 +11,8 @@ as it is and acts first).  Every controller sample, just after the controller's:
 2. one velocity damper (S1) per point within the influence distance (the nearest per
    arc of the footprint's perimeter), the command's limits, and the W metric plus the
    task's slack (S2) (:mod:`drake_mm.control.laws.safety`);
-3. the command v_s: v_c itself when it satisfies them all (beyond d_i always: the layer
+3. the command v_s (one plant step after the controller's sample, :func:`sample_offset`):
+   v_c itself when it satisfies them all (beyond d_i always: the layer
    is then inactive and the loop is the paper's), else the exact one-constraint
    projection where that is the QP's solution, else the QP solved by Clarabel (or OSQP)
    through ``MathematicalProgram``.
@@ -57,7 +58,8 @@ from drake_mm.control.laws.scan_memory import (
 )
 from drake_mm.schema import SafetyParams
 
-__all__ = ["Blocked", "SafetyQP", "SafetyFilter", "make_safety_layer", "STATUS"]
+__all__ = ["Blocked", "SafetyQP", "SafetyFilter", "make_safety_layer", "obstacle_outlines",
+           "sample_offset", "STATUS"]
 
 #: The entries of the ``status`` output, in order.
 STATUS = ("active", "clearance", "corrected", "qp_solves", "blocked")
@@ -137,17 +139,22 @@ class SafetyFilter(LeafSystem):
     W : (nv,) the controller's weights of eq. (7).
     limits : (nv,) the command's limits.
     period : s, the controller's sampling period.
+    offset : s, the samples' offset: after the controller's (its v_c is read), at an
+        event time the loop has anyway (:func:`sample_offset`).
     footprint : (cx, cy, half_x, half_y) of the platform in its frame ("scan").
     angles, mount : the scanner's rays and mount ("scan").
     robot_geometries : [(GeometryId, body name, X_BG)] of the robot's collision
-        geometries ("scene_graph").
+        geometries ("scene_graph"; the platform's are guarded by ``outlines``).
     obstacle_ids : the obstacles' GeometryIds ("scene_graph").
     appear_times : per obstacle, s ("scene_graph").
+    outlines : per obstacle, (n, 2) world points along its outline where it meets the
+        platform's height ("scene_graph"; :func:`obstacle_outlines`).
     """
 
     def __init__(self, params: SafetyParams, kinematics, W, limits, period: float, *,
-                 footprint=None, angles=None, mount=None, robot_geometries=(),
-                 obstacle_ids=(), appear_times=None):
+                 offset: float = 2.0 * SAMPLE_OFFSET, footprint=None, angles=None,
+                 mount=None, robot_geometries=(), obstacle_ids=(), appear_times=None,
+                 outlines=None):
         super().__init__()
         self._p = params
         self._kin = kinematics
@@ -158,22 +165,29 @@ class SafetyFilter(LeafSystem):
         self._source = params.source
         self._v_c = self.DeclareVectorInputPort("v_c", nv)
         self._q = self.DeclareVectorInputPort("q", 3 + na)
+        assert footprint is not None
+        self._footprint = tuple(float(x) for x in footprint)
         if self._source == "scan":
-            assert angles is not None and mount is not None and footprint is not None
-            self._footprint = tuple(float(x) for x in footprint)
+            assert angles is not None and mount is not None
             self._angles = np.asarray(angles, dtype=float)
             self._mount = np.asarray(mount, dtype=float)
             self._memory = ScanMemory(params.cell, params.memory, params.memory_radius)
             self._scan = self.DeclareVectorInputPort("scan", 3 + len(self._angles))
             max_rows = params.bins
         else:
-            self._robot_geometries = list(robot_geometries)
+            # The platform against the obstacles' outlines (exact, all round); every other
+            # collision geometry of the robot by the scene graph's closest points.
+            assert outlines is not None and len(outlines) == len(obstacle_ids)
+            self._outlines = [np.asarray(o, dtype=float).reshape(-1, 2) for o in outlines]
+            self._robot_geometries = [g for g in robot_geometries
+                                      if g[1] != kinematics.indices.platform_body.name()]
             self._obstacles = list(obstacle_ids)
             self._appear = (np.zeros(len(self._obstacles)) if appear_times is None
                             else np.asarray(appear_times, dtype=float))
             self._query = self.DeclareAbstractInputPort(
                 "query", AbstractValue.Make(QueryObject()))
-            max_rows = max(1, len(self._robot_geometries) * len(self._obstacles))
+            max_rows = params.bins + max(1, len(self._robot_geometries)
+                                         * len(self._obstacles))
         self._qp = SafetyQP(nv, max_rows, self._limits, params.solver)
         self._no_rows = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros((0, 2)))
         # Two state groups: the correction (served to the Adder with no Python), and
@@ -181,7 +195,7 @@ class SafetyFilter(LeafSystem):
         self._correction = self.DeclareDiscreteState(np.zeros(nv))
         self._x0 = np.array([0.0, np.inf, 0.0, 0.0, 0.0, -np.inf, np.nan, np.nan])
         self._internal = self.DeclareDiscreteState(self._x0)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 2.0 * SAMPLE_OFFSET, self._Update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._Update)
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         self.DeclareStateOutputPort("correction", self._correction)
         self.DeclareVectorOutputPort(
@@ -227,8 +241,16 @@ class SafetyFilter(LeafSystem):
             keep = reduce_rows(perimeter_bins(closest, self._footprint, p.bins), d)
             points_W = body_to_world(points_B[index[keep]], q[0], q[1], q[2])
             return A[keep], b[keep], d[keep], points_W, t_scan
+        there = [o for o, t_appear in zip(self._outlines, self._appear) if t >= t_appear]
+        outline_W = np.vstack(there) if there else self._no_rows[3]
+        points_B = world_to_body(outline_W, q[0], q[1], q[2])
+        A0, b0, d0, closest, index = platform_damper_rows(
+            points_B, self._footprint, self._nv, p.influence_distance, p.safety_distance,
+            p.approach_speed)
+        keep = reduce_rows(perimeter_bins(closest, self._footprint, p.bins), d0)
         query = self._query.Eval(context)
-        rows, dists, points = [], [], []
+        rows, dists = list(A0[keep]), list(d0[keep])
+        points = list(outline_W[index[keep]])
         for gid, t_appear in zip(self._obstacles, self._appear):
             if t < t_appear:
                 continue
@@ -343,6 +365,44 @@ class SafetyFilter(LeafSystem):
             f"{b['clearance_m']:.3f} m")
         return (f"{self.get_name()}: blocked at t = {b['t']:.3f} s{where}: {b['reason']}; "
                 "the robot was stopped")
+
+
+def obstacle_outlines(prisms, spacing: float, z_range) -> list:
+    """Per obstacle prism (:func:`~drake_mm.control.systems.range_sensor.obstacle_prisms`),
+    (n, 2) world points every ``spacing`` m along its outline, or none when the prism
+    does not reach the height range ``z_range`` (z_low, z_high) of the platform."""
+    out = []
+    for kind, params, z_low, z_high in prisms:
+        if z_high < z_range[0] or z_low > z_range[1]:
+            out.append(np.zeros((0, 2)))
+            continue
+        if kind == "circle":
+            cx, cy, r = params
+            n = max(8, int(math.ceil(2 * math.pi * r / spacing)))
+            a = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+            out.append(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]))
+            continue
+        cx, cy, hx, hy, yaw = params
+        corners = np.array([(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy), (hx, hy)])
+        pts = []
+        for p0, p1 in zip(corners[:-1], corners[1:]):
+            n = max(1, int(math.ceil(np.linalg.norm(p1 - p0) / spacing)))
+            pts.append(p0 + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (p1 - p0))
+        local = np.vstack(pts)
+        c, s = math.cos(yaw), math.sin(yaw)
+        out.append(np.column_stack([cx + c * local[:, 0] - s * local[:, 1],
+                                    cy + s * local[:, 0] + c * local[:, 1]]))
+    return out
+
+
+def sample_offset(period: float, time_step: float) -> float:
+    """The safety layer's sample offset: one plant step after the controller's sample
+    (``time_step``, when it is shorter than the controller's period), so the layer reads
+    the new v_c and the plant's state of that step, at an instant the simulator stops at
+    anyway: an inactive layer leaves every step of the loop as it was (no extra event
+    splits the integration of the continuous states).  The correction reaches the plant
+    one step (1 ms) after the controller's sample.  Else 2 SAMPLE_OFFSET."""
+    return time_step if time_step < period else 2.0 * SAMPLE_OFFSET
 
 
 def make_safety_layer(params: SafetyParams, kinematics, W, limits, period: float, **kw):
