@@ -23,8 +23,14 @@ LABELS = [r"$\hat\theta_1$", r"$\hat\theta_2$", r"$\hat\theta_3$", r"$\hat\theta
 
 
 def _bound(mode):
+    """"off": the paper's law and v_ref exactly (no physical set, no saturation in the
+    compensator); "projection": the box, with the defaults (the physical set, v_ref
+    saturated with anti-windup)."""
     def change(sc):
         sc.compensator.bound.mode = mode
+        if mode == "off":
+            sc.compensator.bound.physical = False
+            sc.compensator.anti_windup = False
     return change
 
 
