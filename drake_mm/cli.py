@@ -340,6 +340,9 @@ EXIT_STATUS_HELP = """exit status:
        PID named; --wait waits for it instead): nothing was run
   4    collision: in a run the robot touched an obstacle (summary.json's
        collisions; stopped there with guards.on_collision: stop, the default)
+  5    blocked: in a run the safety layer found no safe command (or the robot
+       was held at rest before a gap it cannot pass) and stopped the robot
+       (summary.json's blocked: time, obstacle point, distance)
   128+N  a second stop signal N during a run's final write: the process exits
        once the run's files are in place (at most 30 s later; past that, or at a
        third signal, at once, the run's folder left as it was before the run)
