@@ -189,3 +189,78 @@ def test_a_rerun_killed_leaves_the_old_run_whole(tmp_path, when):
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] and math.isclose(summary["simulated_s"], 0.2)
     assert np.load(run_dir / "log.npz")["t"][-1] == pytest.approx(0.2)
+
+
+# ----------------------------------------------------------------------------
+# two processes, one folder
+# ----------------------------------------------------------------------------
+def test_a_second_run_on_a_folder_in_use_is_refused_at_once(tmp_path):
+    """The first run is held after its log is staged; a second run of the same
+    scenario into the same folder is refused (status 2, the holder's PID, nothing
+    written); the first then ends whole."""
+    out, go = tmp_path / "out", tmp_path / "go"
+    first = _start("run", _scenario(tmp_path, 0.5), "--out", out, "--no-figures", "-q",
+                   held=("run", "compute_metrics", "HELD", go))
+    _wait_for(first, "HELD")
+    second = _run("run", _scenario(tmp_path, 0.3), "--out", out, "--no-figures", "-q")
+    assert second.returncode == 2, second.stdout + second.stderr
+    lines = second.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in second.stderr
+    assert f"{out / 'tracking'} is in use by process {first.pid}" in lines[0]
+    assert "--wait" in lines[0]
+    go.touch()
+    stdout, stderr = first.communicate(timeout=120)
+    assert first.returncode == 0, stdout + stderr
+    run_dir = out / "tracking"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] and math.isclose(summary["simulated_s"], 0.5)
+    assert np.load(run_dir / "log.npz")["t"][-1] == pytest.approx(0.5)
+    assert "duration: 0.5" in (run_dir / "scenario.yaml").read_text()
+    assert not list(out.glob(".tracking.staging-*"))
+
+
+def test_wait_runs_after_the_holder(tmp_path):
+    """``--wait``: the second run says whom it waits for, starts when the first has
+    ended, and its whole run replaces the first's."""
+    out, go = tmp_path / "out", tmp_path / "go"
+    first = _start("run", _scenario(tmp_path, 0.5), "--out", out, "--no-figures", "-q",
+                   held=("run", "compute_metrics", "HELD", go))
+    _wait_for(first, "HELD")
+    second = _start("run", _scenario(tmp_path, 0.2), "--out", out, "--no-figures", "-q",
+                    "--wait")
+    _wait_for(second, f"in use by process {first.pid}")
+    go.touch()
+    assert first.wait(timeout=120) == 0
+    stdout, stderr = second.communicate(timeout=120)
+    assert second.returncode == 0, stdout + stderr
+    summary = json.loads((out / "tracking" / "summary.json").read_text())
+    assert summary["complete"] and math.isclose(summary["simulated_s"], 0.2)
+    assert "duration: 0.2" in (out / "tracking" / "scenario.yaml").read_text()
+
+
+def test_a_sweep_folder_in_use_is_refused(tmp_path):
+    """A sweep holds its folder's lock: a second sweep on it is refused at once."""
+    out = tmp_path / "sweep"
+    with atomic.folder_lock(out):
+        res = subprocess.run(
+            [sys.executable, "-m", "drake_mm", "sweep",
+             str(EXPERIMENTS_DIR / "sweeps" / "fault_table.yaml"), "--out", str(out)],
+            capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert f"{out} is in use by process {os.getpid()}" in res.stderr
+    assert "Traceback" not in res.stderr and not out.exists()
+
+
+def test_the_lock_is_reentrant_in_a_process_and_names_its_holder(tmp_path):
+    folder = tmp_path / "run"
+    with atomic.folder_lock(folder):
+        with atomic.folder_lock(folder):  # a batch's lock, then the run's own
+            assert atomic.read_holder(folder)["pid"] == os.getpid()
+        child = subprocess.run(
+            [sys.executable, "-c", "import sys; from drake_mm.common import atomic\n"
+             "try:\n    atomic.folder_lock(sys.argv[1]).__enter__()\n"
+             "except atomic.FolderBusy as err:\n    print(err.holder['pid'])",
+             str(folder)], capture_output=True, text=True, timeout=60)
+        assert child.stdout.strip() == str(os.getpid()), child.stderr
+    with atomic.folder_lock(folder):  # released
+        pass

@@ -108,6 +108,7 @@ def main(argv=None) -> int:
     """``drake-mm fault-table --out DIR [--workers N | --scheduler ADDRESS]``."""
     import argparse
 
+    from drake_mm.common.atomic import FolderBusy
     from drake_mm.studies.sweep import read_csv, run_sweep, signals_interrupt
     from drake_mm.studies.sweep_spec import SweepError
 
@@ -124,6 +125,8 @@ def main(argv=None) -> int:
                         "the packaged drake_mm/experiments/sweeps/fault_table.yaml)")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress per run (errors and the table still printed)")
+    parser.add_argument("--wait", action="store_true",
+                        help="if another drake-mm process is writing --out, wait for it")
     args = parser.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         print(f"drake-mm fault-table: --workers = {args.workers}: must be >= 1",
@@ -134,8 +137,8 @@ def main(argv=None) -> int:
         with signals_interrupt():
             status, _ = run_sweep(path, args.out, workers=args.workers,
                                   scheduler=args.scheduler, duration=args.duration,
-                                  progress="off" if args.quiet else None)
-    except (SweepError, FileNotFoundError) as err:
+                                  progress="off" if args.quiet else None, wait=args.wait)
+    except (SweepError, FileNotFoundError, FolderBusy) as err:
         print(f"drake-mm fault-table: error: {err}", file=sys.stderr)
         return 2
     out = Path(args.out)
