@@ -53,6 +53,9 @@ class ObstacleLayout:
     height : m, of every obstacle (0.25: below the arm, like the paper's obstacle).
     lateral_offset : [min, max] distance (m) of an obstacle's centre from the track,
         along the track's normal.
+    edge_offset : [min, max] distance (m) of an obstacle's nearest edge from the track,
+        along the track's normal; replaces ``lateral_offset`` when given.
+    spacing : m, the least distance along the track between two obstacles.
     sides : "alternate" (left/right in turn along the track, the first side drawn),
         "random", "left" or "right" (of the direction of travel).
     along : [min, max] fraction of the track's length where obstacles stand.
@@ -73,6 +76,8 @@ class ObstacleLayout:
     box_size: list[float] = dataclasses.field(default_factory=lambda: [0.15, 0.4])
     height: float = 0.25
     lateral_offset: list[float] = dataclasses.field(default_factory=lambda: [0.45, 0.9])
+    edge_offset: list[float] = dataclasses.field(default_factory=list)
+    spacing: float = 0.0
     sides: str = "alternate"
     along: list[float] = dataclasses.field(default_factory=lambda: [0.1, 0.9])
     margin: float = 0.15
@@ -94,6 +99,10 @@ class ObstacleLayout:
                               "1 <= min <= max")
         for name in ("radius", "box_size", "lateral_offset"):
             interval(name, lambda v: v > 0)
+        if self.edge_offset:
+            interval("edge_offset", lambda v: v > 0)
+        if not (np.isfinite(self.spacing) and self.spacing >= 0):
+            raise LayoutError(f"{where}.spacing = {self.spacing}: must be >= 0")
         interval("along", lambda v: v >= 0)
         if self.along[1] > 1:
             raise LayoutError(f"{where}.along = {self.along}: need [min, max] inside [0, 1]")
@@ -183,6 +192,8 @@ def _footprint(obs: Obstacle, grow: float = 0.0):
 def _draw(params: ObstacleLayout, track: np.ndarray, arc: np.ndarray, rng) -> list[Obstacle]:
     n = int(rng.integers(params.count[0], params.count[1] + 1))
     fractions = np.sort(rng.uniform(params.along[0], params.along[1], n))
+    if params.spacing > 0 and n > 1 and np.min(np.diff(fractions)) * arc[-1] < params.spacing:
+        return None                                    # closer than spacing: drawn again
     first = 1.0 if rng.random() < 0.5 else -1.0
     out = []
     for k, f in enumerate(fractions):
@@ -194,16 +205,18 @@ def _draw(params: ObstacleLayout, track: np.ndarray, arc: np.ndarray, rng) -> li
             params.sides)
         if side is None:
             side = 1.0 if rng.random() < 0.5 else -1.0
-        offset = rng.uniform(*params.lateral_offset)
-        centre = track[i] + side * offset * normal
+        offset = rng.uniform(*(params.edge_offset or params.lateral_offset))
         shape = params.shapes[int(rng.integers(len(params.shapes)))]
         if shape == "cylinder":
+            radius = float(rng.uniform(*params.radius))
+            centre = track[i] + side * (offset + radius * bool(params.edge_offset)) * normal
             obs = Obstacle(shape="cylinder", position=[float(c) for c in centre],
-                           radius=float(rng.uniform(*params.radius)), height=params.height)
+                           radius=radius, height=params.height)
         else:
+            size = [float(rng.uniform(*params.box_size)) for _ in range(2)]
+            centre = track[i] + side * (offset + size[1] / 2 * bool(params.edge_offset)) * normal
             obs = Obstacle(shape="box", position=[float(c) for c in centre],
-                           size=[float(rng.uniform(*params.box_size)) for _ in range(2)],
-                           height=params.height, yaw=float(heading))
+                           size=size, height=params.height, yaw=float(heading))
         out.append(obs)
     return out
 
@@ -261,6 +274,8 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
     gap = (min(box[0], box[1]) + 2 * m) if (params.room and box is not None) else m
     for _ in range(params.max_tries):
         layout = _draw(params, track, arc, rng)
+        if layout is None:
+            continue
         ok = True
         placed = list(existing)
         for obs in layout:

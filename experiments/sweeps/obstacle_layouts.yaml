@@ -1,14 +1,18 @@
-# Obstacle avoidance beyond the tuned scenario: random layouts of 1-4 low obstacles
-# beside three references (the paper's trajectory, a straight line, the paper's path),
-# every run with the project's avoidance defaults (sensor, zone, impedance).
+# Obstacle avoidance with the safety layer on, where avoidance matters: random layouts of
+# 2-5 low obstacles whose nearest edge stands 0.1-0.5 m beside the end effector's ground
+# track (the platform, 0.497 m wide, must leave the track for most of them), on both
+# sides, at least 1.5 m apart along it, beside three references (the paper's trajectory,
+# a straight line, the paper's path), every run with the obstacle run's file (W = I: the
+# null-space avoidance of eqs. 10-12 can turn the platform) and the project's defaults.
 #   drake-mm sweep experiments/sweeps/obstacle_layouts.yaml --out out/obstacle_layouts
-#   python -m drake_mm.studies.avoidance_study out/obstacle_layouts   # rate, figures
-# Success (issue's rule): complete, no contact, RMS |h~| <= 10 mm over the last 15 %.
-# Every value here is ours.
-description: "Avoidance defaults on random layouts: 1-4 obstacles x 3 references"
-base: trajectory_tracking
+#   python -m drake_mm.studies.avoidance_study out/obstacle_layouts   # rates, figures
+# Success: complete, no contact, RMS |h~| <= 10 mm over the last 15 % of the run.
+# The narrow gap the platform cannot pass (expected: blocked) is
+# experiments/narrow_gap.yaml.  Every value here is ours.
+description: "Safety layer on random close layouts: 2-5 obstacles x 3 references"
+base: obstacle_avoidance
 set:
-  - {field: duration, value: 40.0}
+  - {field: duration, value: 60.0}
 cases:
   - {name: paper_trajectory}
   - name: straight_line       # h_d(t) = [0.15 t, 0, 0.47], the end-effector starting on it
@@ -18,14 +22,19 @@ cases:
       - {field: "initial_q[1]", value: 0.0}
   - name: paper_path
     base: path_following
-samples: 40                 # layouts per reference: 120 runs
-seed: 10
+    set:
+      - {field: controller.W, value: [1.0, 1.0, 1.0, 1.0, 1.0]}
+      - {field: obstacle_avoidance.K, value: 0.25}
+      - {field: sensor.max_range, value: 2.0}
+samples: 70                 # layouts per reference: 210 runs
+seed: 23
 obstacle_layout:
-  count: [1, 4]
-  along: [0.1, 0.7]         # the last obstacle leaves >= 30 % of the track to recover
-  lateral_offset: [0.45, 0.9]
+  count: [2, 5]
+  along: [0.05, 0.8]        # the last obstacle leaves >= 20 % of the track to recover
+  edge_offset: [0.1, 0.5]   # nearest edge from the end-effector's ground track
+  spacing: 1.5              # m along the track between two obstacles
   radius: [0.08, 0.2]
   box_size: [0.15, 0.4]
-  margin: 0.15              # from the end-effector's ground track (and the start pose)
+  margin: 0.08              # from the whole track (a curve may bend closer) and the start
 metrics: [rms_error_last_15pct_m, min_clearance_m, v_ref_firmware_peak_ratio]
 group_by: case

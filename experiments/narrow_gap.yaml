@@ -1,0 +1,51 @@
+# A gap narrower than the platform (ours, not one of the paper's runs): straight-line
+# tracking between two walls 0.45 m apart, the platform 0.497 m wide.  No contact-free
+# motion exists: the safety layer holds the platform short of the gap and the run ends
+# blocked (exit status 5).  tests/test_safety_layer.py; the layout study's README table.
+name: narrow_gap
+description: "A gap narrower than the platform: the safety layer stops the robot (blocked)"
+duration: 40.0                        # ours
+initial_q: [-0.43, 0.0, 0.0, 0.0, 0.6065, -1.2346]   # ours: the end effector on the line
+reference:
+  problem: trajectory_tracking
+  curve: paper
+  paper: {a: 0.15, b: 0.0, period_factor: 17.0, z: 0.47}   # ours: a straight line along x
+obstacles:                            # ours: the paper does not give the obstacle's place
+  - {shape: box, position: [2.0, 0.425], size: [0.6, 0.4], height: 0.25}   # ours: gap 0.45 m
+  - {shape: box, position: [2.0, -0.425], size: [0.6, 0.4], height: 0.25}
+controller:
+  # Paper, section 5: the same in all four experiments.
+  K: [0.12, 0.12, 0.12]
+  L_K: [0.15, 0.15, 0.15]
+  D: [0.14, 0.2, 0.02, 0.02, 0.02]
+  L_D: [0.7, 1.0, 0.1, 0.1, 0.1]
+  k_v: [1.0, 1.0, 1.0]
+  limits: [1.0, 2.0, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
+  W: [1.0, 1.0, 1.0, 1.0, 1.0]        # ours: the paper does not give W
+  period: 0.005                       # ours: 200 Hz sampled controller (was 100 Hz)
+  v_c_dot: exact                      # ours: d/dt of eq. (8) along the ideal motion, not a backward difference
+  theta_d: [0.0, 0.6065, -1.2346]     # paper
+compensator:
+  mode: adaptive                      # platform compensated, arm passed through (paper)
+  H: [33.4, 16.7]                     # paper
+  initial_error: 0.3                  # paper: 30 % error in the initial parameters
+  error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
+  K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
+  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (README, sensor noise)
+obstacle_avoidance:
+  k_uobs: 0.5                         # paper
+  k_wobs: 0.9                         # paper
+  r: 1.0                              # ours: interaction zone radius (m)
+  I: 0.05                             # ours: impedance Z = I p^2 + B p + K
+  B: 0.5
+  K: 0.25
+sensor:
+  max_range: 2.0                      # ours
+  period: 0.02                        # ours: 50 Hz scan
+# chi_true: identified on the simulated robot (python -m drake_mm identify); the
+# initial chi_hat is chi_true with the error above.
+chi_true: [0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848]
+log_period: 0.05                      # ours
