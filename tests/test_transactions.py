@@ -28,8 +28,8 @@ TRAJECTORY = EXPERIMENTS_DIR / "trajectory_tracking.yaml"
 def _scenario(tmp_path, duration, name="tracking"):
     """trajectory_tracking renamed ``name``, ``duration`` s long, as a file."""
     f = tmp_path / f"{name}_{duration:g}.yaml"
-    f.write_text(TRAJECTORY.read_text().replace("name: trajectory_tracking", f"name: {name}")
-                 .replace("duration: 60.0", f"duration: {duration}"))
+    text = TRAJECTORY.read_text().replace("name: trajectory_tracking", f"name: {name}")
+    f.write_text(text.replace("duration: 60.0", f"duration: {duration}"))
     return f
 
 
@@ -264,3 +264,57 @@ def test_the_lock_is_reentrant_in_a_process_and_names_its_holder(tmp_path):
         assert child.stdout.strip() == str(os.getpid()), child.stderr
     with atomic.folder_lock(folder):  # released
         pass
+
+
+# ----------------------------------------------------------------------------
+# stop signals during the final write and during the build
+# ----------------------------------------------------------------------------
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT],
+                         ids=["SIGTERM", "SIGINT"])
+def test_a_double_signal_during_the_write_keeps_the_log_and_the_summary(tmp_path, signum):
+    """A finished simulation's write is held (after log.npz is staged); a first signal
+    waits for the log and the summary, a second for the whole run to be in place: then
+    the process exits (128 + N) with the log and the summary whole, replacing the old
+    run."""
+    out, go = tmp_path / "out", tmp_path / "go"
+    old = _run("run", _scenario(tmp_path, 0.2), "--out", out, "--no-figures", "-q")
+    assert old.returncode == 0, old.stderr
+    proc = _start("run", _scenario(tmp_path, 0.5), "--out", out, "--no-figures", "-q",
+                  held=("run", "compute_metrics", "HELD", go))
+    _wait_for(proc, "HELD")
+    proc.send_signal(signum)
+    _wait_for(proc, "writing the log and the summary first")
+    proc.send_signal(signum)
+    _wait_for(proc, "again: exiting once the run's files are written")
+    go.touch()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signum, stdout + stderr
+    assert "Traceback" not in stderr and "the run's files are written; exiting" in stderr
+    run_dir = out / "tracking"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert math.isclose(summary["simulated_s"], 0.5)  # the whole simulation
+    assert summary["signal"] == signal.Signals(signum).name
+    assert "while writing the log (the simulation had ended" in summary["stopped_because"]
+    assert "final_error_m" in summary["metrics"]
+    assert np.load(run_dir / "log.npz")["t"][-1] == pytest.approx(0.5)
+    assert not list(out.glob(".tracking.staging-*")) and not list(run_dir.glob("*.tmp"))
+
+
+def test_a_signal_during_the_build_writes_a_summary_saying_so(tmp_path):
+    out = tmp_path / "out"
+    proc = _start("run", _scenario(tmp_path, 0.5), "--out", out, "--no-figures",
+                  held=("run", "prepare_run", "BUILDING", tmp_path / "never"))
+    _wait_for(proc, "BUILDING")
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stdout + stderr
+    assert "Traceback" not in stderr
+    assert "interrupted by SIGTERM: the remaining runs are not started" in stderr
+    run_dir = out / "tracking"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is False and summary["signal"] == "SIGTERM"
+    assert summary["stopped_because"] == ("interrupted by SIGTERM while building the "
+                                          "diagram, before the simulation started")
+    assert summary["simulated_s"] == 0.0
+    assert "duration: 0.5" in (run_dir / "scenario.yaml").read_text()
+    assert not (run_dir / "log.npz").exists()
