@@ -502,8 +502,8 @@ class SafetyParams:
     memory_radius: float = 2.5
     bins: int = 24
     solver: str = "clarabel"
-    blocked_after: float = 2.0
-    blocked_speed: float = 0.005
+    blocked_after: float = 3.0
+    blocked_speed: float = 0.02
     blocked_task_loss: float = 0.02
     stop_time: float = 1.0
 

@@ -211,7 +211,7 @@ def test_a_row_of_three_obstacles_is_passed_without_contact():
 @pytest.mark.slow
 def test_a_wall_across_the_way_stops_the_robot_blocked():
     """Point stabilisation to a target beyond a wall the scanner sees: the layer holds
-    the platform short of it; held at rest 2 s, the robot is stopped, the run reports
+    the platform short of it; held at rest 3 s, the robot is stopped, the run reports
     ``blocked`` (exit status 5) and there is no contact."""
     sc = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
                        / "blocked_platform.yaml")

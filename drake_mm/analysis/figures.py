@@ -630,6 +630,79 @@ def _fig_obstacle(d, clearance, sensed, problem, path, dpi):
     return _save(fig, path, dpi)
 
 
+def _fig_safety(d, log, obstacles, platform_size, safety_distance, blocked, problem,
+                path, dpi):
+    """The safety layer (ours): a top view (obstacles, the platform's and the end
+    effector's paths, the platform where it came closest or where it was stopped, the
+    blocking point) and, against time, the clearance it saw with d_s, and the forward
+    and turn commands before (v_c) and after (v_s) it."""
+    from drake_mm.common.geometry2d import rectangle
+
+    t, q = d["t"], d["q"]
+    status = np.asarray(log["safety"], dtype=float)
+    v_c, v_s = np.asarray(log["v_c"], dtype=float), np.asarray(log["v_s"], dtype=float)
+    dec = _decimate_index(t.shape[0])
+    fig = _new_figure(10.0, 9.5)
+    grid = fig.add_gridspec(4, 1, height_ratios=[1.4, 1.0, 1.0, 1.0])
+    top = fig.add_subplot(grid[0])
+    for ob in obstacles:
+        c = ob["center"]
+        if ob["shape"] == "cylinder":
+            top.add_patch(Circle(c[:2], ob["radius"], color="tab:orange", alpha=0.6))
+        else:
+            top.add_patch(Polygon(rectangle(c[:2], ob["size"][:2], ob.get("yaw", 0.0)),
+                                  closed=True, color="tab:orange", alpha=0.6))
+    top.plot(d["h_d"][:, 0], d["h_d"][:, 1], "r--", lw=1, label="desired $h_d$")
+    top.plot(d["h"][:, 0], d["h"][:, 1], "k-", lw=1, label="actual $h$")
+    top.plot(q[:, 0], q[:, 1], ":", color="tab:blue", lw=1.2, label="platform (x, y)")
+    seen = np.where(np.isfinite(status[:, 1]), status[:, 1], np.inf)
+    k = len(t) - 1 if blocked else int(np.argmin(seen))
+    top.add_patch(Polygon(rectangle(q[k, :2], platform_size[:2], q[k, 2]), closed=True,
+                          fill=False, color="tab:blue", lw=1.5,
+                          label=("platform where stopped" if blocked else
+                                 f"platform at the closest point seen ({t[k]:.1f} s)")))
+    if blocked and blocked.get("point") is not None:
+        top.plot(*blocked["point"], "x", color="tab:red", ms=9, mew=2,
+                 label=f"blocking point, {1e3 * blocked['clearance_m']:.0f} mm away")
+    top.set_aspect("equal")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.grid(True, alpha=0.4)
+    top.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7)
+    top.set_title("top view", fontsize=10)
+    axs = [fig.add_subplot(grid[1])]
+    axs += [fig.add_subplot(grid[i], sharex=axs[0]) for i in (2, 3)]
+    ax = axs[0]
+    ax.plot(t[dec], np.where(np.isfinite(seen), seen, np.nan)[dec], color="tab:blue",
+            lw=1.3, label="closest obstacle point seen")
+    ax.axhline(safety_distance, color="tab:red", ls="--", lw=1,
+               label=f"safety distance $d_s$ = {safety_distance:g} m")
+    ax.set_ylabel("distance [m]")
+    ax.set_ylim(0.0, max(0.5, 1.1 * safety_distance))
+    ax.set_xlim(t[0], t[-1])
+    ax.legend(loc="upper right", fontsize=7)
+    corrected = np.diff(status[:, 2], prepend=status[0, 2]) > 0
+    for j, (ax, sym, unit) in enumerate(zip(axs[1:], ("u", r"\omega"), ("m/s", "rad/s"))):
+        ax.plot(t[dec], v_c[dec, j], color="0.5", lw=1.0, label=rf"${sym}_c$ (eq. 8)")
+        ax.plot(t[dec], v_s[dec, j], color="tab:green", lw=1.2,
+                label=rf"${sym}_s$ (safety layer)")
+        ax.set_ylabel(rf"${sym}$ [{unit}]")
+        ax.legend(loc="upper right", fontsize=7)
+    for ax in axs:
+        ax.grid(True, alpha=0.4)
+        if corrected.any():
+            ax.fill_between(t, 0, 1, where=corrected, transform=ax.get_xaxis_transform(),
+                            color="tab:green", alpha=0.12, lw=0)
+        if blocked:
+            ax.axvline(blocked["t"], color="tab:red", lw=1)
+    axs[0].set_title("shaded: samples the layer corrected"
+                     + (f"; red: blocked at {blocked['t']:.2f} s" if blocked else ""),
+                     fontsize=9)
+    axs[2].set_xlabel("time [s]")
+    _title(fig, "Safety layer: stopped, blocked" if blocked else "Safety layer", problem)
+    return _save(fig, path, dpi)
+
+
 # --------------------------------------------------------------------------
 # public API
 # --------------------------------------------------------------------------
@@ -658,6 +731,8 @@ def make_figures(
     n_snapshots: int = 8,
     dpi: int = 110,
     chi_bounds=None,
+    safety_distance: float | None = None,
+    blocked: dict | None = None,
 ) -> list[Path]:
     """Write the paper-style figures of one run as PNG files.
 
@@ -692,12 +767,15 @@ def make_figures(
         the compensator's bound (``compensator.bound.box``; +-inf where a parameter is
         not bounded): a face is drawn, dashed, on a chi_hat panel when it lies within
         the panel's range (the estimate came near it).
+    safety_distance : m, d_s of the safety layer: with the log's ``safety`` and ``v_s``
+        (the layer on) and obstacles, the safety figure (``safety``) is drawn too.
+    blocked : summary.json's ``blocked`` (the layer stopped the robot), shown in it.
 
     Returns
     -------
     list of pathlib.Path, in the order: stroboscopic, errors,
     platform_commands, joint_commands, adaptive_parameters, [rho, speeds],
-    [obstacle].
+    [obstacle], [safety].
 
     Raises
     ------
@@ -759,4 +837,8 @@ def make_figures(
         paths.append(_fig_speeds(d, problem, p("speeds"), dpi))
     if obstacles:
         paths.append(_fig_obstacle(d, clearance, sensed, problem, p("obstacle"), dpi))
+    keys = log.files if hasattr(log, "files") else log
+    if obstacles and safety_distance is not None and "safety" in keys and "v_s" in keys:
+        paths.append(_fig_safety(d, log, obstacles, tuple(psize), float(safety_distance),
+                                 blocked, problem, p("safety"), dpi))
     return paths

@@ -42,7 +42,6 @@ import dataclasses
 import datetime
 import fnmatch
 import importlib.metadata
-import json
 import os
 import platform
 import signal
@@ -562,7 +561,7 @@ def versions() -> dict:
 
 
 def _summary_text(summary: dict) -> str:
-    return json.dumps(summary, indent=2) + "\n"
+    return atomic.json_text(summary)  # standard JSON: no NaN / Infinity (log_schema)
 
 
 def _stop_signal_of(error: str | None) -> str | None:
@@ -754,7 +753,10 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
                         clearance=clearance, limits=np.asarray(scenario.controller.limits),
                         problem=scenario.reference.problem,
                         chi_bounds=scenario.compensator.bound.projection_box(
-                            run.station.chi_hat0))
+                            run.station.chi_hat0),
+                        safety_distance=(scenario.safety.safety_distance
+                                         if scenario.safety.enabled else None),
+                        blocked=summary.get("blocked"))
                     summary["figures_wall_s"] = round(time.perf_counter() - fig_start, 3)
     except KeyboardInterrupt as err:
         name = signal.Signals(err.signum).name if isinstance(err, StopSignal) else "SIGINT"

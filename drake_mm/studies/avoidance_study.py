@@ -186,6 +186,10 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
         "rule": {"complete": True, "contact": "none (no collision, clearance > 0)",
                  "rms_error_last_15pct_m": f"<= {RMS_LIMIT_M}"},
         "overall": _rate(rows),
+        "contacts": sum(_num(r, "collisions", 0.0) > 0 or not _num(r, "min_clearance_m") > 0
+                        for r in rows),
+        "blocked": [{"run_id": r["run_id"], "case": r.get("case"),
+                     "t": _num(r, "blocked_t")} for r in rows if r.get("status") == "blocked"],
         "per_case": {c: _rate([r for r in rows if (r.get("case") or "") == c])
                      for c in cases},
         "clearance_m": ({"min": float(finite.min()), "median": float(np.median(finite)),
@@ -198,6 +202,8 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
     lines = ["| reference | runs | successes | rate |", "|---|---:|---:|---:|"]
     for c, v in [*report["per_case"].items(), ("all", report["overall"])]:
         lines.append(f"| {c} | {v['runs']} | {v['successes']} | {100 * v['rate']:.1f} % |")
+    lines += ["", f"Runs with a contact: {report['contacts']}; stopped blocked by the safety "
+              f"layer: {len(report['blocked'])}."]
     if failures:
         lines += ["", "| failed run | reference | obstacles | why |", "|---|---|---:|---|"]
         lines += [f"| {r['run_id']} | {r.get('case')} | {r.get('obstacles')} | "

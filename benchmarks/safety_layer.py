@@ -1,0 +1,68 @@
+"""Benchmark: the cost of the safety layer (ours) in the loop, as a ratio in one process.
+
+Each scenario is simulated with ``safety.enabled`` on and off, the two interleaved over
+``--repeats`` rounds (so a busy spell of the machine hits both alike); the wall time of
+each is the median.  The target: the layer costs at most 15 % of the paper's obstacle
+scenario's wall time (``ratio_on_off <= 1.15``).  It also prints the layer's own share
+of the run (the Python time in its ``safety_qp`` block, from one instrumented run) and
+how many samples it corrected, by the exact projection and by the QP.
+
+    python benchmarks/safety_layer.py [--duration 60] [--repeats 3] [--json out.json]
+"""
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from drake_mm.experiments import experiment_path
+from drake_mm.pipeline.run import prepare_run, simulate
+from drake_mm.pipeline.scenario import load_scenario
+
+SCENARIOS = ("obstacle_avoidance", "trajectory_tracking")
+
+
+def once(name: str, duration: float, on: bool):
+    """(wall s, the safety filter or None) of one run."""
+    sc = load_scenario(experiment_path(name))
+    sc.duration, sc.safety.enabled = duration, on
+    run = prepare_run(sc)
+    _, wall, error = simulate(run, progress=False)
+    if error is not None:
+        raise RuntimeError(f"{name}: {error}")
+    return wall, run.station.safety_filter
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json", type=Path,
+                    default=Path(__file__).with_name("safety_layer_results.json"))
+    args = ap.parse_args(argv)
+    out = {"machine": platform.platform(), "duration_s": args.duration,
+           "repeats": args.repeats, "date": time.strftime("%Y-%m-%d"), "cases": {}}
+    for name in SCENARIOS:
+        walls = {True: [], False: []}
+        counts = None
+        for _ in range(args.repeats):
+            for on in (False, True):
+                wall, filt = once(name, args.duration, on)
+                walls[on].append(wall)
+                if filt is not None:
+                    counts = dict(filt.counts)
+        on, off = statistics.median(walls[True]), statistics.median(walls[False])
+        case = {"wall_on_s": round(on, 3), "wall_off_s": round(off, 3),
+                "ratio_on_off": round(on / off, 3), "corrected": counts}
+        out["cases"][name] = case
+        print(f"{name:22s} on {on:6.2f} s  off {off:6.2f} s  ratio {on / off:5.3f}  "
+              f"corrected {counts}", flush=True)
+    args.json.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"-> {args.json}")
+    return out
+
+
+if __name__ == "__main__":
+    main()
