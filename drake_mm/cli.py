@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import platform
 import sys
 import time
@@ -166,6 +165,7 @@ def _check_and_run(files, out, html, figures, duration, *, quiet, force, check,
 
 def _run_checked(runs, out, html, figures, *, quiet) -> int:
     """Run checked runs one after the other (their folders locked); the exit status."""
+    from drake_mm.common.atomic import json_text
     from drake_mm.pipeline.run import run_scenario, save_text
     from drake_mm.pipeline.validation import OutputError
 
@@ -198,7 +198,7 @@ def _run_checked(runs, out, html, figures, *, quiet) -> int:
         _print_final_table(results)
     if len(results) > 1:
         try:
-            save_text(out / "summary_all.json", json.dumps(results, indent=2) + "\n")
+            save_text(out / "summary_all.json", json_text(results))
         except OutputError as err:
             _error(f"error: {err}")
             return 1

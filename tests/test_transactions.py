@@ -318,3 +318,48 @@ def test_a_signal_during_the_build_writes_a_summary_saying_so(tmp_path):
     assert summary["simulated_s"] == 0.0
     assert "duration: 0.5" in (run_dir / "scenario.yaml").read_text()
     assert not (run_dir / "log.npz").exists()
+
+
+# ----------------------------------------------------------------------------
+# standard JSON
+# ----------------------------------------------------------------------------
+def _strict_loads(text):
+    """json.loads refusing NaN, Infinity and -Infinity (what JSON.parse refuses)."""
+    def refuse(name):
+        raise ValueError(f"not standard JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_standard_json_replaces_what_json_cannot_hold():
+    value = {"nan": float("nan"), "inf": math.inf, "list": [-math.inf, 1.5, np.float64(2)],
+             "array": np.array([np.nan, 3.0]), "int": np.int64(4), "tuple": (1, "a")}
+    text = atomic.json_text(value)
+    assert _strict_loads(text) == {"nan": None, "inf": "inf", "list": ["-inf", 1.5, 2.0],
+                                   "array": [None, 3.0], "int": 4, "tuple": [1, "a"]}
+    assert float(_strict_loads(text)["inf"]) == math.inf  # read back
+
+
+def test_summaries_and_sweep_records_are_standard_json(tmp_path, capsys):
+    """A run without obstacles has infinite clearances: summary.json, summary_all.json
+    and a sweep's result.json still parse as strict JSON."""
+    from drake_mm import cli
+    from drake_mm.pipeline.scenario import dump_scenario, load_scenario
+    from drake_mm.studies import sweep
+    from drake_mm.studies.sweep_spec import RunRequest, scenario_key
+
+    out = tmp_path / "out"
+    files = [_scenario(tmp_path, 0.2, "one"), _scenario(tmp_path, 0.2, "two")]
+    assert cli.main(["run", *map(str, files), "--out", str(out), "--no-figures", "-q"]) == 0
+    written = _strict_loads((out / "one" / "summary.json").read_text())
+    assert written["metrics"]["min_clearance_m"] == "inf"  # in memory: math.inf
+    both = _strict_loads((out / "summary_all.json").read_text())
+    assert [s["metrics"]["min_clearance_m"] for s in both] == ["inf", "inf"]
+    sc = load_scenario(files[0])
+    text = dump_scenario(sc)
+    req = RunRequest(index=0, run_id="run0000", scenario=sc, scenario_yaml=text,
+                     key=scenario_key(text), values={})
+    row = {"index": 0, "run_id": "run0000", "status": "complete",
+           "min_clearance_m": math.inf, "rms": math.nan}
+    sweep._store(tmp_path / "runs" / "run0000", req, row, {"files": {}}, True)
+    record = _strict_loads((tmp_path / "runs" / "run0000" / sweep.RECORD).read_text())
+    assert record["row"]["min_clearance_m"] == "inf" and record["row"]["rms"] is None

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from drake_mm.common.atomic import shown_path
+
 DOT_HINT = (
     "Graphviz 'dot' not found: wrote {dot} only. Install Graphviz (Debian: "
     "apt-get install graphviz) and run: dot -Tsvg {dot} -o {svg}"
@@ -70,7 +72,9 @@ def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False,
     exe = shutil.which("dot")
     if exe is None:
         if not quiet:
-            print(DOT_HINT.format(dot=dot_path, svg=svg_path), file=sys.stderr)
+            # A run writes in its staging folder: name the files where they will be.
+            print(DOT_HINT.format(dot=shown_path(dot_path), svg=shown_path(svg_path)),
+                  file=sys.stderr)
         return {"dot": dot_path, "svg": None}
     svg_tmp = svg_path.with_suffix(".svg.tmp")
     subprocess.run([exe, "-Tsvg", str(dot_path), "-o", str(svg_tmp)], check=True,

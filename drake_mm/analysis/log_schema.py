@@ -5,6 +5,20 @@ The station exports each logged signal as an output port of the same name
 the figures take their units from here, and the README's table of ``log.npz`` is
 :func:`markdown_table` (``python -m drake_mm.analysis.log_schema`` prints it; a test
 checks the README against it).
+
+The JSON files beside the log (a run's ``summary.json``, ``summary_all.json``; a
+sweep's ``result.json``, ``summary.json``; ``fault_table.json``, ``budget.json``) are
+standard JSON (RFC 8259: what JavaScript's ``JSON.parse`` and strict parsers read; no
+``NaN`` or ``Infinity`` literals).  A value that is not a finite number is written:
+
+- NaN (not defined: e.g. a metric of a run stopped before it had two samples) as
+  ``null``;
+- +inf / -inf (unbounded: e.g. a clearance with no obstacle, a range with nothing in
+  range) as the strings ``"inf"`` / ``"-inf"``, which Python's ``float()`` and numpy
+  read back.
+
+``log.npz`` itself keeps IEEE values (``d`` is inf where nothing is in range).
+:func:`drake_mm.common.atomic.standard_json` does the conversion.
 """
 
 from __future__ import annotations

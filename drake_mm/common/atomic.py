@@ -16,6 +16,11 @@ folder that the new contents do not own (a note the user put there) are carried 
 as hard links.  The paths under a staging folder are shown (error messages) as the
 destination's (:func:`shown_path`).
 
+JSON.  :func:`write_json` / :func:`json_text` write standard JSON (RFC 8259, what
+JavaScript's ``JSON.parse`` and strict parsers read): a NaN is written ``null``, an
+infinity the string ``"inf"`` or ``"-inf"`` (``float()`` reads it back); see
+:func:`standard_json` and :mod:`drake_mm.analysis.log_schema`.
+
 Locks.  :func:`folder_lock` takes an exclusive ``fcntl.flock`` on ``.NAME.lock``
 beside the folder (the lock file is left in place: removing it would race with the
 next locker); the holder's PID, host, start time and command line are written in it.
@@ -33,6 +38,7 @@ import datetime
 import errno
 import fcntl
 import json
+import math
 import os
 import shutil
 import socket
@@ -52,12 +58,15 @@ __all__ = [
     "clean_stale",
     "clean_stale_in",
     "folder_lock",
+    "json_text",
+    "standard_json",
     "lock_path",
     "os_reason",
     "save_npz",
     "shown_path",
     "staging_path",
     "write_bytes",
+    "write_json",
     "write_text",
 ]
 
@@ -120,6 +129,37 @@ def save_npz(path, arrays: dict) -> None:
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
     atomic_write(path, write)
+
+
+def standard_json(value):
+    """``value`` with what standard JSON cannot hold replaced: a NaN by None (``null``),
+    an infinity by the string ``"inf"`` or ``"-inf"``; numpy scalars and arrays as
+    Python numbers and lists, tuples as lists (dicts and lists copied, recursively)."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    elif isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        if math.isnan(value):
+            return None
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return value
+    if isinstance(value, dict):
+        return {k: standard_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [standard_json(v) for v in value]
+    return value
+
+
+def json_text(value, indent: int | None = 2) -> str:
+    """``value`` as standard JSON text (:func:`standard_json`), with a final newline."""
+    return json.dumps(standard_json(value), indent=indent, allow_nan=False) + "\n"
+
+
+def write_json(path, value, indent: int | None = 2) -> None:
+    """Write ``value`` to ``path`` as standard JSON (:func:`json_text`), atomically."""
+    write_text(path, json_text(value, indent))
 
 
 # ----------------------------------------------------------------------------

@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 from pathlib import Path as FilePath
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from drake_mm.common.atomic import write_json
 from drake_mm.control.laws.paths import (
     closest_point_global,
     closest_point_local,
@@ -220,7 +220,7 @@ def run_error_budget(scenarios: dict, out_dir) -> dict:
     (out / "budget.md").write_text(table + "\n")
     data = {name: {r.name: {"rms_second_half_m": r.rms_second_half(), "final_m": r.final()}
                    for r in rows} for name, rows in budgets.items()}
-    (out / "budget.json").write_text(json.dumps(data, indent=2) + "\n")
+    write_json(out / "budget.json", data)  # standard JSON (no NaN / Infinity)
     budget_figure(budgets, out / "error_budget.png")
     return data
 

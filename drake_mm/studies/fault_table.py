@@ -10,7 +10,6 @@ error the compensator exists to reduce) over the run and its second half, and th
 peak command |v_ref| / limit.
 """
 
-import json
 import sys
 from pathlib import Path
 
@@ -108,7 +107,7 @@ def main(argv=None) -> int:
     """``drake-mm fault-table --out DIR [--workers N | --scheduler ADDRESS]``."""
     import argparse
 
-    from drake_mm.common.atomic import FolderBusy
+    from drake_mm.common.atomic import FolderBusy, write_json, write_text
     from drake_mm.studies.sweep import read_csv, run_sweep, signals_interrupt
     from drake_mm.studies.sweep_spec import SweepError
 
@@ -144,11 +143,10 @@ def main(argv=None) -> int:
     out = Path(args.out)
     rows = read_csv(out / "results.csv")
     text = markdown(rows, case_names(path))
-    (out / "fault_table.md").write_text(text)
+    write_text(out / "fault_table.md", text)
     keep = ["case", "compensator.mode", "status", "stopped_because", "run_id"] + \
         [k for k, *_ in COLUMNS] + ["min_obstacle_distance_m"]
-    (out / "fault_table.json").write_text(json.dumps(
-        [{k: r.get(k) for k in keep} for r in rows], indent=2) + "\n")
+    write_json(out / "fault_table.json", [{k: r.get(k) for k in keep} for r in rows])
     print(text)
     return status
 

@@ -65,6 +65,7 @@ from drake_mm.common.atomic import (
     describe_holder,
     folder_lock,
     write_bytes,
+    write_json,
     write_text,
 )
 from drake_mm.studies.sweep_options import default_workers
@@ -840,7 +841,7 @@ def _store(run_dir: Path, req: RunRequest, row: dict, result, resume: bool) -> N
             record = {"key": req.key, "row": row}
             if result is not None and result.get("traceback"):
                 record["traceback"] = result["traceback"]
-            write_text(stage.path / RECORD, json.dumps(record, indent=2) + "\n")
+            write_json(stage.path / RECORD, record)
         stage.commit()
     finally:
         stage.abandon()  # nothing once committed
@@ -1106,7 +1107,7 @@ def _run_sweep_locked(sweep_file, out_dir, *, workers, scheduler, figures, durat
     from drake_mm.pipeline.run import versions
 
     summary["versions"] = versions()
-    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     print(format_table(rows, _design_fields(spec), metrics), file=stream)
     print(f"{counts['complete']} complete, {counts['stopped']} stopped early, "
           f"{counts['error'] + counts['worker_lost'] + counts['invalid']} failed"
@@ -1151,7 +1152,7 @@ def run_scenarios(scenarios, out_dir, *, workers=None, scheduler=None, figures=T
                           figures=figures, html=html, resume=False, progress=progress)
     summaries = [batch.summaries[r.run_id] for r in requests if r.run_id in batch.summaries]
     if len(summaries) > 1:
-        write_text(out / "summary_all.json", json.dumps(summaries, indent=2) + "\n")
+        write_json(out / "summary_all.json", summaries)
     print(run_table(batch.rows), file=stream)
     done = sum(r["status"] == "complete" for r in batch.rows)
     print(f"{done} of {len(batch.rows)} complete; {batch.wall_s:.1f} s wall -> {out}",
