@@ -238,8 +238,9 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
 @pytest.mark.slow
 def test_scene_graph_source_stops_when_no_command_is_safe():
     """The platform starts 2 cm from a box ahead and 2 cm from one behind (inside d_s
-    both): no command satisfies both dampers, the robot is blocked at the first sample
-    (the scene-graph source sees behind too)."""
+    both; the scene-graph source sees behind too): no command moves it away from both,
+    so the distances are held (the platform at rest) and after ``blocked_after`` the
+    robot is stopped, blocked, without contact."""
     sc = copy.deepcopy(load_scenario(scenario_path("obstacle_avoidance")))
     sc.safety.source = "scene_graph"
     sc.initial_q[:3] = [0.0, 0.0, 0.0]
@@ -250,7 +251,30 @@ def test_scene_graph_source_stops_when_no_command_is_safe():
     sc.duration = 3.0
     run, log, error, events = _run(sc)
     blocked = events["blocked"]
-    assert blocked is not None and blocked["t"] == pytest.approx(0.0, abs=1e-6)
-    assert "no command satisfies" in blocked["reason"]
-    assert blocked["clearance_m"] == pytest.approx(0.02, abs=1e-6)
+    assert blocked is not None and "held at rest" in blocked["reason"]
+    assert blocked["t"] == pytest.approx(sc.safety.blocked_after, abs=0.02)
+    assert blocked["clearance_m"] == pytest.approx(0.02, abs=2e-3)
     assert events["collisions"] == []
+    assert np.max(np.abs(log["q"][:, 0])) < 2e-3          # held where it stood
+
+
+def test_inside_the_safety_distance_the_distances_are_held():
+    """A wall along the left flank 4.9 cm away (inside d_s = 5 cm): front and back
+    points ask omega of opposite signs (no command moves a unicycle sideways); the
+    layer then holds the distances (d_dot >= 0): driving straight along the wall."""
+    from drake_mm.control.systems.safety_layer import SafetyFilter
+    from drake_mm.robot.kinematics import shared_kinematics
+    from drake_mm.schema import SafetyParams
+
+    kin = shared_kinematics()
+    filt = SafetyFilter(SafetyParams(), kin, [1.0] * 5, LIMITS, 0.01,
+                        footprint=FOOTPRINT, angles=np.zeros(1), mount=np.zeros(3))
+    wall = [(x, 0.25 + 0.049) for x in np.linspace(-0.25, 0.25, 11)]
+    A, b, d, _, _ = platform_damper_rows(wall, FOOTPRINT, 5, D_I, D_S, XI)
+    assert np.all(b > 0)
+    assert SafetyQP(5, 16, LIMITS).solve(np.zeros(5), A, b, np.eye(5))[0] is None
+    q = np.array([0.0, 0.0, 0.0, 0.0, 0.6065, -1.2346])
+    v_c = np.array([0.15, 0.3, 0.0, 0.0, 0.0])        # forward, turning into the wall
+    v, how = filt.command(v_c, q, A, b, d)
+    assert how == "held"
+    np.testing.assert_allclose(v[:2], [0.15, 0.0], atol=1e-6)   # straight on, no turn

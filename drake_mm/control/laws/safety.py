@@ -146,7 +146,8 @@ def project_one(v_c, a, b: float, M) -> np.ndarray:
     """The closest point to ``v_c`` in the M metric of the half-space ``a^T v >= b``.
 
     ``v_c`` itself if it satisfies it, else ``v_c + M^-1 a (b - a^T v_c) / (a^T M^-1 a)``
-    (the exact solution of (S2) with this one constraint and no limits).
+    (the exact solution of (S2) with this one constraint and no limits); None when
+    ``a = 0`` and ``v_c`` violates it (no command satisfies it).
     """
     v_c = np.asarray(v_c, dtype=float)
     a = np.asarray(a, dtype=float)
@@ -154,7 +155,10 @@ def project_one(v_c, a, b: float, M) -> np.ndarray:
     if gap <= 0.0:
         return v_c.copy()
     Minv_a = np.linalg.solve(M, a)
-    return v_c + Minv_a * (gap / (a @ Minv_a))
+    norm = a @ Minv_a
+    if not norm > 1e-300:          # a = 0: no command changes this distance
+        return None
+    return v_c + Minv_a * (gap / norm)
 
 
 def feasible(v, A, b, limits, tol: float = FEASIBILITY_TOL) -> bool:
@@ -179,7 +183,7 @@ def closed_form_command(v_c, A, b, M, limits):
     violated = np.flatnonzero(A @ v_c < b - FEASIBILITY_TOL)
     for i in violated[np.argsort(A[violated] @ v_c - b[violated])]:   # worst first
         v = project_one(v_c, A[i], b[i], M)
-        if feasible(v, A, b, limits):
+        if v is not None and feasible(v, A, b, limits):
             return v
     return None
 

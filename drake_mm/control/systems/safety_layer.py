@@ -20,8 +20,10 @@ as it is and acts first).  Every controller sample:
 The block's output is ``v_s = v_c + correction`` (a C++ Adder; the correction is this
 block's state, 0 when inactive), so an inactive layer passes v_c through unchanged.
 
-When no command satisfies the constraints (the QP is infeasible, or the solver fails),
-or when the layer has held the task back with the platform at rest for
+Inside d_s (the velocity loop's lag lets the platform a few mm in) the dampers ask it to
+move away; where it cannot (a wall along its flank: a unicycle does not move sideways)
+the distances are held instead (``d_dot >= 0``).  When no command satisfies even that
+(an obstacle point on the footprint, or the solver fails), or when the layer has held the task back with the platform at rest for
 ``safety.blocked_after`` seconds (a deadlock before a gap it cannot pass), the robot is
 *blocked*: the command is 0 from then on, and ``safety.stop_time`` later the run ends
 with :class:`Blocked` (``summary.json``'s ``blocked``: time, point, distance, reason).
@@ -277,12 +279,25 @@ class SafetyFilter(LeafSystem):
         """``(v_s, how)``: the command of (S2) for ``v_c`` at ``q`` under the rows
         ``A v >= b`` of points at distances ``d``; ``v_s`` None when no command satisfies
         them (``how`` says why).  ``how``: "inactive" (v_c satisfies them),
-        "closed_form", "solved" (the QP)."""
+        "closed_form", "solved" (the QP), "held" (inside d_s with no way to move away:
+        the distances held, ``b`` capped at 0)."""
         if not len(d) or feasible(v_c, A, b, self._limits):
             return v_c, "inactive"
         if np.min(d) <= 0.0:
             return None, "an obstacle point touches the robot"
         M = task_metric(self._W, self._kin.h_and_J(q)[1], self._p.task_weight)
+        v, how = self._solve(v_c, A, b, M)
+        if v is None and np.any(b > 0.0):
+            # Inside d_s (the velocity loop's lag) the dampers ask to move away, which a
+            # non-holonomic platform cannot do from a wall along its flank: then the
+            # distances are held instead (d_dot >= 0, which v = 0 satisfies).
+            v, how = self._solve(v_c, A, np.minimum(b, 0.0), M)
+            how = how if v is None else "held"
+        return v, how
+
+    def _solve(self, v_c, A, b, M):
+        """(S2): the exact one-constraint projection where it is the solution, else the
+        QP; ``(None, reason)`` when infeasible or the solver failed."""
         v = closed_form_command(v_c, A, b, M, self._limits)
         if v is not None:
             self.counts["closed_form"] += 1
