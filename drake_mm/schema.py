@@ -368,6 +368,33 @@ class AdaptationBound:
 
 
 @dataclasses.dataclass
+class CompositeAdaptation:
+    """The prediction-error term of composite adaptation (ours; off: the paper's eq. 30).
+
+    ``chi_hat' = gamma^-1 (Phi^T H v_tilde - Gamma chi_hat - Y_f^T K_e e)`` with ``e``
+    the error with which eq. (3)'s model, filtered by ``1 / (tau p + 1)``, predicts the
+    references the robot received
+    (:mod:`drake_mm.control.laws.compensation`'s docstring).
+
+    Attributes
+    ----------
+    enabled : off by default.
+    K_e : (2,) weights of the prediction error of the u and omega rows.
+    tau : s, the filters' time constant.
+    """
+
+    enabled: bool = False
+    K_e: list[float] = dataclasses.field(default_factory=lambda: [33.4, 16.7])
+    tau: float = 0.2
+
+    def validate(self, where: str = "compensator.composite") -> None:
+        val = np.asarray(self.K_e, dtype=float)
+        if val.shape != (2,) or not np.all(np.isfinite(val) & (val > 0)):
+            raise ValueError(f"{where}.K_e = {self.K_e}: needs 2 finite values > 0")
+        require_positive(self, ("tau",), where)
+
+
+@dataclasses.dataclass
 class CompensatorParams:
     """The dynamic compensator (eqs. 27-30). H is the paper's; the rest ours.
 
@@ -388,6 +415,8 @@ class CompensatorParams:
         frozen on the saturated platform channels (ours, default on; False: the paper's
         v_ref, which the firmware clamps).  Either way every sample whose demand is
         beyond the limits is a limit event.
+    composite : the prediction-error term of composite adaptation (ours; default off),
+        see :class:`CompositeAdaptation`.
     """
 
     mode: str = "adaptive"
@@ -401,11 +430,13 @@ class CompensatorParams:
         default_factory=lambda: [1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
     bound: AdaptationBound = dataclasses.field(default_factory=AdaptationBound)
     anti_windup: bool = True
+    composite: CompositeAdaptation = dataclasses.field(default_factory=CompositeAdaptation)
 
     def validate(self, where: str = "compensator") -> None:
         if self.mode not in MODES:
             raise ValueError(f"{where}.mode = {self.mode!r}: allowed {MODES}")
         self.bound.validate(f"{where}.bound")
+        self.composite.validate(f"{where}.composite")
         for name, n in (("H", 2), ("K_v", 2), ("L_v", 2), ("gamma", 6), ("Gamma", 6),
                         ("error_signs", 6)):
             val = np.asarray(getattr(self, name), dtype=float)
@@ -493,9 +524,9 @@ class SafetyParams:
 
     enabled: bool = True
     source: str = "scan"
-    influence_distance: float = 0.35
-    safety_distance: float = 0.05
-    approach_speed: float = 0.15
+    influence_distance: float = 0.3
+    safety_distance: float = 0.03
+    approach_speed: float = 0.3
     task_weight: float = 0.0
     cell: float = 0.02
     memory: float = 10.0

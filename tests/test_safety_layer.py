@@ -204,8 +204,12 @@ def test_a_row_of_three_obstacles_is_passed_without_contact():
     # velocity loop's lag (the platform's collision box vs the true obstacles:
     # the collision monitor's smallest signed distance).
     assert events["safety_layer"]["corrected_samples"] > 0
-    assert run.collision_monitor.min_distance > 0.03
+    assert run.collision_monitor.min_distance > 0.02
     assert log["q"][-1, 0] > 5.6                       # past the last obstacle
+    # ... and the end effector kept its line (the paper's avoidance turned the platform,
+    # the layer held it off the second obstacle for a moment).
+    e = np.linalg.norm(log["h_tilde"], axis=1)
+    assert e.max() < 0.06 and np.sqrt(np.mean(e[int(0.85 * len(e)):] ** 2)) < 0.01
 
 
 @pytest.mark.slow
@@ -227,8 +231,8 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
     x, y, psi = blocked["platform_pose"]
     front = x + 0.254 * math.cos(psi) + 0.2485 * abs(math.sin(psi))
     assert blocked["clearance_m"] == pytest.approx(0.95 - front, abs=2e-3)
-    assert blocked["clearance_m"] > 0.03
-    assert run.collision_monitor.min_distance > 0.03
+    assert blocked["clearance_m"] > 0.02
+    assert run.collision_monitor.min_distance > 0.02
     assert blocked["point"][0] == pytest.approx(0.95, abs=0.02)
     assert log["t"][-1] == pytest.approx(blocked["t"] + sc.safety.stop_time, abs=0.06)
     assert batch_exit_status([{"blocked": blocked, "collisions": []}],
@@ -248,7 +252,7 @@ def test_scene_graph_source_stops_when_no_command_is_safe():
                              size=[0.1, 1.0], height=0.25),
                     Obstacle(shape="box", position=[-0.254 - 0.02 - 0.05, 0.0],
                              size=[0.1, 1.0], height=0.25)]
-    sc.duration = 3.0
+    sc.duration = 5.0
     run, log, error, events = _run(sc)
     blocked = events["blocked"]
     assert blocked is not None and "held at rest" in blocked["reason"]
@@ -259,7 +263,7 @@ def test_scene_graph_source_stops_when_no_command_is_safe():
 
 
 def test_inside_the_safety_distance_the_distances_are_held():
-    """A wall along the left flank 4.9 cm away (inside d_s = 5 cm): front and back
+    """A wall along the left flank 4.9 cm away (inside d_s = 5 cm here): front and back
     points ask omega of opposite signs (no command moves a unicycle sideways); the
     layer then holds the distances (d_dot >= 0): driving straight along the wall."""
     from drake_mm.control.systems.safety_layer import SafetyFilter
@@ -267,7 +271,8 @@ def test_inside_the_safety_distance_the_distances_are_held():
     from drake_mm.schema import SafetyParams
 
     kin = shared_kinematics()
-    filt = SafetyFilter(SafetyParams(), kin, [1.0] * 5, LIMITS, 0.01,
+    filt = SafetyFilter(SafetyParams(influence_distance=D_I, safety_distance=D_S,
+                                     approach_speed=XI), kin, [1.0] * 5, LIMITS, 0.01,
                         footprint=FOOTPRINT, angles=np.zeros(1), mount=np.zeros(3))
     wall = [(x, 0.25 + 0.049) for x in np.linspace(-0.25, 0.25, 11)]
     A, b, d, _, _ = platform_damper_rows(wall, FOOTPRINT, 5, D_I, D_S, XI)

@@ -191,7 +191,11 @@ def build_station(scenario: Scenario) -> Station:
         else:
             c(robot_sys.GetOutputPort("query"), safety.GetInputPort("query"))
         c(safety.GetOutputPort("v_s"), compensator.GetInputPort("v_c"))
-    c(controller.GetOutputPort("v_c_dot"), compensator.GetInputPort("v_c_dot"))
+    if safety is None:
+        c(controller.GetOutputPort("v_c_dot"), compensator.GetInputPort("v_c_dot"))
+    else:
+        c(controller.GetOutputPort("v_c_dot"), safety.GetInputPort("v_c_dot"))
+        c(safety.GetOutputPort("v_s_dot"), compensator.GetInputPort("v_c_dot"))
     c(v_meas, compensator.GetInputPort("v"))
     c(q_meas, compensator.GetInputPort("q"))
     c(compensator.GetOutputPort("v_ref"), robot_sys.GetInputPort("v_ref"))

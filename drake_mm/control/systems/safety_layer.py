@@ -17,8 +17,11 @@ as it is and acts first).  Every controller sample:
    projection where that is the QP's solution, else the QP solved by Clarabel (or OSQP)
    through ``MathematicalProgram``.
 
-The block's output is ``v_s = v_c + correction`` (a C++ Adder; the correction is this
-block's state, 0 when inactive), so an inactive layer passes v_c through unchanged.
+The block's outputs are ``v_s = v_c + correction`` and its rate ``v_s_dot`` (C++ Adders;
+the corrections are this block's state, 0 when inactive), so an inactive layer passes
+v_c and v_c_dot through unchanged; on a corrected channel the rate handed to the
+compensator's feed-forward is 0 (v_s is held over the sample), not eq. (8)'s, which
+would push the platform on where the layer holds it.
 
 Inside d_s (the velocity loop's lag lets the platform a few mm in) the dampers ask it to
 move away; where it cannot (a wall along its flank: a unicycle does not move sideways)
@@ -123,6 +126,7 @@ class SafetyFilter(LeafSystem):
     Input ports
     -----------
     v_c : (nv,) the kinematic controller's command (eq. 8).
+    v_c_dot : (nv,) its rate (the compensator's feed-forward).
     q : (3 + na,) odometry and encoders (the pose the points are registered with).
     scan : the range sensor's ``scan`` port ("scan" source).
     query : the scene graph's QueryObject ("scene_graph" source).
@@ -130,6 +134,8 @@ class SafetyFilter(LeafSystem):
     Output ports
     ------------
     correction : (nv,) v_s - v_c, held between samples (served from the state).
+    rate_correction : (nv,) v_s_dot - v_c_dot: -v_c_dot on the corrected channels (the
+        command v_s is held over the sample, its rate 0), else 0.
     status : (5,) :data:`STATUS`: [active constraints, clearance (m: the smallest
         distance of an obstacle point to the robot; inf: none within the memory),
         corrected samples so far, QP solves so far, blocked (0/1)].
@@ -166,6 +172,7 @@ class SafetyFilter(LeafSystem):
         self._limits = np.asarray(limits, dtype=float)
         self._source = params.source
         self._v_c = self.DeclareVectorInputPort("v_c", nv)
+        self._v_c_dot = self.DeclareVectorInputPort("v_c_dot", nv)
         self._q = self.DeclareVectorInputPort("q", 3 + na)
         assert footprint is not None
         self._footprint = tuple(float(x) for x in footprint)
@@ -195,11 +202,13 @@ class SafetyFilter(LeafSystem):
         # Two state groups: the correction (served to the Adder with no Python), and
         # status (5) | last scan time | start of a hold at rest | time blocked.
         self._correction = self.DeclareDiscreteState(np.zeros(nv))
+        self._rate_correction = self.DeclareDiscreteState(np.zeros(nv))
         self._x0 = np.array([0.0, np.inf, 0.0, 0.0, 0.0, -np.inf, np.nan, np.nan])
         self._internal = self.DeclareDiscreteState(self._x0)
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._Update)
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
         self.DeclareStateOutputPort("correction", self._correction)
+        self.DeclareStateOutputPort("rate_correction", self._rate_correction)
         self.DeclareVectorOutputPort(
             "status", len(STATUS), self._CalcStatus,
             prerequisites_of_calc={self.discrete_state_ticket(self._internal)})
@@ -324,8 +333,10 @@ class SafetyFilter(LeafSystem):
         for name, value in (("v_c", v_c), ("q", q)):
             if not math.isfinite(value @ value):
                 check_finite(self.get_name(), name, value, t)
+        v_c_dot = self._v_c_dot.Eval(context)
         if x[4]:                                        # blocked: at rest, then the end
             discrete_state.get_mutable_vector(self._correction).SetFromVector(-v_c)
+            discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(-v_c_dot)
             if t - x[7] >= self._p.stop_time - 1e-12:
                 raise Blocked(self._message(), self.blocked)
             return
@@ -347,6 +358,9 @@ class SafetyFilter(LeafSystem):
                     "s (no way past the obstacle with the safety distance)"))
         correction = -v_c if x[4] else v_s - v_c
         discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
+        # A corrected channel is held over the sample: its rate is 0, not eq. (8)'s.
+        discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(
+            np.where(correction != 0.0, -v_c_dot, 0.0))
         discrete_state.get_mutable_vector(self._internal).SetFromVector(x)
 
     def _held(self, x, v_s, v_c, q, t) -> bool:
@@ -421,9 +435,10 @@ def sample_offset(period: float, time_step: float) -> float:
 
 
 def make_safety_layer(params: SafetyParams, kinematics, W, limits, period: float, **kw):
-    """The safety layer as one Diagram named ``safety_layer``: inputs ``v_c``, ``q`` and
-    ``scan`` (or ``query``), outputs ``v_s`` = v_c + correction (a C++ Adder) and the
-    filter's ``status``.  Returns ``(diagram, filter)``."""
+    """The safety layer as one Diagram named ``safety_layer``: inputs ``v_c``,
+    ``v_c_dot``, ``q`` and ``scan`` (or ``query``), outputs ``v_s`` = v_c + correction
+    and ``v_s_dot`` = v_c_dot + rate correction (C++ Adders) and the filter's
+    ``status``.  Returns ``(diagram, filter)``."""
     builder = DiagramBuilder()
     filt = builder.AddNamedSystem("safety_qp", SafetyFilter(
         params, kinematics, W, limits, period, **kw))
@@ -431,10 +446,15 @@ def make_safety_layer(params: SafetyParams, kinematics, W, limits, period: float
     builder.ExportInput(add.get_input_port(0), "v_c")
     builder.ConnectInput("v_c", filt.GetInputPort("v_c"))
     builder.Connect(filt.GetOutputPort("correction"), add.get_input_port(1))
+    add_rate = builder.AddNamedSystem("v_s_dot", Adder(2, 2 + kinematics.na))
+    builder.ExportInput(add_rate.get_input_port(0), "v_c_dot")
+    builder.ConnectInput("v_c_dot", filt.GetInputPort("v_c_dot"))
+    builder.Connect(filt.GetOutputPort("rate_correction"), add_rate.get_input_port(1))
     builder.ExportInput(filt.GetInputPort("q"), "q")
     source = "scan" if params.source == "scan" else "query"
     builder.ExportInput(filt.GetInputPort(source), source)
     builder.ExportOutput(add.get_output_port(), "v_s")
+    builder.ExportOutput(add_rate.get_output_port(), "v_s_dot")
     builder.ExportOutput(filt.GetOutputPort("status"), "status")
     diagram = builder.Build()
     diagram.set_name("safety_layer")
