@@ -267,3 +267,130 @@ def test_the_estimate_is_the_state_clipped_to_the_box(impl):
     comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(state)
     np.testing.assert_allclose(comp.GetOutputPort("chi_hat").Eval(ctx),
                                [0.9, 0.5, 0.0005, 1.0, 0.01, 0.3], rtol=1e-12)
+
+
+# -- composite adaptation (ours): the prediction-error term ---------------------------------
+Z = np.array([0.2, 0.1, 0.04, 0.03, 0.5, 0.2])     # [L u, L w, L w^2, L uw, L u_ref, L w_ref]
+
+
+def test_prediction_error_term_by_hand():
+    """tau = 0.2, v = [0.3, 0.15], sent v_ref = [0.6, 0.25]: z_dot = ([0.3, 0.15, 0.0225,
+    0.045, 0.6, 0.25] - Z) / 0.2; Y_f = [[(0.3 - 0.2)/0.2, 0, -0.04, 0.2, 0, 0], [0, (0.15 -
+    0.1)/0.2, 0, 0, 0.03, 0.1]]; with CHI0: e = [0.15 - 0.00006 + 0.12 - 0.5, 0.06 +
+    0.00045 + 0.09 - 0.2] = [-0.23006, -0.04955]."""
+    from drake_mm.control.laws.compensation import (
+        PlatformCompensationLaw,
+        filtered_model_regressor,
+        prediction_error,
+        prediction_filter_derivative,
+    )
+
+    v, sent = np.array([0.3, 0.15, 0, 0, 0]), np.array([0.6, 0.25, 0, 0, 0])
+    np.testing.assert_allclose(prediction_filter_derivative(Z, v, sent, 0.2),
+                               [0.5, 0.25, -0.0875, 0.075, 0.5, 0.25])
+    Y_f = filtered_model_regressor(Z, v, 0.2)
+    np.testing.assert_allclose(Y_f, [[0.5, 0, -0.04, 0.2, 0, 0], [0, 0.25, 0, 0, 0.03, 0.1]])
+    e = prediction_error(Y_f, CHI0, Z)
+    np.testing.assert_allclose(e, [-0.23006, -0.04955], rtol=1e-12)
+    # -gamma^-1 Y_f^T K_e e with K_e = [33.4, 16.7], gamma = 2: K_e e = [-7.684004,
+    # -0.8274850], Y_f^T K_e e = [-3.842002, -0.20687125, 0.30736016, -1.5368008,
+    # -0.02482455, -0.0827485].
+    law = PlatformCompensationLaw([33.4, 16.7], 10, [1, 2], 2, 1e-3,
+                                  prediction=([33.4, 16.7], 0.2))
+    np.testing.assert_allclose(law.prediction_term(Z, v, CHI0),
+                               [1.921001, 0.103435625, -0.15368008, 0.7684004, 0.012412275,
+                                0.04137425], rtol=1e-12)
+
+
+def test_prediction_error_is_zero_at_the_true_chi_on_the_model():
+    """u(t), omega(t) given, v_ref(t) from eq. (3) with chi; the filters integrated (from
+    rest, RK45 to 1e-11) over 3 s: e = Y_f chi - L v_ref vanishes at chi, and is
+    Y_f (chi_hat - chi) at another chi_hat."""
+    from scipy.integrate import solve_ivp
+
+    from drake_mm.control.laws.compensation import (
+        filtered_model_regressor,
+        prediction_error,
+        prediction_filter_derivative,
+    )
+
+    chi = np.array([0.25, 0.2, 0.0011, 1.0, 0.013, 1.0])
+    tau = 0.2
+
+    def v_and_ref(t):   # at rest at t = 0 (u, w and their rates zero there)
+        u, du = 0.3 * np.sin(t) ** 2, 0.6 * np.sin(t) * np.cos(t)
+        w, dw = 0.5 * np.sin(1.7 * t) ** 2, 1.7 * np.sin(1.7 * t) * np.cos(1.7 * t)
+        ref = [chi[0] * du - chi[2] * w * w + chi[3] * u,
+               chi[1] * dw + chi[4] * u * w + chi[5] * w]
+        return np.array([u, w]), np.array(ref)
+
+    sol = solve_ivp(lambda t, z: prediction_filter_derivative(z, *v_and_ref(t), tau),
+                    (0.0, 3.0), np.zeros(6), rtol=1e-11, atol=1e-13)
+    z = sol.y[:, -1]
+    v, _ = v_and_ref(3.0)
+    Y_f = filtered_model_regressor(z, v, tau)
+    np.testing.assert_allclose(prediction_error(Y_f, chi, z), [0.0, 0.0], atol=1e-9)
+    other = chi * [1.3, 0.8, 2.0, 1.1, 0.5, 0.9]
+    np.testing.assert_allclose(prediction_error(Y_f, other, z), Y_f @ (other - chi),
+                               atol=1e-9)
+
+
+def test_composite_block_by_hand(impl):
+    """The within-the-limits inputs of test_within_the_limits_nothing_changes, the
+    filters at Z: chi_dot = eq. (30) + the prediction term with v = [0.3, -0.1]: Y_f =
+    [[0.5, 0, -0.04, 0.2, 0, 0], [0, -1, 0, 0, 0.03, 0.1]], e = Y_f CHI - [0.5, 0.2] =
+    [0.25 - 0.00008 + 0.2 - 0.5, -0.3 + 0.0006 + 0.1 - 0.2] = [-0.05008, -0.3994], K_e e =
+    [-1.672672, -6.66998]; z_dot = ([0.3, -0.1, 0.01, -0.03, u_ref, w_ref] - Z) / 0.2."""
+    from drake_mm.schema import CompositeAdaptation
+
+    inputs = {"v_c": [0.4, -0.3, 0.2, -0.1, 0.05], "v_c_dot": [0.5, 0.2, 1, 1, 1],
+              "v": [0.3, -0.1, 0.15, -0.12, 0.0], "q": np.zeros(6)}
+    s1, s2 = 0.5 + math.tanh(1.0), 0.2 - 2 * math.tanh(1.0)
+    u = s1 * 0.5 - 0.03 * 0.002 + 0.4 * 1.0
+    w = s2 * 0.3 - 0.04 * 0.02 - 0.3 * 1.0
+    eq30 = (np.array([3.34 * s1, -3.34 * s2, -0.03 * 3.34, 0.4 * 3.34, 0.04 * 3.34,
+                      0.3 * 3.34]) - 1e-3 * CHI) / 2
+    term = -np.array([0.5 * -1.672672, -1.0 * -6.66998, -0.04 * -1.672672,
+                      0.2 * -1.672672, 0.03 * -6.66998, 0.1 * -6.66998]) / 2
+    p = CompensatorParams(bound=AdaptationBound(physical=False),
+                          composite=CompositeAdaptation(enabled=True, K_e=[33.4, 16.7],
+                                                        tau=0.2))
+    comp = make_dynamic_compensator(p, CHI, 3, impl, limits=LIMITS)
+    ctx = default_context(comp)
+    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(),
+                                  np.concatenate([CHI, np.zeros(6)]))   # filters at rest
+    for name, value in inputs.items():
+        comp.GetInputPort(name).FixValue(ctx, value)
+    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.concatenate([CHI, Z]))
+    x_dot = comp.EvalTimeDerivatives(ctx).CopyToVector()
+    np.testing.assert_allclose(x_dot[:6], eq30 + term, rtol=1e-12)
+    np.testing.assert_allclose(x_dot[6:], (np.array([0.3, -0.1, 0.01, -0.03, u, w]) - Z)
+                               / 0.2, rtol=1e-12)
+    np.testing.assert_allclose(comp.GetOutputPort("v_ref").Eval(ctx)[:2], [u, w], rtol=1e-12)
+    np.testing.assert_array_equal(comp.GetOutputPort("chi_hat").Eval(ctx), CHI)
+
+
+def test_composite_term_is_not_frozen_and_filters_what_the_robot_received(impl):
+    """The u-saturated inputs of test_u_saturated_omega_not, the filters at Z: the
+    eq. (30) part frozen on the u row ([0, -0.00015, 0, 0, -0.00001, -0.0005]), the
+    prediction term not: v = [0.5, 0.5], Y_f = [[1.5, 0, -0.04, 0.2, 0, 0], [0, 2, 0, 0,
+    0.03, 0.1]], e = [0.75 - 0.00008 + 0.2 - 0.5, 0.6 + 0.0006 + 0.1 - 0.2] = [0.44992,
+    0.5006], K_e e = [15.027328, 8.36002]; the filter of u_ref sees 1.2 (saturated)."""
+    from drake_mm.schema import CompositeAdaptation
+
+    inputs = {"v_c": [1.0, 0.5, 2.0, -0.1, 0.05], "v_c_dot": np.zeros(5),
+              "v": [0.5, 0.5, 0.0, 0.0, 0.0], "q": np.zeros(6)}
+    p = CompensatorParams(bound=AdaptationBound(physical=False),
+                          composite=CompositeAdaptation(enabled=True))
+    comp = make_dynamic_compensator(p, CHI, 3, impl, limits=LIMITS)
+    ctx = default_context(comp)
+    for name, value in inputs.items():
+        comp.GetInputPort(name).FixValue(ctx, value)
+    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.concatenate([CHI, Z]))
+    x_dot = comp.EvalTimeDerivatives(ctx).CopyToVector()
+    term = -np.array([1.5 * 15.027328, 2.0 * 8.36002, -0.04 * 15.027328, 0.2 * 15.027328,
+                      0.03 * 8.36002, 0.1 * 8.36002]) / 2
+    np.testing.assert_allclose(x_dot[:6], np.array([0.0, -0.00015, 0.0, 0.0, -0.00001,
+                                                    -0.0005]) + term, rtol=1e-12)
+    np.testing.assert_allclose(x_dot[6:], (np.array([0.5, 0.5, 0.25, 0.25, 1.2, 0.51]) - Z)
+                               / 0.2, rtol=1e-12)

@@ -76,6 +76,23 @@ theta_2, theta_5, theta_6; :data:`PLATFORM_ROW_PARAMETERS`).  Freezing sets
 a channel saturates the loop is not the paper's, and no theorem speaks for it; the
 freeze only keeps the estimate from winding up meanwhile.)
 
+Composite adaptation (ours, off by default).  Eq. (30) learns from the velocity error
+alone.  The composite law of Slotine & Li (1989, "Composite adaptive control of robot
+manipulators") adds the error with which the model (3) predicts the references the robot
+received.  Filtering both sides of ``Y(v, v_dot) chi = v_ref`` (eq. 3 with ``v_c = v``,
+``sigma = v_dot``) by ``L = 1 / (tau p + 1)`` gives ``Y_f chi = L v_ref`` without any
+acceleration (:func:`filtered_model_regressor`), so the prediction error ``e = Y_f
+chi_hat - L v_ref`` (:func:`prediction_error`) is ``Y_f (chi_hat - chi)`` when the model
+holds, and the law becomes::
+
+    chi_hat' = gamma^-1 (Phi^T H v_tilde - Gamma chi_hat - Y_f^T K_e e)
+
+with ``K_e`` positive diagonal.  The new term adds ``-(chi_hat - chi)^T Y_f^T K_e Y_f
+(chi_hat - chi) <= 0`` to ``V_dot`` of eq. (34), so Theorem 2's argument holds; under
+persistent excitation of ``Y_f`` it drives chi_hat to chi.  ``L v_ref`` filters the
+references the robot received (saturated): the term stays valid while a channel
+saturates and is not frozen there.
+
 Diagonal matrices (``K_v``, ``L_v``, ``H``, ``gamma``, ``Gamma``) are passed as
 1-D arrays of their diagonals (scalars are broadcast).  The signals (velocities,
 ``sigma``, ``Phi``, ``chi_hat``) may be float arrays or arrays of
@@ -106,6 +123,10 @@ __all__ = [
     "saturate",
     "saturated_channels",
     "anti_windup",
+    "N_PREDICTION_FILTERS",
+    "prediction_filter_derivative",
+    "filtered_model_regressor",
+    "prediction_error",
     "PlatformCompensationLaw",
 ]
 
@@ -115,6 +136,9 @@ N_CHI_PLATFORM = 6
 #: s, the time constant with which a state stepped past a face of the projection's box
 #: returns to it (ours; explicit Euler is stable on it for steps below 2 RETURN_TIME).
 RETURN_TIME = 0.05
+
+#: Number of states of the composite adaptation's filters (:func:`prediction_filter_derivative`).
+N_PREDICTION_FILTERS = 6
 
 #: The parameters (0-based indices of chi) each row of the platform regressor drives:
 #: the u row theta_1, theta_3, theta_4; the omega row theta_2, theta_5, theta_6.
@@ -550,6 +574,104 @@ def _anti_windup(f, v_demand, limits):
     return out
 
 
+def prediction_filter_derivative(z, v, v_ref, tau):
+    """Rates of the prediction-error filters ``L = 1 / (tau p + 1)`` (ours; composite
+    adaptation, module docstring).
+
+    ``z = [L u, L omega, L omega^2, L (u omega), L u_ref, L omega_ref]`` and
+    ``z_dot = ([u, omega, omega^2, u omega, u_ref, omega_ref] - z) / tau``.
+
+    Parameters
+    ----------
+    z : array_like, shape (6,)
+        The filters' states.
+    v : array_like, shape (>= 2,)
+        Measured velocities (``u``, ``omega`` used).
+    v_ref : array_like, shape (>= 2,)
+        The references the robot received (``u_ref``, ``omega_ref`` used).
+    tau : float
+        s, > 0.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+    """
+    z = _vector("z", z, N_PREDICTION_FILTERS)
+    v = _vector("v", v, min_size=2)
+    v_ref = _vector("v_ref", v_ref, min_size=2)
+    return _filter_dot(z, v, v_ref, _diagonal("tau", tau, 1)[0])
+
+
+def _filter_dot(z, v, v_ref, tau):
+    u, w = v[0], v[1]
+    raw = np.array([u, w, w * w, u * w, v_ref[0], v_ref[1]],
+                   dtype=object if object in (z.dtype, v.dtype, v_ref.dtype) else float)
+    return (raw - z) / tau
+
+
+def filtered_model_regressor(z, v, tau):
+    """The regressor of eq. (3)'s model filtered by ``L = 1 / (tau p + 1)``, shape (2, 6).
+
+    Eq. (3) for the platform is ``Y(v, v_dot) chi = v_ref`` with ``Y = [[u_dot, 0,
+    -omega^2, u, 0, 0], [0, omega_dot, 0, 0, u omega, omega]]``
+    (:func:`platform_regressor` with ``v_c = v``, ``sigma = v_dot``).  Filtered, ``L Y
+    chi = L v_ref``, where ``L u_dot = (u - L u) / tau`` needs no acceleration::
+
+        Y_f = [[(u - z_0) / tau, 0, -z_2, z_0, 0,   0  ],
+               [0, (omega - z_1) / tau, 0, 0, z_3, z_1]]
+
+    Parameters
+    ----------
+    z : array_like, shape (6,)
+        The filters' states (:func:`prediction_filter_derivative`).
+    v : array_like, shape (>= 2,)
+        Measured velocities.
+    tau : float
+        s, the filters' time constant.
+
+    Returns
+    -------
+    Y_f : ndarray, shape (2, 6)
+    """
+    z = _vector("z", z, N_PREDICTION_FILTERS)
+    v = _vector("v", v, min_size=2)
+    return _filtered_regressor(z, v, _diagonal("tau", tau, 1)[0])
+
+
+def _filtered_regressor(z, v, tau):
+    Y = np.zeros((2, N_CHI_PLATFORM), dtype=object if object in (z.dtype, v.dtype) else float)
+    Y[0, 0] = (v[0] - z[0]) / tau    # L u_dot
+    Y[0, 2] = -z[2]                  # -L omega^2
+    Y[0, 3] = z[0]                   # L u
+    Y[1, 1] = (v[1] - z[1]) / tau    # L omega_dot
+    Y[1, 4] = z[3]                   # L (u omega)
+    Y[1, 5] = z[1]                   # L omega
+    return Y
+
+
+def prediction_error(Y_f, chi_hat, z):
+    """``e = Y_f chi_hat - L v_ref``: the filtered model's prediction of the references
+    the robot received, minus those references filtered (zero at the true chi when the
+    model holds).
+
+    Parameters
+    ----------
+    Y_f : array_like, shape (2, 6)
+        :func:`filtered_model_regressor`.
+    chi_hat : array_like, shape (6,)
+    z : array_like, shape (6,)
+        The filters' states; ``z[4:6] = L v_ref``.
+
+    Returns
+    -------
+    e : ndarray, shape (2,)
+    """
+    Y_f = _matrix("Y_f", Y_f)
+    chi_hat = _vector("chi_hat", chi_hat, N_CHI_PLATFORM)
+    z = _vector("z", z, N_PREDICTION_FILTERS)
+    return Y_f @ chi_hat - z[4:6]
+
+
 class PlatformCompensationLaw:
     """Eqs. (26)-(30) for the platform, with the gains checked once (the loop's law).
 
@@ -570,11 +692,15 @@ class PlatformCompensationLaw:
         (platform first): v_ref saturates there and the adaptation is frozen on the
         saturated platform channels (:func:`saturate`, :func:`anti_windup`; ours).
 
+    prediction : None (the paper's eq. 30) or (K_e, tau): K_e (2,) positive weights of
+        the prediction error and tau (s) its filters' time constant (composite
+        adaptation: :meth:`prediction_term`, :meth:`filter_dot`; ours).
+
     With a box, the estimate is the state ``x`` clipped to it (:meth:`estimate`) and
     :meth:`chi_hat_dot` is the state's rate (module docstring).
     """
 
-    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None, limits=None):
+    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None, limits=None, prediction=None):
         self.H = _diagonal("H", H, 2)
         self.K_v = _diagonal("K_v", K_v, 2)
         self.L_v = _diagonal("L_v", L_v, 2)
@@ -594,6 +720,10 @@ class PlatformCompensationLaw:
             if not np.all(np.isfinite(limits) & (limits > 0)):
                 raise ValueError(f"limits must be finite and > 0, got {limits.tolist()}")
             self.limits = limits
+        self.prediction = None
+        if prediction is not None:
+            K_e, tau = prediction
+            self.prediction = (_diagonal("K_e", K_e, 2), _diagonal("tau", tau, 1)[0])
 
     def regressor(self, v_c, v_c_dot, v):
         """(Phi, v_tilde) from the full velocity vectors (platform entries used)."""
@@ -618,16 +748,29 @@ class PlatformCompensationLaw:
             return v_demand
         return _saturate(_signal(v_demand), self.limits)
 
-    def chi_hat_dot(self, Phi, v_tilde, x, v_demand=None):
+    def filter_dot(self, z, v, v_ref):
+        """Rates of the prediction-error filters (:func:`prediction_filter_derivative`)."""
+        return _filter_dot(_signal(z), _signal(v), _signal(v_ref), self.prediction[1])
+
+    def prediction_term(self, z, v, chi_hat):
+        """``-gamma^-1 Y_f^T K_e e`` (composite adaptation, ours; module docstring)."""
+        K_e, tau = self.prediction
+        Y_f = _filtered_regressor(_signal(z), _signal(v), tau)
+        e = Y_f @ chi_hat - _signal(z)[4:6]
+        return -(Y_f.T @ (K_e * e)) / self.gamma
+
+    def chi_hat_dot(self, Phi, v_tilde, x, v_demand=None, extra=None):
         """The state's rate: the update law with sigma-modification (eq. 30) at the
-        estimate ``chi_hat = estimate(x)``; with a box, projected onto it, plus ``(chi_hat
-        - x) / RETURN_TIME`` (zero inside it); frozen on the platform channels where
-        ``v_demand`` (the unsaturated v_ref) is beyond the limits if limits are given
-        (ours)."""
+        estimate ``chi_hat = estimate(x)``, frozen on the platform channels where
+        ``v_demand`` (the unsaturated v_ref) is beyond the limits if limits are given,
+        plus ``extra`` (e.g. :meth:`prediction_term`); with a box, projected onto it,
+        plus ``(chi_hat - x) / RETURN_TIME`` (zero inside it) (all but eq. 30 ours)."""
         chi_hat = self.estimate(x)
         f = _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)  # eq. 30
         if self.limits is not None and v_demand is not None:
             f = _anti_windup(_signal(f), _signal(v_demand), self.limits)
+        if extra is not None:
+            f = f + extra
         if self.box is not None:
             chi_hat = _signal(chi_hat)
             f = _projected(f, chi_hat, *self.box) + (chi_hat - _signal(x)) / RETURN_TIME

@@ -38,7 +38,10 @@ v_ref_demand : (2 + na,) v_ref before the saturation (equal to v_ref within the 
 
 State
 -----
-Continuous chi_hat (6,), constant in the "fixed" and "none" modes.  The update law is
+Continuous chi_hat (6,), constant in the "fixed" and "none" modes; with
+``compensator.composite.enabled`` (ours) followed by the six prediction-error filters
+(:func:`~drake_mm.control.laws.compensation.prediction_filter_derivative`, zero at the
+start: the robot at rest).  The update law is
 projected onto :meth:`~drake_mm.schema.AdaptationBound.projection_box` (the physical
 set, and with ``bound.mode: projection`` the box around chi_hat(0) too); the output
 chi_hat is the state clipped to that box (equal to it but for an integration step past
@@ -48,7 +51,11 @@ a face, which the state then returns from: ``compensation.RETURN_TIME``).
 import numpy as np
 
 from drake_mm.common.law_blocks import LawBlock, Output, build_block
-from drake_mm.control.laws.compensation import N_CHI_PLATFORM, PlatformCompensationLaw
+from drake_mm.control.laws.compensation import (
+    N_CHI_PLATFORM,
+    N_PREDICTION_FILTERS,
+    PlatformCompensationLaw,
+)
 from drake_mm.robot.subsystem import robot_velocity_limits
 from drake_mm.schema import MODES, CompensatorParams
 
@@ -103,37 +110,50 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
     if limits is not None:
         limits = np.asarray(limits, dtype=float)
         assert limits.shape == (nv,) and np.all(limits > 0), limits
-    law = PlatformCompensationLaw(params.H, params.K_v, params.L_v, params.gamma,
-                                  params.Gamma, box=box,
-                                  limits=limits if params.anti_windup else None)
+    composite = params.composite.enabled
+    law = PlatformCompensationLaw(
+        params.H, params.K_v, params.L_v, params.gamma, params.Gamma, box=box,
+        limits=limits if params.anti_windup else None,
+        prediction=(params.composite.K_e, params.composite.tau) if composite else None)
+    n_chi = N_CHI_PLATFORM
 
-    # The state x is chi_hat but for a discrete step past a face of the box: the
-    # estimate is x clipped to the box (law.estimate; x itself without a box).
+    # The state x[:6] is chi_hat but for a discrete step past a face of the box: the
+    # estimate is it clipped to the box (law.estimate; x[:6] itself without a box).
+    # With composite adaptation x[6:] are the prediction-error filters.
     def demand(x, v_c, v_c_dot, v):
         if params.mode == "none":
             return v_c
         Phi, _ = law.regressor(v_c, v_c_dot, v)                               # eqs. 26, 28
-        return np.concatenate([law.v_ref_platform(Phi, law.estimate(x)), v_c[2:]])  # 29
+        return np.concatenate([law.v_ref_platform(Phi, law.estimate(x[:n_chi])),
+                               v_c[2:]])                                       # eq. 29
 
     def v_ref(x, v_c, v_c_dot, v):
         return law.saturate(demand(x, v_c, v_c_dot, v))             # the limits (ours)
 
     def dynamics(x, v_c, v_c_dot, v, q):
         if params.mode != "adaptive":
-            return np.zeros(N_CHI_PLATFORM)
+            return np.zeros(len(x))
+        chi = x[:n_chi]
         Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
-        v_demand = law.v_ref_platform(Phi, law.estimate(x))
-        # eq. 30, frozen on the saturated channels, projected (both ours)
-        return law.chi_hat_dot(Phi, v_tilde, x, v_demand)
+        v_demand = law.v_ref_platform(Phi, law.estimate(chi))
+        if not composite:
+            # eq. 30, frozen on the saturated channels, projected (both ours)
+            return law.chi_hat_dot(Phi, v_tilde, chi, v_demand)
+        z = x[n_chi:]
+        sent = law.saturate(np.concatenate([v_demand, v_c[2:]]))     # what the robot gets
+        extra = law.prediction_term(z, v, law.estimate(chi))         # composite (ours)
+        return np.concatenate([law.chi_hat_dot(Phi, v_tilde, chi, v_demand, extra),
+                               law.filter_dot(z, v, sent)])
 
     reads = ("v_c", "v_c_dot", "v")
     return LawBlock(
         name="dynamic_compensator",
         inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
         outputs={"v_ref": Output(nv, v_ref, reads),
-                 "chi_hat": Output(N_CHI_PLATFORM, law.estimate),
+                 "chi_hat": Output(N_CHI_PLATFORM, lambda x: law.estimate(x[:n_chi])),
                  "v_ref_demand": Output(nv, demand, reads)},
-        initial_state=chi_hat0, dynamics=dynamics)
+        initial_state=np.concatenate([chi_hat0, np.zeros(N_PREDICTION_FILTERS)])
+        if composite else chi_hat0, dynamics=dynamics)
 
 
 def make_dynamic_compensator(params: CompensatorParams, chi_hat0, na: int,
