@@ -6,7 +6,7 @@ chi_hat_dot = gamma^-1 Phi^T H v_tilde - gamma^-1 Gamma chi_hat; chi_hat is the
 block's continuous state.  As in the paper's experiments only the platform is
 compensated: the arm channels of v_ref are v_c itself.
 
-Two additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
+Additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
 
 - given the robot's firmware limits (``limits``) and ``compensator.anti_windup`` (the
   default), v_ref saturates at them and the adaptation is frozen on a saturated
@@ -14,7 +14,9 @@ Two additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
   limit events count, :mod:`drake_mm.pipeline.limit_events`);
 - with ``compensator.bound.physical`` (the default), chi_hat is projected onto the set
   the model allows, whose signs of theta_3 and theta_5 are those of ``b``, the distance
-  of the centre of mass ahead of the wheel axle (:func:`platform_com_offset`).
+  of the centre of mass ahead of the wheel axle (:func:`platform_com_offset`);
+- with ``compensator.composite.enabled`` (off by default), the prediction-error term of
+  composite adaptation is added to eq. (30).
 
 The block is described once (:func:`dynamic_compensator_block`, calling the laws of
 :mod:`drake_mm.control.laws.compensation`) and built as a LeafSystem or as a C++

@@ -1,0 +1,58 @@
+"""chi_hat in closed-loop runs: the physical set's sign invariants under sensor noise, and
+convergence under the persistently exciting reference (drake_mm/experiments/
+excited_tracking.yaml)."""
+
+import numpy as np
+import pytest
+
+from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline.run import run_variants
+from drake_mm.pipeline.scenario import load_scenario
+
+# The paper files' identified chi and their 30 % error pattern [+, +, +, -, +, -]:
+# chi_hat(0) = chi (1 + 0.3 s).
+CHI = np.array([0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848])
+CHI0 = CHI * np.array([1.3, 1.3, 1.3, 0.7, 1.3, 0.7])
+
+
+@pytest.mark.slow
+def test_signs_and_the_physical_set_hold_on_a_noisy_run(tmp_path):
+    """The fault table's sensor noise on trajectory tracking, 15 s: every logged chi_hat
+    in [chi_hat(0) / 3, 3 chi_hat(0)] (the physical set, factor 3; b > 0 for the shipped
+    robot, so theta_3, theta_5 > 0 too), and intersected with the file's box on theta_1,
+    theta_2, [-chi_hat(0), 3 chi_hat(0)]: the same faces."""
+    base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    np.testing.assert_allclose(base.compensator.initial_chi_hat(base.chi_true), CHI0)
+    base.faults.noise.q_sigma = [0.002] * 6
+    base.faults.noise.v_sigma = [0.01, 0.02, 0.01, 0.01, 0.01]
+    base.faults.noise.seed = 1
+    ((_, summary, log),) = run_variants(base, {"noisy": ("noisy", lambda sc: None)}, tmp_path,
+                                        duration=15.0, progress=False).values()
+    assert summary["complete"], summary["stopped_because"]
+    chi = log["chi_hat"]
+    assert np.all(chi > 0)                                   # no sign crossed
+    assert np.all(chi >= CHI0 / 3 * (1 - 1e-12)) and np.all(chi <= 3 * CHI0 * (1 + 1e-12))
+    # The set is not idle here: some estimate reaches a face.
+    assert np.any(np.isclose(chi, CHI0 / 3, rtol=1e-9) | np.isclose(chi, 3 * CHI0, rtol=1e-9))
+    assert summary["v_ref_limit_events"]["count"] == 0
+
+
+@pytest.mark.slow
+def test_excited_run_drives_the_well_excited_estimates_to_chi(tmp_path):
+    """30 s of the excited reference with the paper's law: theta_1, theta_2, theta_4,
+    theta_6 (the time constants and the dampings, whose regressor entries sigma, u_c,
+    omega_c are large) within 10 % of the identified chi from 30 % off, and still
+    within the physical set; theta_3, theta_5 (which multiply omega omega_c and omega u_c,
+    below the model's residual of eq. 3 here) only within the set."""
+    base = load_scenario(EXPERIMENTS_DIR / "excited_tracking.yaml")
+    assert not base.compensator.composite.enabled
+    ((_, summary, log),) = run_variants(base, {"e": ("excited", lambda sc: None)}, tmp_path,
+                                        duration=30.0, progress=False).values()
+    assert summary["complete"], summary["stopped_because"]
+    ratio = log["chi_hat"][-1] / CHI
+    np.testing.assert_allclose(ratio[[0, 1, 3, 5]], 1.0, atol=0.10)
+    # From 30 % off: each of them closer to chi than it started.
+    start = np.abs(CHI0 / CHI - 1.0)
+    assert np.all(np.abs(ratio[[0, 1, 3, 5]] - 1.0) < start[[0, 1, 3, 5]])
+    chi = log["chi_hat"]
+    assert np.all(chi >= CHI0 / 3 * (1 - 1e-12)) and np.all(chi <= 3 * CHI0 * (1 + 1e-12))
