@@ -141,6 +141,17 @@ def test_a_commit_cut_between_its_two_renames_is_completed(tmp_path):
     assert "process 77" in said[0]
 
 
+def test_only_the_stale_staging_of_the_given_folders_is_removed(tmp_path):
+    """A batch cleans what was left beside its own (locked) run folders; a staging
+    folder of another name may be a live process's and stays."""
+    for name in ("run0001", "other"):
+        (tmp_path / f".{name}.staging-99").mkdir()
+    said = []
+    atomic.clean_stale_in(tmp_path, ["run0001", "run0002"], log=said.append)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.staging-99"]
+    assert len(said) == 1 and "run0001" in said[0]
+
+
 def test_error_messages_name_the_destination_not_the_staging(tmp_path):
     stage = atomic.StagedFolder(tmp_path / "run")
 

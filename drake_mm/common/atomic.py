@@ -37,6 +37,7 @@ import ctypes
 import datetime
 import errno
 import fcntl
+import glob
 import json
 import math
 import os
@@ -338,7 +339,8 @@ def clean_stale(dest, *, log=None) -> list[Path]:
     if not dest.parent.is_dir():
         return []
     done = []
-    for replaced in sorted(dest.parent.glob(f".{dest.name}.replaced-*")):
+    name = glob.escape(dest.name)  # a name with [ or * in it matches only itself
+    for replaced in sorted(dest.parent.glob(f".{name}.replaced-*")):
         pid = replaced.name.rsplit("-", 1)[-1]
         staged = dest.parent / f".{dest.name}.staging-{pid}"
         if not dest.exists():
@@ -350,7 +352,7 @@ def clean_stale(dest, *, log=None) -> list[Path]:
         if replaced.exists():
             shutil.rmtree(replaced, ignore_errors=True)
             done.append(replaced)
-    for staged in sorted(dest.parent.glob(f".{dest.name}.staging-*")):
+    for staged in sorted(dest.parent.glob(f".{name}.staging-*")):
         pid = staged.name.rsplit("-", 1)[-1]
         if staged in _SHOWN:
             continue  # this process's own, being written
@@ -361,10 +363,12 @@ def clean_stale(dest, *, log=None) -> list[Path]:
     return done
 
 
-def clean_stale_in(folder, *, log=None) -> list[Path]:
-    """:func:`clean_stale` for every folder of ``folder`` that has something stale
-    beside it (one listing of ``folder``: a sweep's thousands of run folders)."""
-    folder = Path(folder)
+def clean_stale_in(folder, names, *, log=None) -> list[Path]:
+    """:func:`clean_stale` for the folders ``folder/NAME`` (NAME in ``names``, whose
+    locks the caller holds) that have something stale beside them, in one listing of
+    ``folder`` (a sweep's thousands of run folders).  The other names' are left: a
+    live process may be writing them."""
+    folder, names = Path(folder), set(names)
     if not folder.is_dir():
         return []
     dests = set()
@@ -373,6 +377,7 @@ def clean_stale_in(folder, *, log=None) -> list[Path]:
         for mark in (".staging-", ".replaced-"):
             if name.startswith(".") and mark in name and entry.is_dir():
                 dests.add(name[1:name.rindex(mark)])
+    dests &= names
     done = []
     for dest in sorted(dests):
         done += clean_stale(folder / dest, log=log)

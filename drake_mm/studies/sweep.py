@@ -31,6 +31,11 @@ folder with the hash of its scenario: running the same command again skips the r
 already finished, so a sweep interrupted by Ctrl-C, SIGTERM or SIGHUP resumes where
 it stopped.
 
+A sweep holds the lock of ``DIR`` (``.DIR.lock`` beside it): a second sweep into it is
+refused at once, or waits with ``--wait``; each run's folder is stored staged and put in
+place of the old one in one rename (:mod:`drake_mm.common.atomic`), so a sweep killed
+while storing a run leaves that run's old folder whole.
+
 Outputs in ``DIR``: ``runs/RUN_ID/`` (``scenario.yaml``: ``drake-mm run
 DIR/runs/RUN_ID/scenario.yaml`` re-runs that run; the run's ``summary.json``,
 ``log.npz``...; ``result.json``), ``results.csv`` (one row per run), ``summary.json``
@@ -694,7 +699,9 @@ def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False
 
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
-    clean_stale_in(runs_dir)  # what a batch killed while storing a run left
+    # What a batch killed while storing one of these runs left (their folders are
+    # locked: the sweep's, or each run's by drake-mm run --jobs).
+    clean_stale_in(runs_dir, [req.run_id for req in requests])
     start = time.perf_counter()
     batch_start = time.time()  # file times: the records this batch wrote
     rows: dict = {}
