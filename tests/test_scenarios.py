@@ -174,9 +174,10 @@ def test_check_runs_nothing_and_prints_the_estimate(tmp_path):
     out = tmp_path / "out"
     status, stdout, err = _cli("run", EXPERIMENTS / "trajectory_tracking.yaml", "--check",
                                "--out", out)
-    # 60 s / 0.05 s + 1 = 1201 samples of 60 numbers: 576480 bytes; 60 s at RTF 4: 15 s.
+    # 60 s / 0.05 s + 1 = 1201 samples of 75 numbers (tests/test_bad_input.py): 720600
+    # bytes; 60 s at RTF 4: 15 s.
     assert status == 0 and err == ""
-    assert "trajectory_tracking: ok; 1.2e+03 samples of 60 values (log.npz 576 kB)" in stdout
+    assert "trajectory_tracking: ok; 1.2e+03 samples of 75 values (log.npz 721 kB)" in stdout
     assert "about 15 s wall" in stdout
     assert not out.exists()
 
