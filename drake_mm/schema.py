@@ -325,14 +325,15 @@ class AdaptationBound:
         ``[|chi_hat_i(0)| / factor, factor |chi_hat_i(0)|]``, by the same projection
         (:func:`drake_mm.control.laws.compensation.physical_parameter_box`).  With
         ``mode: projection`` too, chi_hat is projected onto the intersection.
-    factor : > 1, the physical set's factor (ours: 3).
+    factor : > 1, the physical set's factor (ours: 4, so that the fault table's 70 %
+        under-estimate, chi_hat_i(0) = 0.3 chi_i, still has chi in the set).
     """
 
     mode: str = "off"
     relative: float = 1.0
     parameters: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 3, 4, 5, 6])
     physical: bool = True
-    factor: float = 3.0
+    factor: float = 4.0
 
     def validate(self, where: str = "compensator.bound") -> None:
         if self.mode not in BOUND_MODES:

@@ -37,7 +37,7 @@ def block(impl, chi, inputs, *, limits=LIMITS, physical=False, b=None, **kw):
     """The compensator with the default gains (H [33.4, 16.7], K_v 10, L_v [1, 2],
     gamma 2, Gamma 1e-3), its inputs fixed and its state ``chi``."""
     chi0 = kw.pop("chi0", chi)
-    p = CompensatorParams(bound=AdaptationBound(physical=physical), **kw)
+    p = CompensatorParams(bound=AdaptationBound(physical=physical, factor=3.0), **kw)
     comp = make_dynamic_compensator(p, chi0, 3, impl, limits=limits, b=b)
     ctx = default_context(comp)
     for name, value in inputs.items():
@@ -191,11 +191,12 @@ def test_projection_on_and_off_each_face():
 
 def test_intersection_with_the_box_around_chi0():
     # relative 2 on theta_1, theta_2: [-chi0, 3 chi0]; with the physical set: [chi0/3, 3 chi0].
-    bound = AdaptationBound(mode="projection", relative=2.0, parameters=[1, 2])
+    bound = AdaptationBound(mode="projection", relative=2.0, parameters=[1, 2], factor=3.0)
     lower, upper = bound.projection_box(CHI0, b=0.01)
     np.testing.assert_allclose(lower, LOWER)
     np.testing.assert_allclose(upper, UPPER)
-    lower, upper = AdaptationBound(mode="projection", relative=0.5).projection_box(CHI0, 0.01)
+    lower, upper = AdaptationBound(mode="projection", relative=0.5,
+                                   factor=3.0).projection_box(CHI0, 0.01)
     np.testing.assert_allclose(lower, np.maximum(LOWER, 0.5 * CHI0))
     np.testing.assert_allclose(upper, np.minimum(UPPER, 1.5 * CHI0))
     assert AdaptationBound(physical=False).projection_box(CHI0) is None
@@ -258,7 +259,7 @@ def test_the_estimate_is_the_state_clipped_to_the_box(impl):
 
     np.testing.assert_array_equal(clip_to_box([0.0, 0.5, 3.0], [0.1, 0.1, -np.inf],
                                               [0.9, 0.9, np.inf]), [0.1, 0.5, 3.0])
-    p = CompensatorParams()                         # the physical set, the default
+    p = CompensatorParams(bound=AdaptationBound(factor=3.0))   # the physical set
     comp = make_dynamic_compensator(p, CHI0, 3, impl, limits=LIMITS, b=0.01)
     ctx = default_context(comp)
     for name, n in (("v_c", 5), ("v_c_dot", 5), ("v", 5), ("q", 6)):

@@ -13,14 +13,18 @@ from drake_mm.pipeline.scenario import load_scenario
 # chi_hat(0) = chi (1 + 0.3 s).
 CHI = np.array([0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848])
 CHI0 = CHI * np.array([1.3, 1.3, 1.3, 0.7, 1.3, 0.7])
+# The physical set (factor 4) intersected with the files' box on theta_1, theta_2,
+# [-chi_hat(0), 3 chi_hat(0)].
+LOWER = CHI0 / 4
+UPPER = CHI0 * np.array([3, 3, 4, 4, 4, 4])
 
 
 @pytest.mark.slow
 def test_signs_and_the_physical_set_hold_on_a_noisy_run(tmp_path):
     """The fault table's sensor noise on trajectory tracking, 15 s: every logged chi_hat
-    in [chi_hat(0) / 3, 3 chi_hat(0)] (the physical set, factor 3; b > 0 for the shipped
-    robot, so theta_3, theta_5 > 0 too), and intersected with the file's box on theta_1,
-    theta_2, [-chi_hat(0), 3 chi_hat(0)]: the same faces."""
+    in [chi_hat(0) / 4, 4 chi_hat(0)] (the physical set, factor 4; b > 0 for the shipped
+    robot, so theta_3, theta_5 > 0 too), intersected with the file's box on theta_1,
+    theta_2: at most 3 chi_hat(0) there."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
     np.testing.assert_allclose(base.compensator.initial_chi_hat(base.chi_true), CHI0)
     base.faults.noise.q_sigma = [0.002] * 6
@@ -31,9 +35,9 @@ def test_signs_and_the_physical_set_hold_on_a_noisy_run(tmp_path):
     assert summary["complete"], summary["stopped_because"]
     chi = log["chi_hat"]
     assert np.all(chi > 0)                                   # no sign crossed
-    assert np.all(chi >= CHI0 / 3 * (1 - 1e-12)) and np.all(chi <= 3 * CHI0 * (1 + 1e-12))
+    assert np.all(chi >= LOWER * (1 - 1e-12)) and np.all(chi <= UPPER * (1 + 1e-12))
     # The set is not idle here: some estimate reaches a face.
-    assert np.any(np.isclose(chi, CHI0 / 3, rtol=1e-9) | np.isclose(chi, 3 * CHI0, rtol=1e-9))
+    assert np.any(np.isclose(chi, LOWER, rtol=1e-9) | np.isclose(chi, UPPER, rtol=1e-9))
     assert summary["v_ref_limit_events"]["count"] == 0
 
 
@@ -55,4 +59,4 @@ def test_excited_run_drives_the_well_excited_estimates_to_chi(tmp_path):
     start = np.abs(CHI0 / CHI - 1.0)
     assert np.all(np.abs(ratio[[0, 1, 3, 5]] - 1.0) < start[[0, 1, 3, 5]])
     chi = log["chi_hat"]
-    assert np.all(chi >= CHI0 / 3 * (1 - 1e-12)) and np.all(chi <= 3 * CHI0 * (1 + 1e-12))
+    assert np.all(chi >= LOWER * (1 - 1e-12)) and np.all(chi <= UPPER * (1 + 1e-12))
