@@ -32,7 +32,7 @@ al. 2008) give the thetas in terms of the platform's physics: mass ``m``, yaw in
 ``I_z``, wheel radius ``r``, track ``d``, the distance ``b`` of the centre of mass ahead of
 the wheel axle, the motors' constants ``k_a``, ``k_b``, ``R_a``, the wheels' inertia
 ``I_e`` and friction ``B_e``, and the low-level PD gains ``k_PT, k_PR > 0``, ``k_DT, k_DR
->= 0``::
+>= 0`` (the tyre's radius taken equal to the wheel's ``r``)::
 
     theta_1 = [R_a/k_a (m r^2 + 2 I_e) + 2 r k_DT] / (2 r k_PT)                 > 0
     theta_2 = [R_a/k_a (I_e d^2 + 2 r^2 (I_z + m b^2)) + 2 r d k_DR] / (2 r d k_PR) > 0
