@@ -4,7 +4,10 @@ Two commands of a run are checked against limits, sample by sample:
 
 - ``v_ref`` (the compensator's output) against the robot's firmware limits
   (``robot.firmware_limits`` for u, omega and the joints' URDF velocity limits: what
-  the firmware clamps it to), sampled at every plant step (``robot.time_step``);
+  the firmware clamps it to), sampled at every plant step (``robot.time_step``).  What
+  is counted is the compensator's demand ``v_ref_demand``: with
+  ``compensator.anti_windup`` (the default) the v_ref it sends saturates at these same
+  limits, so a sample counted here is one the compensator saturated;
 - ``v_c`` (the kinematic controller's output) against ``controller.limits``, at the
   controller's period (it is held between its samples).
 
@@ -12,7 +15,8 @@ Each is logged by a C++ ``VectorLogSink`` at that period
 (:func:`drake_mm.pipeline.run.add_run_systems`); :func:`drake_mm.pipeline.run.simulate`
 hands the samples to a :class:`LimitEvents` after every stretch of simulated time and
 clears the sink, so the memory does not grow with the run's length.  Nothing is
-clamped by this: it only reports what the robot would have been asked.
+clamped by this: it only reports what the robot would have been asked (or, for v_ref,
+what the compensator asked before its saturation).
 """
 
 from __future__ import annotations
