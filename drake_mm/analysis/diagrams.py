@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from drake_mm.common.atomic import shown_path
+from drake_mm.common.atomic import atomic_write, shown_path, write_text
 
 DOT_HINT = (
     "Graphviz 'dot' not found: wrote {dot} only. Install Graphviz (Debian: "
@@ -66,9 +66,7 @@ def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False,
     text = system.GetGraphvizString(max_depth=max_depth)
     if not exported_ports:
         text = without_exported_ports(text)
-    tmp = dot_path.with_suffix(".dot.tmp")
-    tmp.write_text(text)
-    tmp.replace(dot_path)
+    write_text(dot_path, text)
     exe = shutil.which("dot")
     if exe is None:
         if not quiet:
@@ -76,8 +74,6 @@ def write_diagram(system, path, *, max_depth: int = 1, quiet: bool = False,
             print(DOT_HINT.format(dot=shown_path(dot_path), svg=shown_path(svg_path)),
                   file=sys.stderr)
         return {"dot": dot_path, "svg": None}
-    svg_tmp = svg_path.with_suffix(".svg.tmp")
-    subprocess.run([exe, "-Tsvg", str(dot_path), "-o", str(svg_tmp)], check=True,
-                   capture_output=True)
-    svg_tmp.replace(svg_path)
+    atomic_write(svg_path, lambda tmp: subprocess.run(
+        [exe, "-Tsvg", str(dot_path), "-o", str(tmp)], check=True, capture_output=True))
     return {"dot": dot_path, "svg": svg_path}

@@ -16,7 +16,6 @@ it is safe to call from tests, scripts and worker processes.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -32,6 +31,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 __all__ = ["make_figures", "obstacle_patch", "PROBLEMS", "MAX_LINE_POINTS"]
 
 from drake_mm.analysis.log_schema import CHI_UNITS
+from drake_mm.common.atomic import atomic_write
 from drake_mm.schema import PROBLEMS
 
 #: line plots are decimated (uniform stride) above this many samples
@@ -187,11 +187,10 @@ def _new_figure(w: float, h: float) -> Figure:
 
 
 def _save(fig: Figure, path: Path, dpi: int) -> Path:
-    # Atomic: a temporary file, then rename (never a half-written PNG).
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, dpi=dpi, format="png")
+    # Atomic (never a half-written PNG, no temporary file left on a full disk); an
+    # OSError is an OutputError naming the file.
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
     fig.clear()
-    os.replace(tmp, path)
     return path
 
 
