@@ -513,7 +513,11 @@ class SafetyParams:
         constraint of its nearest obstacle point.
     solver : "clarabel" or "osqp" (pydrake's MathematicalProgram), for the samples
         where the exact one-constraint projection does not hold.
-    blocked_after : s; the robot is declared blocked when the layer has held the task
+    recovery_after : s the platform is held at rest before a recovery starts: backing
+        up at ``recovery_speed`` m/s and turning away from the nearest point at
+        ``recovery_turn`` rad/s for ``recovery_time`` s (as targets of the same QP), at
+        most ``max_recoveries`` times.
+    blocked_after : s; the robot is declared blocked when (after the recoveries) the layer has held the task
         back (end-effector velocity lost > ``blocked_task_loss``) with the platform below
         ``blocked_speed`` for this long, or at once when no command satisfies the
         constraints.
@@ -534,6 +538,11 @@ class SafetyParams:
     memory_radius: float = 2.5
     bins: int = 24
     solver: str = "clarabel"
+    recovery_after: float = 1.0
+    recovery_time: float = 2.0
+    recovery_speed: float = 0.1
+    recovery_turn: float = 0.5
+    max_recoveries: int = 3
     blocked_after: float = 3.0
     blocked_speed: float = 0.02
     blocked_task_loss: float = 0.02
@@ -547,7 +556,11 @@ class SafetyParams:
         require_positive(self, ("influence_distance", "safety_distance", "approach_speed",
                                 "cell", "memory_radius", "blocked_after",
                                 "blocked_speed", "blocked_task_loss", "stop_time"), where)
-        require_positive(self, ("task_weight",), where, allow_zero=True)
+        require_positive(self, ("task_weight", "recovery_after", "recovery_time",
+                                "recovery_speed", "recovery_turn"), where, allow_zero=True)
+        if not (isinstance(self.max_recoveries, int) and 0 <= self.max_recoveries <= 100):
+            raise ValueError(f"{where}.max_recoveries = {self.max_recoveries!r}: must be an "
+                             "integer in [0, 100]")
         if not (math.isfinite(self.memory) and self.memory >= 0):
             raise ValueError(f"{where}.memory = {self.memory}: must be finite and >= 0")
         if self.safety_distance >= self.influence_distance:

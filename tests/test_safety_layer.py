@@ -215,12 +215,13 @@ def test_a_row_of_three_obstacles_is_passed_without_contact():
 @pytest.mark.slow
 def test_a_wall_across_the_way_stops_the_robot_blocked():
     """Point stabilisation to a target beyond a wall the scanner sees: the layer holds
-    the platform short of it; held at rest 3 s, the robot is stopped, the run reports
-    ``blocked`` (exit status 5) and there is no contact."""
+    the platform short of it; after three recoveries (backing up and turning) and 3 s
+    more at rest the robot is stopped, the run reports ``blocked`` (exit status 5) and
+    there is no contact."""
     sc = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
                        / "blocked_platform.yaml")
     sc.obstacles[0].appear_time = 0.0                  # the scanner sees the wall
-    sc.duration = 25.0
+    sc.duration = 40.0
     run, log, error, events = _run(sc)
     assert events["collisions"] == []
     blocked = events["blocked"]
@@ -243,8 +244,8 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
 def test_scene_graph_source_stops_when_no_command_is_safe():
     """The platform starts 2 cm from a box ahead and 2 cm from one behind (inside d_s
     both; the scene-graph source sees behind too): no command moves it away from both,
-    so the distances are held (the platform at rest) and after ``blocked_after`` the
-    robot is stopped, blocked, without contact."""
+    so the distances are held (the platform at rest), the recoveries cannot move it, and
+    the robot is stopped, blocked, without contact."""
     sc = copy.deepcopy(load_scenario(scenario_path("obstacle_avoidance")))
     sc.safety.source = "scene_graph"
     sc.initial_q[:3] = [0.0, 0.0, 0.0]
@@ -252,11 +253,16 @@ def test_scene_graph_source_stops_when_no_command_is_safe():
                              size=[0.1, 1.0], height=0.25),
                     Obstacle(shape="box", position=[-0.254 - 0.02 - 0.05, 0.0],
                              size=[0.1, 1.0], height=0.25)]
-    sc.duration = 5.0
+    sc.duration = 15.0
     run, log, error, events = _run(sc)
     blocked = events["blocked"]
     assert blocked is not None and "held at rest" in blocked["reason"]
-    assert blocked["t"] == pytest.approx(sc.safety.blocked_after, abs=0.02)
+    # Held 1 s, then a recovery of 2 s (backing up and turning are both held by the
+    # dampers here), three times; then held 3 s more: blocked at 3 (1 + 2) + 3 = 12 s.
+    p = sc.safety
+    assert events["safety_layer"]["recoveries"] == p.max_recoveries == 3
+    assert blocked["t"] == pytest.approx(
+        p.max_recoveries * (p.recovery_after + p.recovery_time) + p.blocked_after, abs=0.05)
     assert blocked["clearance_m"] == pytest.approx(0.02, abs=2e-3)
     assert events["collisions"] == []
     assert np.max(np.abs(log["q"][:, 0])) < 2e-3          # held where it stood

@@ -78,7 +78,7 @@ v_hd | reference.v_hd | (N, 3) | m/s | desired end-effector velocity
 h_tilde | kinematic_controller.h_tilde | (N, 3) | m | h_d − h (at the controller's last sample)
 v_c | kinematic_controller.v_c | (N, 2+na) | m/s, rad/s | kinematic controller command (eq. 8)
 v_s | safety_layer.v_s | (N, 2+na) | m/s, rad/s | the safety layer's command (ours): v_c, or the closest command to it that keeps every obstacle point beyond the safety distance | safety
-safety | safety_layer.status | (N, 5) | –, m, –, –, – | safety layer (ours): [active constraints, clearance of the closest obstacle point, corrected samples so far, QP solves so far, blocked] | safety
+safety | safety_layer.status | (N, 6) | –, m, –, –, –, – | safety layer (ours): [active constraints, clearance of the closest obstacle point, corrected samples so far, QP solves so far, blocked, recoveries so far] | safety
 v_ref | dynamic_compensator.v_ref | (N, 2+na) | m/s, rad/s | command to the robot after dynamic compensation (eq. 27)
 v_ref_demand | dynamic_compensator.v_ref_demand | (N, 2+na) | m/s, rad/s | v_ref before its saturation at the firmware limits (what the limit events count)
 v_obs | impedance_filter.v_obs | (N, 2) | m/s, rad/s | [u_obs, ω_obs] (eqs. 10–11)

@@ -508,7 +508,8 @@ def run_events(run: RunDiagram) -> dict:
     out["blocked"] = None if safety is None else safety.blocked
     if safety is not None:
         out["safety_layer"] = {"corrected_samples": int(sum(safety.counts.values())),
-                               "qp_solves": int(safety.counts["qp"])}
+                               "qp_solves": int(safety.counts["qp"]),
+                               "recoveries": int(safety.recoveries)}
     for name, events in run.limit_events.items():
         out[f"{name}_limit_events"] = events.summary()
     return out

@@ -12,7 +12,7 @@
 description: "Safety layer on random close layouts: 2-5 obstacles x 3 references"
 base: obstacle_avoidance
 set:
-  - {field: duration, value: 60.0}
+  - {field: duration, value: 45.0}
 cases:
   - {name: paper_trajectory}
   - name: straight_line       # h_d(t) = [0.15 t, 0, 0.47], the end-effector starting on it
@@ -30,7 +30,7 @@ samples: 70                 # layouts per reference: 210 runs
 seed: 23
 obstacle_layout:
   count: [2, 5]
-  along: [0.05, 0.8]        # the last obstacle leaves >= 20 % of the track to recover
+  along: [0.05, 0.8]        # the last obstacle leaves >= 20 % of the track to recover (1.5 m apart: at most 4 fit beside the 45 s lines, 5 beside the path)
   edge_offset: [0.1, 0.5]   # nearest edge from the end-effector's ground track
   spacing: 1.5              # m along the track between two obstacles
   radius: [0.08, 0.2]

@@ -25,8 +25,14 @@ would push the platform on where the layer holds it.
 
 Inside d_s (the velocity loop's lag lets the platform a few mm in) the dampers ask it to
 move away; where it cannot (a wall along its flank: a unicycle does not move sideways)
-the distances are held instead (``d_dot >= 0``).  When no command satisfies even that
-(an obstacle point on the footprint, or the solver fails), or when the layer has held the task back with the platform at rest for
+the distances are held instead (``d_dot >= 0``).  When the layer holds the task back with the platform at rest for ``safety.recovery_after``
+seconds (a first-order damper cannot see that turning away *later* helps: a corner
+approaching an obstacle ahead may not turn without closing in), it runs a *recovery*
+(ours, like a mobile robot's navigation stack): for ``recovery_time`` seconds the target
+is backing up and turning away from the side of the nearest point, under the same
+dampers, then eq. (8) again; at most ``max_recoveries`` times.  When no command
+satisfies even that (an obstacle point on the footprint, or the solver fails), or when
+after them the layer has held the task back with the platform at rest for
 ``safety.blocked_after`` seconds (a deadlock before a gap it cannot pass), the robot is
 *blocked*: the command is 0 from then on, and ``safety.stop_time`` later the run ends
 with :class:`Blocked` (``summary.json``'s ``blocked``: time, point, distance, reason).
@@ -67,7 +73,7 @@ __all__ = ["Blocked", "SafetyQP", "SafetyFilter", "make_safety_layer", "obstacle
            "sample_offset", "STATUS"]
 
 #: The entries of the ``status`` output, in order.
-STATUS = ("active", "clearance", "corrected", "qp_solves", "blocked")
+STATUS = ("active", "clearance", "corrected", "qp_solves", "blocked", "recoveries")
 
 
 class Blocked(RuntimeError):
@@ -136,9 +142,9 @@ class SafetyFilter(LeafSystem):
     correction : (nv,) v_s - v_c, held between samples (served from the state).
     rate_correction : (nv,) v_s_dot - v_c_dot: -v_c_dot on the corrected channels (the
         command v_s is held over the sample, its rate 0), else 0.
-    status : (5,) :data:`STATUS`: [active constraints, clearance (m: the smallest
+    status : (6,) :data:`STATUS`: [active constraints, clearance (m: the smallest
         distance of an obstacle point to the robot; inf: none within the memory),
-        corrected samples so far, QP solves so far, blocked (0/1)].
+        corrected samples so far, QP solves so far, blocked (0/1), recoveries so far].
 
     Parameters
     ----------
@@ -199,11 +205,14 @@ class SafetyFilter(LeafSystem):
                                          * len(self._obstacles))
         self._qp = SafetyQP(nv, max_rows, self._limits, params.solver)
         self._no_rows = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros((0, 2)))
-        # Two state groups: the correction (served to the Adder with no Python), and
-        # status (5) | last scan time | start of a hold at rest | time blocked.
+        # State groups: the corrections (served to the Adders with no Python), and the
+        # internal state below.
         self._correction = self.DeclareDiscreteState(np.zeros(nv))
         self._rate_correction = self.DeclareDiscreteState(np.zeros(nv))
-        self._x0 = np.array([0.0, np.inf, 0.0, 0.0, 0.0, -np.inf, np.nan, np.nan])
+        # status (6) | last scan time | start of a hold | time blocked | end of a
+        # recovery | its turn direction
+        self._x0 = np.array([0.0, np.inf, 0.0, 0.0, 0.0, 0.0, -np.inf, np.nan, np.nan,
+                             -np.inf, 0.0])
         self._internal = self.DeclareDiscreteState(self._x0)
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._Update)
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
@@ -217,9 +226,11 @@ class SafetyFilter(LeafSystem):
         self.blocked = None
         #: Samples corrected by the one-constraint projection, and by the QP.
         self.counts = {"closed_form": 0, "qp": 0}
+        self.recoveries = 0
 
     def _CalcStatus(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._internal).get_value()[:5])
+        output.SetFromVector(
+            context.get_discrete_state(self._internal).get_value()[:len(STATUS)])
 
     # -- the constraints ---------------------------------------------------------------
     def scan_points(self, context, q, t, last_scan: float):
@@ -317,6 +328,7 @@ class SafetyFilter(LeafSystem):
     def _Initialize(self, context, discrete_state):
         self.blocked = None
         self.counts = {"closed_form": 0, "qp": 0}
+        self.recoveries = 0
         if self._source == "scan":
             self._memory.clear()
         self._sample(context, discrete_state, self._x0.copy())
@@ -334,16 +346,24 @@ class SafetyFilter(LeafSystem):
             if not math.isfinite(value @ value):
                 check_finite(self.get_name(), name, value, t)
         v_c_dot = self._v_c_dot.Eval(context)
+        p = self._p
         if x[4]:                                        # blocked: at rest, then the end
             discrete_state.get_mutable_vector(self._correction).SetFromVector(-v_c)
             discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(-v_c_dot)
-            if t - x[7] >= self._p.stop_time - 1e-12:
+            if t - x[8] >= p.stop_time - 1e-12:
                 raise Blocked(self._message(), self.blocked)
             return
-        A, b, d, points_W, t_scan = self.constraints(context, q, t, x[5])
+        A, b, d, points_W, t_scan = self.constraints(context, q, t, x[6])
         if t_scan is not None and math.isfinite(t_scan):
-            x[5] = t_scan
-        v_s, how = self.command(v_c, q, A, b, d)
+            x[6] = t_scan
+        recovering = t < x[9]
+        target = v_c
+        if recovering:                  # back up and turn away, under the same dampers
+            target = v_c.copy()
+            target[:2] = (-p.recovery_speed, x[10] * p.recovery_turn)
+        v_s, how = self.command(target, q, A, b, d)
+        if recovering and v_s is not None:
+            how = "recovery"
         x[0] = float(np.count_nonzero(A @ (v_c if v_s is None else v_s) <= b + 1e-9))
         x[1] = float(np.min(d)) if len(d) else math.inf
         if v_s is None:
@@ -352,10 +372,19 @@ class SafetyFilter(LeafSystem):
         else:
             x[2] += how != "inactive"
             x[3] = self.counts["qp"]
-            if self._held(x, v_s, v_c, q, t):
+            held_for = 0.0 if recovering else self._held(x, v_s, v_c, q, t)
+            if x[5] < p.max_recoveries and held_for >= p.recovery_after - 1e-12:
+                # A recovery (ours): turn away from the side of the nearest point.
+                x[5] += 1
+                self.recoveries = int(x[5])
+                x[7], x[9] = np.nan, t + p.recovery_time
+                k = int(np.argmin(d))
+                x[10] = 1.0 if world_to_body(points_W[k], q[0], q[1], q[2])[0, 1] < 0 else -1.0
+            elif held_for >= p.blocked_after - 1e-12:
                 self._block(x, t, q, d, points_W, (
-                    f"held at rest by the safety constraints for {self._p.blocked_after:g} "
-                    "s (no way past the obstacle with the safety distance)"))
+                    f"held at rest by the safety constraints for {p.blocked_after:g} s "
+                    f"after {int(x[5])} recoveries (no way past the obstacle with the "
+                    "safety distance)"))
         correction = -v_c if x[4] else v_s - v_c
         discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
         # A corrected channel is held over the sample: its rate is 0, not eq. (8)'s.
@@ -363,22 +392,22 @@ class SafetyFilter(LeafSystem):
             np.where(correction != 0.0, -v_c_dot, 0.0))
         discrete_state.get_mutable_vector(self._internal).SetFromVector(x)
 
-    def _held(self, x, v_s, v_c, q, t) -> bool:
-        """Whether the layer has held the task back (end-effector velocity lost >
-        ``blocked_task_loss``) with the platform at rest (|u| < ``blocked_speed``) for
-        ``blocked_after`` s: a deadlock.  Keeps the start of the hold in ``x[6]``."""
+    def _held(self, x, v_s, v_c, q, t) -> float:
+        """How long (s) the layer has held the task back (end-effector velocity lost >
+        ``blocked_task_loss``) with the platform at rest (|u| < ``blocked_speed``); 0
+        when it does not now.  Keeps the start of the hold in ``x[7]``."""
         p = self._p
         held = abs(v_s[0]) < p.blocked_speed and np.linalg.norm(
             self._kin.h_and_J(q)[1] @ (v_c - v_s)) > p.blocked_task_loss
         if not held:
-            x[6] = np.nan
-            return False
-        if math.isnan(x[6]):
-            x[6] = t
-        return t - x[6] >= p.blocked_after - 1e-12
+            x[7] = np.nan
+            return 0.0
+        if math.isnan(x[7]):
+            x[7] = t
+        return t - x[7]
 
     def _block(self, x, t, q, d, points_W, reason: str) -> None:
-        x[4], x[7] = 1.0, t
+        x[4], x[8] = 1.0, t
         k = int(np.argmin(d)) if len(d) else None
         self.blocked = {
             "t": float(t), "reason": reason,
