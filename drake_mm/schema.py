@@ -539,11 +539,11 @@ class SafetyParams:
     bins: int = 24
     solver: str = "clarabel"
     recovery_after: float = 1.0
-    recovery_time: float = 2.0
+    recovery_time: float = 1.5
     recovery_speed: float = 0.1
     recovery_turn: float = 0.5
-    max_recoveries: int = 3
-    blocked_after: float = 3.0
+    max_recoveries: int = 2
+    blocked_after: float = 2.0
     blocked_speed: float = 0.02
     blocked_task_loss: float = 0.02
     stop_time: float = 1.0

@@ -19,7 +19,7 @@ from drake_mm.control.laws.safety import (
     reduce_rows,
 )
 from drake_mm.control.laws.scan_memory import ScanMemory, scan_points_body, world_to_body
-from drake_mm.control.systems.safety_layer import SafetyQP
+from drake_mm.control.systems.safety_layer import RECOVERY_BLEND, SafetyQP
 from drake_mm.experiments import experiment_path as scenario_path
 from drake_mm.pipeline.collisions import EXIT_BLOCKED, batch_exit_status
 from drake_mm.pipeline.run import collect_log, prepare_run, run_events, simulate
@@ -215,7 +215,7 @@ def test_a_row_of_three_obstacles_is_passed_without_contact():
 @pytest.mark.slow
 def test_a_wall_across_the_way_stops_the_robot_blocked():
     """Point stabilisation to a target beyond a wall the scanner sees: the layer holds
-    the platform short of it; after three recoveries (backing up and turning) and 3 s
+    the platform short of it; after two recoveries (backing up and turning) and 2 s
     more at rest the robot is stopped, the run reports ``blocked`` (exit status 5) and
     there is no contact."""
     sc = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
@@ -257,12 +257,13 @@ def test_scene_graph_source_stops_when_no_command_is_safe():
     run, log, error, events = _run(sc)
     blocked = events["blocked"]
     assert blocked is not None and "held at rest" in blocked["reason"]
-    # Held 1 s, then a recovery of 2 s (backing up and turning are both held by the
-    # dampers here), three times; then held 3 s more: blocked at 3 (1 + 2) + 3 = 12 s.
+    # Held 1 s, then a recovery of 1.5 s and its 0.5 s hand-back (backing up and turning
+    # are both held by the dampers here), twice; then held 2 s more: blocked at
+    # 2 (1 + 1.5 + 0.5) + 2 = 8 s.
     p = sc.safety
-    assert events["safety_layer"]["recoveries"] == p.max_recoveries == 3
-    assert blocked["t"] == pytest.approx(
-        p.max_recoveries * (p.recovery_after + p.recovery_time) + p.blocked_after, abs=0.05)
+    assert events["safety_layer"]["recoveries"] == p.max_recoveries == 2
+    assert blocked["t"] == pytest.approx(p.max_recoveries * (
+        p.recovery_after + p.recovery_time + RECOVERY_BLEND) + p.blocked_after, abs=0.05)
     assert blocked["clearance_m"] == pytest.approx(0.02, abs=2e-3)
     assert events["collisions"] == []
     assert np.max(np.abs(log["q"][:, 0])) < 2e-3          # held where it stood

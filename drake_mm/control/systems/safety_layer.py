@@ -69,8 +69,11 @@ from drake_mm.control.laws.scan_memory import (
 )
 from drake_mm.schema import SafetyParams
 
-__all__ = ["Blocked", "SafetyQP", "SafetyFilter", "make_safety_layer", "obstacle_outlines",
+__all__ = ["Blocked", "RECOVERY_BLEND", "SafetyQP", "SafetyFilter", "make_safety_layer", "obstacle_outlines",
            "sample_offset", "STATUS"]
+
+#: s over which a recovery's target is handed back to eq. (8) (ours).
+RECOVERY_BLEND = 0.5
 
 #: The entries of the ``status`` output, in order.
 STATUS = ("active", "clearance", "corrected", "qp_solves", "blocked", "recoveries")
@@ -356,11 +359,15 @@ class SafetyFilter(LeafSystem):
         A, b, d, points_W, t_scan = self.constraints(context, q, t, x[6])
         if t_scan is not None and math.isfinite(t_scan):
             x[6] = t_scan
-        recovering = t < x[9]
+        recovering = t < x[9] + RECOVERY_BLEND
         target = v_c
         if recovering:                  # back up and turn away, under the same dampers
+            # (handed back to eq. 8 over RECOVERY_BLEND s: no step the compensator
+            # would turn into a v_ref beyond the firmware limits)
+            w = min(1.0, (x[9] + RECOVERY_BLEND - t) / RECOVERY_BLEND)
             target = v_c.copy()
-            target[:2] = (-p.recovery_speed, x[10] * p.recovery_turn)
+            target[:2] = (1.0 - w) * v_c[:2] + w * np.array(
+                [-p.recovery_speed, x[10] * p.recovery_turn])
         v_s, how = self.command(target, q, A, b, d)
         if recovering and v_s is not None:
             how = "recovery"
