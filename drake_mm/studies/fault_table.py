@@ -107,8 +107,8 @@ def main(argv=None) -> int:
     """``drake-mm fault-table --out DIR [--workers N | --scheduler ADDRESS]``."""
     import argparse
 
-    from drake_mm.common.atomic import FolderBusy, write_json, write_text
-    from drake_mm.studies.sweep import read_csv, run_sweep, signals_interrupt
+    from drake_mm.common.atomic import FolderBusy, describe_holder, folder_lock
+    from drake_mm.studies.sweep import run_sweep, signals_interrupt
     from drake_mm.studies.sweep_spec import SweepError
 
     parser = argparse.ArgumentParser(prog="drake-mm fault-table",
@@ -131,24 +131,37 @@ def main(argv=None) -> int:
         print(f"drake-mm fault-table: --workers = {args.workers}: must be >= 1",
               file=sys.stderr)
         return 2
+    def waiting(holder):
+        print(f"drake-mm fault-table: waiting for {args.out}: in use by "
+              f"{describe_holder(holder)}", file=sys.stderr, flush=True)
+
     try:
         path = _sweep_file(args.sweep)
-        with signals_interrupt():
+        # The folder locked over the sweep and the table written from its results.
+        with folder_lock(args.out, wait=args.wait, on_wait=waiting), signals_interrupt():
             status, _ = run_sweep(path, args.out, workers=args.workers,
                                   scheduler=args.scheduler, duration=args.duration,
-                                  progress="off" if args.quiet else None, wait=args.wait)
+                                  progress="off" if args.quiet else None)
+            text = _write_table(Path(args.out), path)
     except (SweepError, FileNotFoundError, FolderBusy) as err:
         print(f"drake-mm fault-table: error: {err}", file=sys.stderr)
         return 2
-    out = Path(args.out)
+    print(text)
+    return status
+
+
+def _write_table(out: Path, sweep_file) -> str:
+    """fault_table.md and fault_table.json from the sweep's results.csv; the table."""
+    from drake_mm.common.atomic import write_json, write_text
+    from drake_mm.studies.sweep import read_csv
+
     rows = read_csv(out / "results.csv")
-    text = markdown(rows, case_names(path))
+    text = markdown(rows, case_names(sweep_file))
     write_text(out / "fault_table.md", text)
     keep = ["case", "compensator.mode", "status", "stopped_because", "run_id"] + \
         [k for k, *_ in COLUMNS] + ["min_obstacle_distance_m"]
     write_json(out / "fault_table.json", [{k: r.get(k) for k in keep} for r in rows])
-    print(text)
-    return status
+    return text
 
 
 if __name__ == "__main__":
