@@ -181,21 +181,19 @@ def build_station(scenario: Scenario) -> Station:
     c(sensor.GetOutputPort("d"), impedance.GetInputPort("d"))
     c(sensor.GetOutputPort("alpha"), impedance.GetInputPort("alpha"))
     c(impedance.GetOutputPort("v_obs"), controller.GetInputPort("v_obs"))
-    if safety is None:
-        c(controller.GetOutputPort("v_c"), compensator.GetInputPort("v_c"))
-    else:
-        c(controller.GetOutputPort("v_c"), safety.GetInputPort("v_c"))
+    # The command and its rate: through the safety layer (ours) when it is on.
+    for command, safe in (("v_c", "v_s"), ("v_c_dot", "v_s_dot")):
+        if safety is None:
+            c(controller.GetOutputPort(command), compensator.GetInputPort(command))
+        else:
+            c(controller.GetOutputPort(command), safety.GetInputPort(command))
+            c(safety.GetOutputPort(safe), compensator.GetInputPort(command))
+    if safety is not None:
         c(q_meas, safety.GetInputPort("q"))
         if scenario.safety.source == "scan":
             c(sensor.GetOutputPort("scan"), safety.GetInputPort("scan"))
         else:
             c(robot_sys.GetOutputPort("query"), safety.GetInputPort("query"))
-        c(safety.GetOutputPort("v_s"), compensator.GetInputPort("v_c"))
-    if safety is None:
-        c(controller.GetOutputPort("v_c_dot"), compensator.GetInputPort("v_c_dot"))
-    else:
-        c(controller.GetOutputPort("v_c_dot"), safety.GetInputPort("v_c_dot"))
-        c(safety.GetOutputPort("v_s_dot"), compensator.GetInputPort("v_c_dot"))
     c(v_meas, compensator.GetInputPort("v"))
     c(q_meas, compensator.GetInputPort("q"))
     c(compensator.GetOutputPort("v_ref"), robot_sys.GetInputPort("v_ref"))

@@ -35,8 +35,6 @@ Floats only; every function takes numpy arrays and returns new ones.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 __all__ = ["damper_bound", "footprint_closest", "platform_damper_rows", "perimeter_bins",
@@ -186,8 +184,3 @@ def closed_form_command(v_c, A, b, M, limits):
         if v is not None and feasible(v, A, b, limits):
             return v
     return None
-
-
-def margin_text(d: float) -> str:
-    """'0.042 m' or 'inf' for messages."""
-    return "inf" if not math.isfinite(d) else f"{d:.3f} m"

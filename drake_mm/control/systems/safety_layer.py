@@ -55,7 +55,6 @@ from drake_mm.control.laws.safety import (
     closed_form_command,
     damper_bound,
     feasible,
-    footprint_closest,
     perimeter_bins,
     platform_damper_rows,
     reduce_rows,
