@@ -56,3 +56,18 @@ def test_anti_windup_keeps_the_u_row_from_winding_up(runs):
     assert s_p["v_ref_limit_events"]["count"] > 0
     assert s_p["v_ref_limit_events"]["peak_ratio"] > s_aw["v_ref_limit_events"]["peak_ratio"]
     assert log_aw["chi_hat"][-1, 0] < 0.6 * log_p["chi_hat"][-1, 0]
+
+
+def test_both_implementations_agree_through_the_saturation(tmp_path):
+    """6 s, the saturated start at 5 s included: the C++ (symbolic) and the Python
+    compensator give the same logs (the saturation and the freeze are piecewise laws
+    written once for both)."""
+    base = load_scenario(SCENARIO)
+    out = run_variants(base, {impl: (f"fast_line_{impl}", lambda sc, i=impl: setattr(
+        sc, "implementation", i)) for impl in ("symbolic", "python")}, tmp_path,
+        duration=6.0, progress=False)
+    (_, s_sym, log_sym), (_, s_py, log_py) = out["symbolic"], out["python"]
+    assert s_sym["v_ref_limit_events"]["count"] == s_py["v_ref_limit_events"]["count"] > 0
+    for name in ("v_ref", "v_ref_demand", "chi_hat", "q", "v"):
+        np.testing.assert_allclose(log_py[name], log_sym[name], rtol=0, atol=1e-9,
+                                   err_msg=name)
