@@ -513,6 +513,12 @@ class SafetyParams:
         constraint of its nearest obstacle point.
     solver : "clarabel" or "osqp" (pydrake's MathematicalProgram), for the samples
         where the exact one-constraint projection does not hold.
+    near_speed : m/s; within d_i of an obstacle point |u| and |omega| times the
+        footprint's corner radius are bounded by the distance, from ``near_speed`` at
+        d_s to the controller's limit at d_i.
+    acceleration : [m/s^2, rad/s^2]: while the layer acts, its command u, omega changes
+        by at most this much per second (no step the velocity loops cannot follow, no
+        chatter), unless the constraints need more.
     recovery_after : s the platform is held at rest before a recovery starts: backing
         up at ``recovery_speed`` m/s and turning away from the nearest point at
         ``recovery_turn`` rad/s for ``recovery_time`` s (as targets of the same QP), at
@@ -538,6 +544,8 @@ class SafetyParams:
     memory_radius: float = 2.5
     bins: int = 24
     solver: str = "clarabel"
+    near_speed: float = 0.2
+    acceleration: list[float] = dataclasses.field(default_factory=lambda: [1.0, 4.0])
     recovery_after: float = 1.0
     recovery_time: float = 1.5
     recovery_speed: float = 0.1
@@ -554,10 +562,15 @@ class SafetyParams:
         if self.solver not in SAFETY_SOLVERS:
             raise ValueError(f"{where}.solver = {self.solver!r}: allowed {SAFETY_SOLVERS}")
         require_positive(self, ("influence_distance", "safety_distance", "approach_speed",
+                                "near_speed",
                                 "cell", "memory_radius", "blocked_after",
                                 "blocked_speed", "blocked_task_loss", "stop_time"), where)
         require_positive(self, ("task_weight", "recovery_after", "recovery_time",
                                 "recovery_speed", "recovery_turn"), where, allow_zero=True)
+        if len(self.acceleration) != 2 or not all(
+                math.isfinite(float(a)) and float(a) > 0 for a in self.acceleration):
+            raise ValueError(f"{where}.acceleration = {self.acceleration!r}: needs 2 finite "
+                             "values > 0 [m/s^2, rad/s^2]")
         if not (isinstance(self.max_recoveries, int) and 0 <= self.max_recoveries <= 100):
             raise ValueError(f"{where}.max_recoveries = {self.max_recoveries!r}: must be an "
                              "integer in [0, 100]")

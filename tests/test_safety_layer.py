@@ -152,6 +152,10 @@ def test_scan_memory_merges_cells_and_forgets():
     np.testing.assert_allclose(memory.points, [(1.02, 0.02)])
     memory.forget(2.5, 5.0, 0.0)                                  # 3.98 m away
     assert len(memory.points) == 0
+    near = ScanMemory(cell=0.1, memory=2.0, radius=3.0, near=0.5)
+    near.add([(0.3, 0.0), (1.0, 0.0)], t=0.0)
+    near.forget(10.0, 0.0, 0.0)           # both old; (0.3, 0) within 0.5 m: kept
+    np.testing.assert_allclose(near.points, [(0.3, 0.0)])
 
 
 def test_scan_points_in_the_platform_frame():

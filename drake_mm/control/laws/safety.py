@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["damper_bound", "footprint_closest", "platform_damper_rows", "perimeter_bins",
+__all__ = ["bounds_of", "within", "damper_bound", "footprint_closest", "platform_damper_rows", "perimeter_bins",
            "reduce_rows", "task_metric", "project_one", "feasible", "closed_form_command"]
 
 #: Tolerance (m/s, rad/s) of a command satisfying a constraint row or a limit.
@@ -159,10 +159,26 @@ def project_one(v_c, a, b: float, M) -> np.ndarray:
     return v_c + Minv_a * (gap / norm)
 
 
+def bounds_of(limits):
+    """``(lower, upper)`` of the command: ``limits`` given as (n,) magnitudes (``|v| <=
+    limits``) or already as a pair ``(lower, upper)``."""
+    if isinstance(limits, tuple):
+        return np.asarray(limits[0], dtype=float), np.asarray(limits[1], dtype=float)
+    limits = np.asarray(limits, dtype=float)
+    return -limits, limits
+
+
+def within(v, limits, tol: float = FEASIBILITY_TOL) -> bool:
+    """Whether ``v`` lies within the bounds ``limits`` (:func:`bounds_of`)."""
+    lower, upper = bounds_of(limits)
+    return bool(np.all(v >= lower - tol) and np.all(v <= upper + tol))
+
+
 def feasible(v, A, b, limits, tol: float = FEASIBILITY_TOL) -> bool:
-    """Whether ``v`` satisfies every row of ``A v >= b`` and ``|v| <= limits``."""
+    """Whether ``v`` satisfies every row of ``A v >= b`` and the bounds ``limits``
+    (:func:`bounds_of`: ``|v| <= limits``, or ``(lower, upper)``)."""
     v = np.asarray(v, dtype=float)
-    return bool(np.all(A @ v >= b - tol) and np.all(np.abs(v) <= np.asarray(limits) + tol))
+    return bool(np.all(A @ v >= b - tol) and within(v, limits, tol))
 
 
 def closed_form_command(v_c, A, b, M, limits):
@@ -176,7 +192,7 @@ def closed_form_command(v_c, A, b, M, limits):
     v_c = np.asarray(v_c, dtype=float)
     if feasible(v_c, A, b, limits):
         return v_c.copy()
-    if not np.all(np.abs(v_c) <= np.asarray(limits) + FEASIBILITY_TOL):
+    if not within(v_c, limits):
         return None
     violated = np.flatnonzero(A @ v_c < b - FEASIBILITY_TOL)
     for i in violated[np.argsort(A[violated] @ v_c - b[violated])]:   # worst first

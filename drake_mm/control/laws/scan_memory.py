@@ -7,8 +7,10 @@ local costmap, the safety layer therefore keeps the scan's returns for a while:
 - every scan's returns (ranges along the scanner's rays) are placed in the world frame
   by the platform's pose from odometry (``q``'s x, y, psi, what the robot knows), and
   merged into square cells of side ``cell`` (the newest return of a cell is kept);
-- a cell is forgotten ``memory`` seconds after it was last seen, or when the platform
-  is more than ``radius`` away from it.
+- a cell is forgotten when the platform is more than ``radius`` away from it, or
+  ``memory`` seconds after it was last seen unless the platform is within ``near`` of
+  it: a forward scanner no longer sees the face of an obstacle the platform is passing
+  or turning against, which must not be forgotten then.
 
 Floats only.
 """
@@ -52,13 +54,15 @@ class ScanMemory:
     Parameters
     ----------
     cell : m, the side of a cell.
-    memory : s, how long a cell is kept after it was last seen.
+    memory : s, how long a cell is kept after it was last seen (beyond ``near``).
     radius : m, cells farther than this from the platform are forgotten.
+    near : m, cells within this of the platform are not forgotten by age.
     """
 
-    def __init__(self, cell: float, memory: float, radius: float):
-        assert cell > 0 and memory >= 0 and radius > 0, (cell, memory, radius)
+    def __init__(self, cell: float, memory: float, radius: float, near: float = 0.0):
+        assert cell > 0 and memory >= 0 and radius > 0 and near >= 0, (cell, memory, radius)
         self.cell, self.memory, self.radius = float(cell), float(memory), float(radius)
+        self.near = float(near)
         self.points = np.zeros((0, 2))
         self.seen = np.zeros(0)
 
@@ -78,9 +82,10 @@ class ScanMemory:
         self.points, self.seen = points[first], seen[first]
 
     def forget(self, t: float, x: float, y: float) -> None:
-        """Drop the cells older than ``memory`` at time ``t`` or beyond ``radius`` of (x, y)."""
+        """Drop the cells beyond ``radius`` of (x, y), and those older than ``memory`` at
+        time ``t`` beyond ``near`` of it."""
         if not len(self.seen):
             return
-        keep = (t - self.seen <= self.memory) & (
-            np.hypot(self.points[:, 0] - x, self.points[:, 1] - y) <= self.radius)
+        far = np.hypot(self.points[:, 0] - x, self.points[:, 1] - y)
+        keep = (far <= self.radius) & ((t - self.seen <= self.memory) | (far <= self.near))
         self.points, self.seen = self.points[keep], self.seen[keep]

@@ -52,6 +52,7 @@ from pydrake.systems.primitives import Adder
 from drake_mm.common.errors import check_finite
 from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.safety import (
+    bounds_of,
     closed_form_command,
     damper_bound,
     feasible,
@@ -103,15 +104,18 @@ class SafetyQP:
             np.zeros((max_rows, nv)), np.full(max_rows, -np.inf), np.full(max_rows, np.inf),
             self.v)
         limits = np.asarray(limits, dtype=float)
-        self.prog.AddBoundingBoxConstraint(-limits, limits, self.v)
+        self.box = self.prog.AddBoundingBoxConstraint(-limits, limits, self.v)
         self.limits = limits
         self.solver = ClarabelSolver() if solver == "clarabel" else OsqpSolver()
         self.solver_name = solver
 
-    def solve(self, v_c, A, b, M):
+    def solve(self, v_c, A, b, M, bounds=None):
         """``(v, status)``: the solution of (S2) and "solved"; ``(None, reason)`` when
         the problem is infeasible or the solver fails (a solution it returns that
-        violates a constraint by more than 1e-6 counts as a failure)."""
+        violates a constraint by more than 1e-6 counts as a failure).  ``bounds``:
+        ``(lower, upper)`` of v, default the limits."""
+        bounds = (-self.limits, self.limits) if bounds is None else bounds
+        self.box.evaluator().set_bounds(bounds[0], bounds[1])
         m = len(b)
         assert m <= self.max_rows, (m, self.max_rows)
         A_full = np.zeros((self.max_rows, self.nv))
@@ -123,7 +127,7 @@ class SafetyQP:
         if not result.is_success():
             return None, f"{self.solver_name}: {result.get_solution_result().name}"
         v = result.GetSolution(self.v)
-        if not feasible(v, A, b, self.limits, tol=1e-6):
+        if not feasible(v, A, b, tuple(bounds), tol=1e-6):
             return None, f"{self.solver_name}: its solution violates a constraint"
         return v, "solved"
 
@@ -188,7 +192,12 @@ class SafetyFilter(LeafSystem):
             assert angles is not None and mount is not None
             self._angles = np.asarray(angles, dtype=float)
             self._mount = np.asarray(mount, dtype=float)
-            self._memory = ScanMemory(params.cell, params.memory, params.memory_radius)
+            # Points near the platform are kept however old (the reference point's
+            # distance: the footprint's corner radius plus the influence distance).
+            cx, cy, hx, hy = self._footprint
+            self._memory = ScanMemory(params.cell, params.memory, params.memory_radius,
+                                      near=math.hypot(abs(cx) + hx, abs(cy) + hy)
+                                      + params.influence_distance)
             self._scan = self.DeclareVectorInputPort("scan", 3 + len(self._angles))
             max_rows = params.bins
         else:
@@ -212,9 +221,16 @@ class SafetyFilter(LeafSystem):
         self._correction = self.DeclareDiscreteState(np.zeros(nv))
         self._rate_correction = self.DeclareDiscreteState(np.zeros(nv))
         # status (6) | last scan time | start of a hold | time blocked | end of a
-        # recovery | its turn direction
-        self._x0 = np.array([0.0, np.inf, 0.0, 0.0, 0.0, 0.0, -np.inf, np.nan, np.nan,
-                             -np.inf, 0.0])
+        # recovery | its turn direction | the last v_s (nv)
+        self._x0 = np.concatenate([[0.0, np.inf, 0.0, 0.0, 0.0, 0.0, -np.inf, np.nan,
+                                    np.nan, -np.inf, 0.0], np.zeros(nv)])
+        # The largest change of v_s in one sample while the layer acts (inf: free).
+        # The footprint's farthest corner from the reference point (m): omega times it
+        # is the fastest a footprint point moves by the turn.
+        cx, cy, hx, hy = self._footprint
+        self._corner = math.hypot(abs(cx) + hx, abs(cy) + hy)
+        self._dv = period * np.concatenate([[params.acceleration[0], params.acceleration[1]],
+                                            np.full(na, np.inf)])
         self._internal = self.DeclareDiscreteState(self._x0)
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._Update)
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
@@ -297,35 +313,68 @@ class SafetyFilter(LeafSystem):
         return A, b, d, np.reshape(points, (-1, 2)), None
 
     # -- one sample ---------------------------------------------------------------------
-    def command(self, v_c, q, A, b, d):
+    def command(self, v_c, q, A, b, d, previous=None):
         """``(v_s, how)``: the command of (S2) for ``v_c`` at ``q`` under the rows
         ``A v >= b`` of points at distances ``d``; ``v_s`` None when no command satisfies
         them (``how`` says why).  ``how``: "inactive" (v_c satisfies them),
         "closed_form", "solved" (the QP), "held" (inside d_s with no way to move away:
-        the distances held, ``b`` capped at 0)."""
-        if not len(d) or feasible(v_c, A, b, self._limits):
+        the distances held, ``b`` capped at 0).
+
+        ``previous``: the last v_s when the layer acted then: v_s then stays within
+        ``safety.acceleration`` of it (no jump the velocity loops could not follow),
+        unless the constraints need more (safety first)."""
+        if not len(d) and previous is None:
             return v_c, "inactive"
-        if np.min(d) <= 0.0:
+        lower, upper = bounds_of(self._limits)
+        if len(d):
+            # Near obstacles the platform's speed is bounded by the distance (ours): a
+            # closest point turning round a corner changes a damper's normal at once,
+            # and from a high speed no command could follow it.
+            p = self._p
+            s = p.near_speed + (self._limits[0] - p.near_speed) * max(
+                0.0, min(1.0, (float(np.min(d)) - p.safety_distance)
+                         / (p.influence_distance - p.safety_distance)))
+            near = np.concatenate([[s, s / self._corner], np.full(len(upper) - 2, np.inf)])
+            lower, upper = np.maximum(lower, -near), np.minimum(upper, near)
+        limits = (lower, upper)
+        bounds = None
+        if previous is not None:
+            bounds = (np.maximum(lower, np.minimum(previous - self._dv, upper)),
+                      np.minimum(upper, np.maximum(previous + self._dv, lower)))
+        if feasible(v_c, A, b, limits if bounds is None else bounds):
+            return v_c, "inactive"
+        if len(d) and np.min(d) <= 0.0:
             return None, "an obstacle point touches the robot"
         M = task_metric(self._W, self._kin.h_and_J(q)[1], self._p.task_weight)
-        v, how = self._solve(v_c, A, b, M)
-        if v is None and np.any(b > 0.0):
-            # Inside d_s (the velocity loop's lag) the dampers ask to move away, which a
-            # non-holonomic platform cannot do from a wall along its flank: then the
-            # distances are held instead (d_dot >= 0, which v = 0 satisfies).
-            v, how = self._solve(v_c, A, np.minimum(b, 0.0), M)
-            how = how if v is None else "held"
+        # Inside d_s (the velocity loop's lag) the dampers ask to move away, which a
+        # non-holonomic platform cannot do from a wall along its flank: then the distances
+        # are held instead (d_dot >= 0, which v = 0 satisfies).  In order: the dampers,
+        # the held distances, each within the acceleration bounds first (a jump of the
+        # command is what the first-order dampers predict worst), then without them.
+        held = np.minimum(b, 0.0)
+        tries = [(b, bounds, ""), (held, bounds, "held")] if np.any(b > 0.0) else [
+            (b, bounds, "")]
+        if bounds is not None:
+            tries += [(rows_b, limits, name) for rows_b, _, name in tries]
+        else:
+            tries = [(rows_b, limits, name) for rows_b, _, name in tries]
+        for rows_b, box, name in tries:
+            v, how = self._solve(v_c, A, rows_b, M, box)
+            if v is not None:
+                return v, name or how
         return v, how
 
-    def _solve(self, v_c, A, b, M):
+    def _solve(self, v_c, A, b, M, bounds=None):
         """(S2): the exact one-constraint projection where it is the solution, else the
-        QP; ``(None, reason)`` when infeasible or the solver failed."""
-        v = closed_form_command(v_c, A, b, M, self._limits)
+        QP; ``(None, reason)`` when infeasible or the solver failed.  ``bounds``:
+        ``(lower, upper)`` of v, default the limits."""
+        limits = self._limits if bounds is None else bounds
+        v = closed_form_command(v_c, A, b, M, limits)
         if v is not None:
             self.counts["closed_form"] += 1
             return v, "closed_form"
         self.counts["qp"] += 1
-        return self._qp.solve(v_c, A, b, M)
+        return self._qp.solve(v_c, A, b, M, bounds)
 
     def _Initialize(self, context, discrete_state):
         self.blocked = None
@@ -367,7 +416,9 @@ class SafetyFilter(LeafSystem):
             target = v_c.copy()
             target[:2] = (1.0 - w) * v_c[:2] + w * np.array(
                 [-p.recovery_speed, x[10] * p.recovery_turn])
-        v_s, how = self.command(target, q, A, b, d)
+        acted = bool(np.any(context.get_discrete_state(self._correction).get_value()))
+        v_s, how = self.command(target, q, A, b, d,
+                                previous=x[11:] if acted else None)
         if recovering and v_s is not None:
             how = "recovery"
         x[0] = float(np.count_nonzero(A @ (v_c if v_s is None else v_s) <= b + 1e-9))
@@ -392,6 +443,7 @@ class SafetyFilter(LeafSystem):
                     f"after {int(x[5])} recoveries (no way past the obstacle with the "
                     "safety distance)"))
         correction = -v_c if x[4] else v_s - v_c
+        x[11:] = v_c + correction
         discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
         # A corrected channel is held over the sample: its rate is 0, not eq. (8)'s.
         discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(
