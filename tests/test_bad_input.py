@@ -3,10 +3,10 @@ nothing run; values legal but absurd for the machine refused with the estimate; 
 folders and full disks named, and what was written before left whole.
 
 The expected lines, columns, sample counts and sizes are worked out by hand in each test
-(the log holds 75 numbers per sample for the robot's 3 arm joints: t 1, q 6, v 5, h 3,
+(the log holds 76 numbers per sample for the robot's 3 arm joints: t 1, q 6, v 5, h 3,
 h_d 3, v_hd 3, h_tilde 3, v_c 5, v_ref 5, v_ref_demand 5, v_obs 2, chi_hat 6, w, slip, d,
 alpha, scaling_count, damped_count 1 each, arm_points 4 x 3 = 12, and with the safety
-layer on (the default) v_s 5 and safety 5; path following adds rho and s).
+layer on (the default) v_s 5 and safety 6; path following adds rho and s).
 """
 
 import errno
@@ -39,7 +39,7 @@ from drake_mm.pipeline.validation import (
 from drake_mm.schema import Scenario
 
 TRAJECTORY = EXPERIMENTS_DIR / "trajectory_tracking.yaml"
-VALUES_PER_SAMPLE = 75  # see the module docstring
+VALUES_PER_SAMPLE = 76  # see the module docstring
 
 
 def cli_main(*args):
@@ -279,10 +279,10 @@ def test_log_period_shorter_than_the_plant_step_is_refused_with_the_estimate():
     with pytest.raises(ScenarioError) as info:
         check_scenario(sc)
     msg = str(info.value)
-    # 60 s / 1e-7 s + 1 = 6e8 samples; x 75 values x 8 bytes = 3.6e11 bytes.
+    # 60 s / 1e-7 s + 1 = 6e8 samples; x 76 values x 8 bytes = 3.65e11 bytes.
     assert info.value.field == "log_period"
     for needle in ("log_period = 1e-07 s", "robot.time_step = 0.001 s", "6e+08 samples",
-                   "360 GB", "allowed: >= robot.time_step"):
+                   "365 GB", "allowed: >= robot.time_step"):
         assert needle in msg, msg
 
 
@@ -320,7 +320,7 @@ def test_estimate_counts_the_log_of_a_real_run():
     assert n == 201 == est.samples  # 2 / 0.01 + 1
     per_sample = sum(a.nbytes for a in log.values() if a.shape[:1] == (n,))
     assert est.values_per_sample == VALUES_PER_SAMPLE
-    assert per_sample == est.log_bytes == 201 * 75 * 8
+    assert per_sample == est.log_bytes == 201 * 76 * 8
 
 
 def test_estimate_of_path_following_adds_rho_and_s():
@@ -332,14 +332,14 @@ def test_a_log_larger_than_the_memory_is_refused(monkeypatch):
     monkeypatch.setattr(validation, "available_memory_bytes", lambda: 1e9)
     sc = load_scenario(TRAJECTORY)
     sc.log_period = 0.001
-    check_scenario(sc)  # 60001 samples x 75 x 8 = 36.0 MB of log: 408 MB, fits in 1 GB
+    check_scenario(sc)  # 60001 samples x 76 x 8 = 36.5 MB of log: 410 MB, fits in 1 GB
     sc.duration = 6000.0
     with pytest.raises(ScenarioError) as info:
         check_scenario(sc)
-    # 6e6 + 1 samples x 75 x 8 = 3.6e9 bytes of log; 0.3e9 + 3 x 3.6e9 = 11.1e9.
+    # 6e6 + 1 samples x 76 x 8 = 3.65e9 bytes of log; 0.3e9 + 3 x 3.65e9 = 11.2e9.
     msg = str(info.value)
-    for needle in ("log_period = 0.001 s, duration = 6000 s", "11.1 GB of memory",
-                   "6e+06 logged samples of 75 values", "log.npz 3.6 GB",
+    for needle in ("log_period = 0.001 s, duration = 6000 s", "11.2 GB of memory",
+                   "6e+06 logged samples of 76 values", "log.npz 3.65 GB",
                    "1 GB this machine has available"):
         assert needle in msg, msg
 
@@ -499,7 +499,7 @@ def test_not_enough_disk_for_the_logs(tmp_path, monkeypatch):
     usage = collections.namedtuple("usage", "total used free")
     monkeypatch.setattr(validation.shutil, "disk_usage", lambda p: usage(1e9, 1e9 - 1e6, 1e6))
     status, _, err = cli_main("run", TRAJECTORY, "--out", tmp_path / "out")
-    # 1201 samples x 75 x 8 = 720600 bytes of log + 20 MB for the rest = 20.7 MB.
+    # 1201 samples x 76 x 8 = 730208 bytes of log + 20 MB for the rest = 20.7 MB.
     assert status == 2
     assert_one_error_line(err, "need about 20.7 MB of disk", "only 1 MB is free")
 

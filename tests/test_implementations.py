@@ -28,7 +28,7 @@ import pytest
 from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.run import collect_log, prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
-from drake_mm.pipeline.station import BLOCKS
+from drake_mm.pipeline.station import BLOCKS, SAFETY_BLOCK
 
 EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
@@ -85,4 +85,4 @@ def test_the_station_picture_has_one_box_per_block_in_both():
         sc.implementation = impl
         station = prepare_run(sc).station
         names = [system.get_name() for system in station.diagram.GetSystems()]
-        assert sorted(names) == sorted(BLOCKS), (impl, names)
+        assert sorted(names) == sorted(BLOCKS + (SAFETY_BLOCK,)), (impl, names)

@@ -8,7 +8,7 @@ import pytest
 
 from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
-from drake_mm.pipeline.station import BLOCKS, build_station
+from drake_mm.pipeline.station import BLOCKS, SAFETY_BLOCK, build_station
 from drake_mm.schema import Scenario
 
 EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
@@ -60,7 +60,7 @@ def test_diagram_names_every_block_and_the_connections_of_fig4():
         assert f"name={name}" in dot
     d = station.diagram
     # Fig. 4: reference -> controller -> compensator -> robot -> (q, v) back.
-    sys_of = {name: station.system(name) for name in BLOCKS}
+    sys_of = {name: station.system(name) for name in BLOCKS + (SAFETY_BLOCK,)}
     connections = d.connection_map()
     found = {(src[0].get_name(), int(src[1]), dst[0].get_name(), int(dst[1]))
              for dst, src in connections.items()}
@@ -78,8 +78,12 @@ def test_diagram_names_every_block_and_the_connections_of_fig4():
         (("range_sensor", "d"), ("impedance_filter", "d")),
         (("range_sensor", "alpha"), ("impedance_filter", "alpha")),
         (("mobile_manipulator", "query"), ("range_sensor", "query")),
-        (("kinematic_controller", "v_c"), ("dynamic_compensator", "v_c")),
-        (("kinematic_controller", "v_c_dot"), ("dynamic_compensator", "v_c_dot")),
+        # ... through the safety layer (ours, on by default), then on as in Fig. 4.
+        (("kinematic_controller", "v_c"), ("safety_layer", "v_c")),
+        (("kinematic_controller", "v_c_dot"), ("safety_layer", "v_c_dot")),
+        (("safety_layer", "v_s"), ("dynamic_compensator", "v_c")),
+        (("safety_layer", "v_s_dot"), ("dynamic_compensator", "v_c_dot")),
+        (("range_sensor", "scan"), ("safety_layer", "scan")),
         (("mobile_manipulator", "v"), ("dynamic_compensator", "v")),
         (("dynamic_compensator", "v_ref"), ("mobile_manipulator", "v_ref")),
     ]
@@ -107,6 +111,20 @@ def test_cli_rejects_bad_values_with_status_2(tmp_path, yaml_text, needle):
 
 def test_scenario_defaults_are_valid():
     Scenario().validate()
+
+
+def test_with_the_safety_layer_off_the_controller_feeds_the_compensator():
+    sc = load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml")
+    sc.safety.enabled = False
+    station = build_station(sc)
+    d = station.diagram
+    names = {s.get_name() for s in d.GetSystems()}
+    assert SAFETY_BLOCK not in names and names == set(BLOCKS)
+    found = {(src[0].get_name(), src[0].get_output_port(int(src[1])).get_name(),
+              dst[0].get_name(), dst[0].get_input_port(int(dst[1])).get_name())
+             for dst, src in d.connection_map().items()}
+    for port in ("v_c", "v_c_dot"):
+        assert ("kinematic_controller", port, "dynamic_compensator", port) in found
 
 
 def test_the_fig4_picture_drops_only_the_station_ports():
@@ -174,10 +192,10 @@ def test_check_runs_nothing_and_prints_the_estimate(tmp_path):
     out = tmp_path / "out"
     status, stdout, err = _cli("run", EXPERIMENTS / "trajectory_tracking.yaml", "--check",
                                "--out", out)
-    # 60 s / 0.05 s + 1 = 1201 samples of 75 numbers (tests/test_bad_input.py): 720600
+    # 60 s / 0.05 s + 1 = 1201 samples of 76 numbers (tests/test_bad_input.py): 730208
     # bytes; 60 s at RTF 4: 15 s.
     assert status == 0 and err == ""
-    assert "trajectory_tracking: ok; 1.2e+03 samples of 75 values (log.npz 721 kB)" in stdout
+    assert "trajectory_tracking: ok; 1.2e+03 samples of 76 values (log.npz 730 kB)" in stdout
     assert "about 15 s wall" in stdout
     assert not out.exists()
 
