@@ -27,7 +27,6 @@ Usage::
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import sys
@@ -35,6 +34,8 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+
+from drake_mm.common.atomic import write_json
 
 __all__ = ["RMS_LIMIT_M", "judge", "study_report", "main"]
 
@@ -198,7 +199,7 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
         "failures": [{"run_id": r["run_id"], "case": r.get("case"),
                       "obstacles": r.get("obstacles"), "reasons": why} for r, why in failures],
     }
-    (sweep_dir / "avoidance_study.json").write_text(json.dumps(report, indent=1) + "\n")
+    write_json(sweep_dir / "avoidance_study.json", report, indent=1)   # standard JSON
     lines = ["| reference | runs | successes | rate |", "|---|---:|---:|---:|"]
     for c, v in [*report["per_case"].items(), ("all", report["overall"])]:
         lines.append(f"| {c} | {v['runs']} | {v['successes']} | {100 * v['rate']:.1f} % |")
