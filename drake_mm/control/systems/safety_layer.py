@@ -188,16 +188,18 @@ class SafetyFilter(LeafSystem):
         self._q = self.DeclareVectorInputPort("q", 3 + na)
         assert footprint is not None
         self._footprint = tuple(float(x) for x in footprint)
+        # The footprint's farthest corner from the reference point (m): omega times it
+        # is the fastest a footprint point moves by the turn.
+        cx, cy, hx, hy = self._footprint
+        self._corner = math.hypot(abs(cx) + hx, abs(cy) + hy)
         if self._source == "scan":
             assert angles is not None and mount is not None
             self._angles = np.asarray(angles, dtype=float)
             self._mount = np.asarray(mount, dtype=float)
             # Points near the platform are kept however old (the reference point's
             # distance: the footprint's corner radius plus the influence distance).
-            cx, cy, hx, hy = self._footprint
             self._memory = ScanMemory(params.cell, params.memory, params.memory_radius,
-                                      near=math.hypot(abs(cx) + hx, abs(cy) + hy)
-                                      + params.influence_distance)
+                                      near=self._corner + params.influence_distance)
             self._scan = self.DeclareVectorInputPort("scan", 3 + len(self._angles))
             max_rows = params.bins
         else:
@@ -225,10 +227,6 @@ class SafetyFilter(LeafSystem):
         self._x0 = np.concatenate([[0.0, np.inf, 0.0, 0.0, 0.0, 0.0, -np.inf, np.nan,
                                     np.nan, -np.inf, 0.0], np.zeros(nv)])
         # The largest change of v_s in one sample while the layer acts (inf: free).
-        # The footprint's farthest corner from the reference point (m): omega times it
-        # is the fastest a footprint point moves by the turn.
-        cx, cy, hx, hy = self._footprint
-        self._corner = math.hypot(abs(cx) + hx, abs(cy) + hy)
         self._dv = period * np.concatenate([[params.acceleration[0], params.acceleration[1]],
                                             np.full(na, np.inf)])
         self._internal = self.DeclareDiscreteState(self._x0)
@@ -266,6 +264,17 @@ class SafetyFilter(LeafSystem):
         self._memory.forget(t, x, y)
         return world_to_body(self._memory.points, x, y, psi), t_scan
 
+    def platform_rows(self, points_B):
+        """``(A, b, d, kept)``: the damper rows (S3) of the obstacle points ``points_B``
+        (platform frame) within the influence distance, the nearest per arc of the
+        footprint's perimeter, and the indices of those points in ``points_B``."""
+        p = self._p
+        A, b, d, closest, index = platform_damper_rows(
+            points_B, self._footprint, self._nv, p.influence_distance, p.safety_distance,
+            p.approach_speed)
+        keep = reduce_rows(perimeter_bins(closest, self._footprint, p.bins), d)
+        return A[keep], b[keep], d[keep], index[keep]
+
     def constraints(self, context, q, t, last_scan: float):
         """``(A, b, d, points_W, t_scan)``: the damper rows (S1) ``A v >= b`` of the
         obstacle points within the influence distance, their distances, those points
@@ -275,22 +284,13 @@ class SafetyFilter(LeafSystem):
             points_B, t_scan = self.scan_points(context, q, t, last_scan)
             if not len(points_B):
                 return self._no_rows + (t_scan,)
-            A, b, d, closest, index = platform_damper_rows(
-                points_B, self._footprint, self._nv, p.influence_distance,
-                p.safety_distance, p.approach_speed)
-            keep = reduce_rows(perimeter_bins(closest, self._footprint, p.bins), d)
-            points_W = body_to_world(points_B[index[keep]], q[0], q[1], q[2])
-            return A[keep], b[keep], d[keep], points_W, t_scan
+            A, b, d, kept = self.platform_rows(points_B)
+            return A, b, d, body_to_world(points_B[kept], q[0], q[1], q[2]), t_scan
         there = [o for o, t_appear in zip(self._outlines, self._appear) if t >= t_appear]
         outline_W = np.vstack(there) if there else self._no_rows[3]
-        points_B = world_to_body(outline_W, q[0], q[1], q[2])
-        A0, b0, d0, closest, index = platform_damper_rows(
-            points_B, self._footprint, self._nv, p.influence_distance, p.safety_distance,
-            p.approach_speed)
-        keep = reduce_rows(perimeter_bins(closest, self._footprint, p.bins), d0)
+        A0, _, d0, kept = self.platform_rows(world_to_body(outline_W, q[0], q[1], q[2]))
         query = self._query.Eval(context)
-        rows, dists = list(A0[keep]), list(d0[keep])
-        points = list(outline_W[index[keep]])
+        rows, dists, points = list(A0), list(d0), list(outline_W[kept])
         for gid, t_appear in zip(self._obstacles, self._appear):
             if t < t_appear:
                 continue
@@ -298,13 +298,14 @@ class SafetyFilter(LeafSystem):
                 res = query.ComputeSignedDistancePairClosestPoints(rid, gid)
                 if res.distance >= p.influence_distance:
                     continue
-                robot_is_A = res.id_A == rid
-                p_R = (query.GetPoseInWorld(rid) @ (res.p_ACa if robot_is_A else res.p_BCb))
-                p_O = (query.GetPoseInWorld(gid) @ (res.p_BCb if robot_is_A else res.p_ACa))
+                # The witness points in their geometries' frames: robot's, obstacle's.
+                p_RG, p_OG = ((res.p_ACa, res.p_BCb) if res.id_A == rid
+                              else (res.p_BCb, res.p_ACa))
+                p_R = query.GetPoseInWorld(rid) @ p_RG
+                p_O = query.GetPoseInWorld(gid) @ p_OG
                 d = max(float(res.distance), 0.0)
                 n = (p_R - p_O) / d if d > 0 else np.zeros(3)
-                p_B = X_BG @ (res.p_ACa if robot_is_A else res.p_BCb)
-                rows.append(n @ self._kin.point_jacobian(q, body, p_B))
+                rows.append(n @ self._kin.point_jacobian(q, body, X_BG @ p_RG))
                 dists.append(d)
                 points.append(p_O[:2])
         d = np.asarray(dists, dtype=float)
