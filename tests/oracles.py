@@ -13,13 +13,17 @@ identification) with curves and data whose answers are known by hand; nothing in
 - :func:`platform_model_derivative`: the accelerations of the platform model (3) of
   the paper, as a simulated plant for the identification tests;
 - :func:`lyapunov`: V of eq. (34), for the stability tests of the compensator;
-- :func:`impedance_step_response`: the closed-form step response of Z^-1 (eqs. 10-11).
+- :func:`impedance_step_response`: the closed-form step response of Z^-1 (eqs. 10-11);
+- :func:`default_signals`, :func:`wait_for_stderr`: for tests that signal a child
+  ``drake-mm`` process.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
+import signal
+import time
 
 import numpy as np
 
@@ -216,3 +220,25 @@ def impedance_step_response(t, f, I, B, K):
         s = 1.0 + (s2 * np.exp(s1 * tp) - s1 * np.exp(s2 * tp)) / (s1 - s2)
     y = np.asarray(f, dtype=float) / K * np.where(t < 0.0, 0.0, s)
     return y[()] if y.ndim == 0 else y
+
+
+def default_signals():
+    """In the child (``preexec_fn``): SIGINT, SIGTERM and SIGHUP back to their defaults.
+    A child started while SIGINT is ignored (pytest run as a background job of a shell)
+    inherits the ignore, and a program leaves an inherited ignore as it is (like nohup's
+    SIGHUP)."""
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
+
+
+def wait_for_stderr(proc, text, timeout):
+    """Read the child's stderr until a line holds ``text`` (at most ``timeout`` s, or
+    until the child ends); assert it came; the lines read."""
+    deadline, lines = time.time() + timeout, []
+    while time.time() < deadline:
+        line = proc.stderr.readline()
+        lines.append(line)
+        if text in line or (not line and proc.poll() is not None):
+            break
+    assert text in lines[-1], "".join(lines)
+    return lines

@@ -106,10 +106,8 @@ def test_omega_saturated_u_not(impl):
                                rtol=1e-12, atol=1e-16)
 
 
-def test_within_the_limits_nothing_changes(impl):
-    """v_c = [0.4, -0.3, 0.2, -0.1, 0.05], v_c_dot = [0.5, 0.2, ...], v = [0.3, -0.1, ...]:
-    u~ = 0.1, w~ = -0.2, sigma = [0.5 + tanh 1, 0.2 + 2 tanh(-1)]; Phi = [[s1, 0, -0.03,
-    0.4, 0, 0], [0, s2, 0, 0, -0.04, -0.3]]; H v~ = [3.34, -3.34]."""
+def _within_the_limits_case():
+    """``(inputs, u_ref, w_ref, eq30)`` of the case below, by hand (its docstring)."""
     inputs = {"v_c": [0.4, -0.3, 0.2, -0.1, 0.05], "v_c_dot": [0.5, 0.2, 1, 1, 1],
               "v": [0.3, -0.1, 0.15, -0.12, 0.0], "q": np.zeros(6)}
     s1, s2 = 0.5 + math.tanh(1.0), 0.2 - 2 * math.tanh(1.0)
@@ -117,6 +115,14 @@ def test_within_the_limits_nothing_changes(impl):
     w = s2 * 0.3 - 0.04 * 0.02 - 0.3 * 1.0
     eq30 = (np.array([3.34 * s1, -3.34 * s2, -0.03 * 3.34, 0.4 * 3.34, 0.04 * 3.34,
                       0.3 * 3.34]) - 1e-3 * CHI) / 2
+    return inputs, u, w, eq30
+
+
+def test_within_the_limits_nothing_changes(impl):
+    """v_c = [0.4, -0.3, 0.2, -0.1, 0.05], v_c_dot = [0.5, 0.2, ...], v = [0.3, -0.1, ...]:
+    u~ = 0.1, w~ = -0.2, sigma = [0.5 + tanh 1, 0.2 + 2 tanh(-1)]; Phi = [[s1, 0, -0.03,
+    0.4, 0, 0], [0, s2, 0, 0, -0.04, -0.3]]; H v~ = [3.34, -3.34]."""
+    inputs, u, w, eq30 = _within_the_limits_case()
     v_ref, demand, chi_dot = block(impl, CHI, inputs)
     np.testing.assert_allclose(v_ref, [u, w, 0.2, -0.1, 0.05], rtol=1e-12)
     np.testing.assert_allclose(demand, v_ref, rtol=1e-15)
@@ -344,13 +350,7 @@ def test_composite_block_by_hand(impl):
     [-1.672672, -6.66998]; z_dot = ([0.3, -0.1, 0.01, -0.03, u_ref, w_ref] - Z) / 0.2."""
     from drake_mm.schema import CompositeAdaptation
 
-    inputs = {"v_c": [0.4, -0.3, 0.2, -0.1, 0.05], "v_c_dot": [0.5, 0.2, 1, 1, 1],
-              "v": [0.3, -0.1, 0.15, -0.12, 0.0], "q": np.zeros(6)}
-    s1, s2 = 0.5 + math.tanh(1.0), 0.2 - 2 * math.tanh(1.0)
-    u = s1 * 0.5 - 0.03 * 0.002 + 0.4 * 1.0
-    w = s2 * 0.3 - 0.04 * 0.02 - 0.3 * 1.0
-    eq30 = (np.array([3.34 * s1, -3.34 * s2, -0.03 * 3.34, 0.4 * 3.34, 0.04 * 3.34,
-                      0.3 * 3.34]) - 1e-3 * CHI) / 2
+    inputs, u, w, eq30 = _within_the_limits_case()
     term = -np.array([0.5 * -1.672672, -1.0 * -6.66998, -0.04 * -1.672672,
                       0.2 * -1.672672, 0.03 * -6.66998, 0.1 * -6.66998]) / 2
     p = CompensatorParams(bound=AdaptationBound(physical=False),

@@ -7,10 +7,12 @@ import subprocess
 import sys
 import textwrap
 import time
+from functools import partial
 
 import numpy as np
 import pytest
 from oracles import CallableTrajectory  # test-only trajectory
+from oracles import default_signals, wait_for_stderr
 
 from drake_mm.common.errors import NonFiniteSignal
 from drake_mm.control.systems.kinematic_controller import KinematicController
@@ -98,12 +100,8 @@ def test_divergence_stops_the_run_and_keeps_the_log(tmp_path):
     assert not list(run_dir.glob("*.tmp"))
 
 
-def _default_signals():
-    """In the child: SIGINT, SIGTERM and SIGHUP back to their defaults.  A child started
-    while SIGINT is ignored (pytest run as a background job of a shell) inherits the
-    ignore, and a program leaves an inherited ignore as it is (like nohup's SIGHUP)."""
-    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(signum, signal.SIG_DFL)
+#: Reads a child's stderr until a line holds the text (at most 120 s).
+_wait_for = partial(wait_for_stderr, timeout=120)
 
 
 def _start_run(out, *names, script=None):
@@ -112,19 +110,7 @@ def _start_run(out, *names, script=None):
            [sys.executable, "-m", "drake_mm"]) + ["run", *files, "--out", str(out),
                                                   "--no-figures"]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_signals)
-
-
-def _wait_for(proc, text, timeout=120):
-    """Read the child's stderr until a line holds ``text``; the lines read."""
-    deadline, lines = time.time() + timeout, []
-    while time.time() < deadline:
-        line = proc.stderr.readline()
-        lines.append(line)
-        if text in line or (not line and proc.poll() is not None):
-            break
-    assert text in lines[-1], "".join(lines)
-    return lines
+                            preexec_fn=default_signals)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM],

@@ -14,10 +14,11 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
+from functools import partial
 
 import numpy as np
 import pytest
+from oracles import default_signals, wait_for_stderr  # test-only: child processes
 
 from drake_mm.common import atomic
 from drake_mm.experiments import EXPERIMENTS_DIR
@@ -31,13 +32,6 @@ def _scenario(tmp_path, duration, name="tracking"):
     text = TRAJECTORY.read_text().replace("name: trajectory_tracking", f"name: {name}")
     f.write_text(text.replace("duration: 60.0", f"duration: {duration}"))
     return f
-
-
-def _default_signals():
-    """In the child: the stop signals back to their defaults (a child started while
-    SIGINT is ignored, as by a background job of a shell, would inherit the ignore)."""
-    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(signum, signal.SIG_DFL)
 
 
 #: A child ``drake-mm`` whose function named by PATCH (a module attribute) first prints
@@ -60,6 +54,10 @@ _HELD_RUN = """
 """
 
 
+#: Reads a child's stderr until a line holds the text (at most 180 s).
+_wait_for = partial(wait_for_stderr, timeout=180)
+
+
 def _start(*args, held=None):
     """``drake-mm ARGS`` in a child process; ``held=(module, name, mark, go)`` patches
     a function as in :data:`_HELD_RUN`."""
@@ -69,19 +67,7 @@ def _start(*args, held=None):
         cmd = [sys.executable, "-c", textwrap.dedent(_HELD_RUN), *map(str, held),
                *map(str, args)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_signals)
-
-
-def _wait_for(proc, text, timeout=180):
-    """Read the child's stderr until a line holds ``text``; the lines read."""
-    deadline, lines = time.time() + timeout, []
-    while time.time() < deadline:
-        line = proc.stderr.readline()
-        lines.append(line)
-        if text in line or (not line and proc.poll() is not None):
-            break
-    assert text in lines[-1], "".join(lines)
-    return lines
+                            preexec_fn=default_signals)
 
 
 def _digests(folder):
@@ -92,7 +78,7 @@ def _digests(folder):
 def _run(*args):
     return subprocess.run([sys.executable, "-m", "drake_mm", *map(str, args)],
                           capture_output=True, text=True, timeout=300,
-                          preexec_fn=_default_signals)
+                          preexec_fn=default_signals)
 
 
 # ----------------------------------------------------------------------------
