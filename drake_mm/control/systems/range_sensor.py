@@ -201,9 +201,19 @@ class RangeSensor(LeafSystem):
 
     def measure(self, query_object, q, t):
         """(d, alpha) of the closest obstacle seen at time ``t``."""
+        return self.reading(query_object, q, t)[:2]
+
+    def reading(self, query_object, q, t):
+        """``(d, alpha, ranges)`` at time ``t``: :meth:`measure`'s reading and, for the
+        scanner, the scan's ranges along :attr:`angles` (None for "all_round")."""
         if self._model == "scanner":
             ranges = self.scan(query_object, t)[0]
-            return platform_reading(ranges, self._angles, self._mount, self._footprint)
+            return platform_reading(ranges, self._angles, self._mount,
+                                    self._footprint) + (ranges,)
+        return self._all_round(query_object, q, t) + (None,)
+
+    def _all_round(self, query_object, q, t):
+        """(d, alpha) of the "all_round" model: the scene graph's closest points."""
         best_d, best_alpha = np.inf, 0.0
         for gid, t_appear in zip(self._obstacles, self._appear):
             if t < t_appear:
@@ -224,14 +234,10 @@ class RangeSensor(LeafSystem):
         if not np.isfinite(q).all():
             check_finite(self.get_name(), "q", q, context.get_time())
         t = context.get_time()
-        if self._model == "scanner":
-            ranges = self.scan(self._query.Eval(context), t)[0]
-            d, alpha = platform_reading(ranges, self._angles, self._mount, self._footprint)
-            discrete_state.get_mutable_vector(self._state).SetFromVector(
-                np.concatenate([[d, alpha, t], ranges]))
-            return
-        d, alpha = self.measure(self._query.Eval(context), q, t)
-        discrete_state.get_mutable_vector(self._state).SetFromVector([d, alpha])
+        d, alpha, ranges = self.reading(self._query.Eval(context), q, t)
+        # The state: d | alpha, then for the scanner its scan: time | ranges.
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            [d, alpha] if ranges is None else np.concatenate([[d, alpha, t], ranges]))
 
     def _CalcD(self, context, output: BasicVector):
         output.SetFromVector([context.get_discrete_state(self._state).get_value()[0]])
