@@ -47,19 +47,20 @@ def bare_plant_once(duration: float, config: RobotConfig, q0=(0, 0, 0, 0, 0.6065
     controller; actuation held at zero): the floor of every closed loop here."""
     from pydrake.multibody.plant import AddMultibodyPlant
 
+    from drake_mm.robot.kinematics import MobileManipulatorKinematics, load_options
     from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
     from drake_mm.robot.subsystem import robot_plant_config
 
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(robot_plant_config(config), builder)
-    base, instance = add_mobile_manipulator(plant, config.model_url, base_damping=(
+    options = MobileManipulatorKinematics(config.model_url, **config.model_options()).options
+    base, instance, layout = add_mobile_manipulator(plant, config.model_url, base_damping=(
         config.rolling_resistance, config.rolling_resistance, config.yaw_friction),
-        platform_body=config.platform_body)
+        **load_options(options))
     plant.Finalize()
-    indices = finalize_indices(plant, base, instance,
+    indices = finalize_indices(plant, base, instance, layout,
                                end_effector_frame=config.end_effector_frame,
-                               platform_body=config.platform_body,
-                               arm_joints=config.arm_joints)
+                               platform_body=config.platform_body)
 
     def set_state(root):
         context = plant.GetMyMutableContextFromRoot(root)

@@ -117,9 +117,21 @@ class RobotConfig:
     end_effector_offset : [x, y, z] (m) of the point h in that frame.
     platform_body : name of the platform's link (the root link of the model; its origin
         is the reference point whose velocity is u).
-    arm_joints : names of the arm joints, base to tip; [] (default): every actuated
-        1-DOF joint on the chain from the platform to the end-effector frame (never a
-        wheel or any joint off that chain).
+    arm_joints : names of the arm joints, base to tip; [] (default): every 1-DOF joint
+        (revolute, continuous or prismatic) on the chain from the platform to the
+        end-effector frame that ``locked_joints`` does not name.  An arm joint without an
+        actuator in the model gets one (the run says so).
+    locked_joints : {joint: value} (rad or m): joints held at a chosen value (a torso
+        lift at 0.2 m, say).  Every moving joint that is neither an arm joint nor a wheel
+        (a joint whose name or child link's name has "wheel" or "caster") is locked, at
+        0 (or its limit nearest 0) unless given here; a locked joint is welded at load,
+        and the run's first line lists them.
+    packages : {name: folder} of the model's ``package://`` packages (a folder relative to
+        the scenario file's); a ``package.xml`` beside or above the model file and
+        ``ROS_PACKAGE_PATH`` are searched too.
+    unreadable_meshes : "error" (default: a collision mesh Drake cannot read, e.g. .stl or
+        .dae, is refused naming the file) or "bounding_box" (each such mesh collides as
+        the box bounding its vertices).
     """
 
     model_url: str = DEFAULT_MODEL_URL
@@ -137,6 +149,9 @@ class RobotConfig:
     end_effector_offset: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     platform_body: str = "platform"
     arm_joints: list[str] = dataclasses.field(default_factory=list)
+    locked_joints: dict[str, float] = dataclasses.field(default_factory=dict)
+    packages: dict[str, str] = dataclasses.field(default_factory=dict)
+    unreadable_meshes: str = "error"
 
     def model_options(self) -> dict:
         """The options that say what the model is (keyword arguments of
@@ -144,7 +159,11 @@ class RobotConfig:
         return dict(end_effector_frame=self.end_effector_frame,
                     end_effector_offset=tuple(float(x) for x in self.end_effector_offset),
                     platform_body=self.platform_body,
-                    arm_joints=tuple(self.arm_joints))
+                    arm_joints=tuple(self.arm_joints),
+                    locked_joints=tuple(sorted((k, float(v))
+                                               for k, v in self.locked_joints.items())),
+                    packages=tuple(sorted(self.packages.items())),
+                    unreadable_meshes=self.unreadable_meshes)
 
     def validate(self, where: str = "robot") -> None:
         """Raise ValueError naming the field of a bad value."""
@@ -156,6 +175,12 @@ class RobotConfig:
                 np.isfinite(np.asarray(self.end_effector_offset, dtype=float))):
             raise ValueError(f"{where}.end_effector_offset = {self.end_effector_offset}: "
                              "needs finite [x, y, z] (m)")
+        if self.unreadable_meshes not in ("error", "bounding_box"):
+            raise ValueError(f"{where}.unreadable_meshes = {self.unreadable_meshes!r}: "
+                             "allowed 'error', 'bounding_box'")
+        for name, value in self.locked_joints.items():
+            if not math.isfinite(float(value)):
+                raise ValueError(f"{where}.locked_joints.{name} = {value}: must be finite")
         if len(set(self.arm_joints)) != len(self.arm_joints):
             raise ValueError(f"{where}.arm_joints = {self.arm_joints}: a joint is named "
                              "twice")

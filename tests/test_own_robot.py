@@ -127,12 +127,23 @@ def test_a_wrong_robot_option_is_named(options, words):
         assert word in str(err.value)
 
 
-def test_a_chain_joint_left_out_of_the_arm_is_refused_before_a_run():
-    sc = load_scenario(experiment_path("cyton7/trajectory_tracking"))
-    sc.robot.arm_joints = ["shoulder_yaw", "shoulder_pitch", "elbow_pitch"]
-    with pytest.raises(ScenarioError) as err:
-        check_scenario(sc)
-    assert "robot.arm_joints" in str(err.value) and "wrist_pitch" in str(err.value)
+def test_a_chain_joint_left_out_of_the_arm_is_locked_at_its_value():
+    """The four chain joints not named are welded (at 0, or at a value given in
+    robot.locked_joints); h is then the hand computation's with them at those values."""
+    kin = MobileManipulatorKinematics(
+        CYTON_URL, end_effector_frame="tool_center",
+        arm_joints=("shoulder_yaw", "shoulder_pitch", "elbow_pitch"),
+        locked_joints={"wrist_pitch": -0.4})
+    assert kin.na == 3 and kin.plant.num_positions() == 3 + 3 + 4   # + the wheels
+    assert kin.layout.locked_joints == {"shoulder_roll": 0.0, "elbow_roll": 0.0,
+                                        "wrist_pitch": -0.4, "wrist_roll": 0.0}
+    assert set(kin.layout.wheels) == {"wheel_front_left", "wheel_front_right",
+                                      "wheel_rear_left", "wheel_rear_right"}
+    for q in ([0, 0, 0, 0, 0, 0], [0.4, -1.0, 0.3, 0.5, 0.7, -1.1]):
+        x, y, psi, t1, t2, t4 = q
+        full = [x, y, psi, t1, t2, 0.0, t4, 0.0, -0.4, 0.0]
+        np.testing.assert_allclose(kin.h(np.array(q, float)), cyton_h_by_hand(full),
+                                   atol=1e-12)
 
 
 def test_relative_model_url_is_read_from_the_scenario_folder(tmp_path, monkeypatch):

@@ -261,6 +261,8 @@ def _check_node(node, schema, where: str, loader, *, root=False) -> None:
         schema = optional
     if _is_record(schema):
         _check_section(node, schema, where, loader, root=root)
+    elif typing.get_origin(schema) is dict:
+        _check_mapping(node, schema, where, loader)
     elif typing.get_origin(schema) is list:
         if not isinstance(node, yaml.SequenceNode):
             got = _kind(node, loader)
@@ -272,6 +274,28 @@ def _check_node(node, schema, where: str, loader, *, root=False) -> None:
             _check_node(sub, item, f"{where}[{i}]", loader)
     else:
         _check_scalar(node, schema, where, loader)
+
+
+def _check_mapping(node, schema, where, loader) -> None:
+    """A ``{name: value}`` field (e.g. ``robot.locked_joints``): a mapping of plain names
+    to values of the schema's value type, each name once."""
+    if not isinstance(node, yaml.MappingNode):
+        got = _kind(node, loader)
+        hint = " (write {} for none)" if got == "nothing (null)" else ""
+        value = _type_text(typing.get_args(schema)[1]).removeprefix("a ")
+        raise _node_error(node, where, f"a mapping of names to {value}s is expected "
+                          f"(name: value), got {got}{hint}")
+    _, item = typing.get_args(schema)
+    seen = {}
+    for key_node, value_node in node.value:
+        if not isinstance(key_node, yaml.ScalarNode) or not key_node.value:
+            raise _node_error(key_node, where, "a key must be a plain name")
+        key = key_node.value
+        if key in seen:
+            raise _node_error(key_node, f"{where}.{key}", f"given twice (lines {seen[key]} "
+                              f"and {key_node.start_mark.line + 1}); keep one")
+        seen[key] = key_node.start_mark.line + 1
+        _check_node(value_node, item, f"{where}.{key}", loader)
 
 
 def _check_section(node, schema, where, loader, *, root=False) -> None:
@@ -449,12 +473,17 @@ def load_scenario(path) -> Scenario:
 
 
 def resolve_model_path(scenario: Scenario, folder) -> None:
-    """A relative file path in ``robot.model_url`` made absolute against ``folder`` (the
-    scenario file's folder), in place; ``package://`` URLs and absolute paths stay."""
-    url = scenario.robot.model_url
+    """A relative file path in ``robot.model_url`` and ``robot.packages`` made absolute
+    against ``folder`` (the scenario file's folder), in place; ``package://`` URLs and
+    absolute paths stay."""
+    robot = scenario.robot
+    robot.packages = {name: (path if not path or Path(path).is_absolute()
+                             else str((Path(folder) / path).resolve()))
+                      for name, path in robot.packages.items()}
+    url = robot.model_url
     if "://" in url or not url or Path(url).is_absolute():
         return
-    scenario.robot.model_url = str((Path(folder) / url).resolve())
+    robot.model_url = str((Path(folder) / url).resolve())
 
 
 def dump_scenario(scenario: Scenario) -> str:

@@ -56,7 +56,6 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.robot.kinematics import KINEMATICS_BY_URL, shared_kinematics
-from drake_mm.robot.model import check_drivable
 
 from drake_mm.analysis.log_schema import SIGNALS
 from drake_mm.common.errors import OutputError
@@ -147,9 +146,7 @@ def kinematics_for(model_url):
     that does not fit the model one naming that option."""
     url = model_url if isinstance(model_url, str) else model_url.model_url
     try:
-        kin = shared_kinematics(model_url)
-        check_drivable(kin.plant, kin.indices, url)
-        return kin
+        return shared_kinematics(model_url)
     except ValueError as err:
         text = str(err)
         if text.startswith("robot."):  # names the option and what the model has

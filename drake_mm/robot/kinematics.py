@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.geometry import Box, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, PrismaticJoint
 from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable, cos, sin
 
 from drake_mm.common.codegen import python_function
@@ -56,23 +56,28 @@ class MobileManipulatorKinematics:
 
     def __init__(self, model_url: str = DEFAULT_MODEL_URL, *,
                  end_effector_frame: str = "end_effector", end_effector_offset=(0.0, 0.0, 0.0),
-                 platform_body: str = "platform", arm_joints=()):
+                 platform_body: str = "platform", arm_joints=(), locked_joints=(),
+                 packages=(), unreadable_meshes: str = "error"):
         self.model_url = model_url
         self.options = dict(end_effector_frame=end_effector_frame,
                             end_effector_offset=tuple(float(x) for x in end_effector_offset),
-                            platform_body=platform_body, arm_joints=tuple(arm_joints))
+                            platform_body=platform_body, arm_joints=tuple(arm_joints),
+                            locked_joints=_pairs(locked_joints), packages=_pairs(packages),
+                            unreadable_meshes=unreadable_meshes)
         self.key = model_key(model_url, self.options)
         plant = MultibodyPlant(0.0)
         # The geometry of the model too (the platform's footprint for the checks and the
         # figures); the plant is never simulated, so no diagram is built.
         self.scene_graph = SceneGraph()
         plant.RegisterAsSourceForSceneGraph(self.scene_graph)
-        base, instance = add_mobile_manipulator(plant, model_url, platform_body=platform_body)
+        base, instance, layout = add_mobile_manipulator(
+            plant, model_url, **load_options(self.options))
         plant.Finalize()
         self.plant = plant
-        self.indices = finalize_indices(plant, base, instance,
+        self.layout = layout
+        self.indices = finalize_indices(plant, base, instance, layout,
                                         end_effector_frame=end_effector_frame,
-                                        platform_body=platform_body, arm_joints=arm_joints)
+                                        platform_body=platform_body)
         self._context = plant.CreateDefaultContext()
         self._q_full = plant.GetPositions(self._context).copy()
         self._q_last = None
@@ -319,37 +324,49 @@ class MobileManipulatorKinematics:
         """Velocity limits of the arm joints, from the model (rad/s)."""
         return np.array([j.velocity_upper_limits()[0] for j in self.indices.arm_joints])
 
-    def leading_vertical_joints(self) -> list:
-        """Indices of the arm joints at the arm's base that turn about the vertical (at
-        the zero configuration): they move h round the arm's base without changing any
-        manipulability."""
+    def prismatic_joints(self) -> list:
+        """Indices of the arm joints that slide (prismatic: a torso lift, say)."""
+        return [k for k, j in enumerate(self.indices.arm_joints)
+                if isinstance(j, PrismaticJoint)]
+
+    def _axes_at_zero(self):
+        """(k, world axis) of each revolute arm joint at the zero configuration."""
         plant = self.plant
         ctx = plant.CreateDefaultContext()
-        out = []
         for k, joint in enumerate(self.indices.arm_joints):
+            if isinstance(joint, PrismaticJoint):
+                yield k, None
+                continue
             R_WF = plant.CalcRelativeTransform(ctx, plant.world_frame(),
                                                joint.frame_on_parent()).rotation().matrix()
-            axis = R_WF @ np.asarray(joint.revolute_axis(), dtype=float)
+            yield k, R_WF @ np.asarray(joint.revolute_axis(), dtype=float)
+
+    def leading_vertical_joints(self) -> list:
+        """Indices of the arm joints at the arm's base that turn about the vertical (at
+        the zero configuration; a vertical slide before them, a torso lift, leaves their
+        axis vertical): they move h round the arm's base without changing any
+        manipulability or height."""
+        out = []
+        for k, axis in self._axes_at_zero():
+            if axis is None:
+                joint = self.indices.arm_joints[k]
+                R = self.plant.CalcRelativeTransform(
+                    self.plant.CreateDefaultContext(), self.plant.world_frame(),
+                    joint.frame_on_parent()).rotation().matrix()
+                if abs(abs((R @ np.asarray(joint.translation_axis(), float))[2]) - 1) < 1e-9:
+                    continue  # a vertical slide
+                break
             if abs(abs(axis[2]) - 1.0) > 1e-9:
                 break
             out.append(k)
         return out
 
     def pitch_joints(self) -> list:
-        """Indices of the arm joints whose axis is horizontal at the zero configuration
-        (they raise and lower the arm), base to tip."""
-        plant = self.plant
-        ctx = plant.CreateDefaultContext()
-        out = []
-        for k, joint in enumerate(self.indices.arm_joints):
-            X_WF = plant.CalcRelativeTransform(ctx, plant.world_frame(), joint.frame_on_parent())
-            axis = X_WF.rotation().matrix() @ np.asarray(joint.revolute_axis(), dtype=float)
-            if abs(axis[2]) < 1e-9:
-                # a roll joint along its link is horizontal too: keep joints whose axis
-                # is across the arm's reach (y of the platform at zero configuration)
-                if abs(axis[0]) < 1e-9:
-                    out.append(k)
-        return out
+        """Indices of the revolute arm joints whose axis is horizontal at the zero
+        configuration and across the arm's reach (y of the platform; a roll joint along
+        its link is horizontal too, but along x): they raise and lower the arm."""
+        return [k for k, axis in self._axes_at_zero()
+                if axis is not None and abs(axis[2]) < 1e-9 and abs(axis[0]) < 1e-9]
 
     def manipulability_measure(self) -> str:
         """What :meth:`optimal_arm_configuration` maximises: ``"arm"`` (the arm alone,
@@ -376,11 +393,13 @@ class MobileManipulatorKinematics:
         ----------
         theta0 : starting guess; default the paper's kind of posture: 0.6 rad on the
             first pitch joint (:meth:`pitch_joints`), -1.2 rad on the second, 0 elsewhere
-            (inside the limits).  The optimum found is the local one from there (an arm
-            has mirror optima of the same manipulability: this picks the elbow-up one).
+            (inside the limits), signed so that the first raises the upper arm whichever
+            way the model's pitch axes point.  The optimum found is the local one from
+            there (an arm has mirror optima of the same manipulability: this picks the
+            elbow-up one).
         fixed : indices of joints kept at ``theta0``; default the leading joints that
-            turn about the vertical (:meth:`leading_vertical_joints`: they do not change
-            the manipulability).
+            turn about the vertical (:meth:`leading_vertical_joints`) and the slides
+            (:meth:`prismatic_joints`): they do not change the manipulability.
         tol : tolerance of the optimiser.
 
         Returns
@@ -390,13 +409,15 @@ class MobileManipulatorKinematics:
 
         The result is computed once per set of arguments and kept on this object.
         """
-        if fixed is None:
-            fixed = self.leading_vertical_joints()
+        if fixed is None:   # (a slide changes no manipulability either)
+            fixed = sorted(set(self.leading_vertical_joints()) | set(self.prismatic_joints()))
         lo, hi = self.joint_limits()
         if theta0 is None:
             theta0 = np.zeros(self.na)
+            axes = dict(self._axes_at_zero())
             for k, value in zip(self.pitch_joints(), (0.6, -1.2)):
-                theta0[k] = value
+                # a turn about the world axis a lifts a point ahead (x) at rate -a_y
+                theta0[k] = value * (1.0 if axes[k][1] < 0 else -1.0)
             theta0 = np.clip(theta0, lo, hi)
         theta0 = np.asarray(theta0, dtype=float)
         key = (tuple(theta0), tuple(fixed), float(tol))
@@ -442,16 +463,40 @@ class MobileManipulatorKinematics:
         return theta, -float(res.fun)
 
 
+def _pairs(mapping) -> tuple:
+    """A {name: value} mapping (or its sorted pairs) as sorted pairs (hashable)."""
+    items = mapping.items() if isinstance(mapping, dict) else mapping
+    return tuple(sorted((str(k), v) for k, v in items))
+
+
+def load_options(options: dict) -> dict:
+    """The keyword arguments of :func:`~drake_mm.robot.model.add_mobile_manipulator` from
+    the model options (those of :class:`MobileManipulatorKinematics`)."""
+    return dict(platform_body=options["platform_body"],
+                end_effector_frame=options["end_effector_frame"],
+                arm_joints=tuple(options["arm_joints"]),
+                locked_joints=dict(options["locked_joints"]),
+                packages=dict(options["packages"]),
+                unreadable_meshes=options["unreadable_meshes"])
+
+
+#: The model options of the shipped robot's defaults.
+DEFAULT_OPTIONS = dict(end_effector_frame="end_effector", end_effector_offset=(0.0, 0.0, 0.0),
+                       platform_body="platform", arm_joints=(), locked_joints=(), packages=(),
+                       unreadable_meshes="error")
+
+
 def model_key(model_url: str, options: dict | None = None):
     """The cache key of a model: its URL alone with the default options, else the URL
     and the options (see :class:`MobileManipulatorKinematics`)."""
-    default = dict(end_effector_frame="end_effector", end_effector_offset=(0.0, 0.0, 0.0),
-                   platform_body="platform", arm_joints=())
+    default = DEFAULT_OPTIONS
     if not options:
         return model_url
     options = {**default, **options}
     options["end_effector_offset"] = tuple(float(x) for x in options["end_effector_offset"])
     options["arm_joints"] = tuple(options["arm_joints"])
+    options["locked_joints"] = _pairs(options["locked_joints"])
+    options["packages"] = _pairs(options["packages"])
     if options == default:
         return model_url
     return (model_url,) + tuple(sorted(options.items()))

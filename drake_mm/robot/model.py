@@ -10,25 +10,41 @@ parses it (or any user's model) into a ``MultibodyPlant`` and adds the planar ba
 the paper's ``q = [x, y, psi, theta_1 ... theta_na]``.  What the model is comes from the
 ``robot`` options (:class:`drake_mm.schema.RobotConfig`): the platform's link, the
 end-effector frame (any frame, with an offset) and the arm joints, by default the
-actuated 1-DOF joints on the chain from the platform to the end effector (never a wheel
-or another joint off that chain: :func:`finalize_indices`).
+1-DOF joints (revolute, continuous, prismatic) on the chain from the platform to the end
+effector.  Every other moving joint that is not a wheel (a head, a gripper, a torso the
+user locks) is welded at its value when the model is loaded, and an arm joint without an
+actuator gets one (:class:`ModelLayout` says what was decided).  ``package://`` URLs
+resolve as ROS users expect (:mod:`drake_mm.robot.packages`); collision meshes Drake
+cannot read are named, or replaced by their bounding boxes (:mod:`drake_mm.robot.meshes`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform
 from pydrake.multibody.tree import (
     ModelInstanceIndex,
     PlanarJoint,
+    PrismaticJoint,
     RevoluteJoint,
+    WeldJoint,
 )
+
+from drake_mm.robot.meshes import (
+    replace_unreadable_meshes,
+    unreadable_collision_meshes,
+    unreadable_mesh_message,
+)
+from drake_mm.robot.packages import fill_package_map, model_file_of
 
 #: The default robot, as a ``package://`` URL.
 from drake_mm.schema import DEFAULT_MODEL_URL
@@ -57,13 +73,58 @@ def models_dir() -> Path:
     return folder
 
 
-def make_parser(plant: MultibodyPlant) -> Parser:
-    """A Parser of ``plant`` that knows the ``drake_mm`` package."""
+def make_parser(plant: MultibodyPlant, model_url: str = DEFAULT_MODEL_URL,
+                packages=None) -> Parser:
+    """A Parser of ``plant`` that finds the ``package://`` URLs of ``model_url``: the
+    ``drake_mm`` package, ``packages`` ({name: folder}), the ``package.xml`` files beside
+    and above the model file and ``ROS_PACKAGE_PATH``
+    (:func:`drake_mm.robot.packages.fill_package_map`)."""
     parser = Parser(plant)
-    package_map = parser.package_map()
-    if not package_map.Contains("drake_mm"):
-        package_map.AddPackageXml(str(models_dir() / "package.xml"))
+    fill_package_map(parser.package_map(), model_url, packages,
+                     drake_mm_package_xml=models_dir() / "package.xml")
     return parser
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelLayout:
+    """What was decided about the model's joints when it was loaded.
+
+    Attributes
+    ----------
+    arm_joints : names of the arm joints, base to tip.
+    locked : {name: value} of the joints welded at their value (rad or m): every moving
+        joint that is neither an arm joint nor a wheel.
+    wheels : names of the wheel joints, left free (the planar base joint stands for the
+        drive).
+    added_actuators : arm joints that had no actuator in the model (one was added).
+    replaced_meshes : ``(link, file, box size)`` of the collision meshes replaced by
+        their bounding boxes (``robot.unreadable_meshes: bounding_box``).
+    """
+
+    arm_joints: tuple = ()
+    locked: tuple = ()          # ((name, value), ...) in the model's joint order
+    wheels: tuple = ()
+    added_actuators: tuple = ()
+    replaced_meshes: tuple = ()
+
+    @property
+    def locked_joints(self) -> dict:
+        """{name: value} of the locked joints."""
+        return dict(self.locked)
+
+    def notes(self) -> list:
+        """One line per decision a user should know of (empty: none)."""
+        out = []
+        if self.locked:
+            out.append("locked joints (held at their value): " + ", ".join(
+                f"{name} = {value:.6g}" for name, value in self.locked))
+        if self.added_actuators:
+            out.append("arm joints without an actuator in the model, one added: "
+                       + ", ".join(self.added_actuators))
+        for link, filename, size in self.replaced_meshes:
+            out.append(f"collision mesh {filename} of link {link} replaced by its "
+                       f"bounding box {' x '.join(f'{v:.3g}' for v in size)} m")
+        return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +143,7 @@ class MobileManipulatorIndices:
     platform_body : the platform's link.
     chain_joints : every joint from the platform to the end effector, base to tip
         (welds included; for drawing the fixed links).
+    layout : the :class:`ModelLayout` decided at load (locked joints, wheels ...).
     """
 
     model_instance: ModelInstanceIndex
@@ -92,6 +154,7 @@ class MobileManipulatorIndices:
     end_effector_frame: object
     platform_body: object
     chain_joints: tuple = ()
+    layout: object = None
 
     @property
     def na(self) -> int:
@@ -109,14 +172,102 @@ class MobileManipulatorIndices:
         return N_P + self.na
 
 
+#: Words in a joint's or its child link's name that make it a wheel (left free).
+WHEEL_WORDS = ("wheel", "caster", "castor")
+
+
+def _is_wheel(joint) -> bool:
+    names = (joint.name().lower(), joint.child_body().name().lower())
+    return isinstance(joint, RevoluteJoint) and any(w in n for n in names for w in WHEEL_WORDS)
+
+
+def _joint_kind(joint) -> str:
+    return {RevoluteJoint: "revolute", PrismaticJoint: "prismatic"}.get(type(joint),
+                                                                        type(joint).__name__)
+
+
+def _default_value(joint) -> float:
+    """0 (the URDF's zero position) moved into the joint's limits."""
+    lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+    return float(min(max(0.0, lo), hi))
+
+
+def _weld(plant, joint, value: float) -> None:
+    """Replace the 1-DOF ``joint`` by a weld at ``value`` (before Finalize)."""
+    if isinstance(joint, RevoluteJoint):
+        X_FM = RigidTransform(AngleAxis(value, np.asarray(joint.revolute_axis(), float)),
+                              np.zeros(3))
+    else:
+        X_FM = RigidTransform(value * np.asarray(joint.translation_axis(), float))
+    parent, child = joint.frame_on_parent(), joint.frame_on_child()
+    X_PC = (parent.GetFixedPoseInBodyFrame() @ X_FM
+            @ child.GetFixedPoseInBodyFrame().inverse())
+    name, P, C = joint.name(), parent.body(), child.body()
+    for a in list(plant.GetJointActuatorIndices()):  # (per instance only once finalized)
+        if plant.get_joint_actuator(a).joint().index() == joint.index():
+            plant.RemoveJointActuator(plant.get_joint_actuator(a))
+    plant.RemoveJoint(joint)
+    plant.AddJoint(WeldJoint(name, P.body_frame(), C.body_frame(), X_PC))
+
+
+def _parse(parser, plant, model_url: str, unreadable_meshes: str):
+    """Parse the model; (instance, replaced meshes).  Unreadable collision meshes are an
+    error naming them, or replaced by their bounding boxes."""
+    path = model_file_of(model_url)
+    if path is None:  # package://: the file through the package map
+        name, _, rest = model_url[len("package://"):].partition("/")
+        if parser.package_map().Contains(name):
+            path = Path(parser.package_map().GetPath(name)) / rest
+    replaced = []
+    text = None
+    if path is not None and path.suffix.lower() == ".urdf" and path.is_file():
+        text = path.read_text(encoding="utf-8", errors="replace")
+        try:
+            bad = unreadable_collision_meshes(text)
+        except Exception:  # noqa: BLE001 - malformed XML: Drake's parser reports it
+            bad = []
+        if bad and unreadable_meshes != "bounding_box":
+            raise ValueError(unreadable_mesh_message(model_url, bad))
+        if bad:
+            try:
+                text, replaced = replace_unreadable_meshes(text, path.parent,
+                                                           parser.package_map())
+            except ValueError as err:
+                raise ValueError(f"robot.unreadable_meshes = 'bounding_box': {err}") from None
+        else:
+            text = None
+    try:
+        if text is not None:
+            (instance,) = parser.AddModelsFromString(text, "urdf")
+        elif model_url.startswith("package://"):
+            (instance,) = parser.AddModels(url=model_url)
+        else:
+            (instance,) = parser.AddModels(file_name=str(path))
+    except RuntimeError as err:
+        found = re.search(r"unknown package '([^']+)'", str(err))
+        if found:
+            raise ValueError(
+                f"robot.model_url = {model_url!r}: package://{found.group(1)}/... not "
+                f"found: no package {found.group(1)!r} in robot.packages, in a package.xml "
+                "beside or above the model file, or in ROS_PACKAGE_PATH (give "
+                f"robot.packages: {{{found.group(1)}: FOLDER}})") from None
+        raise
+    return instance, tuple(replaced)
+
+
 def add_mobile_manipulator(
     plant: MultibodyPlant,
     model_url: str = DEFAULT_MODEL_URL,
     *,
     base_damping=(0.0, 0.0, 0.0),
     platform_body: str = "platform",
+    end_effector_frame: str = "end_effector",
+    arm_joints=(),
+    locked_joints=None,
+    packages=None,
+    unreadable_meshes: str = "error",
 ):
-    """Parse the robot into ``plant`` and add its planar base joint.
+    """Parse the robot into ``plant``, lock the joints off the arm, add its planar base.
 
     Parameters
     ----------
@@ -126,28 +277,86 @@ def add_mobile_manipulator(
         rolling resistance and the yaw friction of a skid-steer platform.
     platform_body : name of the platform's link, the root of the model (its origin is
         the reference point whose velocity is u).
+    end_effector_frame : the frame carrying the end effector.
+    arm_joints : names of the arm joints, base to tip; empty: every 1-DOF joint
+        (revolute, continuous or prismatic) on the chain from the platform to the end
+        effector that ``locked_joints`` does not name.
+    locked_joints : {name: value} (rad or m) of joints to lock at a chosen value; every
+        other moving joint that is neither an arm joint nor a wheel (:data:`WHEEL_WORDS`)
+        is locked at 0 (or its limit nearest 0).  A locked joint is welded at load.
+    packages : {name: folder} of ``package://`` packages (see :func:`make_parser`).
+    unreadable_meshes : "error" or "bounding_box" (see :mod:`drake_mm.robot.meshes`).
 
     Returns
     -------
-    (base_joint, model_instance)
-        Pass both to :func:`finalize_indices` once the plant is finalized.
+    (base_joint, model_instance, layout)
+        Pass them to :func:`finalize_indices` once the plant is finalized; ``layout`` is
+        the :class:`ModelLayout`.
 
     Raises
     ------
     ValueError
-        Naming ``robot.platform_body`` and the model's links, if there is no such link.
+        Naming the ``robot`` option and what the model has instead.
     """
-    parser = make_parser(plant)
-    if model_url.startswith("package://"):
-        (instance,) = parser.AddModels(url=model_url)
-    else:
-        (instance,) = parser.AddModels(file_name=str(model_url))
+    locked_joints = dict(locked_joints or {})
+    parser = make_parser(plant, model_url, packages)
+    instance, replaced = _parse(parser, plant, model_url, unreadable_meshes)
     if not plant.HasBodyNamed(platform_body, instance):
         names = [plant.get_body(i).name() for i in plant.GetBodyIndices(instance)]
         raise ValueError(
             f"robot.platform_body = {platform_body!r}: model {model_url!r} has no link of "
             f"that name (its links: {', '.join(names)})")
     platform = plant.GetBodyByName(platform_body, instance)
+    if not plant.HasFrameNamed(end_effector_frame, instance):
+        raise ValueError(
+            f"robot.end_effector_frame = {end_effector_frame!r}: the model has no frame of "
+            f"that name (its frames: {', '.join(_frame_names(plant, instance))})")
+    ee = plant.GetFrameByName(end_effector_frame, instance)
+    chain = chain_joints(plant, ee.body(), platform)
+    if chain is None:
+        raise ValueError(
+            f"robot.end_effector_frame = {end_effector_frame!r} (on link "
+            f"{ee.body().name()!r}) is not on a chain of joints below the platform "
+            f"{platform_body!r}")
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
+    by_name = {j.name(): j for j in joints}
+    for name in locked_joints:
+        if name not in by_name or not by_name[name].num_velocities():
+            moving = [j.name() for j in joints if j.num_velocities()]
+            raise ValueError(f"robot.locked_joints: the model has no moving joint {name!r} "
+                             f"(its moving joints: {', '.join(moving)})")
+    arm = _arm_joints(plant, instance, chain, arm_joints, locked_joints, platform_body,
+                      end_effector_frame)
+    arm_ids = {j.index() for j in arm}
+    wheels, to_lock = [], []
+    for joint in joints:
+        if not joint.num_velocities() or joint.index() in arm_ids:
+            continue
+        if joint.name() not in locked_joints and _is_wheel(joint) and \
+                all(joint.index() != c.index() for c in chain):
+            wheels.append(joint.name())
+            continue
+        if not isinstance(joint, (RevoluteJoint, PrismaticJoint)):
+            raise ValueError(
+                f"joint {joint.name()!r} of {model_url!r} is a {type(joint).__name__}: only "
+                "1-DOF joints (revolute, continuous, prismatic) can be arm joints or locked")
+        value = float(locked_joints.get(joint.name(), _default_value(joint)))
+        lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ValueError(f"robot.locked_joints.{joint.name()} = {value:.6g}: outside the "
+                             f"joint's limits [{lo:.6g}, {hi:.6g}]")
+        to_lock.append((joint.name(), value))
+    arm_names = tuple(j.name() for j in arm)
+    for name, value in to_lock:
+        _weld(plant, plant.GetJointByName(name, instance), value)
+    actuated = {plant.get_joint_actuator(a).joint().name()
+                for a in plant.GetJointActuatorIndices()
+                if plant.get_joint_actuator(a).joint().model_instance() == instance}
+    added = []
+    for name in arm_names:
+        if name not in actuated:
+            plant.AddJointActuator(f"{name}_actuator", plant.GetJointByName(name, instance))
+            added.append(name)
     base = plant.AddJoint(
         PlanarJoint(
             "base",
@@ -156,7 +365,50 @@ def add_mobile_manipulator(
             np.asarray(base_damping, dtype=float),
         )
     )
-    return base, instance
+    layout = ModelLayout(arm_joints=arm_names, locked=tuple(to_lock), wheels=tuple(wheels),
+                         added_actuators=tuple(added), replaced_meshes=replaced)
+    return base, instance, layout
+
+
+def _arm_joints(plant, instance, chain, arm_joints, locked_joints, platform_body,
+                end_effector_frame) -> list:
+    """The arm joints (Joint objects, base to tip), checked against the chain."""
+    moving_chain = [j for j in chain if j.num_velocities()]
+    for joint in moving_chain:
+        if joint.num_velocities() != 1:
+            raise ValueError(
+                f"joint {joint.name()!r} on the chain from {platform_body!r} to "
+                f"{end_effector_frame!r} is a {type(joint).__name__}: the chain may hold "
+                "1-DOF joints (revolute, continuous, prismatic) and fixed ones only")
+    if arm_joints:
+        arm = []
+        for name in arm_joints:
+            if not plant.HasJointNamed(name, instance):
+                names = [plant.get_joint(j).name() for j in plant.GetJointIndices(instance)]
+                raise ValueError(f"robot.arm_joints: the model has no joint {name!r} (its "
+                                 f"joints: {', '.join(names)})")
+            joint = plant.GetJointByName(name, instance)
+            if all(j.index() != joint.index() for j in chain):
+                raise ValueError(
+                    f"robot.arm_joints: joint {name!r} is not on the chain from "
+                    f"{platform_body!r} to {end_effector_frame!r} (that chain: "
+                    f"{', '.join(j.name() for j in moving_chain)})")
+            if name in locked_joints:
+                raise ValueError(f"robot.locked_joints: joint {name!r} is also in "
+                                 "robot.arm_joints (an arm joint moves; choose one)")
+            arm.append(joint)
+        position = {j.index(): k for k, j in enumerate(chain)}
+        base_to_tip = sorted(arm, key=lambda j: position[j.index()])
+        if base_to_tip != arm:
+            raise ValueError(f"robot.arm_joints = {list(arm_joints)}: give them base to tip "
+                             f"({', '.join(j.name() for j in base_to_tip)})")
+    else:
+        arm = [j for j in moving_chain if j.name() not in locked_joints]
+        if not arm:
+            raise ValueError(
+                f"the chain from {platform_body!r} to {end_effector_frame!r} has no moving "
+                "1-DOF joint left for the arm; name the arm joints in robot.arm_joints")
+    return arm
 
 
 def _frame_names(plant, instance) -> list:
@@ -178,72 +430,15 @@ def chain_joints(plant, body, platform) -> list:
     return chain[::-1]
 
 
-def finalize_indices(plant: MultibodyPlant, base: PlanarJoint, instance, *,
-                     end_effector_frame: str = "end_effector",
-                     platform_body: str = "platform",
-                     arm_joints=()) -> MobileManipulatorIndices:
-    """Collect the index maps of a finalized plant (see :func:`add_mobile_manipulator`).
-
-    Parameters
-    ----------
-    end_effector_frame : name of the frame carrying the end effector (a link's body
-        frame or a ``<frame>`` of the model).
-    platform_body : the platform's link (as given to :func:`add_mobile_manipulator`).
-    arm_joints : names of the arm joints, base to tip; empty: every actuated 1-DOF joint
-        on the chain from the platform to the end-effector frame.
-
-    Raises
-    ------
-    ValueError
-        Naming the ``robot`` option and what the model has instead: no such frame, no
-        such joint, a joint off the chain, a joint that is not revolute.
-    """
-    if not plant.HasFrameNamed(end_effector_frame, instance):
-        raise ValueError(
-            f"robot.end_effector_frame = {end_effector_frame!r}: the model has no frame of "
-            f"that name (its frames: {', '.join(_frame_names(plant, instance))})")
+def finalize_indices(plant: MultibodyPlant, base: PlanarJoint, instance,
+                     layout: ModelLayout, *, end_effector_frame: str = "end_effector",
+                     platform_body: str = "platform") -> MobileManipulatorIndices:
+    """Collect the index maps of a finalized plant (see :func:`add_mobile_manipulator`,
+    which chose and checked the arm joints: ``layout.arm_joints``)."""
     ee = plant.GetFrameByName(end_effector_frame, instance)
     platform = plant.GetBodyByName(platform_body, instance)
     chain = chain_joints(plant, ee.body(), platform)
-    if chain is None:
-        raise ValueError(
-            f"robot.end_effector_frame = {end_effector_frame!r} (on link "
-            f"{ee.body().name()!r}) is not on a chain of joints below the platform "
-            f"{platform_body!r}")
-    actuated = {plant.get_joint_actuator(a).joint().index()
-                for a in plant.GetJointActuatorIndices(instance)}
-    if arm_joints:
-        arm = []
-        for name in arm_joints:
-            if not plant.HasJointNamed(name, instance):
-                names = [plant.get_joint(j).name() for j in plant.GetJointIndices(instance)]
-                raise ValueError(f"robot.arm_joints: the model has no joint {name!r} (its "
-                                 f"joints: {', '.join(names)})")
-            joint = plant.GetJointByName(name, instance)
-            if all(j.index() != joint.index() for j in chain):
-                raise ValueError(
-                    f"robot.arm_joints: joint {name!r} is not on the chain from "
-                    f"{platform_body!r} to {end_effector_frame!r} (that chain: "
-                    f"{', '.join(j.name() for j in chain if j.num_velocities())})")
-            arm.append(joint)
-        position = {j.index(): k for k, j in enumerate(chain)}
-        base_to_tip = sorted(arm, key=lambda j: position[j.index()])
-        if base_to_tip != arm:
-            raise ValueError(f"robot.arm_joints = {list(arm_joints)}: give them base to tip "
-                             f"({', '.join(j.name() for j in base_to_tip)})")
-    else:
-        arm = [j for j in chain if j.num_velocities() == 1 and j.index() in actuated]
-        if not arm:
-            raise ValueError(
-                f"the chain from {platform_body!r} to {end_effector_frame!r} has no actuated "
-                "1-DOF joint (an arm joint needs a <transmission>); name the arm joints in "
-                "robot.arm_joints")
-    for joint in arm:
-        if not isinstance(joint, RevoluteJoint):
-            raise ValueError(
-                f"arm joint {joint.name()!r} is {type(joint).__name__}; only "
-                "revolute arm joints are supported"
-            )
+    arm = [plant.GetJointByName(name, instance) for name in layout.arm_joints]
     q_index = np.array(
         [base.position_start() + k for k in range(3)] + [j.position_start() for j in arm]
     )
@@ -259,37 +454,8 @@ def finalize_indices(plant: MultibodyPlant, base: PlanarJoint, instance, *,
         end_effector_frame=ee,
         platform_body=platform,
         chain_joints=tuple(chain),
+        layout=layout,
     )
-
-
-def check_drivable(plant, indices: MobileManipulatorIndices, model_url: str) -> None:
-    """Check that the low-level loops can drive the model: every arm joint has its
-    actuator (its servo: the reflected rotor inertia) and every moving joint on the chain
-    from the platform to the end effector is an arm joint.  Actuated joints off that
-    chain (e.g. wheels) are left free: the planar base joint stands for the drive.
-
-    Raises
-    ------
-    ValueError
-        Naming the joints and what to do.
-    """
-    arm_ids = {j.index() for j in indices.arm_joints}
-    loose = [j.name() for j in indices.chain_joints
-             if j.num_velocities() and j.index() not in arm_ids]
-    if loose:
-        raise ValueError(
-            f"robot.arm_joints = {[j.name() for j in indices.arm_joints]}: joint(s) "
-            f"{', '.join(loose)} on the chain from the platform to the end effector of "
-            f"{model_url!r} are not arm joints, so nothing would drive them (they would "
-            "swing freely); list them in robot.arm_joints (with an actuator) or make "
-            "them fixed in the model")
-    actuated = {plant.get_joint_actuator(a).joint().index()
-                for a in plant.GetJointActuatorIndices()}
-    missing = [j.name() for j in indices.arm_joints if j.index() not in actuated]
-    if missing:
-        raise ValueError(
-            f"robot.model_url = {model_url!r}: arm joint(s) {', '.join(missing)} have no "
-            "actuator; give every arm joint one <transmission>")
 
 
 def platform_qdot(q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -21,14 +21,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Saturation
 
 from drake_mm.common.law_blocks import set_initial_state
-from drake_mm.robot.kinematics import MobileManipulatorKinematics, model_key
+from drake_mm.robot.kinematics import MobileManipulatorKinematics, load_options, model_key
 from drake_mm.robot.low_level_loops import (
     GRAVITY_IN_LAW_MAX_JOINTS,
     LowLevelGains,
     make_arm_gravity_feedforward,
     make_low_level_loops,
 )
-from drake_mm.robot.model import add_mobile_manipulator, check_drivable, finalize_indices
+from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
 from drake_mm.robot.obstacles import register_obstacles
 from drake_mm.robot.sensors import make_odometry_and_encoders
 from drake_mm.schema import RobotConfig
@@ -162,17 +162,17 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
     plant, scene_graph = AddMultibodyPlant(robot_plant_config(config), builder)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
-    base, instance = add_mobile_manipulator(
+    options = kinematics.options
+    base, instance, layout = add_mobile_manipulator(
         plant, config.model_url,
         base_damping=(config.rolling_resistance, config.rolling_resistance,
                       config.yaw_friction),
-        platform_body=config.platform_body,
-    )
+        **load_options(options))
     obstacle_ids = register_obstacles(plant, obstacles)
     plant.Finalize()
-    indices = finalize_indices(plant, base, instance, **{
-        k: v for k, v in config.model_options().items() if k != "end_effector_offset"})
-    check_drivable(plant, indices, config.model_url)
+    indices = finalize_indices(plant, base, instance, layout,
+                               end_effector_frame=options["end_effector_frame"],
+                               platform_body=options["platform_body"])
     nq_p, nv_p = plant.num_positions(), plant.num_velocities()
     # The kinematics' plant stands for this one in h and the gravity feed-forward.
     kp = kinematics.plant
