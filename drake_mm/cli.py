@@ -261,7 +261,19 @@ def main(argv=None) -> int:
     p_budget.add_argument("--out", default="out/error_budget")
     p_budget.add_argument("--duration", type=float, default=None)
     _add_sweep_parser(sub)
+    from drake_mm.live.command import add_live_parser
+
+    add_live_parser(sub, EXIT_STATUS_HELP)
     args = parser.parse_args(argv)
+    if args.command == "live":
+        from drake_mm.live.command import main as live_main
+
+        try:
+            scenario_file = _scenario_file(args.scenario)
+        except FileNotFoundError as err:
+            _error(f"error: {err}")
+            return 2
+        return live_main(scenario_file, args, _print_summary)
     if args.command == "error-budget":
         from drake_mm.studies.error_budget import main as budget_main
 

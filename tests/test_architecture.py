@@ -2,7 +2,7 @@
 
 Layers, lowest first (a module may import its own layer and the ones below):
 common -> control.laws -> schema -> robot -> control.systems -> analysis -> pipeline ->
-studies -> cli.  Function-level imports count too.
+studies -> live -> cli.  Function-level imports count too.
 """
 
 import ast
@@ -20,6 +20,7 @@ LAYERS = [
     "drake_mm.analysis",
     "drake_mm.pipeline",
     "drake_mm.studies",
+    "drake_mm.live",
     "drake_mm.cli",
     "drake_mm.__main__",
 ]

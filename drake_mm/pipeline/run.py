@@ -251,6 +251,13 @@ def received_signal() -> int | None:
     return _STOP.received
 
 
+def consume_stop_signal() -> None:
+    """Take the stop signal received as the normal end of a run (a live run's Ctrl-C):
+    its files, the figures too, are then written as at the end of its duration, and a
+    next signal is a first one again."""
+    _STOP.received = None
+
+
 def save_npz(path: Path, arrays: dict) -> None:
     """np.savez to a temporary file, then rename (never a half-written log.npz)."""
     atomic.save_npz(path, arrays)
@@ -264,7 +271,7 @@ def save_text(path: Path, text: str) -> None:
 #: The names of a run's outputs in its folder (``NAME`` the run's name): a new run
 #: replaces them all; any other file of the folder is carried over.
 RUN_OUTPUTS = ("summary.json", "log.npz", "scenario.yaml", "meshcat.html", "diagram.*",
-               "diagram_full.*", "NAME_*.png", "*.tmp")
+               "diagram_full.*", "NAME_*.png", "interactions.yaml", "*.tmp")
 
 
 def is_run_output(filename: str, name: str) -> bool:
@@ -365,9 +372,10 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
                       limit_loggers=limit_loggers)
 
 
-def prepare_run(scenario: Scenario, *, meshcat=None) -> RunDiagram:
-    """The scenario's station (checked, built once) with the run's systems around it."""
-    return add_run_systems(build_station(scenario), meshcat=meshcat)
+def prepare_run(scenario: Scenario, *, meshcat=None, reference=None) -> RunDiagram:
+    """The scenario's station (checked, built once) with the run's systems around it;
+    ``reference`` as for :func:`~drake_mm.pipeline.station.build_station`."""
+    return add_run_systems(build_station(scenario, reference=reference), meshcat=meshcat)
 
 
 def collect_log(run: RunDiagram, context) -> dict:
@@ -424,11 +432,15 @@ class _RunProgress:
             self._bar.close()
 
 
-def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
+def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, advance=None):
     """Simulate the run's scenario; returns (context, wall seconds, error or None).
 
     With ``progress``, a progress bar with the ETA on stderr when it is a terminal, plain
-    progress lines otherwise (every ``chunk`` simulated seconds)."""
+    progress lines otherwise (every ``chunk`` simulated seconds).  ``advance``, if given,
+    runs the simulation after its initialisation instead of the chunks to the duration:
+    ``advance(simulator, events, progress, drain_limit_loggers)`` (a live run's loop;
+    ``events`` the station's timed events, ``progress`` with ``note(t, what)`` and
+    ``update(t)``)."""
     station, scenario = run.station, run.scenario
     simulator = Simulator(run.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
@@ -453,7 +465,9 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0):
     shown = _RunProgress(scenario.name, scenario.duration, progress)
     try:
         simulator.Initialize()  # the first samples are taken here: it may stop the run too
-        while t < scenario.duration - 1e-12:
+        if advance is not None:
+            advance(simulator, events, shown, drain_limit_loggers)
+        while advance is None and t < scenario.duration - 1e-12:
             t = min(t + chunk, scenario.duration)
             while events and events[0][0] <= t:
                 t_event, apply, what = events.pop(0)
@@ -596,7 +610,7 @@ def _write_summary(run_dir: Path, summary: dict, written: _Written) -> None:
 
 
 def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: bool = False,
-                 progress: bool = True) -> dict:
+                 progress: bool = True, live=None) -> dict:
     """Run one scenario and write its outputs in ``out_dir / scenario.name``.
 
     The run holds the lock of its folder and writes in a staging folder, put in place
@@ -623,6 +637,10 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     SystemExit
         A second stop signal came during the final write: 128 + its number, once the
         run is in place.
+
+    ``live``: a live run's :class:`~drake_mm.live.driver.LiveRun`, which builds the
+    diagram, runs the simulation, and adds its obstacles, summary entries and
+    ``interactions.yaml`` to the run's outputs.
     """
     run_dir = Path(out_dir) / scenario.name
     written = _Written()
@@ -633,7 +651,8 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
         try:
             with _FinalWrite() as final:
                 summary = _write_run(scenario, stage.path, run_dir, final, written,
-                                     figures=figures, html=html, progress=progress)
+                                     figures=figures, html=html, progress=progress,
+                                     live=live)
                 if written.summary:
                     stage.commit()
         finally:
@@ -658,7 +677,8 @@ def _build_stopped_summary(scenario: Scenario, err: KeyboardInterrupt, doing: st
 
 
 def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrite,
-               written: _Written, *, figures: bool, html: bool, progress: bool) -> dict:
+               written: _Written, *, figures: bool, html: bool, progress: bool,
+               live=None) -> dict:
     """Build, simulate and write the run's files in ``stage`` (``run_dir`` is where
     they will be, for the messages); returns the summary."""
     doing = "building the diagram"
@@ -668,7 +688,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
             from pydrake.geometry import Meshcat, MeshcatParams
 
             meshcat = Meshcat(MeshcatParams(host="localhost"))
-        run = prepare_run(scenario, meshcat=meshcat)
+        run = prepare_run(scenario, meshcat=meshcat) if live is None else live.prepare()
         doing = "writing scenario.yaml"
         save_text(stage / "scenario.yaml", dump_scenario(scenario))
         # The block diagram of Fig. 4 (the station), and the whole diagram as run.
@@ -693,7 +713,8 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
         return summary
     if meshcat is not None:
         meshcat.StartRecording()
-    context, wall, error = simulate(run, progress=progress)
+    context, wall, error = simulate(run, progress=progress,
+                                    advance=None if live is None else live.advance)
     final.begin()  # from here a stop signal waits until the run's files are in place
     stopped_by = _stop_signal_of(error)
     # The log and the summary first; a stop signal meanwhile waits until they are written.
@@ -711,16 +732,22 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
     }
     try:
         save_npz(stage / "log.npz", log)
+        if live is not None:
+            live.write_files(stage)
     except OutputError as err:
         written.error = err
         summary["complete"] = False
         summary["output_error"] = str(err)
     # The clearance (platform collision geometry to obstacles): metrics and figure.
-    clearance = platform_clearance(
-        log["q"], run.station.kinematics.platform_collision_shapes(), scenario.obstacles)
+    shapes = run.station.kinematics.platform_collision_shapes()
+    clearance = platform_clearance(log["q"], shapes, scenario.obstacles)
+    if live is not None:  # and the obstacles dropped, while they stood
+        clearance = np.minimum(clearance, live.clearance(log, shapes))
     summary["metrics"] = compute_metrics(log, scenario, clearance=clearance)
     _clearance_with_checks(summary["metrics"], run.collision_monitor)
     summary.update(run_events(run))
+    if live is not None:
+        summary.update(live.summary())
     summary["versions"] = versions()
     _write_summary(stage, summary, written)
     if written.error is not None:
@@ -750,7 +777,8 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
                         log, stage, scenario.name,
                         platform_size=None if box is None else box[:3],
                         platform_height_offset=0.0 if box is None else box[3],
-                        obstacles=[o.drawing() for o in scenario.obstacles],
+                        obstacles=[o.drawing() for o in scenario.obstacles + (
+                            [] if live is None else live.obstacles())],
                         clearance=clearance, limits=np.asarray(scenario.controller.limits),
                         problem=scenario.reference.problem,
                         chi_bounds=scenario.compensator.bound.projection_box(

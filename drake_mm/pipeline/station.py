@@ -114,8 +114,13 @@ def make_reference(scenario: Scenario, period: float):
     return PathReference(make_path(ref), ref.v_P, ref.k1, period, **windows)  # sec. 3.3
 
 
-def build_station(scenario: Scenario) -> Station:
+def build_station(scenario: Scenario, *, reference=None) -> Station:
     """Build the diagram of Fig. 4 for ``scenario`` (checked first, once per scenario).
+
+    ``reference``: a system to be the ``reference`` block instead of the scenario's
+    (a live run's, :mod:`drake_mm.live.reference`): output ports ``h_d``, ``v_hd``,
+    ``a_hd`` (and ``s``, ``rho`` for path following), an input port ``h`` if it reads
+    the end effector.
 
     The implementation of the plant-rate blocks (compensator, impedance filter, the
     robot's loops and encoders) is ``scenario.implementation`` for all of them.
@@ -134,7 +139,8 @@ def build_station(scenario: Scenario) -> Station:
     na = robot.na
     robot_sys = builder.AddSystem(robot.diagram)
     ctrl_p = scenario.controller
-    reference = builder.AddNamedSystem("reference", make_reference(scenario, ctrl_p.period))
+    reference = builder.AddNamedSystem("reference", make_reference(scenario, ctrl_p.period)
+                                       if reference is None else reference)
     controller = builder.AddNamedSystem(
         "kinematic_controller",
         KinematicController(kinematics, ctrl_p, max_error=scenario.guards.max_error))

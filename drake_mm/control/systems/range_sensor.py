@@ -23,11 +23,12 @@ Two models (``sensor.model``, ours: the paper does not describe its sensor):
 Both read the true pose of the platform (the sensor is on the robot), every ``period``.
 """
 
+import copy
 import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import Box, Cylinder, QueryObject
+from pydrake.geometry import Box, Cylinder, QueryObject, Role
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_mm.common.errors import check_finite
@@ -161,6 +162,7 @@ class RangeSensor(LeafSystem):
             assert len(prisms) == len(self._obstacles)
             self._frame = platform_frame_id
             self._prisms = list(prisms)
+            self._version = None            # the scene graph's, at the last scan
             self._mount = np.asarray(mount, dtype=float)
             self._angles = scan_angles(math.radians(params.field_of_view_deg),
                                        math.radians(params.resolution_deg))
@@ -186,13 +188,24 @@ class RangeSensor(LeafSystem):
         """The scanner's ray directions (rad, counter-clockwise from the heading)."""
         return self._angles
 
+    def _current_prisms(self, query_object) -> list:
+        """The obstacles' prisms as the scene graph holds them now: recomputed when its
+        proximity geometry changed since the last scan (an obstacle moved during a run)."""
+        inspector = query_object.inspector()
+        version = inspector.geometry_version()
+        if self._version is None or not version.IsSameAs(self._version, Role.kProximity):
+            self._prisms = obstacle_prisms(inspector, self._obstacles)
+            self._version = copy.copy(version)
+        return self._prisms
+
     def scan(self, query_object, t):
         """The scanner's ranges (one per ray) at time ``t``, and the scan's origin (x, y)."""
+        prisms = self._current_prisms(query_object)
         X_WP = query_object.GetPoseInWorld(self._frame)
         origin = X_WP @ self._mount
         heading = math.atan2(X_WP.rotation().matrix()[1, 0], X_WP.rotation().matrix()[0, 0])
         circles, boxes = [], []
-        for (kind, params, z_low, z_high), t_appear in zip(self._prisms, self._appear):
+        for (kind, params, z_low, z_high), t_appear in zip(prisms, self._appear):
             if t < t_appear or not (z_low <= origin[2] <= z_high):
                 continue  # not there yet, or not cut by the scan plane
             (circles if kind == "circle" else boxes).append(params)

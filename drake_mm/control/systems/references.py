@@ -131,6 +131,15 @@ def make_trajectory_reference(trajectory, implementation: str = "symbolic"):
     return diagram
 
 
+def default_search_windows(path, v_P: float, period: float) -> tuple[float, float]:
+    """:class:`PathReference`'s default search window (back, ahead) in units of s:
+    ``d = max(20 period v_P / |P'(s_min)|, 0.02 (s_max - s_min))`` and ``2 d``."""
+    span = path.s_max - path.s_min
+    speed = max(np.linalg.norm(path.tangent(path.s_min)), 1e-9)
+    default = max(20 * period * v_P / speed, 0.02 * span)
+    return default, 2 * default
+
+
 class PathReference(LeafSystem):
     """Closest-point path reference for path following (section 3.3).
 
@@ -191,11 +200,9 @@ class PathReference(LeafSystem):
         assert np.isfinite(stop_distance) and stop_distance >= 0, \
             f"stop_distance = {stop_distance}: must be >= 0"
         self._stop = float(stop_distance)
-        span = path.s_max - path.s_min
-        speed = max(np.linalg.norm(path.tangent(path.s_min)), 1e-9)
-        default = max(20 * period * v_P / speed, 0.02 * span)
-        self._back = float(window_back if window_back is not None else default)
-        self._fwd = float(window_fwd if window_fwd is not None else 2 * default)
+        back, fwd = default_search_windows(path, v_P, period)
+        self._back = float(window_back if window_back is not None else back)
+        self._fwd = float(window_fwd if window_fwd is not None else fwd)
         assert self._back >= 0 and self._fwd >= 0 and self._back + self._fwd > 0, \
             (self._back, self._fwd)
         self._n = int(n_samples)
