@@ -231,36 +231,59 @@ def platform_footprint(kin):
     """The platform's footprint on the floor in its own frame, from the model.
 
     Returns ``(shapes, description)``: shapes is a list of ``("poly", (N, 2) array)``
-    (a box's projected corners, convex) or ``("circle", centre, radius)`` (a vertical
-    cylinder or a sphere), from the platform's collision geometry in the model
-    (``kin``: its :class:`MobileManipulatorKinematics`); description is e.g.
-    ``"0.508 x 0.497 m box"``.  A platform without box, cylinder or sphere collision
-    geometry is an error.
+    (the convex hull in the plane of a box, a horizontal or tilted cylinder, a capsule,
+    an ellipsoid or a mesh) or ``("circle", centre, radius)`` (a vertical cylinder or a
+    sphere), one per collision shape of the platform in the model (``kin``: its
+    :class:`MobileManipulatorKinematics`); description is e.g. ``"0.508 x 0.497 m box"``.
+    A platform without collision geometry is an error.
     """
     from pydrake.geometry import Box, Cylinder, Sphere
+
+    from drake_mm.robot.kinematics import shape_outline
 
     shapes, names = [], []
     for shape, X_BG in kin.platform_collision_shapes():
         R, p = X_BG.rotation().matrix(), X_BG.translation()
-        if isinstance(shape, Box):
-            size = np.array([shape.width(), shape.depth(), shape.height()])
-            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
-                                for sz in (-1, 1)]) * size / 2
-            xy = (corners @ R.T + p)[:, :2]
-            shapes.append(("poly", convex_hull(xy)))
-            names.append(f"{_fmt(size[0])} x {_fmt(size[1])} m box")
-        elif isinstance(shape, Sphere):
+        if isinstance(shape, Sphere):
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
             names.append(f"sphere of radius {_fmt(shape.radius())} m")
         elif isinstance(shape, Cylinder) and abs(abs(R[2, 2]) - 1) < 1e-9:
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
             names.append(f"cylinder of radius {_fmt(shape.radius())} m")
+        else:
+            points = shape_outline(shape, X_BG)
+            if points is None:
+                continue
+            hull = convex_hull(points[:, :2])
+            shapes.append(("poly", hull))
+            if isinstance(shape, Box):
+                names.append(f"{_fmt(shape.width())} x {_fmt(shape.depth())} m box")
+            else:
+                extent = hull.max(axis=0) - hull.min(axis=0)
+                names.append(f"{type(shape).__name__.lower()} of "
+                             f"{_fmt(extent[0])} x {_fmt(extent[1])} m")
     if not shapes:
         raise ScenarioError(
-            f"robot.model_url = {kin.model_url!r}: the platform link has no box, vertical "
-            "cylinder or sphere collision geometry (needed for the obstacle checks and "
-            "the range sensor)")
+            f"robot.model_url = {kin.model_url!r}: the platform link "
+            f"{kin.indices.platform_body.name()!r} has no collision geometry (needed for "
+            "the footprint: the obstacle checks, the range sensor, the safety layer); give "
+            "it a <collision> shape")
     return shapes, " + ".join(names)
+
+
+def _check_robot_build(sc, kin) -> None:
+    """What building the robot computes from the model, computed here by the same
+    functions, so that a check and a run refuse the same scenarios: the platform's
+    footprint (the range sensor, the safety layer) and the low-level loops' gains with
+    their explicit-step stability over the workspace
+    (:func:`drake_mm.robot.loop_gains.arm_loop_report`)."""
+    from drake_mm.robot.loop_gains import arm_loop_report
+
+    platform_footprint(kin)
+    try:
+        arm_loop_report(kin, sc.robot, kin.optimal_arm_configuration()[0])
+    except ValueError as err:
+        raise ScenarioError(str(err)) from err
 
 
 def _obstacle_shape(obs):
@@ -862,6 +885,7 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_initial_error(scenario, kin)
     _check_leakage(scenario)
     _check_obstacles(scenario, kin)
+    _check_robot_build(scenario, kin)
     if key is not None:
         _CHECKED.add(key)
         try:

@@ -128,16 +128,28 @@ class MobileManipulatorKinematics:
                 for gid in self.plant.GetCollisionGeometriesForBody(self.indices.platform_body)]
 
     def platform_box_geometry(self):
-        """(Box, X_PG) of the platform's first box collision geometry (its pose in the
-        platform's frame), or None if it has none."""
-        for shape, X in self.platform_collision_shapes():
-            if isinstance(shape, Box):
-                return shape, X
-        return None
+        """(Box, X_PG): the box bounding every collision shape of the platform (boxes,
+        cylinders, spheres, capsules, ellipsoids, meshes; axis-aligned in the platform's
+        frame, X_PG its centre's pose there), or None if the platform has none.  A
+        single box is itself."""
+        from pydrake.math import RigidTransform
+
+        shapes = self.platform_collision_shapes()
+        if len(shapes) == 1 and isinstance(shapes[0][0], Box):
+            return shapes[0]
+        points = [shape_outline(shape, X) for shape, X in shapes]
+        points = [p for p in points if p is not None]
+        if not points:
+            return None
+        pts = np.concatenate(points)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        size = hi - lo
+        return Box(*size), RigidTransform((lo + hi) / 2)
 
     def platform_box(self):
-        """(length, width, height, z_bottom) of the platform's box collision geometry (m),
-        or None if it has none (the figures draw the platform as this box)."""
+        """(length, width, height, z_bottom) of :meth:`platform_box_geometry` (m), or None
+        if the platform has no collision geometry (the figures draw the platform as this
+        box)."""
         found = self.platform_box_geometry()
         if found is None:
             return None
@@ -461,6 +473,41 @@ class MobileManipulatorKinematics:
         theta = theta0.copy()
         theta[free] = res.x
         return theta, -float(res.fun)
+
+
+#: Points on a circle used to bound a round shape: the polygon through them is drawn
+#: round the circle (its corners at r / cos(pi / n)), so it contains the shape.
+ROUND_POINTS = 32
+
+
+def shape_outline(shape, X_BG):
+    """Points (N, 3) in the body's frame whose convex hull contains ``shape`` placed at
+    ``X_BG`` (a Box's corners, a polygon round a Cylinder's or Capsule's ends, a Sphere's
+    or Ellipsoid's bounding box, a Mesh's or Convex's convex hull); None for a shape
+    without extent (a HalfSpace)."""
+    from pydrake.geometry import Capsule, Convex, Cylinder, Ellipsoid, Mesh, Sphere
+
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                       dtype=float)
+    if isinstance(shape, Box):
+        local = corners * np.array([shape.width(), shape.depth(), shape.height()]) / 2
+    elif isinstance(shape, Sphere):
+        local = corners * shape.radius()
+    elif isinstance(shape, Ellipsoid):
+        local = corners * np.array([shape.a(), shape.b(), shape.c()])
+    elif isinstance(shape, (Cylinder, Capsule)):
+        n = ROUND_POINTS
+        a = 2 * np.pi * np.arange(n) / n
+        r = shape.radius() / np.cos(np.pi / n)
+        ring = np.column_stack([r * np.cos(a), r * np.sin(a)])
+        half = shape.length() / 2 + (shape.radius() if isinstance(shape, Capsule) else 0.0)
+        local = np.concatenate([np.column_stack([ring, np.full(n, z)]) for z in (-half, half)])
+    elif isinstance(shape, (Mesh, Convex)):
+        hull = shape.GetConvexHull()
+        local = np.array([hull.vertex(i) for i in range(hull.num_vertices())], dtype=float)
+    else:
+        return None
+    return local @ X_BG.rotation().matrix().T + X_BG.translation()
 
 
 def _pairs(mapping) -> tuple:

@@ -22,6 +22,7 @@ from pydrake.systems.primitives import Saturation
 
 from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.robot.kinematics import MobileManipulatorKinematics, load_options, model_key
+from drake_mm.robot.loop_gains import arm_loop_report, compute_low_level_gains  # noqa: F401
 from drake_mm.robot.low_level_loops import (
     GRAVITY_IN_LAW_MAX_JOINTS,
     LowLevelGains,
@@ -46,6 +47,8 @@ class Robot:
     indices : where q and v live in the plant.
     gains : the low-level loops' gains, computed from the model.
     obstacle_ids : GeometryIds of the obstacles.
+    loop_report : the arm loops' design and stability margin
+        (:class:`drake_mm.robot.loop_gains.ArmLoopReport`).
     """
 
     diagram: object
@@ -55,6 +58,7 @@ class Robot:
     indices: object
     gains: LowLevelGains
     obstacle_ids: list
+    loop_report: object = None
 
     @property
     def na(self) -> int:
@@ -81,34 +85,6 @@ class Robot:
         self.plant.SetVelocities(plant_ctx, qd)
         # The loops' integrals start at zero (both implementations).
         set_initial_state(self.diagram.GetSubsystemByName("low_level_velocity_loops"), context)
-
-
-def compute_low_level_gains(plant, plant_context, indices, config: RobotConfig,
-                            q_nominal=None) -> LowLevelGains:
-    """PI gains giving each loop the configured time constant on this model.
-
-    The platform loops cancel the viscous pole (ki = kp * b / m), which makes the
-    closed loop u_ref -> u exactly first order with time constant tau_u on a
-    straight run; the arm loops use the joint's inertia (reflected rotor inertia
-    included) at ``q_nominal`` from the plant's mass matrix.
-    """
-    q_full = plant.GetPositions(plant_context).copy()
-    if q_nominal is not None:
-        q_full[indices.q_index] = q_nominal
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q_full)
-    M = plant.CalcMassMatrix(ctx)
-    qd = indices.qd_index
-    mass = M[qd[0], qd[0]]
-    izz = M[qd[2], qd[2]]
-    arm_inertia = np.array([M[i, i] for i in qd[3:]])
-    kp = np.concatenate(([mass / config.tau_u, izz / config.tau_omega],
-                         arm_inertia / config.tau_arm))
-    ki = np.concatenate(([config.rolling_resistance / config.tau_u,
-                          config.yaw_friction / config.tau_omega],
-                         kp[2:] / config.arm_integral_time))
-    lateral = config.lateral_grip * mass / config.time_step
-    return LowLevelGains(kp=kp, ki=ki, lateral_damping=lateral)
 
 
 def robot_velocity_limits(config: RobotConfig, kinematics) -> np.ndarray:
@@ -181,11 +157,10 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
             or not np.array_equal(kinematics.indices.qd_index, indices.qd_index)):
         raise ValueError("the kinematics' plant does not have the robot plant's layout")
 
-    # The arm loops are tuned at the posture the controller holds the arm in (theta_d).
-    q_nominal = np.zeros(indices.nq)
-    q_nominal[3:] = kinematics.optimal_arm_configuration()[0]
-    gains = compute_low_level_gains(
-        plant, plant.CreateDefaultContext(), indices, config, q_nominal)
+    # The arm loops are tuned at the posture the controller holds the arm in (theta_d),
+    # bounded by what is stable over the whole workspace (checked: loop_gains).
+    gains, loop_report = arm_loop_report(kinematics, config,
+                                         kinematics.optimal_arm_configuration()[0])
 
     # The arm's gravity torque: inside the loops' law for a short arm, else Drake's
     # InverseDynamics block (see low_level_loops.GRAVITY_IN_LAW_MAX_JOINTS).
@@ -218,4 +193,4 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
     diagram.set_name("mobile_manipulator")
     return Robot(diagram=diagram, plant=plant, scene_graph=scene_graph,
                  kinematics=kinematics, indices=indices, gains=gains,
-                 obstacle_ids=obstacle_ids)
+                 obstacle_ids=obstacle_ids, loop_report=loop_report)
