@@ -153,7 +153,8 @@ def _check_and_run(files, out, html, figures, duration, *, quiet, force, check,
             _error(f"warning: {r.source}: {r.warning}")
     if check:
         for r in runs:
-            print(f"{r.source}: {r.scenario.name}: ok; {r.estimate.describe()}", flush=True)
+            print(f"{r.source}: {r.scenario.name}: ok; {r.estimate.describe()}"
+                  f"{_robot_notes(r.scenario)}", flush=True)
         return 0
     try:
         with _locked_runs(out, runs, wait):
@@ -161,6 +162,15 @@ def _check_and_run(files, out, html, figures, duration, *, quiet, force, check,
     except FolderBusy as err:
         _error(f"error: {err}")
         return 2
+
+
+def _robot_notes(scenario) -> str:
+    """``"; locked joints (...): ...; ..."``: what loading the model decided (the locked
+    joints, added actuators, replaced meshes, bounded loop gains), or ""."""
+    from drake_mm.pipeline.robot_notes import model_notes
+
+    notes = model_notes(scenario)
+    return "".join(f"; {n}" for n in notes)
 
 
 def _run_checked(runs, out, html, figures, *, quiet) -> int:
@@ -176,7 +186,9 @@ def _run_checked(runs, out, html, figures, *, quiet) -> int:
         sc = r.scenario
         if not quiet:
             print(f"[{i}/{len(runs)}] {sc.name}: {sc.duration:.0f} s simulated -> "
-                  f"{out / sc.name}", flush=True)
+                  f"{out / sc.name}{_robot_notes(sc)}", flush=True)
+        elif _robot_notes(sc):
+            print(f"{sc.name}{_robot_notes(sc)}", flush=True)
         try:
             summary = run_scenario(sc, out, html=html, figures=figures, progress=not quiet)
         except OutputError as err:

@@ -65,6 +65,7 @@ from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_re
 from drake_mm.pipeline.collisions import CollisionMonitor, robot_collision_geometries
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names
+from drake_mm.pipeline.robot_notes import model_summary
 from drake_mm.pipeline.scenario import dump_scenario
 from drake_mm.pipeline.station import Station, build_station
 from drake_mm.pipeline.validation import OutputError
@@ -746,6 +747,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
     summary["metrics"] = compute_metrics(log, scenario, clearance=clearance)
     _clearance_with_checks(summary["metrics"], run.collision_monitor)
     summary.update(run_events(run))
+    summary["robot"] = model_summary(scenario)   # locked joints, added actuators, loops
     if live is not None:
         summary.update(live.summary())
     summary["versions"] = versions()

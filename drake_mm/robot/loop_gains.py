@@ -14,10 +14,10 @@ each gain is bounded by what is stable at every configuration of the workspace
 (:func:`workspace_inverse_inertia`: theta_d, the zero posture and a Halton set of
 :data:`WORKSPACE_SAMPLES` configurations inside the joint limits):
 
-    kp_i <= STABLE_FRACTION / (na h max_q (M^-1)_ii(q)),
+    kp_i <= c / (h max_q (M^-1)_ii(q)),
 
-so that h lambda_max(M^-1 K) <= h trace(M^-1 K) <= STABLE_FRACTION < 2 everywhere
-sampled.  A bounded joint is slower at theta_d than tau_arm; the run's notes say which
+with the largest c that keeps h lambda_max(M^-1 K) <= STABLE_FRACTION < 2 everywhere
+sampled (:func:`stable_arm_gains`).  A bounded joint is slower at theta_d than tau_arm; the run's notes say which
 (:attr:`ArmLoopReport.notes`).  :func:`check_loop_stability` is the explicit-step
 condition itself, evaluated at build time on the same configurations (ours: the
 fraction and the sample count).
@@ -106,7 +106,7 @@ def compute_low_level_gains(plant, plant_context, indices, config, q_nominal=Non
     arm_inertia = np.array([M[i, i] for i in qd[3:]])
     kp_arm = arm_inertia / config.tau_arm
     if inverse_inertia is not None and len(kp_arm):
-        kp_arm = np.minimum(kp_arm, stable_arm_gains(inverse_inertia, config.time_step))
+        kp_arm = stable_arm_gains(kp_arm, inverse_inertia, config.time_step)
     kp = np.concatenate(([mass / config.tau_u, izz / config.tau_omega], kp_arm))
     ki = np.concatenate(([config.rolling_resistance / config.tau_u,
                           config.yaw_friction / config.tau_omega],
@@ -115,12 +115,38 @@ def compute_low_level_gains(plant, plant_context, indices, config, q_nominal=Non
     return LowLevelGains(kp=kp, ki=ki, lateral_damping=lateral)
 
 
-def stable_arm_gains(inverse_inertia, time_step: float) -> np.ndarray:
-    """The largest arm gains the workspace allows: STABLE_FRACTION / (na h max (M^-1)_ii)."""
+def _largest_step_gain(kp, blocks, time_step) -> float:
+    """max over the blocks of h lambda_max(M^-1 K) (via the symmetric K^1/2 M^-1 K^1/2)."""
+    root = np.sqrt(kp)
+    sym = root[None, :, None] * blocks * root[None, None, :]
+    return time_step * float(np.max(np.linalg.eigvalsh((sym + np.swapaxes(sym, 1, 2)) / 2)))
+
+
+def stable_arm_gains(design, inverse_inertia, time_step: float) -> np.ndarray:
+    """The arm gains: ``design`` where that is stable with margin, else bounded.
+
+    Each joint's gain is at most c / (h max_q (M^-1)_ii(q)) (alone, the joint's loop
+    would have the step gain c at its lightest configuration), with the largest
+    c <= STABLE_FRACTION (found by bisection) that keeps h lambda_max(M^-1 K) <=
+    STABLE_FRACTION at every sampled configuration.
+    """
+    design = np.asarray(design, dtype=float)
     blocks = np.asarray(inverse_inertia)
-    na = blocks.shape[1]
     worst = np.max(np.diagonal(blocks, axis1=1, axis2=2), axis=0)
-    return STABLE_FRACTION / (na * time_step * worst)
+
+    def gains(c):
+        return np.minimum(design, c / (time_step * worst))
+
+    if _largest_step_gain(gains(STABLE_FRACTION), blocks, time_step) <= STABLE_FRACTION:
+        return gains(STABLE_FRACTION)
+    lo, hi = 0.0, STABLE_FRACTION       # lambda_max(M^-1 K) <= trace: c = 1/na is stable
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        if _largest_step_gain(gains(mid), blocks, time_step) <= STABLE_FRACTION:
+            lo = mid
+        else:
+            hi = mid
+    return gains(lo)
 
 
 def check_loop_stability(gains: LowLevelGains, inverse_inertia, configurations,
