@@ -164,6 +164,71 @@ def _check_and_run(files, out, html, figures, duration, *, quiet, force, check,
         return 2
 
 
+def _add_init_robot_parser(sub) -> None:
+    p = sub.add_parser(
+        "init-robot", help="write the paper's four scenarios for your robot's URDF",
+        description="Write point_stabilization, trajectory_tracking, path_following and "
+                    "obstacle_avoidance scenarios for a robot, every value written out and "
+                    "marked where it came from, and print what was decided.")
+    p.add_argument("model", help="the robot's URDF (a file, or package://...)")
+    p.add_argument("--platform", required=True, metavar="LINK",
+                   help="the platform's link (the root of the model)")
+    p.add_argument("--end-effector", required=True, metavar="FRAME",
+                   help="the frame carrying the end effector")
+    p.add_argument("--end-effector-offset", type=float, nargs=3, default=[0.0, 0.0, 0.0],
+                   metavar=("X", "Y", "Z"), help="the point h in that frame (m)")
+    p.add_argument("--arm-joints", nargs="+", default=[], metavar="JOINT",
+                   help="the arm joints, base to tip (default: every 1-DOF joint on the "
+                        "chain from the platform to the end effector)")
+    p.add_argument("--lock", action="append", default=[], metavar="JOINT=VALUE",
+                   help="hold a joint at a value (rad or m); repeatable")
+    p.add_argument("--package", action="append", default=[], metavar="NAME=FOLDER",
+                   help="where package://NAME is; repeatable")
+    p.add_argument("--unreadable-meshes", choices=("error", "bounding_box"), default="error",
+                   help="collision meshes Drake cannot read: refuse (default) or use their "
+                        "bounding boxes")
+    p.add_argument("--out", default="my_robot", metavar="FOLDER",
+                   help="folder to write the scenarios in (default: my_robot)")
+    p.add_argument("--prefix", default="", help="prefix of the scenario names")
+
+
+def _pairs_arg(values, option, convert):
+    out = {}
+    for text in values:
+        name, sep, value = text.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{option} {text!r}: give NAME=VALUE")
+        try:
+            out[name] = convert(value)
+        except ValueError:
+            raise ValueError(f"{option} {text!r}: {value!r} is not a value") from None
+    return out
+
+
+def _init_robot(args) -> int:
+    """``drake-mm init-robot``: write the four scenarios, print the decisions."""
+    from drake_mm.pipeline.init_robot import init_robot
+    from drake_mm.pipeline.scenario import ScenarioError
+
+    try:
+        result = init_robot(
+            args.model, args.out, platform_body=args.platform,
+            end_effector_frame=args.end_effector, arm_joints=args.arm_joints,
+            end_effector_offset=args.end_effector_offset,
+            locked_joints=_pairs_arg(args.lock, "--lock", float),
+            packages=_pairs_arg(args.package, "--package", str),
+            unreadable_meshes=args.unreadable_meshes, prefix=args.prefix)
+    except (ScenarioError, ValueError) as err:
+        _error(f"error: {err}")
+        return 2
+    for line in result.decisions:
+        print(f"  {line}", flush=True)
+    for path in result.files:
+        print(f"wrote {path}", flush=True)
+    print(f"run them: drake-mm run {' '.join(str(p) for p in result.files)}", flush=True)
+    return 0
+
+
 def _robot_notes(scenario) -> str:
     """``"; locked joints (...): ...; ..."``: what loading the model decided (the locked
     joints, added actuators, replaced meshes, bounded loop gains), or ""."""
@@ -272,11 +337,14 @@ def main(argv=None) -> int:
                               "and path following (drake_mm.studies.error_budget)")
     p_budget.add_argument("--out", default="out/error_budget")
     p_budget.add_argument("--duration", type=float, default=None)
+    _add_init_robot_parser(sub)
     _add_sweep_parser(sub)
     from drake_mm.live.command import add_live_parser
 
     add_live_parser(sub, EXIT_STATUS_HELP)
     args = parser.parse_args(argv)
+    if args.command == "init-robot":
+        return _init_robot(args)
     if args.command == "live":
         from drake_mm.live.command import main as live_main
 

@@ -545,39 +545,93 @@ def _check_chi_true(sc) -> None:
             raise ScenarioError(f"chi_true[{k}] = {_fmt(val)}: {names[k]} must be > 0")
 
 
-def fill_model_defaults(sc, kin) -> None:
-    """Size the controller's per-joint defaults for the model (in place).
+#: The paper's command limit of an arm joint (rad/s; section 5).
+PAPER_JOINT_LIMIT = 1.5
 
-    The defaults of :class:`~drake_mm.schema.KinematicControllerParams` and
-    ``Scenario.initial_q`` are the paper's, for 3 arm joints.  On a model with another
-    number of arm joints, a field left at that default is re-derived for the model:
-    ``theta_d`` the model's manipulability optimum
-    (:meth:`~drake_mm.robot.kinematics.MobileManipulatorKinematics.optimal_arm_configuration`),
-    ``initial_q`` the platform at the origin with the arm at theta_d, and ``k_v``, ``W``,
-    ``D``, ``L_D``, ``limits`` the paper's platform entries followed by the paper's
-    per-joint value (1, 1, 0.02, 0.1, 1.5 rad/s) for every arm joint.  A field the
-    scenario gives is left as it is (and checked against the model's size).
+
+def is_shipped_model(url: str) -> bool:
+    """A model of this package (``package://drake_mm/...``): its scenarios' values are
+    the paper's and ours, written out; a user's model gets the values it implies."""
+    return url.startswith("package://drake_mm/")
+
+
+def fill_model_defaults(sc, kin) -> dict:
+    """Fill the values the model implies into the fields a scenario leaves at their
+    defaults (in place); returns ``{field: where the value came from}`` of those filled.
+
+    The defaults of :class:`~drake_mm.schema.KinematicControllerParams`,
+    ``Scenario.initial_q``, ``robot.firmware_limits`` and ``chi_true`` are the paper's
+    and the shipped 3-DOF robot's.  On a user's model (not ``package://drake_mm/``) or
+    an arm of another number of joints, a field left at its default is re-derived:
+
+    - ``controller.theta_d``: the model's manipulability optimum within the joint limits
+      (:meth:`~drake_mm.robot.kinematics.MobileManipulatorKinematics.optimal_arm_configuration`);
+    - ``initial_q``: the platform at the origin with the arm at theta_d;
+    - ``k_v``, ``W``, ``D``, ``L_D``: the paper's platform entries and its per-joint
+      value (1, 1, 0.02, 0.1) for every arm joint;
+    - ``controller.limits``: the paper's platform limits (1 m/s, 2 rad/s) and per joint
+      the smaller of the URDF's velocity limit and the paper's 1.5 rad/s;
+
+    and on a user's model also
+
+    - ``robot.firmware_limits``: from the drive wheels' velocity limits, radius and track
+      (:func:`drake_mm.robot.base_data.wheel_speed_limits`), where the model has them;
+    - ``chi_true``: identified from the model with the arm at theta_d
+      (:func:`drake_mm.robot.identification.identified_chi`, cached per model).
+
+    A field the scenario gives is left as it is (and checked against the model's size).
     """
-    from drake_mm.schema import KinematicControllerParams, Scenario
+    from drake_mm.schema import IDENTIFIED_CHI, KinematicControllerParams, RobotConfig, Scenario
 
     na = kin.na
     default = KinematicControllerParams()
-    if na == len(default.theta_d):
-        return
+    own = not is_shipped_model(sc.robot.model_url)
+    filled = {}
+    if na == len(default.theta_d) and not own:
+        return filled
     ctrl = sc.controller
-    theta_d = None
     if list(ctrl.theta_d) == list(default.theta_d):
-        theta_d = [float(x) for x in kin.optimal_arm_configuration()[0]]
-        ctrl.theta_d = theta_d
+        ctrl.theta_d = [float(x) for x in kin.optimal_arm_configuration()[0]]
+        filled["controller.theta_d"] = (f"the model's manipulability optimum "
+                                        f"({kin.manipulability_measure()}) within the "
+                                        "joint limits")
     if list(sc.initial_q) == list(Scenario().initial_q):
-        sc.initial_q = [0.0, 0.0, 0.0] + list(theta_d if theta_d is not None
-                                             else ctrl.theta_d)
+        sc.initial_q = [0.0, 0.0, 0.0] + list(ctrl.theta_d)
+        filled["initial_q"] = "the platform at the origin, the arm at controller.theta_d"
     if list(ctrl.k_v) == list(default.k_v):
         ctrl.k_v = [float(default.k_v[0])] * na
-    for name in ("W", "D", "L_D", "limits"):
+        filled["controller.k_v"] = "the paper's 1 for every joint"
+    for name in ("W", "D", "L_D"):
         value = list(getattr(default, name))
         if list(getattr(ctrl, name)) == value:
             setattr(ctrl, name, value[:2] + [value[2]] * na)
+            filled[f"controller.{name}"] = (f"the paper's platform entries, {value[2]:g} "
+                                            "for every joint" if name != "W" else
+                                            "1 for every channel (ours)")
+    if list(ctrl.limits) == list(default.limits):
+        urdf = kin.joint_velocity_limits()
+        ctrl.limits = list(default.limits[:2]) + [
+            float(min(PAPER_JOINT_LIMIT, v)) for v in urdf]
+        filled["controller.limits"] = ("the paper's 1 m/s, 2 rad/s, per joint the smaller "
+                                       "of the URDF's velocity limit and the paper's 1.5")
+    if not own:
+        return filled
+    if list(sc.robot.firmware_limits) == list(RobotConfig().firmware_limits):
+        from drake_mm.robot.base_data import wheel_speed_limits
+
+        wheels = wheel_speed_limits(kin)
+        if wheels is not None:
+            sc.robot.firmware_limits = [float(wheels.u_max), float(wheels.omega_max)]
+            filled["robot.firmware_limits"] = wheels.source
+    if list(sc.chi_true) == list(IDENTIFIED_CHI):
+        from drake_mm.robot.identification import identified_chi
+
+        try:
+            sc.chi_true, where = identified_chi(sc.robot, kin, ctrl.theta_d)
+        except ValueError as err:   # a robot section the build refuses: reported there
+            raise ScenarioError(f"chi_true: cannot identify the model's ({err})") from err
+        filled["chi_true"] = f"identified from the model (cached in {where})"
+    return filled
 
 
 def _check_joint_limits(sc, kin) -> None:

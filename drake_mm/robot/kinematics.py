@@ -406,7 +406,8 @@ class MobileManipulatorKinematics:
         theta0 : starting guess; default the paper's kind of posture: 0.6 rad on the
             first pitch joint (:meth:`pitch_joints`), -1.2 rad on the second, 0 elsewhere
             (inside the limits), signed so that the first raises the upper arm whichever
-            way the model's pitch axes point.  The optimum found is the local one from
+            way the model's pitch axes point, and a slide (a torso lift) in the middle of
+            its travel (ours: it changes no manipulability).  The optimum found is the local one from
             there (an arm has mirror optima of the same manipulability: this picks the
             elbow-up one).
         fixed : indices of joints kept at ``theta0``; default the leading joints that
@@ -430,6 +431,9 @@ class MobileManipulatorKinematics:
             for k, value in zip(self.pitch_joints(), (0.6, -1.2)):
                 # a turn about the world axis a lifts a point ahead (x) at rate -a_y
                 theta0[k] = value * (1.0 if axes[k][1] < 0 else -1.0)
+            for k in self.prismatic_joints():   # a slide in the middle of its travel (ours)
+                if np.isfinite(lo[k]) and np.isfinite(hi[k]):
+                    theta0[k] = (lo[k] + hi[k]) / 2
             theta0 = np.clip(theta0, lo, hi)
         theta0 = np.asarray(theta0, dtype=float)
         key = (tuple(theta0), tuple(fixed), float(tol))
