@@ -895,7 +895,8 @@ def check_scenario(scenario, kinematics=None) -> None:
     """Check ``scenario`` against its robot model before anything is simulated.
 
     Runs once per distinct scenario content: a scenario whose YAML text was already
-    checked in this process passes at once (a changed value is a new text).
+    checked in this process passes at once, once the model's values are filled in
+    (:func:`fill_model_defaults`; a changed value is a new text).
 
     Parameters
     ----------
@@ -912,10 +913,12 @@ def check_scenario(scenario, kinematics=None) -> None:
         key = dump_scenario(scenario)
     except Exception:  # noqa: BLE001 - a value yaml cannot write: check it, do not memoise
         key = None
+    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot)
+    # The model's values are filled into this scenario even when its text was checked
+    # before (another object of the same text is left with the defaults otherwise).
+    fill_model_defaults(scenario, kin)
     if key is not None and key in _CHECKED:
         return
-    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot)
-    fill_model_defaults(scenario, kin)
     # The existing checks, with the number of arm joints of the model (not the one
     # implied by len(initial_q), which gives misleading size messages).
     try:
