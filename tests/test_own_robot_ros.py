@@ -444,3 +444,42 @@ def test_locked_joints_stay_at_their_values_during_a_run(urdf, tmp_path):
                                     plant.GetFrameByName("l_gripper_finger_link"))
     np.testing.assert_allclose(F.translation(), [0, 0.035, 0], atol=1e-9)
     assert RollPitchYaw(F.rotation()).vector() == pytest.approx([0, 0, 0], abs=1e-12)
+
+
+def test_unbounded_gains_refused_at_check_naming_the_joint(urdf, monkeypatch):
+    """With the gains at theta_d alone (no workspace bound) the build-time condition
+    refuses the scenario, naming the joint and the tau_arm that would do."""
+    import drake_mm.robot.loop_gains as lg
+
+    monkeypatch.setattr(lg, "stable_arm_gains", lambda design, blocks, h: design)
+    sc = Scenario(duration=7.0, robot=RobotConfig(model_url=str(urdf), **OPTIONS,
+                                                  locked_joints={"torso_lift_joint": 0.2}))
+    with pytest.raises(ScenarioError, match=r"robot.tau_arm: the arm's velocity loops would "
+                                            r"diverge: .* mostly on joint '\w+_joint' .*"
+                                            r"raise robot.tau_arm above [0-9.]+ s"):
+        check_scenario(sc)
+
+
+def test_a_diverging_run_names_the_fastest_channel(written, tmp_path):
+    """The issue's run: point stabilisation from the arm straight with gains from theta_d
+    alone (the build's check bypassed): the run stops and names the joint whose loop
+    ran away (in a child process: a NaN in the plant would end it)."""
+    import subprocess
+
+    folder, _ = written
+    code = (
+        "import sys\n"
+        "import drake_mm.robot.loop_gains as lg\n"
+        "lg.stable_arm_gains = lambda design, blocks, h: design\n"
+        "lg.check_loop_stability = lambda *a, **k: 0.0\n"
+        "from drake_mm.pipeline.scenario import load_scenario\n"
+        "from drake_mm.pipeline.run import prepare_run, simulate\n"
+        "sc = load_scenario(sys.argv[1]); sc.duration = 1.0\n"
+        "print(simulate(prepare_run(sc), progress=False)[2])\n")
+    done = subprocess.run([sys.executable, "-c", code,
+                           str(folder / "point_stabilization.yaml")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    line = done.stdout.strip().splitlines()[-1]
+    assert "simulation stopped at t = " in line and "fastest channel: joint " in line, line
+    assert "x its limit" in line

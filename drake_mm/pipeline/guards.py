@@ -112,3 +112,35 @@ def diagnose_nonfinite(station, context) -> str:
         if not np.all(np.isfinite(value)):
             return f"{sys_name}.{port} = {np.array2string(np.asarray(value), precision=4)}"
     return ""
+
+
+def fastest_channel(station, context) -> str:
+    """``"; fastest channel: joint NAME (|v| = ..., N x its limit L)"``: the velocity of v =
+    [u, omega, theta_dot ...] furthest beyond its firmware limit at ``context`` (a
+    diverging velocity loop shows there first), or "" if every one is within it."""
+    from drake_mm.robot.sensors import encoder_velocities
+    from drake_mm.robot.subsystem import robot_velocity_limits
+
+    robot = station.robot
+    plant, idx = robot.plant, robot.indices
+    try:
+        pc = plant.GetMyContextFromRoot(context)
+        q, qd = plant.GetPositions(pc), plant.GetVelocities(pc)
+        v = encoder_velocities(qd[idx.qd_index], q[idx.q_index][2])
+        limits = robot_velocity_limits(station.scenario.robot, robot.kinematics)
+    except Exception:  # noqa: BLE001 - a diagnostic must not raise
+        return ""
+    if not np.all(np.isfinite(v)):
+        return ""
+    ratio = np.abs(v) / limits
+    k = int(np.argmax(ratio))
+    if ratio[k] <= 1.0:
+        return ""
+    names = ["u", "omega"] + [f"joint {j.name()}" for j in idx.arm_joints]
+    unit = "m/s" if k == 0 else ("rad/s" if k == 1 else "")
+    if k >= 2:
+        from pydrake.multibody.tree import PrismaticJoint
+
+        unit = "m/s" if isinstance(idx.arm_joints[k - 2], PrismaticJoint) else "rad/s"
+    return (f"; fastest channel: {names[k]} (|v| = {abs(v[k]):.3g} {unit}, "
+            f"{ratio[k]:.3g} x its limit {limits[k]:.3g})")

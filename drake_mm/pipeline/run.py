@@ -63,7 +63,7 @@ from drake_mm.analysis.metrics import compute_metrics, platform_clearance
 from drake_mm.common import atomic
 from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_reason
 from drake_mm.pipeline.collisions import CollisionMonitor, robot_collision_geometries
-from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite
+from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite, fastest_channel
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names
 from drake_mm.pipeline.robot_notes import model_summary
 from drake_mm.pipeline.scenario import dump_scenario
@@ -482,7 +482,8 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, adva
         name = err.name if isinstance(err, StopSignal) else "Ctrl-C"
         error = f"interrupted by {name} at t = {context.get_time():.3f} s"
     except Exception as err:  # reported in summary.json; the log so far is kept
-        error = f"simulation stopped at t = {context.get_time():.3f} s: {err}"
+        error = (f"simulation stopped at t = {context.get_time():.3f} s: {err}"
+                 f"{fastest_channel(station, context)}")
         if "NaN" in str(err) or "nan" in str(err):
             source = diagnose_nonfinite(station, context)
             if source:

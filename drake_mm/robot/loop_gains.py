@@ -150,7 +150,8 @@ def stable_arm_gains(design, inverse_inertia, time_step: float) -> np.ndarray:
 
 
 def check_loop_stability(gains: LowLevelGains, inverse_inertia, configurations,
-                         time_step: float, joint_names, where: str = "robot.tau_arm"):
+                         time_step: float, joint_names, where: str = "robot.tau_arm",
+                         tau_arm: float | None = None):
     """The explicit-step condition h lambda_max(M^-1 K) < 2 of the arm loops at every
     sampled configuration; returns the largest value.
 
@@ -178,7 +179,8 @@ def check_loop_stability(gains: LowLevelGains, inverse_inertia, configurations,
             f"{where}: the arm's velocity loops would diverge: at theta = "
             f"{np.array2string(theta, precision=3)} the explicit-step gain h lambda_max("
             f"M^-1 K) is {worst:.3g} (stable below 2), mostly on joint "
-            f"{joint_names[j]!r} (kp = {kp[j]:.4g}); raise {where}")
+            f"{joint_names[j]!r} (kp = {kp[j]:.4g}); raise {where}"
+            + (f" above {tau_arm * worst / 2:.3g} s" if tau_arm else ""))
     return worst
 
 
@@ -229,7 +231,8 @@ def arm_loop_report(kinematics, config, theta_d) -> tuple:
     gains = compute_low_level_gains(plant, plant.CreateDefaultContext(), idx, config,
                                     q_nominal, inverse_inertia=blocks)
     names = tuple(j.name() for j in idx.arm_joints)
-    worst = check_loop_stability(gains, blocks, configs, config.time_step, names)
+    worst = check_loop_stability(gains, blocks, configs, config.time_step, names,
+                                 tau_arm=config.tau_arm)
     context = plant.CreateDefaultContext()
     M = _mass_matrix(plant, context, idx, theta_d)
     inertia = np.array([M[i, i] for i in idx.qd_index[3:]])
