@@ -336,6 +336,10 @@ def test_values_the_model_implies(urdf):
     np.testing.assert_allclose(sc.controller.theta_d, theta, atol=0)
     lo, hi = kin.joint_limits()
     assert np.all(theta >= lo) and np.all(theta <= hi)
+    # the start: h 0.1 m to the right of h_d(0) = [0, 0, 0.47] (the default trajectory),
+    # the platform along x, the arm at theta_d
+    np.testing.assert_allclose(kin.h(np.asarray(sc.initial_q))[:2], [0.0, -0.1], atol=1e-9)
+    assert sc.initial_q[2] == 0.0 and sc.initial_q[3:] == sc.controller.theta_d
 
 
 def test_chi_identified_once_per_model(urdf, monkeypatch):

@@ -12,7 +12,9 @@ paper chose for its own robot's size (ours):
   the same difference (0.06 m, -0.02 m), inside the arm's reach;
 - the start: point stabilisation from the paper's platform pose with the arm at zero (the
   arm straight, joint limits permitting); the others with the arm at theta_d and the
-  platform placed so that h starts 0.1 m to the right of h_d(0), as the shipped files do;
+  platform placed so that h starts 0.1 m to the right of h_d(0), as the shipped files do
+  (:func:`~drake_mm.pipeline.validation.start_near_reference`, what any scenario on a
+  user's robot gets);
 - theta_1d = pi in point stabilisation (the paper's) when the first vertical joint's
   limits allow it, else the optimum's value;
 - the obstacle: where the platform passes at the time it passed the paper's obstacle in
@@ -39,13 +41,11 @@ from drake_mm.pipeline.validation import (
     check_scenario,
     fill_model_defaults,
     kinematics_for,
+    start_near_reference,
 )
 
-__all__ = ["InitRobotResult", "init_robot", "START_OFFSET"]
+__all__ = ["InitRobotResult", "init_robot"]
 
-#: Where h starts from h_d(0) in the tracking problems (m, to the right; ours, as the
-#: shipped files: 0.1 m).
-START_OFFSET = 0.1
 #: Room kept inside the arm's reach for the heights (m; ours).
 REACH_MARGIN = 0.02
 #: W of a slide (a torso lift) in every file (ours): eq. (8) knows no joint limit, and a
@@ -106,16 +106,6 @@ KEPT = {
 }
 
 
-def _trajectory_start(kin, sc, h_d0, heading) -> list:
-    """initial_q with the arm at theta_d and h START_OFFSET m to the right of h_d0."""
-    theta = np.asarray(sc.controller.theta_d, dtype=float)
-    arm = kin.h(np.concatenate([[0.0, 0.0, heading], theta]))       # from the origin
-    right = np.array([math.sin(heading), -math.cos(heading), 0.0])
-    target = np.asarray(h_d0, dtype=float) + START_OFFSET * right
-    return [float(target[0] - arm[0]), float(target[1] - arm[1]), float(heading)] + \
-        [float(x) for x in theta]
-
-
 def init_robot(model_url, folder, *, platform_body: str, end_effector_frame: str,
                arm_joints=(), end_effector_offset=(0.0, 0.0, 0.0), locked_joints=None,
                packages=None, unreadable_meshes: str = "error",
@@ -128,7 +118,6 @@ def init_robot(model_url, folder, *, platform_body: str, end_effector_frame: str
         Naming the option, for a model or an option that cannot be used (the same
         checks as a run's); a written file is checked as a run would check it.
     """
-    from drake_mm.pipeline.curves import make_path, make_trajectory
     from drake_mm.schema import KinematicControllerParams, RobotConfig, Scenario
 
     path = Path(model_url)
@@ -216,14 +205,7 @@ def init_robot(model_url, folder, *, platform_body: str, end_effector_frame: str
                 sources["guards.max_error"] = "ours: 1.5 x the start's distance to h_d"
         else:
             ref.paper.z = height(ref.paper.z, "reference.paper")
-            if ref.problem == "path_following":
-                h_d0 = make_path(ref).point(float(make_path(ref).s_min))
-            else:
-                h_d0 = np.asarray(make_trajectory(ref).value(0.0), dtype=float)
-            heading = 0.0  # as the shipped files: the platform starts along x
-            sc.initial_q = _trajectory_start(kin, sc, h_d0, heading)
-            sources["initial_q"] = (f"ours: the arm at theta_d, h {START_OFFSET:g} m to the "
-                                    "right of h_d(0), the platform along x")
+            sc.initial_q = start_near_reference(sc, kin)   # h_d(0) moved with the height
             if sc.obstacles:
                 _place_obstacles(sc, kin, sources)
         check_scenario(sc)    # as a run checks it (with the model's values filled in)

@@ -547,6 +547,36 @@ def _check_chi_true(sc) -> None:
 
 #: The paper's command limit of an arm joint (rad/s; section 5).
 PAPER_JOINT_LIMIT = 1.5
+#: Where h starts from h_d(0) in the tracking problems on a user's robot (m, to the
+#: right; ours, as the shipped files: 0.1 m).
+START_OFFSET = 0.1
+
+
+def start_near_reference(sc, kin):
+    """initial_q with the arm at ``controller.theta_d`` and the platform along x placed so
+    that h starts :data:`START_OFFSET` m to the right of h_d(0) (the trajectory at t = 0,
+    the path at its start); None for point stabilisation (h_d is the goal) or a reference
+    that cannot be evaluated (its own checks report on it)."""
+    from drake_mm.pipeline.curves import make_path, make_trajectory
+
+    ref = sc.reference
+    try:
+        if ref.problem == "trajectory_tracking":
+            h_d0 = np.asarray(make_trajectory(ref).value(0.0), dtype=float)
+        elif ref.problem == "path_following":
+            path = make_path(ref)
+            h_d0 = np.asarray(path.point(float(path.s_min)), dtype=float)
+        else:
+            return None
+    except (ValueError, ArithmeticError):
+        return None
+    theta = np.asarray(sc.controller.theta_d, dtype=float)
+    if theta.shape != (kin.na,) or not np.all(np.isfinite(h_d0)):
+        return None
+    arm = kin.h(np.concatenate([[0.0, 0.0, 0.0], theta]))        # from the origin
+    target = h_d0 + START_OFFSET * np.array([0.0, -1.0, 0.0])     # right of heading +x
+    return [float(target[0] - arm[0]), float(target[1] - arm[1]), 0.0] + \
+        [float(x) for x in theta]
 
 
 def is_shipped_model(url: str) -> bool:
@@ -566,7 +596,9 @@ def fill_model_defaults(sc, kin) -> dict:
 
     - ``controller.theta_d``: the model's manipulability optimum within the joint limits
       (:meth:`~drake_mm.robot.kinematics.MobileManipulatorKinematics.optimal_arm_configuration`);
-    - ``initial_q``: the platform at the origin with the arm at theta_d;
+    - ``initial_q``: the arm at theta_d, the platform at the origin (the shipped
+      models; point stabilisation) or, on a user's model, placed so that h starts
+      0.1 m to the right of h_d(0) (:func:`start_near_reference`);
     - ``k_v``, ``W``, ``D``, ``L_D``: the paper's platform entries and its per-joint
       value (1, 1, 0.02, 0.1) for every arm joint;
     - ``controller.limits``: the paper's platform limits (1 m/s, 2 rad/s) and per joint
@@ -596,8 +628,14 @@ def fill_model_defaults(sc, kin) -> dict:
                                         f"({kin.manipulability_measure()}) within the "
                                         "joint limits")
     if list(sc.initial_q) == list(Scenario().initial_q):
-        sc.initial_q = [0.0, 0.0, 0.0] + list(ctrl.theta_d)
-        filled["initial_q"] = "the platform at the origin, the arm at controller.theta_d"
+        start = start_near_reference(sc, kin) if own else None
+        if start is None:
+            sc.initial_q = [0.0, 0.0, 0.0] + list(ctrl.theta_d)
+            filled["initial_q"] = "the platform at the origin, the arm at controller.theta_d"
+        else:
+            sc.initial_q = start
+            filled["initial_q"] = (f"the arm at controller.theta_d, h {START_OFFSET:g} m to "
+                                   "the right of h_d(0), the platform along x")
     if list(ctrl.k_v) == list(default.k_v):
         ctrl.k_v = [float(default.k_v[0])] * na
         filled["controller.k_v"] = "the paper's 1 for every joint"
