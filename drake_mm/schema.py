@@ -556,6 +556,19 @@ class SafetyParams:
     blocked_task_loss : m/s.
     stop_time : s; once blocked, the robot is commanded to rest for this long, then the
         run ends with ``blocked``.
+    lookahead : on by default: where eq. (8)'s platform command held for the horizon
+        would bring the footprint nearer than ``lookahead_clearance`` to a remembered
+        obstacle point, the layer's target is the admissible arc whose end effector
+        ends nearest eq. (8)'s (:mod:`drake_mm.control.laws.lookahead`); the dampers
+        still bound it.
+    lookahead_time, lookahead_distance : the horizon, s: the longer of
+        ``lookahead_time`` and ``lookahead_distance`` / u_c.
+    lookahead_clearance : m, the distance an admissible arc keeps from every point.
+    lookahead_slack : m; where the footprint is already nearer, an admissible arc
+        closes in by at most this much.
+    lookahead_turn : rad/s, the candidates' largest turn rate.
+    lookahead_period : s between two evaluations of the arcs (the choice holds in
+        between; the scan comes at its own period anyway).
     """
 
     enabled: bool = True
@@ -580,6 +593,13 @@ class SafetyParams:
     blocked_speed: float = 0.02
     blocked_task_loss: float = 0.02
     stop_time: float = 1.0
+    lookahead: bool = True
+    lookahead_time: float = 2.0
+    lookahead_distance: float = 0.8
+    lookahead_clearance: float = 0.08
+    lookahead_slack: float = 0.01
+    lookahead_turn: float = 1.0
+    lookahead_period: float = 0.02
 
     def validate(self, where: str = "safety") -> None:
         if self.source not in SAFETY_SOURCES:
@@ -589,9 +609,13 @@ class SafetyParams:
         require_positive(self, ("influence_distance", "safety_distance", "approach_speed",
                                 "near_speed",
                                 "cell", "memory_radius", "blocked_after",
-                                "blocked_speed", "blocked_task_loss", "stop_time"), where)
+                                "blocked_speed", "blocked_task_loss", "stop_time",
+                                "lookahead_time", "lookahead_distance",
+                                "lookahead_clearance", "lookahead_turn",
+                                "lookahead_period"), where)
         require_positive(self, ("task_weight", "recovery_after", "recovery_time",
-                                "recovery_speed", "recovery_turn"), where, allow_zero=True)
+                                "recovery_speed", "recovery_turn", "lookahead_slack"), where,
+                         allow_zero=True)
         if len(self.acceleration) != 2 or not all(
                 math.isfinite(float(a)) and float(a) > 0 for a in self.acceleration):
             raise ValueError(f"{where}.acceleration = {self.acceleration!r}: needs 2 finite "

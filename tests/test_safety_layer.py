@@ -232,11 +232,17 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
     blocked = events["blocked"]
     assert blocked is not None and "held at rest" in blocked["reason"]
     assert error is not None and "blocked" in error
-    # The wall's near face is x = 0.95; the platform's foremost corner at the reported
-    # pose, from the footprint (+-0.254, +-0.2485) turned by psi:
+    # The blocking point is on the wall's near face x = 0.95; its distance from the
+    # footprint (+-0.254, +-0.2485) at the reported pose, by hand: the point in the
+    # platform's frame, then its distance outside the rectangle.  (The look-ahead first
+    # turns the platform along the wall, towards its end, so the nearest side is not
+    # always the front.)
     x, y, psi = blocked["platform_pose"]
-    front = x + 0.254 * math.cos(psi) + 0.2485 * abs(math.sin(psi))
-    assert blocked["clearance_m"] == pytest.approx(0.95 - front, abs=2e-3)
+    px, py = blocked["point"]
+    bx = math.cos(psi) * (px - x) + math.sin(psi) * (py - y)
+    by = -math.sin(psi) * (px - x) + math.cos(psi) * (py - y)
+    expected = math.hypot(max(abs(bx) - 0.254, 0.0), max(abs(by) - 0.2485, 0.0))
+    assert blocked["clearance_m"] == pytest.approx(expected, abs=2e-3)
     assert blocked["clearance_m"] > 0.02
     assert run.collision_monitor.min_distance > 0.02
     assert blocked["point"][0] == pytest.approx(0.95, abs=0.02)
@@ -259,6 +265,9 @@ def test_scene_graph_source_stops_when_no_command_is_safe():
                     Obstacle(shape="box", position=[-0.254 - 0.02 - 0.05, 0.0],
                              size=[0.1, 1.0], height=0.25)]
     sc.duration = 15.0
+    # (The look-ahead would move the arm on alone while the platform is held, which
+    # shifts the hold's start; the timing below is the dampers' and recoveries'.)
+    sc.safety.lookahead = False
     run, log, error, events = _run(sc)
     blocked = events["blocked"]
     assert blocked is not None and "held at rest" in blocked["reason"]

@@ -157,3 +157,27 @@ def _lead_length(track):
     while k < len(heading) and abs(heading[k] - heading[0]) < 1e-9:
         k += 1
     return float(np.sum(np.linalg.norm(d[:k], axis=1)))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_five_obstacles_keep_the_spacing_along_the_track(tracking, seed):
+    # 5 obstacles 1.0 m apart: positions along the track (arc length of the nearest
+    # point of the dense track computed here) at least 1 m apart, every draw
+    params = ObstacleLayout(count=[5, 5], spacing=1.0, along=[0.05, 0.95],
+                            edge_offset=[0.1, 0.5], margin=0.05)
+    obstacles = obstacle_layout(tracking, params, np.random.default_rng(seed))
+    track = _track(tracking)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(track, axis=0), axis=1))])
+    s = sorted(arc[int(np.argmin(np.linalg.norm(track - o.position, axis=1)))]
+               for o in obstacles)
+    assert len(obstacles) == 5
+    # (the nearest track point of a box beside a bend can sit a few cm off its base point)
+    assert np.min(np.diff(s)) > 1.0 - 0.05, s
+
+
+def test_obstacles_that_cannot_fit_are_a_layout_error(tracking):
+    # The 40 s track is 7.96 m long (6 m along x and the sine's bends, by quadrature)
+    # plus the lead-in from h(q0): 10 obstacles 1 m apart need 9 m
+    params = ObstacleLayout(count=[10, 10], spacing=1.0, along=[0.0, 1.0])
+    with pytest.raises(LayoutError, match="10 obstacles .* 1 m apart do not fit"):
+        obstacle_layout(tracking, params, np.random.default_rng(0))

@@ -525,6 +525,7 @@ def run_events(run: RunDiagram) -> dict:
     if safety is not None:
         out["safety_layer"] = {"corrected_samples": int(sum(safety.counts.values())),
                                "qp_solves": int(safety.counts["qp"]),
+                               "steered_samples": int(safety.steered),
                                "recoveries": int(safety.recoveries)}
     for name, events in run.limit_events.items():
         out[f"{name}_limit_events"] = events.summary()

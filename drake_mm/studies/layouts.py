@@ -191,9 +191,17 @@ def _footprint(obs: Obstacle, grow: float = 0.0):
 
 def _draw(params: ObstacleLayout, track: np.ndarray, arc: np.ndarray, rng) -> list[Obstacle]:
     n = int(rng.integers(params.count[0], params.count[1] + 1))
-    fractions = np.sort(rng.uniform(params.along[0], params.along[1], n))
-    if params.spacing > 0 and n > 1 and np.min(np.diff(fractions)) * arc[-1] < params.spacing:
-        return None                                    # closer than spacing: drawn again
+    lo, hi = params.along[0] * arc[-1], params.along[1] * arc[-1]
+    room = hi - lo - (n - 1) * params.spacing
+    if room < 0:
+        raise LayoutError(
+            f"obstacle_layout: {n} obstacles (count {params.count}) {params.spacing:g} m "
+            f"apart do not fit in along = {params.along} of the {arc[-1]:.2f} m ground "
+            "track: lower count[1] or spacing, widen along, or make the run longer")
+    # Uniform over the positions at least ``spacing`` apart: n sorted uniform draws in
+    # the room left once the gaps are taken out, the gaps put back.
+    fractions = (lo + np.sort(rng.uniform(0.0, room, n))
+                 + params.spacing * np.arange(n)) / arc[-1]
     first = 1.0 if rng.random() < 0.5 else -1.0
     out = []
     for k, f in enumerate(fractions):
@@ -229,7 +237,9 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
     --------
     1. The end-effector's ground track G of the scenario (:func:`ground_track`).
     2. A layout draws a number n uniformly in ``count``; n positions uniformly in the
-       ``along`` fraction of G's length, sorted along G; at each, a side (``sides``:
+       ``along`` fraction of G's length among those at least ``spacing`` apart (n
+       sorted uniform draws in the length less the n - 1 gaps, the gaps put back; a
+       :class:`LayoutError` when n of them do not fit); at each, a side (``sides``:
        alternating left/right, the first one drawn; random; or one side), a distance
        uniformly in ``lateral_offset`` along G's normal, a shape uniformly among
        ``shapes`` and its size uniformly in ``radius`` (cylinder) or, for each side,

@@ -1,7 +1,8 @@
 # Obstacle avoidance with the safety layer on, where avoidance matters: random layouts of
 # 2-5 low obstacles whose nearest edge stands 0.1-0.5 m beside the end effector's ground
 # track (the platform, 0.497 m wide, must leave the track for most of them), on both
-# sides, at least 1.5 m apart along it, beside three references (the paper's trajectory,
+# sides, at least 1.5 m apart along it (5 of them fit beside the 60 s straight line,
+# 9 m long, in 5-75 % of it), beside three references (the paper's trajectory,
 # a straight line, the paper's path), every run with the obstacle run's file (W = I: the
 # null-space avoidance of eqs. 10-12 can turn the platform) and the project's defaults.
 #   drake-mm sweep experiments/sweeps/obstacle_layouts.yaml --out out/obstacle_layouts
@@ -12,7 +13,7 @@
 description: "Safety layer on random close layouts: 2-5 obstacles x 3 references"
 base: obstacle_avoidance
 set:
-  - {field: duration, value: 45.0}
+  - {field: duration, value: 60.0}   # the obstacle run's own duration
 cases:
   - {name: paper_trajectory}
   - name: straight_line       # h_d(t) = [0.15 t, 0, 0.47], the end-effector starting on it
@@ -30,7 +31,7 @@ samples: 70                 # layouts per reference: 210 runs
 seed: 23
 obstacle_layout:
   count: [2, 5]
-  along: [0.05, 0.8]        # the last obstacle leaves >= 20 % of the track to recover (1.5 m apart: at most 4 fit beside the 45 s lines, 5 beside the path)
+  along: [0.05, 0.75]       # the last obstacle leaves >= 25 % of the track (15 s) to recover
   edge_offset: [0.1, 0.5]   # nearest edge from the end-effector's ground track
   spacing: 1.5              # m along the track between two obstacles
   radius: [0.08, 0.2]

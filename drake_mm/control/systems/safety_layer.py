@@ -51,6 +51,7 @@ from pydrake.systems.primitives import Adder
 
 from drake_mm.common.errors import check_finite
 from drake_mm.common.timing import SAMPLE_OFFSET
+from drake_mm.control.laws.lookahead import arm_compensation, choose_arc
 from drake_mm.control.laws.safety import (
     bounds_of,
     closed_form_command,
@@ -223,9 +224,18 @@ class SafetyFilter(LeafSystem):
         self._correction = self.DeclareDiscreteState(np.zeros(nv))
         self._rate_correction = self.DeclareDiscreteState(np.zeros(nv))
         # status (6) | last scan time | start of a hold | time blocked | end of a
-        # recovery | its turn direction | the last v_s (nv)
+        # recovery | its turn direction | the last v_s (nv) | the platform's pose (x, y,
+        # psi) where the hold began | the look-ahead's next evaluation time, whether it
+        # steered, its (u, omega)
         self._x0 = np.concatenate([[0.0, np.inf, 0.0, 0.0, 0.0, 0.0, -np.inf, np.nan,
-                                    np.nan, -np.inf, 0.0], np.zeros(nv)])
+                                    np.nan, -np.inf, 0.0], np.zeros(nv), np.zeros(3),
+                                   [-np.inf, 0.0, 0.0, 0.0]])
+        self._v_s = slice(11, 11 + nv)
+        self._anchor = slice(11 + nv, 14 + nv)
+        self._steer = slice(14 + nv, 18 + nv)
+        #: The obstacle points of the last sample in the platform's frame (all the
+        #: memory holds, or the outlines), for the look-ahead.
+        self._points_B = np.zeros((0, 2))
         # The largest change of v_s in one sample while the layer acts (inf: free).
         self._dv = period * np.concatenate([[params.acceleration[0], params.acceleration[1]],
                                             np.full(na, np.inf)])
@@ -242,6 +252,8 @@ class SafetyFilter(LeafSystem):
         self.blocked = None
         #: Samples corrected by the one-constraint projection, and by the QP.
         self.counts = {"closed_form": 0, "qp": 0}
+        #: Samples whose target the look-ahead steered.
+        self.steered = 0
         self.recoveries = 0
 
     def _CalcStatus(self, context, output):
@@ -260,9 +272,11 @@ class SafetyFilter(LeafSystem):
             self._memory.add(body_to_world(
                 scan_points_body(scan[3:], self._angles, self._mount), x, y, psi), t_scan)
         if not len(self._memory.seen):
+            self._points_B = self._no_rows[3]
             return self._no_rows[3], t_scan
         self._memory.forget(t, x, y)
-        return world_to_body(self._memory.points, x, y, psi), t_scan
+        self._points_B = world_to_body(self._memory.points, x, y, psi)
+        return self._points_B, t_scan
 
     def platform_rows(self, points_B):
         """``(A, b, d, kept)``: the damper rows (S3) of the obstacle points ``points_B``
@@ -288,7 +302,8 @@ class SafetyFilter(LeafSystem):
             return A, b, d, body_to_world(points_B[kept], q[0], q[1], q[2]), t_scan
         there = [o for o, t_appear in zip(self._outlines, self._appear) if t >= t_appear]
         outline_W = np.vstack(there) if there else self._no_rows[3]
-        A0, _, d0, kept = self.platform_rows(world_to_body(outline_W, q[0], q[1], q[2]))
+        self._points_B = world_to_body(outline_W, q[0], q[1], q[2])
+        A0, _, d0, kept = self.platform_rows(self._points_B)
         query = self._query.Eval(context)
         rows, dists, points = list(A0), list(d0), list(outline_W[kept])
         for gid, t_appear in zip(self._obstacles, self._appear):
@@ -380,7 +395,9 @@ class SafetyFilter(LeafSystem):
     def _Initialize(self, context, discrete_state):
         self.blocked = None
         self.counts = {"closed_form": 0, "qp": 0}
+        self.steered = 0
         self.recoveries = 0
+        self._points_B = self._no_rows[3]
         if self._source == "scan":
             self._memory.clear()
         self._sample(context, discrete_state, self._x0.copy())
@@ -417,11 +434,17 @@ class SafetyFilter(LeafSystem):
             target = v_c.copy()
             target[:2] = (1.0 - w) * v_c[:2] + w * np.array(
                 [-p.recovery_speed, x[10] * p.recovery_turn])
+        steered = False
+        if p.lookahead and not recovering:
+            target, steered = self.look_ahead(v_c, q, t, x[self._steer])
         acted = bool(np.any(context.get_discrete_state(self._correction).get_value()))
         v_s, how = self.command(target, q, A, b, d,
-                                previous=x[11:] if acted else None)
+                                previous=x[self._v_s] if acted else None)
         if recovering and v_s is not None:
             how = "recovery"
+        elif steered and v_s is not None:
+            self.steered += 1
+            how = "steered" if how == "inactive" else how
         x[0] = float(np.count_nonzero(A @ (v_c if v_s is None else v_s) <= b + 1e-9))
         x[1] = float(np.min(d)) if len(d) else math.inf
         if v_s is None:
@@ -444,25 +467,65 @@ class SafetyFilter(LeafSystem):
                     f"after {int(x[5])} recoveries (no way past the obstacle with the "
                     "safety distance)"))
         correction = -v_c if x[4] else v_s - v_c
-        x[11:] = v_c + correction
+        x[self._v_s] = v_c + correction
         discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
         # A corrected channel is held over the sample: its rate is 0, not eq. (8)'s.
         discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(
             np.where(correction != 0.0, -v_c_dot, 0.0))
         discrete_state.get_mutable_vector(self._internal).SetFromVector(x)
 
+    def look_ahead(self, v_c, q, t, steer):
+        """``(target, steered)``: v_c, or where eq. (8)'s arc would bring the footprint
+        too near a point (:func:`~drake_mm.control.laws.lookahead.choose_arc`), the
+        steered platform command with the arm's correction keeping the end effector's
+        velocity (:func:`~drake_mm.control.laws.lookahead.arm_compensation`).
+
+        The arcs are evaluated every ``safety.lookahead_period`` s; in between the last
+        choice holds.  ``steer`` (the state's slot, updated in place): next evaluation
+        time, steered (0/1), the chosen (u, omega)."""
+        p = self._p
+        if t >= steer[0] - 1e-12:
+            steer[0] = t + p.lookahead_period
+            steer[1:] = (0.0, 0.0, 0.0)
+            u_c = float(v_c[0])
+            horizon = max(p.lookahead_time, p.lookahead_distance / max(abs(u_c), 1e-3))
+            reach = self._corner + p.lookahead_clearance + abs(u_c) * horizon
+            pts = self._points_B
+            if len(pts):
+                pts = pts[np.einsum("ij,ij->i", pts, pts) <= reach * reach]
+            if len(pts):
+                u, w, how = choose_arc(
+                    pts, self._footprint, u_c, float(v_c[1]), horizon=horizon,
+                    clearance=p.lookahead_clearance, slack=p.lookahead_slack,
+                    u_max=float(self._limits[0]),
+                    omega_max=min(float(self._limits[1]), p.lookahead_turn))
+                if how == "steered":
+                    steer[1:] = (1.0, u, w)
+        if not steer[1]:
+            return v_c, False
+        target = v_c.copy()
+        target[:2] = steer[2:]
+        target[2:] = v_c[2:] + arm_compensation(self._kin.h_and_J(q)[1],
+                                                steer[2:] - v_c[:2])
+        return target, True
+
     def _held(self, x, v_s, v_c, q, t) -> float:
         """How long (s) the layer has held the task back (end-effector velocity lost >
-        ``blocked_task_loss``) with the platform at rest (|u| < ``blocked_speed``); 0
-        when it does not now.  Keeps the start of the hold in ``x[7]``."""
+        ``blocked_task_loss``) with the platform at rest: its mean speed since the hold
+        began (its reference point's displacement; turning on the spot is at rest)
+        below ``blocked_speed``, judged over at least ``recovery_after`` s, so a
+        command chattering round 0 is still at rest.  0 when it does not now.  Keeps
+        the start of the hold in ``x[7]`` and the pose there in the anchor slot."""
         p = self._p
-        held = abs(v_s[0]) < p.blocked_speed and np.linalg.norm(
-            self._kin.h_and_J(q)[1] @ (v_c - v_s)) > p.blocked_task_loss
-        if not held:
+        if np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - v_s)) <= p.blocked_task_loss:
             x[7] = np.nan
             return 0.0
-        if math.isnan(x[7]):
+        a = x[self._anchor]
+        moved = math.hypot(q[0] - a[0], q[1] - a[1])
+        if math.isnan(x[7]) or moved > p.blocked_speed * max(t - x[7], p.recovery_after):
             x[7] = t
+            x[self._anchor] = q[:3]
+            return 0.0
         return t - x[7]
 
     def _block(self, x, t, q, d, points_W, reason: str) -> None:

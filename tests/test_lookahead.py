@@ -1,0 +1,89 @@
+"""The safety layer's look-ahead (drake_mm/control/laws/lookahead.py), against numbers
+worked out independently: the unicycle integrated by solve_ivp, distances by hand."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from drake_mm.control.laws.lookahead import (
+    arc_clearance,
+    arc_poses,
+    arm_compensation,
+    choose_arc,
+)
+
+FOOTPRINT = (0.0, 0.0, 0.3, 0.25)       # a 0.6 m x 0.5 m box round the reference point
+
+
+@pytest.mark.parametrize("u, omega", [(0.3, 0.5), (0.2, -1.3), (0.25, 0.0), (0.0, 0.7)])
+def test_arc_poses_integrate_eq_1(u, omega):
+    # eq. (1) for the platform's reference point: x' = u cos psi, y' = u sin psi,
+    # psi' = omega, from (0, 0, 0)
+    times = np.array([0.25, 1.0, 2.5])
+    sol = solve_ivp(lambda t, s: [u * math.cos(s[2]), u * math.sin(s[2]), omega],
+                    (0.0, times[-1]), [0.0, 0.0, 0.0], t_eval=times, rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(arc_poses([u], [omega], times)[0], sol.y.T, atol=1e-8)
+
+
+def test_arc_clearance_by_hand():
+    # A point 1 m ahead on the axis: the front face is at x = 0.3, so 0.7 m now; driving
+    # at 0.2 m/s for 2 s the face reaches 0.7 m: 0.3 m left.  A point beside the left
+    # face (y = 0.25 + 0.2) stays 0.2 m away driving straight.
+    poses = arc_poses([0.2], [0.0], np.linspace(0.25, 2.0, 8))
+    assert arc_clearance([(1.0, 0.0)], FOOTPRINT, poses)[0] == pytest.approx(0.3)
+    assert arc_clearance([(0.1, 0.45)], FOOTPRINT, poses)[0] == pytest.approx(0.2)
+    # A diagonal point from the front-left corner (0.3, 0.25): (0.3 + 0.3, 0.25 + 0.4)
+    # is 0.5 m from it, at rest
+    rest = arc_poses([0.0], [0.0], [1.0])
+    assert arc_clearance([(0.6, 0.65)], FOOTPRINT, rest)[0] == pytest.approx(0.5)
+    assert arc_clearance(np.zeros((0, 2)), FOOTPRINT, rest)[0] == math.inf
+
+
+KW = dict(horizon=4.0, clearance=0.08, slack=0.01, u_max=1.0, omega_max=1.0)
+
+
+def test_a_free_arc_is_left_as_it_is():
+    # A wall along the left flank 0.2 m away: driving straight keeps 0.2 m >= 0.08
+    wall = [(x, 0.45) for x in np.linspace(-1.0, 2.0, 31)]
+    assert choose_arc(wall, FOOTPRINT, 0.2, 0.0, **KW) == (0.2, 0.0, "free")
+    assert choose_arc(np.zeros((0, 2)), FOOTPRINT, 0.2, 0.1, **KW) == (0.2, 0.1, "free")
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_an_obstacle_ahead_is_steered_round_at_speed(side):
+    # A post 0.6 m ahead of the front face, a little to one side of the axis: driving on
+    # at 0.2 m/s for 4 s (0.8 m) would hit it.  The arc kept at full speed turns away
+    # from the post's side, and keeps the clearance all along.
+    post = [(0.9, side * 0.1)]
+    u, w, how = choose_arc(post, FOOTPRINT, 0.2, 0.0, **KW)
+    assert how == "steered"
+    assert u == pytest.approx(0.2)                     # speed kept: only the turn changes
+    assert -side * w > 0.0                             # away from the post
+    poses = arc_poses([u], [w], 4.0 * np.arange(1, 9) / 8)
+    assert arc_clearance(post, FOOTPRINT, poses)[0] >= 0.08
+    # The straight arc (eq. 8's) would have come to 0 (the post is inside the swept box)
+    straight = arc_poses([0.2], [0.0], 4.0 * np.arange(1, 9) / 8)
+    assert arc_clearance(post, FOOTPRINT, straight)[0] == 0.0
+
+
+def test_slowing_down_is_the_last_resort():
+    # A wall across the way 0.3 m ahead, wider than any turn can get round in the
+    # horizon: no arc at speed is admissible; the fastest admissible one is slower.
+    wall = [(0.6, y) for y in np.linspace(-3.0, 3.0, 121)]
+    u, w, how = choose_arc(wall, FOOTPRINT, 0.2, 0.0, **KW)
+    assert how == "steered" and u < 0.2
+    poses = arc_poses([u], [w], 4.0 * np.arange(1, 9) / 8)
+    assert arc_clearance(wall, FOOTPRINT, poses)[0] >= 0.08
+
+
+def test_arm_compensation_keeps_the_end_effector_velocity():
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(3, 5))                       # a full-rank arm part J_a (3 x 3)
+    dv_p = np.array([-0.05, 0.4])
+    dq = arm_compensation(J, dv_p)
+    # J [dv_p, dq] = 0 up to the damping (1e-4 against singular values of order 1)
+    np.testing.assert_allclose(J @ np.concatenate([dv_p, dq]), 0.0, atol=1e-3)
+    # ... and it is the solution of J_a dq = -J_p dv_p
+    np.testing.assert_allclose(dq, np.linalg.solve(J[:, 2:], -J[:, :2] @ dv_p), atol=1e-3)
