@@ -38,9 +38,9 @@ def add_live_parser(sub, epilog: str) -> None:
                    help=f"the page's port on localhost (default: a free one in "
                         f"{DEFAULT_PORTS})")
     p.add_argument("--duration", type=float, default=None,
-                   help=f"simulated seconds before the run ends (default: "
-                        f"{LIVE_DURATION:.0f}; the page's stop button or Ctrl-C end it "
-                        "earlier)")
+                   help=f"simulated seconds before the run ends (default: with the page "
+                        f"{LIVE_DURATION:.0f}, with --script the scenario's duration; the "
+                        "page's stop button or Ctrl-C end it earlier)")
     p.add_argument("--script", default=None, metavar="FILE",
                    help="replay the timed interactions of FILE instead of reading the "
                         "page (a live run's interactions.yaml replays it)")
@@ -135,8 +135,11 @@ def main(scenario_file, args, print_summary=None) -> int:
     try:
         if args.script is not None:
             script = load_script(args.script)
-        checked = load_checked(scenario_file, duration=args.duration or LIVE_DURATION)
-        scenario = live_scenario(checked.scenario, args.duration or LIVE_DURATION)
+        # With the page the run lasts until it is stopped (at most LIVE_DURATION); a
+        # script runs for the scenario's duration.
+        duration = args.duration or (None if args.script else LIVE_DURATION)
+        checked = load_checked(scenario_file, duration=duration)
+        scenario = live_scenario(checked.scenario, checked.scenario.duration)
         out = Path(args.out)
         check_output_dir(out, [checked])
     except (ScriptError, ScenarioError) as err:
