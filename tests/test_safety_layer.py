@@ -210,11 +210,14 @@ def test_a_row_of_three_obstacles_is_passed_without_contact():
     assert events["safety_layer"]["corrected_samples"] > 0
     assert run.collision_monitor.min_distance > 0.02
     assert log["q"][-1, 0] > 5.6                       # past the last obstacle
-    # ... and the end effector came back to its line (the paper's avoidance turns the
-    # platform; the layer held it off the second and third obstacles for a moment, the
-    # end effector fell behind by 0.16 m at the third and had 11 mm left at 60 s).
+    # The look-ahead steered the platform round each obstacle at speed, twice d_s
+    # clear, while the arm kept the end effector on its line (without the look-ahead
+    # the dampers slow the platform: 39 mm clear, the end effector 0.16 m behind at the
+    # third obstacle and 12 mm off at 60 s).
+    assert events["safety_layer"]["steered_samples"] > 0
+    assert run.collision_monitor.min_distance > 2 * run.scenario.safety.safety_distance
     e = np.linalg.norm(log["h_tilde"], axis=1)
-    assert e.max() < 0.25 and e[-1] < 0.02
+    assert e.max() < 0.05 and e[-1] < 0.002
 
 
 @pytest.mark.slow
