@@ -300,3 +300,150 @@ def test_a_scenario_without_the_safety_layer_is_refused(tmp_path, capsys):
                  "--out", str(tmp_path)]) == 2
     assert "safety.enabled = false: a live run keeps the safety layer on" in \
         capsys.readouterr().err
+
+
+def test_ctrl_c_ends_a_live_run_and_writes_it_whole(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from oracles import default_signals, wait_for_stderr
+
+    scenario = tmp_path / "live_point.yaml"
+    scenario.write_text(SCENARIO)
+    script = tmp_path / "s.yaml"
+    script.write_text("events: [{t: 0.5, press: drop_obstacle}]\n")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drake_mm", "live", str(scenario), "--script", str(script),
+         "--headless", "--rate", "1", "--duration", "60", "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=default_signals)
+    try:
+        wait_for_stderr(proc, "obstacle_0 dropped", 120)   # 0.5 s simulated, in real time
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    folder = tmp_path / "out" / "live_point_live"
+    summary = json.loads((folder / "summary.json").read_text())
+    ended = summary["live_run"]["ended_by"]
+    assert ended.startswith("SIGINT (Ctrl-C) at t = ")
+    t_end = float(ended.split("t = ")[1].split(" s")[0])
+    assert 0.5 <= t_end < 30 and summary["complete"] is True and summary["signal"] is None
+    log = dict(np.load(folder / "log.npz"))
+    assert log["t"][-1] == pytest.approx(t_end, abs=0.02)
+    assert (folder / "live_point_live_errors.png").stat().st_size > 0
+    assert summary["dropped_obstacles"][0]["t_dropped"] == 0.5
+    assert "ended by SIGINT (Ctrl-C)" in out
+
+
+def test_the_page_drives_the_loop_pause_resume_drop_stop(tmp_path):
+    """A run read from a real Meshcat page whose buttons are clicked as the browser's
+    messages arrive (injected into Meshcat at wall times by the source itself, since
+    Meshcat is called from the thread that made it): paused, the target moved while
+    paused, resumed, an obstacle dropped, stopped."""
+    import time
+
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    from drake_mm.live.driver import LiveRun
+    from drake_mm.live.reference import initial_sliders, live_reference_for
+    from drake_mm.pipeline.run import run_scenario
+    from drake_mm.pipeline.scenario import load_scenario
+    from drake_mm.pipeline.validation import kinematics_for
+
+    class Browser(MeshcatInteractions):
+        """The page's source, with a user clicking at set wall times."""
+
+        def __init__(self, *args):
+            super().__init__(*args)
+            self.start = time.monotonic()
+            self.plan = [(1.0, "pause"), (1.3, 0.6), (1.6, "resume"),
+                         (1.9, "drop_obstacle"), (2.4, "stop")]
+
+        def presses(self, t):
+            while self.plan and time.monotonic() - self.start >= self.plan[0][0]:
+                _, what = self.plan.pop(0)
+                if isinstance(what, str):
+                    _inject(meshcat, type="button", name=BUTTONS[what])
+                else:
+                    meshcat.SetSliderValue(SLIDERS["target_x"][0], what)
+            return super().presses(t)
+
+    path = tmp_path / "live_point.yaml"
+    path.write_text(SCENARIO.replace("duration: 10.0", "duration: 20.0"))
+    scenario = load_scenario(path)
+    scenario.name = "page"
+    meshcat = Meshcat(MeshcatParams(host="localhost"))
+    source = Browser(meshcat, initial_sliders(scenario, kinematics_for(scenario.robot)),
+                     "point")
+    live = LiveRun(scenario, source, live_reference_for(scenario, source), meshcat=meshcat,
+                   rate=2.0)
+    summary = run_scenario(scenario, tmp_path, figures=False, progress=False, live=live)
+    assert summary["complete"] and summary["live_run"]["ended_by"].startswith(
+        "the page's stop button at t = ")
+    assert summary["live_run"]["paused_s"] >= 0.4
+    assert summary["live_run"]["interactive"] is True
+    pressed = [e["press"] for e in summary["interactions"] if e.get("press") and e["t"] > 0]
+    assert pressed == ["pause", "resume", "drop_obstacle", "stop"]
+    moved = [e for e in summary["interactions"] if e.get("set") == "target_x" and e["t"] > 0]
+    assert [e["value"] for e in moved] == [0.6]
+    t_pause = next(e["t"] for e in summary["interactions"] if e.get("press") == "pause")
+    assert moved[0]["t"] > t_pause            # taken at the first sample after the resume
+    assert len(summary["dropped_obstacles"]) == 1
+    log = dict(np.load(tmp_path / "page" / "log.npz"))
+    assert log["h_d"][-1, 0] == 0.6
+    assert meshcat.GetButtonNames() == []     # the controls are gone once the run ended
+
+
+def _reference_outputs(events, t_end, h=(0.0, 0.0, 0.47)):
+    """The live reference alone, its h input fixed, simulated to t_end: its outputs."""
+    from pydrake.systems.analysis import Simulator
+
+    from drake_mm.live.reference import live_reference_for
+    from drake_mm.pipeline.scenario import scenario_from_yaml
+
+    scenario = scenario_from_yaml(SCENARIO)
+    source = ScriptedInteractions(Script(events), {name: 0.0 for name in SLIDERS}, "point")
+    ref = live_reference_for(scenario, source)
+    context = ref.CreateDefaultContext()
+    ref.GetInputPort("h").FixValue(context, np.asarray(h))
+    Simulator(ref, context).AdvanceTo(t_end)
+    return {name: ref.GetOutputPort(name).Eval(context) for name in
+            ("h_d", "v_hd", "rho", "s")}, ref.problem(context)
+
+
+def test_the_trajectory_restarts_when_chosen_and_takes_the_offset():
+    # The paper's trajectory h_d(tau) = [0.15 tau, sin(pi tau / 17), 0.47] from the
+    # sample at which it was chosen (1 s + the 1 ns sampling offset), shifted.
+    out, problem = _reference_outputs([ScriptEvent(t=0.0, set="offset_x", value=0.5),
+                                       ScriptEvent(t=0.0, set="offset_z", value=0.05),
+                                       ScriptEvent(t=1.0, press="trajectory")], 3.0)
+    assert problem == "trajectory"
+    tau = 3.0 - (1.0 + 1e-9)
+    np.testing.assert_allclose(out["h_d"], [0.5 + 0.15 * tau, math.sin(math.pi * tau / 17),
+                                            0.47 + 0.05], atol=1e-12)
+    np.testing.assert_allclose(out["v_hd"], [0.15, math.pi / 17 * math.cos(
+        math.pi * tau / 17), 0.0], atol=1e-12)
+    assert math.isnan(out["rho"][0])
+
+
+def test_the_path_is_followed_shifted_by_the_offset():
+    h = np.array([1.0, 0.2, 0.47])
+    out, problem = _reference_outputs([ScriptEvent(t=0.0, set="offset_y", value=0.3),
+                                       ScriptEvent(t=0.05, press="path")], 0.2, h=h)
+    assert problem == "path"
+    p = out["h_d"] - [0.0, 0.3, 0.0]
+    # On the paper's path (x = 0.15 s, y = sin(pi s / 17), z = 0.47), the closest point
+    # to h - offset: the difference normal to the tangent there.
+    s = p[0] / 0.15
+    assert p[1] == pytest.approx(math.sin(math.pi * s / 17), abs=1e-9)
+    assert p[2] == pytest.approx(0.47, abs=1e-12)
+    tangent = np.array([0.15, math.pi / 17 * math.cos(math.pi * s / 17), 0.0])
+    assert abs(np.dot(h - out["h_d"], tangent)) < 1e-6
+    assert out["rho"][0] == pytest.approx(np.linalg.norm(h - out["h_d"]), abs=1e-12)
+    assert out["s"][0] == pytest.approx(s, abs=1e-9)
+    # |v_hd| = v_P / (1 + k1 rho) along the tangent (the schema's v_P 0.2, k1 5).
+    assert np.linalg.norm(out["v_hd"]) == pytest.approx(0.2 / (1 + 5 * out["rho"][0]),
+                                                        rel=1e-9)
