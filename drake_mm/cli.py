@@ -330,6 +330,9 @@ def main(argv=None) -> int:
                           help="another fault-table sweep file (default: the packaged one)")
     p_faults.add_argument("-q", "--quiet", action="store_true",
                           help="no progress per run (errors and the table still printed)")
+    p_faults.add_argument("--check", action="store_true",
+                          help="only expand and validate the sweep's runs (exit 2 if any "
+                               "is refused); nothing is run or written")
     p_faults.add_argument("--wait", action="store_true",
                           help="if another drake-mm process is writing --out, wait for it "
                                "(default: refuse at once, exit 2)")
@@ -354,6 +357,14 @@ def main(argv=None) -> int:
             _error(f"error: {err}")
             return 2
         return live_main(scenario_file, args, _print_summary)
+    from drake_mm.common.arguments import ArgumentError, check_arguments, non_negative, positive
+
+    try:  # every command's numbers, before anything runs or is written
+        check_arguments(args, [("duration", positive), ("seed", non_negative),
+                               ("payload_mass", non_negative)])
+    except ArgumentError as err:
+        _error(err)
+        return 2
     if args.command == "error-budget":
         from drake_mm.studies.error_budget import main as budget_main
 
@@ -367,7 +378,8 @@ def main(argv=None) -> int:
             if value is not None:
                 forwarded += [flag, str(value)]
         return fault_main(forwarded + (["--quiet"] if args.quiet else [])
-                          + (["--wait"] if args.wait else []))
+                          + (["--wait"] if args.wait else [])
+                          + (["--check"] if args.check else []))
     if args.command == "sweep":
         from drake_mm.studies.sweep import main_from_args
 
@@ -375,10 +387,9 @@ def main(argv=None) -> int:
     if args.command == "identify":
         from drake_mm.studies.identify import main as identify_main
 
-        identify_main(["--duration", str(args.duration), "--seed", str(args.seed),
-                       "--payload-mass", str(args.payload_mass)]
-                      + (["--scenario", args.scenario] if args.scenario else []))
-        return 0
+        return identify_main(["--duration", str(args.duration), "--seed", str(args.seed),
+                              "--payload-mass", str(args.payload_mass)]
+                             + (["--scenario", args.scenario] if args.scenario else []))
     if args.duration is not None and not args.duration > 0:
         print(f"drake-mm: --duration = {args.duration}: must be > 0", file=sys.stderr)
         return 2

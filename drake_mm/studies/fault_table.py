@@ -126,11 +126,30 @@ def main(argv=None) -> int:
                         help="no progress per run (errors and the table still printed)")
     parser.add_argument("--wait", action="store_true",
                         help="if another drake-mm process is writing --out, wait for it")
+    parser.add_argument("--check", action="store_true",
+                        help="only expand and validate the sweep's runs; nothing is run "
+                             "or written")
     args = parser.parse_args(argv)
+    from drake_mm.common.arguments import ArgumentError, positive
+
     if args.workers is not None and args.workers < 1:
         print(f"drake-mm fault-table: --workers = {args.workers}: must be >= 1",
               file=sys.stderr)
         return 2
+    try:
+        positive("--duration", args.duration)
+    except ArgumentError as err:
+        print(f"drake-mm fault-table: {err}", file=sys.stderr)
+        return 2
+    if args.check:
+        from drake_mm.studies.sweep import check_sweep
+
+        try:
+            return check_sweep(_sweep_file(args.sweep), duration=args.duration,
+                               prog="drake-mm fault-table")
+        except (SweepError, FileNotFoundError) as err:
+            print(f"drake-mm fault-table: error: {err}", file=sys.stderr)
+            return 2
     def waiting(holder):
         print(f"drake-mm fault-table: waiting for {args.out}: in use by "
               f"{describe_holder(holder)}", file=sys.stderr, flush=True)

@@ -62,9 +62,18 @@ def main(argv=None):  # pragma: no cover - a command-line helper
                              "model and options; the arm held at its controller.theta_d); "
                              "default: the shipped 3-DOF robot at its manipulability optimum")
     args = parser.parse_args(argv)
+    import sys
+
+    from drake_mm.common.arguments import ArgumentError, check_arguments, non_negative, positive
     from drake_mm.schema import PayloadFault
 
-    config, theta = robot_of_scenario(args.scenario) if args.scenario else (None, None)
+    try:
+        check_arguments(args, [("duration", positive), ("seed", non_negative),
+                               ("payload_mass", non_negative)])
+        config, theta = robot_of_scenario(args.scenario) if args.scenario else (None, None)
+    except (ArgumentError, ValueError, FileNotFoundError) as err:
+        print("drake-mm identify: " + " ".join(str(err).split()), file=sys.stderr)
+        return 2
     res = identify_robot_chi(config, duration=args.duration, seed=args.seed, theta=theta,
                              payload=PayloadFault(mass=args.payload_mass,
                                                   position=args.payload_position))
@@ -73,7 +82,8 @@ def main(argv=None):  # pragma: no cover - a command-line helper
     print("chi =", np.array2string(res.chi, precision=5, separator=", "))
     print(f"rms residual = {res.rms_residual:.5f} (u: {res.residual_per_channel[0]:.5f} m/s, "
           f"omega: {res.residual_per_channel[1]:.5f} rad/s)")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    raise SystemExit(main())

@@ -1198,6 +1198,23 @@ def signals_interrupt():
             signal.signal(sig, h)
 
 
+def check_sweep(sweep_file, *, duration=None, prog: str = "drake-mm sweep",
+                stream=None) -> int:
+    """``--check``: expand the sweep and validate every run as ``run`` would (the
+    scenario checks of the expansion), print the count and each refusal; nothing is
+    run or written.  0 when every run is valid, 2 otherwise.  Raises
+    :class:`SweepError` / ``FileNotFoundError`` for a bad sweep file."""
+    stream = stream if stream is not None else sys.stdout
+    sweep_file = Path(sweep_file)
+    requests = expand_sweep(load_sweep(sweep_file), sweep_file.parent, duration=duration)
+    refused = [r for r in requests if r.invalid is not None]
+    print(f"{prog} --check {sweep_file}: {len(requests)} run(s), "
+          f"{len(requests) - len(refused)} valid, {len(refused)} refused", file=stream)
+    for r in refused:
+        print(f"  {r.run_id}: " + " ".join(str(r.invalid).split()), file=stream)
+    return 2 if refused else 0
+
+
 def main_from_args(args) -> int:
     """Run ``drake-mm sweep`` from parsed arguments; returns the exit status."""
     if args.workers is not None and args.workers < 1:
@@ -1210,6 +1227,12 @@ def main_from_args(args) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         print(f"drake-mm sweep: --duration = {args.duration}: must be > 0", file=sys.stderr)
         return 2
+    if getattr(args, "check", False):
+        try:
+            return check_sweep(args.sweep, duration=args.duration)
+        except (SweepError, FileNotFoundError) as err:
+            print(f"drake-mm sweep: error: {err}", file=sys.stderr)
+            return 2
     try:
         with signals_interrupt():
             status, _ = run_sweep(args.sweep, args.out, workers=args.workers,

@@ -33,6 +33,9 @@ def add_sweep_arguments(parser) -> None:
                         help="run again the runs recorded as failed")
     parser.add_argument("--no-progress-bar", action="store_true",
                         help="plain progress lines even on a terminal")
+    parser.add_argument("--check", action="store_true",
+                        help="only expand and validate the sweep's runs (exit 2 if any "
+                             "is refused); nothing is run or written")
     parser.add_argument("--wait", action="store_true",
                         help="if another drake-mm process is writing --out, wait for it "
                              "to end (default: refuse at once, exit 2)")

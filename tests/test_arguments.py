@@ -1,0 +1,78 @@
+"""Every command checks its arguments like ``run`` checks a scenario: exit 2, one line
+naming the option and the value, no traceback, nothing run or written; ``sweep`` and
+``fault-table`` have ``--check``."""
+
+import pytest
+
+from drake_mm.cli import main
+from drake_mm.common.arguments import ArgumentError, non_negative, positive
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf"), "3"])
+def test_positive_refuses_by_name(value):
+    with pytest.raises(ArgumentError, match=r"--duration = .*: must be a finite number > 0"):
+        positive("--duration", value)
+
+
+def test_the_checks_accept_what_they_should():
+    assert positive("--duration", 0.5) == 0.5 and positive("--duration", None) is None
+    assert non_negative("--seed", 0) == 0
+    with pytest.raises(ArgumentError, match="--seed = -1"):
+        non_negative("--seed", -1)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["identify", "--duration", "-1"], ["--duration = -1.0"]),
+    (["identify", "--duration", "inf"], ["--duration = inf"]),
+    (["identify", "--payload-mass", "nan"], ["--payload-mass = nan"]),
+    (["identify", "--seed", "-2"], ["--seed = -2"]),
+    (["identify", "--scenario", "no_such_file.yaml"], ["no_such_file.yaml", "no such file"]),
+    (["error-budget", "--duration", "0"], ["--duration = 0.0"]),
+    (["fault-table", "--duration", "-1"], ["--duration = -1.0"]),
+    (["run", "trajectory_tracking", "--duration", "nan"], ["--duration = nan"]),
+])
+def test_bad_arguments_exit_2_with_one_line_and_touch_nothing(argv, words, tmp_path,
+                                                              capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    argv = argv + (["--out", str(out)] if argv[0] in ("error-budget", "fault-table", "run")
+                   else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+SWEEP = """\
+description: "two cases, one refused"
+base: trajectory_tracking
+cases:
+  - {name: good}
+  - name: bad
+    set:
+      - {field: controller.K, value: [-0.1, 0.12, 0.12]}
+"""
+
+
+def test_sweep_check_lists_the_refused_runs_and_writes_nothing(tmp_path, capsys):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--check"]) == 2
+    text = capsys.readouterr().out
+    assert "2 run(s), 1 valid, 1 refused" in text
+    assert "run0001: controller.K = [-0.1, 0.12, 0.12]" in text
+    assert not out.exists()
+    sweep.write_text(SWEEP.split("  - name: bad")[0])
+    assert main(["sweep", str(sweep), "--out", str(out), "--check"]) == 0
+    assert "1 run(s), 1 valid, 0 refused" in capsys.readouterr().out
+    assert not out.exists()
+
+
+def test_fault_table_check_validates_the_packaged_sweep(tmp_path, capsys):
+    out = tmp_path / "ft"
+    assert main(["fault-table", "--out", str(out), "--check"]) == 0
+    assert "30 run(s), 30 valid, 0 refused" in capsys.readouterr().out
+    assert not out.exists()
