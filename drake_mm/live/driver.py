@@ -38,12 +38,7 @@ from drake_mm.common import atomic
 from drake_mm.live.controls import ScriptEvent, script_text
 from drake_mm.live.obstacles import ObstaclePool, forget_scans, with_obstacle_pool
 from drake_mm.live.scene import LiveScene
-from drake_mm.pipeline.run import (
-    StopSignal,
-    consume_stop_signal,
-    prepare_run,
-    signal_name,
-)
+from drake_mm.pipeline.run import StopSignal, consume_stop_signal, prepare_run
 
 #: Simulated seconds between two readings of the loop's buttons.
 STEP = 0.02
@@ -284,4 +279,4 @@ class LiveRun:
         return self.pool.obstacles()
 
 
-__all__ = ["LiveRun", "STEP", "signal_name"]
+__all__ = ["LiveRun", "STEP"]
