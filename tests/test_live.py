@@ -394,6 +394,8 @@ def test_the_page_drives_the_loop_pause_resume_drop_stop(tmp_path):
     assert len(summary["dropped_obstacles"]) == 1
     log = dict(np.load(tmp_path / "page" / "log.npz"))
     assert log["h_d"][-1, 0] == 0.6
+    assert live.scene.status.startswith("status: point stabilisation | ")
+    assert meshcat.HasPath("/live/h_d") and meshcat.HasPath("/live/h_trace")
     assert meshcat.GetButtonNames() == []     # the controls are gone once the run ended
 
 

@@ -78,6 +78,7 @@ class LiveRun:
         self.run = self.pool = self.scene = None
         self.ended_by = None
         self.paused_s = self.waited_s = 0.0
+        self.blocked_before_reset = []
         self.rtf_running = None
 
     # -- the run's diagram ------------------------------------------------------------
@@ -239,7 +240,13 @@ class LiveRun:
             context.get_mutable_abstract_state(i).SetFrom(start_state.get_abstract_state(i))
         ref_context.get_mutable_discrete_state_vector().SetFromVector(kept)
         self.reference.restart(ref_context, context.get_time())
-        forget_scans(self.run.station.safety_filter)
+        safety = self.run.station.safety_filter
+        forget_scans(safety)
+        if safety is not None and safety.blocked is not None:
+            # Blocked, then reset before the run's end: the layer acts again from t = 0's
+            # state; the block is kept in the summary (live_run's blocked_before_reset).
+            self.blocked_before_reset.append(safety.blocked)
+            safety.blocked = None
 
     # -- what the run writes ----------------------------------------------------------
     def events(self) -> list:
@@ -261,6 +268,7 @@ class LiveRun:
                 "paused_s": round(self.paused_s, 3),
                 "waited_for_page_s": round(self.waited_s, 3),
                 "url": None if self.meshcat is None else self.meshcat.web_url(),
+                "blocked_before_reset": self.blocked_before_reset,
             },
             "interactions": [e.as_dict() for e in self.events()],
             "dropped_obstacles": [p.as_dict() for p in self.pool.placements],

@@ -119,7 +119,8 @@ class LiveReference(LeafSystem):
             or (problem == "path" and self._path is not None)
 
     def problem(self, context) -> str:
-        """The problem in force ("point", "trajectory" or "path")."""
+        """The problem in force ("point", "trajectory" or "path"); ``context`` is this
+        block's."""
         x = context.get_discrete_state(self._state).get_value()
         return PROBLEM_ORDER[int(x[_PROBLEM])]
 

@@ -54,6 +54,11 @@ class LiveScene:
             self._angles = self._sensor.angles
         meshcat.SetObject("/live/h_d", Sphere(0.03), Rgba(0.9, 0.1, 0.1, 1.0))
 
+    @property
+    def status(self) -> str | None:
+        """The status line shown last (None before the first)."""
+        return self._status
+
     def _port(self, context, name):
         diagram = self._station.diagram
         return diagram.GetOutputPort(name).Eval(diagram.GetMyContextFromRoot(context))
@@ -102,7 +107,8 @@ class LiveScene:
 
     def status_text(self, context, rtf, paused: bool, standing: int) -> str:
         """The status line: problem, RTF, the safety layer, obstacles, paused."""
-        parts = [PROBLEM_TEXT[self._reference.problem(context)]]
+        reference = self._reference
+        parts = [PROBLEM_TEXT[reference.problem(reference.GetMyContextFromRoot(context))]]
         if rtf is not None:
             parts.append(f"RTF {rtf:.2f}")
         if self._station.scenario.safety.enabled:
