@@ -330,6 +330,9 @@ def main(argv=None) -> int:
                           help="another fault-table sweep file (default: the packaged one)")
     p_faults.add_argument("-q", "--quiet", action="store_true",
                           help="no progress per run (errors and the table still printed)")
+    p_faults.add_argument("--force", action="store_true",
+                          help="--out holds another sweep's files (another --duration or "
+                               "--sweep): move them aside (default: refuse, exit 2)")
     p_faults.add_argument("--check", action="store_true",
                           help="only expand and validate the sweep's runs (exit 2 if any "
                                "is refused); nothing is run or written")
@@ -379,7 +382,8 @@ def main(argv=None) -> int:
                 forwarded += [flag, str(value)]
         return fault_main(forwarded + (["--quiet"] if args.quiet else [])
                           + (["--wait"] if args.wait else [])
-                          + (["--check"] if args.check else []))
+                          + (["--check"] if args.check else [])
+                          + (["--force"] if args.force else []))
     if args.command == "sweep":
         from drake_mm.studies.sweep import main_from_args
 

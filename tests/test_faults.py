@@ -135,7 +135,16 @@ def test_fault_table_quiet_prints_the_table_and_no_progress(tmp_path):
     assert quiet.returncode == 0, quiet.stderr[-2000:]
     assert "[1/2]" not in quiet.stderr + quiet.stdout
     assert "| trajectory_tracking |" in quiet.stdout
-    loud = subprocess.run(args + ["--duration", "0.4"], capture_output=True, text=True,
-                          timeout=600)
+    # Another duration is another sweep: refused into the same folder, nothing touched
+    table = (tmp_path / "out" / "fault_table.md").read_text()
+    other = subprocess.run(args + ["--duration", "0.4"], capture_output=True, text=True,
+                           timeout=600)
+    assert other.returncode == 2 and "--force" in other.stderr
+    assert (tmp_path / "out" / "fault_table.md").read_text() == table
+    # ... and with --force the old files are moved aside first
+    loud = subprocess.run(args + ["--duration", "0.4", "--force"], capture_output=True,
+                          text=True, timeout=600)
     assert loud.returncode == 0, loud.stderr[-2000:]
     assert "[1/2]" in loud.stderr + loud.stdout
+    (aside,) = (tmp_path / "out").glob("replaced-*")
+    assert (aside / "fault_table.md").read_text() == table

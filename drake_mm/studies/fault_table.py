@@ -126,6 +126,9 @@ def main(argv=None) -> int:
                         help="no progress per run (errors and the table still printed)")
     parser.add_argument("--wait", action="store_true",
                         help="if another drake-mm process is writing --out, wait for it")
+    parser.add_argument("--force", action="store_true",
+                        help="--out holds another sweep's files (another --duration, "
+                             "another --sweep): move them aside (default: refuse)")
     parser.add_argument("--check", action="store_true",
                         help="only expand and validate the sweep's runs; nothing is run "
                              "or written")
@@ -160,7 +163,8 @@ def main(argv=None) -> int:
         with folder_lock(args.out, wait=args.wait, on_wait=waiting), signals_interrupt():
             status, _ = run_sweep(path, args.out, workers=args.workers,
                                   scheduler=args.scheduler, duration=args.duration,
-                                  progress="off" if args.quiet else None)
+                                  progress="off" if args.quiet else None,
+                                  force=args.force)
             text = _write_table(Path(args.out), path)
     except (SweepError, FileNotFoundError, FolderBusy) as err:
         print(f"drake-mm fault-table: error: {err}", file=sys.stderr)

@@ -50,6 +50,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import hashlib
 import io
 import json
 import math
@@ -107,6 +108,10 @@ __all__ = [
 RUNS_DIR = "runs"
 #: Per-run record of a finished run (its key, status and results.csv row).
 RECORD = "result.json"
+#: The sweep a folder belongs to (its file and the hash of its runs), written when the
+#: sweep starts: a different sweep into the folder is refused (``--force``: the old
+#: files are moved aside first), so the runs of two sweeps never mix.
+BINDING = "sweep.json"
 #: Status of a run in results.csv: ran to the end; stopped early (a guard, a
 #: divergence); raised an exception; its process died on both tries (e.g. a pydrake
 #: abort); refused by the validation; the Dask worker running it died on both tries.
@@ -1019,7 +1024,7 @@ def _design_fields(spec) -> list[str]:
 
 def run_sweep(sweep_file, out_dir, *, workers=None, scheduler=None, figures=False,
               duration=None, retry_failed=False, progress=None, make_plots=True,
-              runner=None, stream=None, wait=False) -> tuple[int, dict]:
+              runner=None, stream=None, wait=False, force=False) -> tuple[int, dict]:
     """Expand and run a sweep file; write results.csv, summary.json and figures.
 
     The sweep holds the lock of its folder (``.DIR.lock`` beside it,
@@ -1038,6 +1043,8 @@ def run_sweep(sweep_file, out_dir, *, workers=None, scheduler=None, figures=Fals
     runner : see :func:`run_batch`.
     stream : where the table and messages go (default stdout).
     wait : if another process holds the folder's lock, wait for it (default: refuse).
+    force : a folder holding another sweep's files: move them aside (default: refuse,
+        :func:`bind_folder`).
 
     Returns
     -------
@@ -1057,17 +1064,65 @@ def run_sweep(sweep_file, out_dir, *, workers=None, scheduler=None, figures=Fals
         return _run_sweep_locked(sweep_file, out_dir, workers=workers,
                                  scheduler=scheduler, figures=figures, duration=duration,
                                  retry_failed=retry_failed, progress=progress,
-                                 make_plots=make_plots, runner=runner, stream=stream)
+                                 make_plots=make_plots, runner=runner, stream=stream,
+                                 force=force)
+
+
+def sweep_key(requests) -> str:
+    """The hash of a sweep's runs: every run's name and content key, in order."""
+    text = "\n".join(f"{r.run_id} {r.key}" for r in requests)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def bind_folder(out: Path, sweep_file, requests, *, force: bool = False,
+                stream=None) -> None:
+    """Bind ``out`` to this sweep (``sweep.json``), refusing a folder that holds
+    another sweep's files: its binding names another sweep, or a run folder is not one
+    of this sweep's runs (by name and content key).  With ``force`` those files are
+    first moved into ``out/replaced-YYYYmmdd-HHMMSS/``, never deleted or mixed."""
+    stream = stream if stream is not None else sys.stdout
+    key = sweep_key(requests)
+    try:
+        bound = json.loads((out / BINDING).read_text())
+    except (OSError, ValueError):
+        bound = None
+    keys = {r.run_id: r.key for r in requests}
+    foreign = []
+    if bound is not None and bound.get("key") != key:
+        foreign.append(f"the sweep {bound.get('sweep')!r} (hash {bound.get('key')})")
+    elif (out / RUNS_DIR).is_dir():
+        for run_dir in sorted((out / RUNS_DIR).iterdir()):
+            rec = _read_record(run_dir)
+            if run_dir.is_dir() and (run_dir.name not in keys or (
+                    rec is not None and rec.get("key") != keys[run_dir.name])):
+                foreign.append(run_dir.name)
+        if foreign:
+            foreign = [f"runs not of this sweep ({', '.join(foreign[:3])}"
+                       + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "") + ")"]
+    if foreign:
+        if not force:
+            raise SweepError(
+                f"--out {out} holds {foreign[0]}, not {sweep_file} (hash {key}): use "
+                "another --out, or --force to move the old files aside")
+        aside = out / time.strftime("replaced-%Y%m%d-%H%M%S")
+        aside.mkdir()
+        for item in sorted(out.iterdir()):
+            if item != aside and not item.name.startswith(("replaced-", ".")):
+                item.rename(aside / item.name)
+        print(f"--force: the files of {foreign[0]} moved to {aside}", file=stream,
+              flush=True)
+    write_json(out / BINDING, {"sweep": str(sweep_file), "key": key, "runs": len(requests)})
 
 
 def _run_sweep_locked(sweep_file, out_dir, *, workers, scheduler, figures, duration,
-                      retry_failed, progress, make_plots, runner, stream):
+                      retry_failed, progress, make_plots, runner, stream, force=False):
     """:func:`run_sweep`, its folder locked."""
     sweep_file = Path(sweep_file)
     spec = load_sweep(sweep_file)
     requests = expand_sweep(spec, sweep_file.parent, duration=duration)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    bind_folder(out, sweep_file, requests, force=force, stream=stream)
     value_fields = _value_fields(spec)
     invalid = sum(r.invalid is not None for r in requests)
     print(f"sweep {sweep_file}: {len(requests)} run(s)"
@@ -1239,7 +1294,7 @@ def main_from_args(args) -> int:
                                   scheduler=args.scheduler, figures=args.figures,
                                   duration=args.duration, retry_failed=args.retry_failed,
                                   progress=False if args.no_progress_bar else None,
-                                  wait=args.wait)
+                                  wait=args.wait, force=getattr(args, "force", False))
     except (SweepError, FileNotFoundError, FolderBusy) as err:
         print(f"drake-mm sweep: error: {err}", file=sys.stderr)
         return 2

@@ -33,6 +33,9 @@ def add_sweep_arguments(parser) -> None:
                         help="run again the runs recorded as failed")
     parser.add_argument("--no-progress-bar", action="store_true",
                         help="plain progress lines even on a terminal")
+    parser.add_argument("--force", action="store_true",
+                        help="--out holds another sweep's files: move them aside into "
+                             "--out/replaced-DATE/ (default: refuse, exit 2)")
     parser.add_argument("--check", action="store_true",
                         help="only expand and validate the sweep's runs (exit 2 if any "
                              "is refused); nothing is run or written")

@@ -385,9 +385,27 @@ def _plain(value):
     return value
 
 
+#: The most runs one sweep file may expand to (ours): each is validated and stored on
+#: expansion, so a typo of a sample count is refused at once, not after minutes.
+MAX_RUNS = 100_000
+
+
+def run_count(spec: SweepSpec) -> int:
+    """cases x grid points x samples: the runs the sweep expands to."""
+    n = max(1, len(spec.cases)) * spec.samples
+    for axis in spec.grid:
+        n *= len(axis.values)
+    return n
+
+
 def _check_spec(spec: SweepSpec) -> None:
     if spec.samples < 1:
         raise SweepError(f"samples = {spec.samples}: must be >= 1")
+    if run_count(spec) > MAX_RUNS:
+        raise SweepError(
+            f"samples = {spec.samples}: the sweep would have {run_count(spec)} runs "
+            f"({max(1, len(spec.cases))} case(s) x {run_count(spec) // max(1, len(spec.cases)) // spec.samples} "
+            f"grid point(s) x {spec.samples} sample(s)); at most {MAX_RUNS} per sweep file")
     names = [c.name for c in spec.cases]
     if any(not n for n in names) or len(set(names)) != len(names):
         raise SweepError(f"cases: every case needs a name of its own (names: {names})")

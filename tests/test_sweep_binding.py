@@ -1,0 +1,70 @@
+"""A sweep folder belongs to one sweep: another sweep into it is refused (or, with
+--force, the old files are moved aside, never deleted or mixed); a sample count
+beyond MAX_RUNS is refused at once."""
+
+import json
+from types import SimpleNamespace
+
+import pytest
+
+from drake_mm.studies.sweep import BINDING, RECORD, RUNS_DIR, bind_folder, sweep_key
+from drake_mm.studies.sweep_spec import MAX_RUNS, SweepError, expand_sweep, load_sweep
+
+
+def _requests(*keys):
+    return [SimpleNamespace(run_id=f"run{i:04d}", key=k) for i, k in enumerate(keys)]
+
+
+def _old_sweep(out, keys):
+    """A finished sweep's folder: binding, records, results."""
+    reqs = _requests(*keys)
+    bind_folder(out, "old.yaml", reqs)
+    for r in reqs:
+        (out / RUNS_DIR / r.run_id).mkdir(parents=True)
+        (out / RUNS_DIR / r.run_id / RECORD).write_text(json.dumps({"key": r.key, "row": {}}))
+    (out / "results.csv").write_text("index,run_id\n0,run0000\n")
+    return reqs
+
+
+def test_the_same_sweep_binds_again(tmp_path):
+    reqs = _old_sweep(tmp_path, ["a", "b"])
+    bind_folder(tmp_path, "old.yaml", reqs)                      # resume: fine
+    bound = json.loads((tmp_path / BINDING).read_text())
+    assert bound == {"sweep": "old.yaml", "key": sweep_key(reqs), "runs": 2}
+    # ... and a longer sweep whose first runs are these: the hash differs
+    assert sweep_key(_requests("a", "b", "c")) != sweep_key(reqs)
+
+
+def test_another_sweep_is_refused_and_nothing_touched(tmp_path):
+    _old_sweep(tmp_path, ["a", "b"])
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    with pytest.raises(SweepError, match=r"holds the sweep 'old.yaml' .* --force"):
+        bind_folder(tmp_path, "new.yaml", _requests("a", "x"))
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+
+
+def test_force_moves_the_old_files_aside(tmp_path):
+    _old_sweep(tmp_path, ["a", "b"])
+    bind_folder(tmp_path, "new.yaml", _requests("a", "x"), force=True)
+    (aside,) = tmp_path.glob("replaced-*")
+    assert (aside / RUNS_DIR / "run0001" / RECORD).exists()
+    assert (aside / "results.csv").exists() and (aside / BINDING).exists()
+    assert not (tmp_path / RUNS_DIR).exists() and not (tmp_path / "results.csv").exists()
+    assert json.loads((tmp_path / BINDING).read_text())["sweep"] == "new.yaml"
+
+
+def test_a_folder_without_binding_is_judged_by_its_runs(tmp_path):
+    _old_sweep(tmp_path, ["a", "b"])
+    (tmp_path / BINDING).unlink()                               # an older version's folder
+    bind_folder(tmp_path, "old.yaml", _requests("a", "b"))     # its own runs: fine
+    (tmp_path / BINDING).unlink()
+    with pytest.raises(SweepError, match=r"runs not of this sweep \(run0001\)"):
+        bind_folder(tmp_path, "new.yaml", _requests("a", "other"))
+
+
+def test_a_huge_sample_count_is_refused_at_once(tmp_path):
+    f = tmp_path / "huge.yaml"
+    f.write_text("description: huge\nbase: trajectory_tracking\nsamples: 100000000\n"
+                 "random:\n  - {field: duration, distribution: uniform, low: 1, high: 2}\n")
+    with pytest.raises(SweepError, match=rf"100000000 runs .* at most {MAX_RUNS}"):
+        expand_sweep(load_sweep(f), tmp_path)
