@@ -68,3 +68,37 @@ def test_a_huge_sample_count_is_refused_at_once(tmp_path):
                  "random:\n  - {field: duration, distribution: uniform, low: 1, high: 2}\n")
     with pytest.raises(SweepError, match=rf"100000000 runs .* at most {MAX_RUNS}"):
         expand_sweep(load_sweep(f), tmp_path)
+
+
+def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
+    import socket
+    import threading
+    import time
+
+    from drake_mm.studies.sweep import probe_scheduler
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    accepted, stop = [], threading.Event()
+
+    def accept():                       # accepts every connection, never says a word
+        server.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                accepted.append(server.accept()[0])
+            except OSError:
+                pass
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    start = time.monotonic()
+    try:
+        with pytest.raises(SweepError, match=r"no Dask scheduler answered there within 1 s"):
+            probe_scheduler(address, timeout=1.0)
+    finally:
+        stop.set()
+        thread.join()
+        server.close()
+    assert accepted and time.monotonic() - start < 30.0      # bounded, not for ever

@@ -405,6 +405,40 @@ class ClusterInfo:
     start_s: float
 
 
+#: s a scheduler given by ``--scheduler`` has to answer (ours).
+SCHEDULER_TIMEOUT = 20.0
+#: s for a first worker to join the scheduler (ours).
+WORKERS_TIMEOUT = 60.0
+
+
+def probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> dict:
+    """The identity of the Dask scheduler at ``address``, asked with a deadline: a port
+    that accepts but never answers, or nothing there, is a :class:`SweepError` after
+    ``timeout`` s (Dask's own client would wait on such a port for ever)."""
+    import asyncio
+
+    from distributed.core import rpc
+
+    async def ask():
+        remote = rpc(address)
+        try:
+            return await remote.identity()
+        finally:
+            await remote.close_rpc()
+
+    try:
+        identity = asyncio.run(asyncio.wait_for(ask(), timeout))
+    except (OSError, TimeoutError, asyncio.TimeoutError, ValueError, TypeError) as err:
+        why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+        raise SweepError(f"--scheduler {address}: no Dask scheduler answered there within "
+                         f"{timeout:g} s ({why})") from err
+    if not isinstance(identity, dict) or identity.get("type") != "Scheduler":
+        kind = identity.get("type") if isinstance(identity, dict) else repr(identity)
+        raise SweepError(f"--scheduler {address}: answered, but is not a Dask scheduler "
+                         f"({kind})")
+    return identity
+
+
 @contextlib.contextmanager
 def connect(workers=None, scheduler=None, *, log=print):
     """A Dask client: to ``scheduler`` if given, else to an embedded LocalCluster of
@@ -435,18 +469,19 @@ def connect(workers=None, scheduler=None, *, log=print):
         client = Client(cluster)
         client.register_plugin(IgnoreInterrupts())
     else:
+        probe_scheduler(scheduler)
         try:
-            client = Client(scheduler, timeout=20)
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as err:
             raise SweepError(f"--scheduler {scheduler}: cannot reach a Dask scheduler "
                              f"there ({err})") from err
     try:
         try:
-            client.wait_for_workers(1, timeout=60)
+            client.wait_for_workers(1, timeout=WORKERS_TIMEOUT)
         except TimeoutError as err:
             raise SweepError(f"scheduler {client.scheduler.address}: no worker joined "
-                             "in 60 s (start some with `dask worker ADDRESS --nthreads 1`)"
-                             ) from err
+                             f"in {WORKERS_TIMEOUT:g} s (start some with `dask worker "
+                             "ADDRESS --nthreads 1`)") from err
         if scheduler is not None:
             old = client.run_on_scheduler(_scheduler_allowed_failures,
                                          value=WORKER_DEATH_RETRIES)
