@@ -85,6 +85,8 @@ __all__ = [
 TRAJECTORY_SAMPLE_PERIOD = 0.1
 #: Tolerance (m) of the reach check.
 REACH_TOLERANCE = 1e-6
+#: m, the floor's height: the platform stands on it; nothing of the task is below it.
+FLOOR_Z = 0.0
 
 
 #: Conservative real-time factors (simulated s per wall s) of a run at the paper's
@@ -794,6 +796,10 @@ def _check_reference_numbers(sc) -> None:
 
 
 def _reach_error(where, value, z, z_range, extra="") -> ScenarioError:
+    if z < FLOOR_Z:
+        return ScenarioError(
+            f"{where} = {_fmt(value)}{extra}: z = {_fmt(z)} m is below the floor "
+            f"(z = {FLOOR_Z:g} m, where the platform stands)")
     return ScenarioError(
         f"{where} = {_fmt(value)}{extra}: z = {_fmt(z)} m is outside the arm's reach "
         f"{z_range[0]:.3f} .. {z_range[1]:.3f} m (end-effector heights over the joint "
@@ -802,7 +808,10 @@ def _reach_error(where, value, z, z_range, extra="") -> ScenarioError:
 
 def _check_reach(sc, z_range) -> None:
     ref = sc.reference
-    lo, hi = z_range[0] - REACH_TOLERANCE, z_range[1] + REACH_TOLERANCE
+    # Within the arm's reach, and never below the floor (an arm that can point down may
+    # reach below z = 0 by its joint limits alone).
+    lo = max(z_range[0], FLOOR_Z) - REACH_TOLERANCE
+    hi = z_range[1] + REACH_TOLERANCE
 
     def out(z):
         return not lo <= z <= hi
@@ -849,6 +858,81 @@ def _check_reach(sc, z_range) -> None:
             where = "reference.paper" if ref.curve == "paper" else "reference.waypoints"
             raise _reach_error(f"{where} (path at s = {s[k]:.3g})", pts[k], pts[k, 2],
                                z_range)
+
+
+def _check_physics(sc, kin) -> None:
+    """What no robot can do: waypoint times closer than the controller's period (the
+    spline between them would ask km and 1e13 x the limits), an arm pose whose end
+    effector starts below the floor, and a model whose bodies have a negative or
+    non-finite mass or an inertia no rigid body can have."""
+    ref = sc.reference
+    if ref.problem == "trajectory_tracking" and ref.curve == "waypoints" and \
+            len(ref.waypoint_times) > 1:
+        dt = np.diff(np.asarray(ref.waypoint_times, dtype=float))
+        k = int(np.argmin(dt))
+        if dt[k] < sc.controller.period:
+            raise ScenarioError(
+                f"reference.waypoint_times = {_fmt(ref.waypoint_times)}: waypoint_times"
+                f"[{k + 1}] - waypoint_times[{k}] = {_fmt(dt[k])} s is shorter than the "
+                f"controller's period {_fmt(sc.controller.period)} s (controller.period)")
+    h0 = kin.h_and_J(np.asarray(sc.initial_q, dtype=float))[0]
+    if h0[2] < FLOOR_Z - REACH_TOLERANCE:
+        raise ScenarioError(
+            f"initial_q = {_fmt(sc.initial_q)}: the end effector starts at z = "
+            f"{_fmt(float(h0[2]))} m, below the floor (z = {FLOOR_Z:g} m)")
+    _check_model_inertias(sc)
+
+
+def model_inertials(text: str):
+    """``(link, mass, I)`` of every ``<link><inertial>`` of a URDF's text: the mass and
+    the 3 x 3 rotational inertia as written (Drake's parser re-expresses a negative mass
+    as a positive one with a warning, so the file itself is read)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        m = inertial.find("mass")
+        i = inertial.find("inertia")
+        mass = float(m.get("value", "nan")) if m is not None else math.nan
+        g = {k: float(i.get(k, "0")) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")} \
+            if i is not None else dict.fromkeys(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), 0.0)
+        inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
+                            [g["ixz"], g["iyz"], g["izz"]]])
+        yield link.get("name"), mass, inertia
+
+
+def _check_model_inertias(sc) -> None:
+    """A URDF model's links: masses finite and >= 0, rotational inertias finite with
+    principal moments >= 0 obeying the triangle inequality (what a rigid body has)."""
+    from drake_mm.robot.model import make_parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    url = sc.robot.model_url
+    try:
+        parser = make_parser(MultibodyPlant(0.0), url, sc.robot.packages)
+        path = Path(parser.package_map().ResolveUrl(url) if "://" in url else url)
+        if path.suffix.lower() != ".urdf":
+            return
+        inertials = list(model_inertials(path.read_text()))
+    except (OSError, RuntimeError, ValueError, SyntaxError):   # the parser reports these
+        return
+    for link, mass, inertia in inertials:
+        where = f"robot.model_url = {url}: link {link!r}"
+        if not (math.isfinite(mass) and mass >= 0):
+            raise ScenarioError(f"{where} has mass {_fmt(mass)} kg: must be finite and >= 0")
+        if not np.all(np.isfinite(inertia)):
+            raise ScenarioError(f"{where}: its inertia has a non-finite entry")
+        moments = np.linalg.eigvalsh(inertia)
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(moments))))
+        a, b, c = moments
+        if mass > 0 and (a < -tol or a + b < c - tol):
+            raise ScenarioError(
+                f"{where}: its inertia (principal moments {_fmt(list(moments))} kg m^2) is "
+                "not one a rigid body can have (moments >= 0, the two smaller summing to "
+                "at least the largest)")
 
 
 def _check_initial_error(sc, kin) -> None:
@@ -977,6 +1061,7 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_tool_axis(scenario, kin)
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
+    _check_physics(scenario, kin)
     _check_initial_error(scenario, kin)
     _check_leakage(scenario)
     _check_obstacles(scenario, kin)
