@@ -167,9 +167,7 @@ class ObstaclePool:
 def forget_scans(safety_filter) -> None:
     """Empty the safety layer's scan memory (obstacles were cleared or the robot was put
     back: what it remembers is no longer there)."""
-    memory = getattr(safety_filter, "_memory", None)
-    if memory is not None:
-        memory.clear()
+    safety_filter.forget_scans()
 
 
 __all__ = ["POOL_SIZE", "DROPPED", "DROP_DISTANCE", "with_obstacle_pool", "ObstaclePool",

@@ -256,6 +256,12 @@ class SafetyFilter(LeafSystem):
         self.steered = 0
         self.recoveries = 0
 
+    def forget_scans(self) -> None:
+        """Empty the scan memory ("scan" source): the obstacles it remembers are known
+        to be gone (a live run's obstacles cleared, the robot put back)."""
+        if self._source == "scan":
+            self._memory.clear()
+
     def _CalcStatus(self, context, output):
         output.SetFromVector(
             context.get_discrete_state(self._internal).get_value()[:len(STATUS)])
