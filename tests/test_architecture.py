@@ -26,8 +26,8 @@ LAYERS = [
 ]
 
 
-def _module_name(path: Path) -> str:
-    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+def _module_name(path: Path, package: Path = PACKAGE) -> str:
+    parts = path.relative_to(package.parent).with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -36,10 +36,10 @@ def _layer(module: str) -> int:
     return LAYERS.index(best)
 
 
-def _imports():
+def _imports(package: Path = PACKAGE):
     graph = {}
-    for path in PACKAGE.rglob("*.py"):
-        name = _module_name(path)
+    for path in package.rglob("*.py"):
+        name = _module_name(path, package)
         deps = set()
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module \
@@ -51,10 +51,14 @@ def _imports():
     return graph
 
 
+def _upward(graph):
+    return [(m, d) for m, deps in graph.items() for d in deps if _layer(d) > _layer(m)]
+
+
 def test_every_module_has_a_layer_and_imports_only_downward():
     graph = _imports()
     assert len(graph) > 30
-    upward = [(m, d) for m, deps in graph.items() for d in deps if _layer(d) > _layer(m)]
+    upward = _upward(graph)
     assert upward == [], "imports that run up a layer: " + ", ".join(
         f"{m} -> {d}" for m, d in upward)
 
@@ -79,7 +83,19 @@ def test_no_import_cycle():
             visit(m, [])
 
 
-def test_the_checker_catches_an_upward_import():
+def test_the_checker_catches_an_upward_import(tmp_path):
+    # A package laid out like this one, where a law imports the command line (at module
+    # level and inside a function) and a study imports a law (downward: allowed).
+    pkg = tmp_path / "drake_mm"
+    for folder, text in ((pkg / "control" / "laws", "import drake_mm.cli\n"
+                          "def f():\n    from drake_mm.pipeline import run\n"),
+                         (pkg / "studies", "from drake_mm.control.laws import x\n")):
+        folder.mkdir(parents=True)
+        (folder / "x.py").write_text(text)
+    (pkg / "cli.py").write_text("")
+    upward = sorted(_upward(_imports(pkg)))
+    assert upward == [("drake_mm.control.laws.x", "drake_mm.cli"),
+                      ("drake_mm.control.laws.x", "drake_mm.pipeline")]
     assert _layer("drake_mm.pipeline.run") > _layer("drake_mm.analysis.metrics")
     assert _layer("drake_mm.control.laws.paths") < _layer("drake_mm.schema")
     assert _layer("drake_mm.control.systems.references") > _layer("drake_mm.robot.model")
