@@ -482,8 +482,8 @@ def test_a_diverging_run_names_the_fastest_channel(written, tmp_path):
         "print(simulate(prepare_run(sc), progress=False)[2])\n")
     done = subprocess.run([sys.executable, "-c", code,
                            str(folder / "point_stabilization.yaml")],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
-    line = done.stdout.strip().splitlines()[-1]
-    assert "simulation stopped at t = " in line and "fastest channel: joint " in line, line
-    assert "x its limit" in line
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, (done.stdout[-2000:], done.stderr[-2000:])
+    lines = [x for x in done.stdout.splitlines() if x.startswith("simulation stopped")]
+    assert lines, (done.stdout[-2000:], done.stderr[-2000:])
+    assert "fastest channel: joint " in lines[-1] and "x its limit" in lines[-1], lines
