@@ -487,3 +487,27 @@ def test_a_diverging_run_names_the_fastest_channel(written, tmp_path):
     lines = [x for x in done.stdout.splitlines() if x.startswith("simulation stopped")]
     assert lines, (done.stdout[-2000:], done.stderr[-2000:])
     assert "fastest channel: joint " in lines[-1] and "x its limit" in lines[-1], lines
+
+
+def test_a_mimic_finger_is_locked_where_its_leader_puts_it(tmp_path):
+    """r_gripper_finger_joint mimics the left finger (multiplier 0.5, offset 0.01 m): with
+    the left locked at 0.02 m the right is at 0.5 * 0.02 + 0.01 = 0.02 m, in the
+    kinematics' plant and in the robot's discrete (SAP) plant, which had the parser's
+    coupler constraint."""
+    from drake_mm.robot.subsystem import make_robot
+
+    urdf = bot.write_robot_package(tmp_path)
+    urdf.write_text(urdf.read_text().replace(
+        '<child link="r_gripper_finger_link"/>',
+        '<child link="r_gripper_finger_link"/><mimic joint="l_gripper_finger_joint" '
+        'multiplier="0.5" offset="0.01"/>'))
+    config = RobotConfig(model_url=str(urdf), **OPTIONS, locked_joints={
+        "torso_lift_joint": 0.2, "l_gripper_finger_joint": 0.02})
+    robot = make_robot(config)
+    for plant, layout in ((robot.kinematics.plant, robot.kinematics.layout),
+                          (robot.plant, robot.indices.layout)):
+        assert layout.locked_joints["r_gripper_finger_joint"] == pytest.approx(0.02)
+        ctx = plant.CreateDefaultContext()
+        F = plant.CalcRelativeTransform(ctx, plant.GetFrameByName("gripper_link"),
+                                        plant.GetFrameByName("r_gripper_finger_link"))
+        np.testing.assert_allclose(F.translation(), [0, -0.015 - 0.02, 0], atol=1e-12)

@@ -210,9 +210,27 @@ def _weld(plant, joint, value: float) -> None:
     plant.AddJoint(WeldJoint(name, P.body_frame(), C.body_frame(), X_PC))
 
 
+def _mimic_joints(urdf_text) -> dict:
+    """{follower: (leader, multiplier, offset)} of a URDF's ``<mimic>`` elements
+    (follower = multiplier * leader + offset)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(urdf_text)
+    except ET.ParseError:
+        return {}
+    out = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and mimic.get("joint"):
+            out[joint.get("name")] = (mimic.get("joint"), float(mimic.get("multiplier", 1)),
+                                      float(mimic.get("offset", 0)))
+    return out
+
+
 def _parse(parser, plant, model_url: str, unreadable_meshes: str):
-    """Parse the model; (instance, replaced meshes).  Unreadable collision meshes are an
-    error naming them, or replaced by their bounding boxes."""
+    """Parse the model; (instance, replaced meshes, mimic joints).  Unreadable collision
+    meshes are an error naming them, or replaced by their bounding boxes."""
     path = model_file_of(model_url)
     if path is None:  # package://: the file through the package map
         name, _, rest = model_url[len("package://"):].partition("/")
@@ -220,8 +238,10 @@ def _parse(parser, plant, model_url: str, unreadable_meshes: str):
             path = Path(parser.package_map().GetPath(name)) / rest
     replaced = []
     text = None
+    mimic = {}
     if path is not None and path.suffix.lower() == ".urdf" and path.is_file():
         text = path.read_text(encoding="utf-8", errors="replace")
+        mimic = _mimic_joints(text)
         try:
             bad = unreadable_collision_meshes(text)
         except Exception:  # noqa: BLE001 - malformed XML: Drake's parser reports it
@@ -252,7 +272,27 @@ def _parse(parser, plant, model_url: str, unreadable_meshes: str):
                 "beside or above the model file, or in ROS_PACKAGE_PATH (give "
                 f"robot.packages: {{{found.group(1)}: FOLDER}})") from None
         raise
-    return instance, tuple(replaced)
+    return instance, tuple(replaced), mimic
+
+
+def _lock_values(joints, to_lock_names, locked_joints, mimic):
+    """{name: value} of the joints to lock: the user's value, else a ``<mimic>`` follower
+    at multiplier * its leader's locked value + offset, else 0 moved into the limits."""
+    values = {}
+    for joint in joints:
+        name = joint.name()
+        if name not in to_lock_names:
+            continue
+        if name in locked_joints:
+            values[name] = float(locked_joints[name])
+        elif name in mimic and mimic[name][0] in to_lock_names:
+            leader, multiplier, offset = mimic[name]
+            lead = next(j for j in joints if j.name() == leader)
+            base = float(locked_joints.get(leader, _default_value(lead)))
+            values[name] = multiplier * base + offset
+        else:
+            values[name] = _default_value(joint)
+    return values
 
 
 def add_mobile_manipulator(
@@ -283,7 +323,8 @@ def add_mobile_manipulator(
         effector that ``locked_joints`` does not name.
     locked_joints : {name: value} (rad or m) of joints to lock at a chosen value; every
         other moving joint that is neither an arm joint nor a wheel (:data:`WHEEL_WORDS`)
-        is locked at 0 (or its limit nearest 0).  A locked joint is welded at load.
+        is locked at 0 (or its limit nearest 0; a ``<mimic>`` follower where its leader's
+        value puts it).  A locked joint is welded at load.
     packages : {name: folder} of ``package://`` packages (see :func:`make_parser`).
     unreadable_meshes : "error" or "bounding_box" (see :mod:`drake_mm.robot.meshes`).
 
@@ -300,7 +341,7 @@ def add_mobile_manipulator(
     """
     locked_joints = dict(locked_joints or {})
     parser = make_parser(plant, model_url, packages)
-    instance, replaced = _parse(parser, plant, model_url, unreadable_meshes)
+    instance, replaced, mimic = _parse(parser, plant, model_url, unreadable_meshes)
     if not plant.HasBodyNamed(platform_body, instance):
         names = [plant.get_body(i).name() for i in plant.GetBodyIndices(instance)]
         raise ValueError(
@@ -328,7 +369,7 @@ def add_mobile_manipulator(
     arm = _arm_joints(plant, instance, chain, arm_joints, locked_joints, platform_body,
                       end_effector_frame)
     arm_ids = {j.index() for j in arm}
-    wheels, to_lock = [], []
+    wheels, lock = [], []
     for joint in joints:
         if not joint.num_velocities() or joint.index() in arm_ids:
             continue
@@ -340,15 +381,40 @@ def add_mobile_manipulator(
             raise ValueError(
                 f"joint {joint.name()!r} of {model_url!r} is a {type(joint).__name__}: only "
                 "1-DOF joints (revolute, continuous, prismatic) can be arm joints or locked")
-        value = float(locked_joints.get(joint.name(), _default_value(joint)))
+        lock.append(joint.name())
+    values = _lock_values(joints, set(lock), locked_joints, mimic)
+    to_lock = []
+    for name in lock:
+        joint, value = by_name[name], values[name]
         lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
         if not (math.isfinite(value) and lo <= value <= hi):
-            raise ValueError(f"robot.locked_joints.{joint.name()} = {value:.6g}: outside the "
+            raise ValueError(f"robot.locked_joints.{name} = {value:.6g}: outside the "
                              f"joint's limits [{lo:.6g}, {hi:.6g}]")
-        to_lock.append((joint.name(), value))
+        to_lock.append((name, value))
     arm_names = tuple(j.name() for j in arm)
+    moving = set(arm_names) | set(wheels)
+    for follower, (leader, _, _) in mimic.items():
+        if (follower in moving) != (leader in moving):
+            raise ValueError(
+                f"joint {follower!r} mimics {leader!r} in {model_url!r}: lock both or "
+                "neither (robot.locked_joints, robot.arm_joints)")
+    couplers = []
+    if to_lock and plant.num_constraints():
+        # Drake removes a joint only from a plant without constraints: the couplers the
+        # parser made of <mimic> (discrete SAP plants) are added back between the joints
+        # that still move.
+        if not mimic:
+            raise ValueError(f"{model_url!r}: the model has constraints other than <mimic> "
+                             "couplers; its joints off the arm cannot be locked")
+        for cid in list(plant.GetConstraintIds()):
+            plant.RemoveConstraint(cid)
+        couplers = [(f, spec) for f, spec in mimic.items() if f in moving]
     for name, value in to_lock:
         _weld(plant, plant.GetJointByName(name, instance), value)
+    for follower, (leader, multiplier, offset) in couplers:
+        plant.AddCouplerConstraint(joint0=plant.GetJointByName(follower, instance),
+                                   joint1=plant.GetJointByName(leader, instance),
+                                   gear_ratio=multiplier, offset=offset)
     actuated = {plant.get_joint_actuator(a).joint().name()
                 for a in plant.GetJointActuatorIndices()
                 if plant.get_joint_actuator(a).joint().model_instance() == instance}
