@@ -569,6 +569,9 @@ class SafetyParams:
     lookahead_turn : rad/s, the candidates' largest turn rate.
     lookahead_period : s between two evaluations of the arcs (the choice holds in
         between; the scan comes at its own period anyway).
+    stall_time : s; the robot is also declared blocked when the layer has held the task
+        back (end-effector velocity lost > ``blocked_task_loss``) this long without a
+        break, however the platform moves (steered along a wall that never leads on).
     """
 
     enabled: bool = True
@@ -600,6 +603,7 @@ class SafetyParams:
     lookahead_slack: float = 0.01
     lookahead_turn: float = 1.0
     lookahead_period: float = 0.02
+    stall_time: float = 10.0
 
     def validate(self, where: str = "safety") -> None:
         if self.source not in SAFETY_SOURCES:
@@ -612,7 +616,7 @@ class SafetyParams:
                                 "blocked_speed", "blocked_task_loss", "stop_time",
                                 "lookahead_time", "lookahead_distance",
                                 "lookahead_clearance", "lookahead_turn",
-                                "lookahead_period"), where)
+                                "lookahead_period", "stall_time"), where)
         require_positive(self, ("task_weight", "recovery_after", "recovery_time",
                                 "recovery_speed", "recovery_turn", "lookahead_slack"), where,
                          allow_zero=True)

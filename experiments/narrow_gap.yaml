@@ -1,9 +1,10 @@
 # A gap narrower than the platform (ours, not one of the paper's runs): straight-line
-# tracking between two walls 0.45 m apart, the platform 0.497 m wide.  No contact-free
-# motion exists: the safety layer holds the platform short of the gap and the run ends
-# blocked (exit status 5).  tests/test_safety_layer.py; the layout study's README table.
+# tracking towards a wall 6 m wide across the line, its gap 0.45 m, the platform 0.497 m
+# wide.  No contact-free way on along the line exists: the look-ahead finds no arc
+# through the gap and steers along the wall, the task is held back, and after
+# safety.stall_time the run ends blocked (exit status 5).  tests/test_safety_layer.py.
 name: narrow_gap
-description: "A gap narrower than the platform: the safety layer stops the robot (blocked)"
+description: "A wall with a gap narrower than the platform: the safety layer stops the robot (blocked)"
 duration: 40.0                        # ours
 initial_q: [-0.43, 0.0, 0.0, 0.0, 0.6065, -1.2346]   # ours: the end effector on the line
 reference:
@@ -11,8 +12,9 @@ reference:
   curve: paper
   paper: {a: 0.15, b: 0.0, period_factor: 17.0, z: 0.47}   # ours: a straight line along x
 obstacles:                            # ours: the paper does not give the obstacle's place
-  - {shape: box, position: [2.0, 0.425], size: [0.6, 0.4], height: 0.25}   # ours: gap 0.45 m
-  - {shape: box, position: [2.0, -0.425], size: [0.6, 0.4], height: 0.25}
+  # ours: a wall across the way, 6 m wide, with a gap of 0.45 m on the line
+  - {shape: box, position: [2.0, 1.6125], size: [0.4, 2.775], height: 0.25}
+  - {shape: box, position: [2.0, -1.6125], size: [0.4, 2.775], height: 0.25}
 controller:
   # Paper, section 5: the same in all four experiments.
   K: [0.12, 0.12, 0.12]

@@ -87,3 +87,25 @@ def test_arm_compensation_keeps_the_end_effector_velocity():
     np.testing.assert_allclose(J @ np.concatenate([dv_p, dq]), 0.0, atol=1e-3)
     # ... and it is the solution of J_a dq = -J_p dv_p
     np.testing.assert_allclose(dq, np.linalg.solve(J[:, 2:], -J[:, :2] @ dv_p), atol=1e-3)
+
+
+def test_once_steered_the_free_arc_needs_the_release_margin():
+    # A wall along the left flank 0.09 m away: driving straight keeps 0.09 >= 0.08, free;
+    # after a steered evaluation it needs 0.08 + 0.02 = 0.10: steered (away from it)
+    wall = [(x, 0.25 + 0.09) for x in np.linspace(-1.0, 2.0, 31)]
+    assert choose_arc(wall, FOOTPRINT, 0.2, 0.0, **KW)[2] == "free"
+    u, w, how = choose_arc(wall, FOOTPRINT, 0.2, 0.0, release=0.02, **KW)
+    assert how == "steered" and u == pytest.approx(0.2)
+
+
+def test_arm_compensation_is_scaled_into_the_arm_limits():
+    # J_a = I, J_p = [[1, 0], [0, 0], [0, 0]]: dv_p = (-2, 0) asks dq = (2, 0, 0); with
+    # the first joint at 1.0 rad/s and its limit 1.5 only a quarter fits: (0.5, 0, 0)
+    J = np.hstack([[[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]], np.eye(3)])
+    free = arm_compensation(J, [-2.0, 0.0])
+    np.testing.assert_allclose(free, [2.0, 0.0, 0.0], rtol=1e-3)
+    bounded = arm_compensation(J, [-2.0, 0.0], v_arm=[1.0, 0.0, 0.0], limits=[1.5] * 3)
+    np.testing.assert_allclose(bounded, [0.5, 0.0, 0.0], rtol=1e-3)
+    # within the limits already: unchanged
+    np.testing.assert_allclose(arm_compensation(J, [-0.2, 0.0], [0.0] * 3, [1.5] * 3),
+                               [0.2, 0.0, 0.0], rtol=1e-3)

@@ -255,6 +255,25 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
 
 
 @pytest.mark.slow
+def test_a_gap_narrower_than_the_platform_ends_blocked_without_contact():
+    """experiments/narrow_gap.yaml: a 6 m wall across the line with a 0.45 m gap (the
+    platform is 0.497 m wide).  The look-ahead finds no arc through the gap and steers
+    along the wall; the task is held back from then on, and 10 s (safety.stall_time)
+    later the robot is stopped, blocked, without contact."""
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
+                       / "narrow_gap.yaml")
+    run, log, error, events = _run(sc)
+    blocked = events["blocked"]
+    assert events["collisions"] == [] and run.collision_monitor.min_distance > 0.02
+    assert blocked is not None and error is not None and "blocked" in error
+    assert f"held the task back for {sc.safety.stall_time:g} s" in blocked["reason"]
+    # stopped before the gap: the platform's reference point short of the wall's face
+    # (x = 1.8) by at least half its length
+    assert blocked["platform_pose"][0] < 1.8 - 0.25
+    assert blocked["t"] > sc.safety.stall_time
+
+
+@pytest.mark.slow
 def test_scene_graph_source_stops_when_no_command_is_safe():
     """The platform starts 2 cm from a box ahead and 2 cm from one behind (inside d_s
     both; the scene-graph source sees behind too): no command moves it away from both,

@@ -97,7 +97,7 @@ def candidates(u_c: float, omega_c: float, u_max: float, omega_max: float,
 
 def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: float,
                clearance: float, slack: float, u_max: float, omega_max: float,
-               lateral_weight: float = 0.25, steps: int = 8):
+               lateral_weight: float = 0.25, steps: int = 8, release: float = 0.0):
     """The platform command of the look-ahead.
 
     Parameters
@@ -112,6 +112,8 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
     u_max, omega_max : the candidates' bounds.
     lateral_weight : the score's weight of a sideways offset against a lag.
     steps : poses per arc.
+    release : m; eq. (8)'s arc counts as free only with this much more clearance (the
+        look-ahead steered at the last evaluation: no flip-flop at the bound).
 
     Returns
     -------
@@ -127,7 +129,7 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
     now = arc_clearance(p, footprint, np.zeros((1, 1, 3)))[0]
     bound = min(clearance, now - slack)
     nominal = arc_poses([u_c], [omega_c], times)
-    if arc_clearance(p, footprint, nominal)[0] >= bound:
+    if arc_clearance(p, footprint, nominal)[0] >= bound + release:
         return u_c, omega_c, "free"
     end_c, end_s = np.cos(nominal[0, -1, 2]), np.sin(nominal[0, -1, 2])
     speeds, w = candidates(u_c, omega_c, u_max, omega_max)
@@ -151,13 +153,24 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
     return u_c, omega_c, "none"
 
 
-def arm_compensation(J, dv_platform) -> np.ndarray:
+def arm_compensation(J, dv_platform, v_arm=None, limits=None) -> np.ndarray:
     """The arm's command change keeping the end effector's velocity (least squares):
     ``-J_a^+ J_p dv_p`` with J = [J_p | J_a] the task Jacobian of eq. (5) (3 x nv).
 
-    Damped (1e-4) so a singular arm gives a bounded change."""
+    Damped (1e-4) so a singular arm gives a bounded change.  With the arm's command
+    ``v_arm`` and its ``limits`` given, the change is scaled down (its direction kept)
+    so that ``v_arm + change`` stays within them: an arm that cannot take up the
+    platform's change takes up what it can, no jump beyond its limits."""
     J = np.asarray(J, dtype=float)
     Jp, Ja = J[:, :2], J[:, 2:]
     rhs = -Jp @ np.asarray(dv_platform, dtype=float)
     lam = 1e-4
-    return Ja.T @ np.linalg.solve(Ja @ Ja.T + lam * np.eye(Ja.shape[0]), rhs)
+    dq = Ja.T @ np.linalg.solve(Ja @ Ja.T + lam * np.eye(Ja.shape[0]), rhs)
+    if v_arm is None or limits is None:
+        return dq
+    v = np.asarray(v_arm, dtype=float)
+    lim = np.asarray(limits, dtype=float)
+    room = np.where(dq > 0, lim - v, np.where(dq < 0, -lim - v, np.inf))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(dq != 0, room / dq, np.inf)
+    return dq * float(np.clip(np.min(scale, initial=1.0), 0.0, 1.0))

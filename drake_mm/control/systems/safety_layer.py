@@ -75,6 +75,9 @@ __all__ = ["Blocked", "RECOVERY_BLEND", "SafetyQP", "SafetyFilter", "make_safety
 
 #: s over which a recovery's target is handed back to eq. (8) (ours).
 RECOVERY_BLEND = 0.5
+#: m; once the look-ahead steers, eq. (8)'s arc is free again only with this much more
+#: clearance than it needs (ours): no flip-flop between the two at the bound.
+LOOKAHEAD_RELEASE = 0.02
 
 #: The entries of the ``status`` output, in order.
 STATUS = ("active", "clearance", "corrected", "qp_solves", "blocked", "recoveries")
@@ -226,13 +229,14 @@ class SafetyFilter(LeafSystem):
         # status (6) | last scan time | start of a hold | time blocked | end of a
         # recovery | its turn direction | the last v_s (nv) | the platform's pose (x, y,
         # psi) where the hold began | the look-ahead's next evaluation time, whether it
-        # steered, its (u, omega)
+        # steered, its (u, omega) | the start of the task held back (any motion)
         self._x0 = np.concatenate([[0.0, np.inf, 0.0, 0.0, 0.0, 0.0, -np.inf, np.nan,
                                     np.nan, -np.inf, 0.0], np.zeros(nv), np.zeros(3),
-                                   [-np.inf, 0.0, 0.0, 0.0]])
+                                   [-np.inf, 0.0, 0.0, 0.0], [np.nan]])
         self._v_s = slice(11, 11 + nv)
         self._anchor = slice(11 + nv, 14 + nv)
         self._steer = slice(14 + nv, 18 + nv)
+        self._stall = slice(18 + nv, 19 + nv)
         #: The obstacle points of the last sample in the platform's frame (all the
         #: memory holds, or the outlines), for the look-ahead.
         self._points_B = np.zeros((0, 2))
@@ -472,6 +476,11 @@ class SafetyFilter(LeafSystem):
                     f"held at rest by the safety constraints for {p.blocked_after:g} s "
                     f"after {int(x[5])} recoveries (no way past the obstacle with the "
                     "safety distance)"))
+            elif self._stalled(x, v_s, v_c, q, t) >= p.stall_time - 1e-12:
+                self._block(x, t, q, d, points_W, (
+                    f"the safety layer has held the task back for {p.stall_time:g} s "
+                    "without a break (the platform kept moving, but found no way on "
+                    "past the obstacles with the safety distance)"))
         correction = -v_c if x[4] else v_s - v_c
         x[self._v_s] = v_c + correction
         discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
@@ -491,6 +500,7 @@ class SafetyFilter(LeafSystem):
         time, steered (0/1), the chosen (u, omega)."""
         p = self._p
         if t >= steer[0] - 1e-12:
+            was_steered = bool(steer[1])
             steer[0] = t + p.lookahead_period
             steer[1:] = (0.0, 0.0, 0.0)
             u_c = float(v_c[0])
@@ -504,7 +514,8 @@ class SafetyFilter(LeafSystem):
                     pts, self._footprint, u_c, float(v_c[1]), horizon=horizon,
                     clearance=p.lookahead_clearance, slack=p.lookahead_slack,
                     u_max=float(self._limits[0]),
-                    omega_max=min(float(self._limits[1]), p.lookahead_turn))
+                    omega_max=min(float(self._limits[1]), p.lookahead_turn),
+                    release=LOOKAHEAD_RELEASE if was_steered else 0.0)
                 if how == "steered":
                     steer[1:] = (1.0, u, w)
         if not steer[1]:
@@ -512,8 +523,20 @@ class SafetyFilter(LeafSystem):
         target = v_c.copy()
         target[:2] = steer[2:]
         target[2:] = v_c[2:] + arm_compensation(self._kin.h_and_J(q)[1],
-                                                steer[2:] - v_c[:2])
+                                                steer[2:] - v_c[:2], v_c[2:],
+                                                self._limits[2:])
         return target, True
+
+    def _stalled(self, x, v_s, v_c, q, t) -> float:
+        """How long (s) the layer has held the task back (end-effector velocity lost >
+        ``blocked_task_loss``) without a break, however the platform moves (a way along
+        a wall that never leads on); 0 when it does not now.  The start in its slot."""
+        if np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - v_s)) <= self._p.blocked_task_loss:
+            x[self._stall] = np.nan
+            return 0.0
+        if math.isnan(x[self._stall][0]):
+            x[self._stall] = t
+        return t - float(x[self._stall][0])
 
     def _held(self, x, v_s, v_c, q, t) -> float:
         """How long (s) the layer has held the task back (end-effector velocity lost >
