@@ -1127,9 +1127,10 @@ def null_space_avoidance_warning(scenario, kinematics) -> str | None:
     # heading, so little of it is ever kept: 1 % with W = I at the paper's start).
     if kept_w >= NULL_SPACE_KEPT_MIN:
         return None
-    guard = ("the safety layer still keeps the platform from touching them, but it can "
-             "only slow it down" if scenario.safety.enabled else "and the safety layer "
-             "is off")
+    guard = ("the safety layer still keeps the platform from touching them" + (
+        " and its look-ahead steers it round" if scenario.safety.lookahead else
+        ", but it can only slow it down") if scenario.safety.enabled
+        else "and the safety layer is off")
     return (f"controller.W = {list(scenario.controller.W)} makes the null-space avoidance "
             f"of eqs. (10)-(12) ineffective: at the start pose the projector keeps "
             f"{100 * kept_u:.0f} % of u_obs and {100 * kept_w:.0f} % of omega_obs "
