@@ -87,3 +87,32 @@ def test_an_impossible_inertia_is_refused(tmp_path):
 def test_the_shipped_models_pass():
     for name in ("point_stabilization", "cyton7/trajectory_tracking"):
         check_scenario(load_scenario(experiment_path(name)))
+
+
+def test_a_joint_limit_above_its_upper_one_is_refused_by_name(tmp_path):
+    # (Drake's parser stops on it with a bare assertion from joint.h)
+    sc = _model_with(tmp_path, '<limit lower="-3.5" upper="3.5"',
+                     '<limit lower="3.5" upper="-3.5"')
+    with pytest.raises(ScenarioError, match=r"robot.model_url = .*robot.urdf: joint "
+                                            r"'theta1': lower limit 3.5 is above its upper "
+                                            r"limit -3.5"):
+        check_scenario(copy.deepcopy(sc))
+
+
+def test_a_bad_model_is_refused_alike_by_check_and_run(tmp_path, capsys):
+    import yaml
+
+    from drake_mm.cli import main
+
+    sc = _model_with(tmp_path, '<limit lower="-3.5" upper="3.5"',
+                     '<limit lower="3.5" upper="-3.5"')
+    text = yaml.safe_load(Path(experiment_path("point_stabilization")).read_text())
+    text["robot"] = {**(text.get("robot") or {}), "model_url": sc.robot.model_url}
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml.safe_dump(text))
+    lines = []
+    for extra in (["--check"], []):
+        assert main(["run", str(f), "--out", str(tmp_path / "out")] + extra) == 2
+        lines.append(capsys.readouterr().err.strip())
+    assert lines[0] == lines[1] and "lower limit 3.5 is above" in lines[0]
+    assert not (tmp_path / "out").exists()

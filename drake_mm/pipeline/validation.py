@@ -904,9 +904,9 @@ def model_inertials(text: str):
         yield link.get("name"), mass, inertia
 
 
-def _check_model_inertias(sc) -> None:
-    """A URDF model's links: masses finite and >= 0, rotational inertias finite with
-    principal moments >= 0 obeying the triangle inequality (what a rigid body has)."""
+def _urdf_text(sc):
+    """The text of the scenario's URDF model file, or None (another format, or a file
+    the parser will report itself)."""
     from drake_mm.robot.model import make_parser
     from pydrake.multibody.plant import MultibodyPlant
 
@@ -914,10 +914,56 @@ def _check_model_inertias(sc) -> None:
     try:
         parser = make_parser(MultibodyPlant(0.0), url, sc.robot.packages)
         path = Path(parser.package_map().ResolveUrl(url) if "://" in url else url)
-        if path.suffix.lower() != ".urdf":
-            return
-        inertials = list(model_inertials(path.read_text()))
-    except (OSError, RuntimeError, ValueError, SyntaxError):   # the parser reports these
+        return path.read_text() if path.suffix.lower() == ".urdf" else None
+    except (OSError, RuntimeError, ValueError):
+        return None
+
+
+def _check_model_file(sc) -> None:
+    """A URDF's joint limits as written, before Drake sees them (its parser stops on a
+    lower limit above the upper one with a bare assertion): ordered, finite where
+    given, velocity and effort limits >= 0."""
+    import xml.etree.ElementTree as ET
+
+    text = _urdf_text(sc)
+    if text is None:
+        return
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        raise ScenarioError(f"robot.model_url = {sc.robot.model_url}: not valid XML "
+                            f"({err})") from err
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is None:
+            continue
+        where = f"robot.model_url = {sc.robot.model_url}: joint {joint.get('name')!r}"
+        try:
+            values = {k: float(limit.get(k)) for k in ("lower", "upper", "velocity",
+                                                       "effort") if limit.get(k) is not None}
+        except ValueError:
+            raise ScenarioError(f"{where}: its <limit> has a value that is not a number "
+                                f"({dict(limit.attrib)})") from None
+        lo, hi = values.get("lower", -math.inf), values.get("upper", math.inf)
+        if joint.get("type") in ("revolute", "prismatic") and lo > hi:
+            raise ScenarioError(f"{where}: lower limit {_fmt(lo)} is above its upper limit "
+                                f"{_fmt(hi)}")
+        for k in ("velocity", "effort"):
+            if k in values and not (math.isfinite(values[k]) and values[k] >= 0):
+                raise ScenarioError(f"{where}: {k} limit {_fmt(values[k])} must be finite "
+                                    "and >= 0")
+
+
+def _check_model_inertias(sc) -> None:
+    """A URDF model's links: masses finite and >= 0, rotational inertias finite with
+    principal moments >= 0 obeying the triangle inequality (what a rigid body has)."""
+    url = sc.robot.model_url
+    text = _urdf_text(sc)
+    if text is None:
+        return
+    try:
+        inertials = list(model_inertials(text))
+    except (ValueError, SyntaxError):      # not XML: the parser reports it
         return
     for link, mass, inertia in inertials:
         where = f"robot.model_url = {url}: link {link!r}"
@@ -1035,7 +1081,16 @@ def check_scenario(scenario, kinematics=None) -> None:
         key = dump_scenario(scenario)
     except Exception:  # noqa: BLE001 - a value yaml cannot write: check it, do not memoise
         key = None
-    kin = kinematics if kinematics is not None else kinematics_for(scenario.robot)
+    if kinematics is None:
+        _check_model_file(scenario)
+        try:
+            kin = kinematics_for(scenario.robot)
+        except RuntimeError as err:       # Drake's own refusal of the model
+            first = " ".join(str(err).split())[:400]
+            raise ScenarioError(f"robot.model_url = {scenario.robot.model_url}: Drake "
+                                f"cannot load the model: {first}") from err
+    else:
+        kin = kinematics
     # The model's values are filled into this scenario even when its text was checked
     # before (another object of the same text is left with the defaults otherwise).
     fill_model_defaults(scenario, kin)
