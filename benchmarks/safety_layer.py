@@ -6,7 +6,8 @@ each is the median.  The target: the layer costs at most 15 % of the paper's obs
 scenario's wall time (``ratio_on_off <= 1.15``).  It also prints the layer's own share
 of the run's wall time (``layer_share_of_wall``: the time inside its ``safety_qp``
 samples, clocked in one more run; a share, so a busy machine slows both alike) and how
-many samples it corrected, by the exact projection and by the QP.
+many samples it corrected, by the exact projection and by the QP, and how many the
+look-ahead steered.
 
     python benchmarks/safety_layer.py [--duration 60] [--repeats 3] [--json out.json]
 """
@@ -22,7 +23,9 @@ from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
 
-SCENARIOS = ("obstacle_avoidance", "trajectory_tracking")
+#: The paper's obstacle run (the target's case), an obstacle-free one, and the slalom
+#: (four obstacles beside a straight line: the look-ahead and the dampers at work).
+SCENARIOS = ("obstacle_avoidance", "trajectory_tracking", "obstacle_slalom")
 
 
 def once(name: str, duration: float, on: bool, timed: bool = False):
@@ -67,7 +70,7 @@ def main(argv=None) -> dict:
                 wall, filt, _ = once(name, args.duration, on)
                 walls[on].append(wall)
                 if filt is not None:
-                    counts = dict(filt.counts)
+                    counts = dict(filt.counts, steered=filt.steered)
         on, off = statistics.median(walls[True]), statistics.median(walls[False])
         wall_t, _, spent = once(name, args.duration, True, timed=True)
         case = {"wall_on_s": round(on, 3), "wall_off_s": round(off, 3),

@@ -463,7 +463,11 @@ class SafetyFilter(LeafSystem):
         else:
             x[2] += how != "inactive"
             x[3] = self.counts["qp"]
-            held_for = 0.0 if recovering else self._held(x, v_s, v_c, q, t)
+            # The end-effector velocity the layer takes from the task (0 where it
+            # passes v_c: no Jacobian then).
+            loss = 0.0 if np.array_equal(v_s, v_c) else float(
+                np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - v_s)))
+            held_for = 0.0 if recovering else self._held(x, loss, q, t)
             if x[5] < p.max_recoveries and held_for >= p.recovery_after - 1e-12:
                 # A recovery (ours): turn away from the side of the nearest point.
                 x[5] += 1
@@ -476,7 +480,7 @@ class SafetyFilter(LeafSystem):
                     f"held at rest by the safety constraints for {p.blocked_after:g} s "
                     f"after {int(x[5])} recoveries (no way past the obstacle with the "
                     "safety distance)"))
-            elif self._stalled(x, v_s, v_c, q, t) >= p.stall_time - 1e-12:
+            elif self._stalled(x, loss, t) >= p.stall_time - 1e-12:
                 self._block(x, t, q, d, points_W, (
                     f"the safety layer has held the task back for {p.stall_time:g} s "
                     "without a break (the platform kept moving, but found no way on "
@@ -527,18 +531,18 @@ class SafetyFilter(LeafSystem):
                                                 self._limits[2:])
         return target, True
 
-    def _stalled(self, x, v_s, v_c, q, t) -> float:
+    def _stalled(self, x, loss: float, t) -> float:
         """How long (s) the layer has held the task back (end-effector velocity lost >
         ``blocked_task_loss``) without a break, however the platform moves (a way along
         a wall that never leads on); 0 when it does not now.  The start in its slot."""
-        if np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - v_s)) <= self._p.blocked_task_loss:
+        if loss <= self._p.blocked_task_loss:
             x[self._stall] = np.nan
             return 0.0
         if math.isnan(x[self._stall][0]):
             x[self._stall] = t
         return t - float(x[self._stall][0])
 
-    def _held(self, x, v_s, v_c, q, t) -> float:
+    def _held(self, x, loss: float, q, t) -> float:
         """How long (s) the layer has held the task back (end-effector velocity lost >
         ``blocked_task_loss``) with the platform at rest: its mean speed since the hold
         began (its reference point's displacement; turning on the spot is at rest)
@@ -546,7 +550,7 @@ class SafetyFilter(LeafSystem):
         command chattering round 0 is still at rest.  0 when it does not now.  Keeps
         the start of the hold in ``x[7]`` and the pose there in the anchor slot."""
         p = self._p
-        if np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - v_s)) <= p.blocked_task_loss:
+        if loss <= p.blocked_task_loss:
             x[7] = np.nan
             return 0.0
         a = x[self._anchor]
