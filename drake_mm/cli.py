@@ -330,15 +330,9 @@ def main(argv=None) -> int:
                           help="another fault-table sweep file (default: the packaged one)")
     p_faults.add_argument("-q", "--quiet", action="store_true",
                           help="no progress per run (errors and the table still printed)")
-    p_faults.add_argument("--force", action="store_true",
-                          help="--out holds another sweep's files (another --duration or "
-                               "--sweep): move them aside (default: refuse, exit 2)")
-    p_faults.add_argument("--check", action="store_true",
-                          help="only expand and validate the sweep's runs (exit 2 if any "
-                               "is refused); nothing is run or written")
-    p_faults.add_argument("--wait", action="store_true",
-                          help="if another drake-mm process is writing --out, wait for it "
-                               "(default: refuse at once, exit 2)")
+    from drake_mm.studies.sweep_options import add_folder_arguments
+
+    add_folder_arguments(p_faults)
     p_budget = sub.add_parser("error-budget", help="error budget of trajectory tracking "
                               "and path following (drake_mm.studies.error_budget)")
     p_budget.add_argument("--out", default="out/error_budget")

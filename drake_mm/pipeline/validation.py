@@ -880,16 +880,13 @@ def _check_physics(sc, kin) -> None:
         raise ScenarioError(
             f"initial_q = {_fmt(sc.initial_q)}: the end effector starts at z = "
             f"{_fmt(float(h0[2]))} m, below the floor (z = {FLOOR_Z:g} m)")
-    _check_model_inertias(sc)
 
 
-def model_inertials(text: str):
-    """``(link, mass, I)`` of every ``<link><inertial>`` of a URDF's text: the mass and
-    the 3 x 3 rotational inertia as written (Drake's parser re-expresses a negative mass
-    as a positive one with a warning, so the file itself is read)."""
-    import xml.etree.ElementTree as ET
-
-    root = ET.fromstring(text)
+def model_inertials(root):
+    """``(link, mass, I)`` of every ``<link><inertial>`` of a URDF (its parsed XML
+    root): the mass and the 3 x 3 rotational inertia as written (Drake's parser
+    re-expresses a negative mass as a positive one with a warning, so the file itself
+    is read)."""
     for link in root.iter("link"):
         inertial = link.find("inertial")
         if inertial is None:
@@ -920,9 +917,10 @@ def _urdf_text(sc):
 
 
 def _check_model_file(sc) -> None:
-    """A URDF's joint limits as written, before Drake sees them (its parser stops on a
-    lower limit above the upper one with a bare assertion): ordered, finite where
-    given, velocity and effort limits >= 0."""
+    """A URDF model as written, before Drake sees it: its joint limits (Drake's parser
+    stops on a lower limit above the upper one with a bare assertion) ordered, finite
+    where given, velocity and effort limits >= 0; its links' masses and inertias
+    (:func:`_check_inertials`)."""
     import xml.etree.ElementTree as ET
 
     text = _urdf_text(sc)
@@ -952,18 +950,17 @@ def _check_model_file(sc) -> None:
             if k in values and not (math.isfinite(values[k]) and values[k] >= 0):
                 raise ScenarioError(f"{where}: {k} limit {_fmt(values[k])} must be finite "
                                     "and >= 0")
+    _check_inertials(sc, root)
 
 
-def _check_model_inertias(sc) -> None:
-    """A URDF model's links: masses finite and >= 0, rotational inertias finite with
-    principal moments >= 0 obeying the triangle inequality (what a rigid body has)."""
+def _check_inertials(sc, root) -> None:
+    """A URDF model's links (its parsed XML root): masses finite and >= 0, rotational
+    inertias finite with principal moments >= 0 obeying the triangle inequality (what
+    a rigid body has)."""
     url = sc.robot.model_url
-    text = _urdf_text(sc)
-    if text is None:
-        return
     try:
-        inertials = list(model_inertials(text))
-    except (ValueError, SyntaxError):      # not XML: the parser reports it
+        inertials = list(model_inertials(root))
+    except ValueError:                     # not a number: Drake's parser reports it
         return
     for link, mass, inertia in inertials:
         where = f"robot.model_url = {url}: link {link!r}"
@@ -1081,8 +1078,8 @@ def check_scenario(scenario, kinematics=None) -> None:
         key = dump_scenario(scenario)
     except Exception:  # noqa: BLE001 - a value yaml cannot write: check it, do not memoise
         key = None
+    _check_model_file(scenario)
     if kinematics is None:
-        _check_model_file(scenario)
         try:
             kin = kinematics_for(scenario.robot)
         except RuntimeError as err:       # Drake's own refusal of the model

@@ -124,14 +124,9 @@ def main(argv=None) -> int:
                         "the packaged drake_mm/experiments/sweeps/fault_table.yaml)")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress per run (errors and the table still printed)")
-    parser.add_argument("--wait", action="store_true",
-                        help="if another drake-mm process is writing --out, wait for it")
-    parser.add_argument("--force", action="store_true",
-                        help="--out holds another sweep's files (another --duration, "
-                             "another --sweep): move them aside (default: refuse)")
-    parser.add_argument("--check", action="store_true",
-                        help="only expand and validate the sweep's runs; nothing is run "
-                             "or written")
+    from drake_mm.studies.sweep_options import add_folder_arguments
+
+    add_folder_arguments(parser)
     args = parser.parse_args(argv)
     from drake_mm.common.arguments import ArgumentError, positive
 

@@ -3,7 +3,7 @@ stays fast).  Used by the command line and by ``python -m drake_mm.studies.sweep
 
 import os
 
-__all__ = ["add_sweep_arguments", "default_workers"]
+__all__ = ["add_folder_arguments", "add_sweep_arguments", "default_workers"]
 
 
 def default_workers() -> int:
@@ -33,9 +33,16 @@ def add_sweep_arguments(parser) -> None:
                         help="run again the runs recorded as failed")
     parser.add_argument("--no-progress-bar", action="store_true",
                         help="plain progress lines even on a terminal")
+    add_folder_arguments(parser)
+
+
+def add_folder_arguments(parser) -> None:
+    """``--force``, ``--check`` and ``--wait``: what a sweep (``drake-mm sweep`` and
+    ``drake-mm fault-table``) does with its output folder and its runs."""
     parser.add_argument("--force", action="store_true",
-                        help="--out holds another sweep's files: move them aside into "
-                             "--out/replaced-DATE/ (default: refuse, exit 2)")
+                        help="--out holds another sweep's files (another file, --duration "
+                             "or base): move them aside into --out/replaced-DATE/ "
+                             "(default: refuse, exit 2)")
     parser.add_argument("--check", action="store_true",
                         help="only expand and validate the sweep's runs (exit 2 if any "
                              "is refused); nothing is run or written")
