@@ -36,7 +36,7 @@ compensator:
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
   gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
-  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (README, sensor noise)
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, sensor noise)
 obstacle_avoidance:
   k_uobs: 0.5                         # paper
   k_wobs: 0.9                         # paper

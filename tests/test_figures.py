@@ -278,7 +278,7 @@ def test_every_axis_has_units_and_no_label_overlaps(tmp_path, drawn_figures):
         assert pairs == [], f"{name}: overlapping texts {pairs}"
         for label in labels:
             assert re.search(r"\[[^\]-][^\]]*\]$", label), f"{name}: axis {label!r} has no unit"
-    # README, log.npz table: chi_hat is (s, s, m·s/rad², 1, s/m, 1).
+    # docs/usage.md, log.npz table: chi_hat is (s, s, m·s/rad², 1, s/m, 1).
     _, labels = drawn_figures["run_adaptive_parameters.png"]
     units = [re.search(r"\[(.*)\]$", lab).group(1) for lab in labels if "chi" in lab]
     assert units == ["s", "s", "m·s/rad²", "1", "s/m", "1"]

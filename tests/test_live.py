@@ -33,7 +33,7 @@ from drake_mm.live.controls import (
 )
 from drake_mm.live.interactions import MeshcatInteractions, ScriptedInteractions
 
-# Hand values: the platform's box (README, SPEC: 0.508 x 0.497 m, centred on the
+# Hand values: the platform's box (docs/usage.md, SPEC: 0.508 x 0.497 m, centred on the
 # reference point) and the dropped obstacle (a cylinder of radius 0.15 m whose near side
 # is 1 m ahead of the platform's front).
 HALF_LENGTH, HALF_WIDTH = 0.508 / 2, 0.497 / 2

@@ -1,15 +1,15 @@
-"""The log schema is the one description of log.npz: station, logger, README."""
+"""The log schema is the one description of log.npz: station, logger, docs/usage.md."""
 
 from pathlib import Path
 
 from drake_mm.analysis.log_schema import SIGNALS, logged_signals, markdown_table
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+USAGE = Path(__file__).resolve().parents[1] / "docs" / "usage.md"
 
 
-def test_readme_table_is_the_schema():
-    assert markdown_table() in README.read_text(), \
-        "README's log.npz table differs from python -m drake_mm.analysis.log_schema"
+def test_docs_table_is_the_schema():
+    assert markdown_table() in USAGE.read_text(), \
+        "docs/usage.md's log.npz table differs from python -m drake_mm.analysis.log_schema"
 
 
 def test_path_signals_only_for_path_following():

@@ -2,9 +2,9 @@
 
 The station exports each logged signal as an output port of the same name
 (:func:`drake_mm.pipeline.station.build_station`), the run's logger records them,
-the figures take their units from here, and the README's table of ``log.npz`` is
-:func:`markdown_table` (``python -m drake_mm.analysis.log_schema`` prints it; a test
-checks the README against it).
+the figures take their units from here, and the table of ``log.npz`` in
+``docs/usage.md`` is :func:`markdown_table` (``python -m drake_mm.analysis.log_schema``
+prints it; a test checks the page against it).
 
 The JSON files beside the log (a run's ``summary.json``, ``summary_all.json``; a
 sweep's ``result.json``, ``summary.json``; ``fault_table.json``, ``budget.json``) are
@@ -126,7 +126,7 @@ def unit(name: str) -> str:
 
 
 def markdown_table() -> str:
-    """The README's table of ``log.npz``."""
+    """The table of ``log.npz`` in ``docs/usage.md``."""
     rows = ["| array | shape | units | meaning |", "|---|---|---|---|"]
     for s in SIGNALS:
         rows.append(f"| `{s.name}` | {s.shape} | {s.unit} | {s.meaning} |")

@@ -1,9 +1,9 @@
-"""The fault table: the packaged sweep ``drake_mm/experiments/sweeps/fault_table.yaml`` and its README table.
+"""The fault table: the packaged sweep ``drake_mm/experiments/sweeps/fault_table.yaml`` and its table in ``docs/reliability.md``.
 
 ``drake-mm fault-table --out DIR`` runs that sweep with the sweep engine
 (:mod:`drake_mm.studies.sweep`: each fault and each paper scenario under the
 compensator modes ``adaptive``, ``fixed`` and ``none``) and writes, besides the
-sweep's own outputs, ``DIR/fault_table.md`` (the README's table) and
+sweep's own outputs, ``DIR/fault_table.md`` (the table of ``docs/reliability.md``) and
 ``DIR/fault_table.json`` (its rows).  The columns, per run: RMS |h_d - h| over the
 second half (the true end-effector error), RMS |v_c - v| of the platform (the velocity
 error the compensator exists to reduce) over the run and its second half, and the
