@@ -698,9 +698,9 @@ class GuardConfig:
     max_joint_speed : rad/s, largest arm joint rate.
     max_distance : m, largest distance of the platform from the world origin.
     check_period : s between the watchdog's checks of the plant's state.
-    on_collision : "stop" (default: the run ends at the first contact, ``complete:
-        false``) or "continue" (the run goes on; each contact is recorded).  Either way
-        summary.json lists the contacts under ``collisions``
+    on_collision : "stop" (default: the run ends at the first contact,
+        ``complete: false``) or "continue" (the run goes on; each contact is
+        recorded).  Either way summary.json lists the contacts under ``collisions``
         (:mod:`drake_mm.pipeline.collisions`).
     collision_check_period : s between the collision monitor's checks (ours: 1 ms, the
         default plant step).

@@ -748,9 +748,9 @@ def make_figures(
         length is along the heading psi.  Default: the box of the shipped model's
         platform (``MobileManipulatorKinematics.platform_box``).
     platform_height_offset : z of the bottom of the platform box [m].
-    obstacles : sequence of dicts ``{"shape": "cylinder", "center": [x, y,
-        z_center], "radius": r, "height": h}`` or ``{"shape": "box",
-        "center": [...], "size": [lx, ly, lz], "yaw": yaw}``.
+    obstacles : sequence of dicts
+        ``{"shape": "cylinder", "center": [x, y, z_center], "radius": r, "height": h}``
+        or ``{"shape": "box", "center": [...], "size": [lx, ly, lz], "yaw": yaw}``.
     clearance : None or (N,) the clearance of the run (the smallest distance from the
         platform's collision geometry to an obstacle at each sample,
         :func:`drake_mm.analysis.metrics.platform_clearance`, the ``min_clearance_m``

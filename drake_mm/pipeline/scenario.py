@@ -52,6 +52,8 @@ class ScenarioError(ValueError):
     source : the scenario file, when the error comes from one.
     line, column : 1-based position in ``source``.
 
+    Notes
+    -----
     ``str(error)`` is ``"SOURCE, line L, column C: MESSAGE"`` (the parts that are known).
     """
 

@@ -46,10 +46,11 @@ class MobileManipulatorKinematics:
     platform_body : the platform's link (root of the model).
     arm_joints : names of the arm joints, base to tip; empty: the actuated 1-DOF joints
         on the chain from the platform to the end-effector frame.
-    (The ``robot`` options of :class:`drake_mm.schema.RobotConfig`.)
 
     Notes
     -----
+    The parameters are the ``robot`` options of :class:`drake_mm.schema.RobotConfig`.
+
     The object keeps one plant context and only writes the positions into it
     when q changes, so repeated calls at the same q are cheap.  Not thread-safe.
     """

@@ -263,8 +263,8 @@ def obstacle_layout(scenario, params: ObstacleLayout, rng, kinematics=None
 
     Returns
     -------
-    list of :class:`~drake_mm.schema.Obstacle`: the new obstacles (with ``replace:
-    false`` the scenario's own first, then the new ones).
+    list of :class:`~drake_mm.schema.Obstacle`: the new obstacles (with
+    ``replace: false`` the scenario's own first, then the new ones).
     """
     from drake_mm.pipeline.validation import kinematics_for, platform_footprint
 

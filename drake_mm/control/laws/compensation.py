@@ -696,6 +696,8 @@ class PlatformCompensationLaw:
         the prediction error and tau (s) its filters' time constant (composite
         adaptation: :meth:`prediction_term`, :meth:`filter_dot`; ours).
 
+    Notes
+    -----
     With a box, the estimate is the state ``x`` clipped to it (:meth:`estimate`) and
     :meth:`chi_hat_dot` is the state's rate (module docstring).
     """
