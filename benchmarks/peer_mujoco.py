@@ -244,7 +244,8 @@ class MujocoPeer:
         self.chi_hat0 = p.initial_chi_hat(sc.chi_true)
         # the scenario's bound on chi_hat (compensator.bound), as the loop's block has it
         self.comp = PlatformCompensationLaw(p.H, p.K_v, p.L_v, p.gamma, p.Gamma,
-                                            box=p.bound.projection_box(self.chi_hat0))
+                                            box=p.bound.projection_box(self.chi_hat0),
+                                            dead_zone=p.dead_zone)
         self.traj = make_trajectory(sc.reference)
         self.gravity_data = mujoco.MjData(m)   # qvel stays 0: mj_rne gives gravity only
         self.rate_data = mujoco.MjData(m)      # q moving at T(q) v_c (J_dot, v_c_dot)

@@ -443,6 +443,9 @@ class CompensatorParams:
         beyond the limits is a limit event.
     composite : the prediction-error term of composite adaptation (ours; default off),
         see :class:`CompositeAdaptation`.
+    dead_zone : (2,) m/s, rad/s: half-widths of the dead zone through which v_tilde's
+        u and omega enter eq. (30) (ours; [0, 0]: the paper's law): no adaptation while
+        the velocity error is within the error the model (3) leaves unexplained.
     """
 
     mode: str = "adaptive"
@@ -457,6 +460,7 @@ class CompensatorParams:
     bound: AdaptationBound = dataclasses.field(default_factory=AdaptationBound)
     anti_windup: bool = True
     composite: CompositeAdaptation = dataclasses.field(default_factory=CompositeAdaptation)
+    dead_zone: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
 
     def validate(self, where: str = "compensator") -> None:
         if self.mode not in MODES:
@@ -464,15 +468,15 @@ class CompensatorParams:
         self.bound.validate(f"{where}.bound")
         self.composite.validate(f"{where}.composite")
         for name, n in (("H", 2), ("K_v", 2), ("L_v", 2), ("gamma", 6), ("Gamma", 6),
-                        ("error_signs", 6)):
+                        ("error_signs", 6), ("dead_zone", 2)):
             val = np.asarray(getattr(self, name), dtype=float)
             if val.shape != (n,) or not np.all(np.isfinite(val)):
                 raise ValueError(f"{where}.{name} = {getattr(self, name)}: needs {n} "
                                  "finite values")
             if name in ("H", "K_v", "L_v", "gamma") and not np.all(val > 0):
                 raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be > 0")
-            if name == "Gamma" and not np.all(val >= 0):
-                raise ValueError(f"{where}.Gamma = {val.tolist()}: every entry must be >= 0")
+            if name in ("Gamma", "dead_zone") and not np.all(val >= 0):
+                raise ValueError(f"{where}.{name} = {val.tolist()}: every entry must be >= 0")
         if not (np.isfinite(self.initial_error) and -1 < self.initial_error < 10):
             raise ValueError(f"{where}.initial_error = {self.initial_error}: allowed (-1, 10)")
 

@@ -123,6 +123,17 @@ def _rms(x):
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
 
 
+def _chi_hat_settling(chi, k90) -> dict:
+    """How far each theta_hat_i still moves over the samples from ``k90`` on, relative
+    to its final magnitude, and how many change sign during the run."""
+    last = chi[k90:]
+    spread = (last.max(axis=0) - last.min(axis=0)) / np.maximum(np.abs(chi[-1]), 1e-300)
+    crossed = np.any(np.sign(chi) != np.sign(chi[0]), axis=0)
+    return {"chi_hat_range_last_10pct": [float(x) for x in spread],
+            "chi_hat_worst_range_last_10pct": float(spread.max()),
+            "chi_hat_sign_changes": int(crossed.sum())}
+
+
 def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None) -> dict:
     """Errors, limits, chi_hat settling, slip and clearance of a logged run.
 
@@ -145,6 +156,10 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
     scaling_count, damped_count : samples where the command was scaled to the limits /
         the damped inverse was used.
     chi_hat_final, chi_hat_relative_change_last_10pct : ||chi(T) - chi(0.9 T)|| / ||chi(T)||.
+    chi_hat_range_last_10pct : (6,) per parameter, (max - min) of theta_hat_i over the last
+        10 % of the run over |theta_hat_i(T)|; chi_hat_worst_range_last_10pct its largest.
+    chi_hat_sign_changes : how many parameters were logged, at some sample, with a sign
+        other than their initial estimate's.
     slip_max_m_s, slip_bound_excess_m_s : max |slip| and max(|slip| - (1 % |u| + 2 mm/s)).
     rms_v_tilde : RMS of ||v_c - v|| over the platform channels.
     theta_final, theta_d : arm configuration reached and asked.
@@ -182,6 +197,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
         "chi_hat_final": [float(x) for x in chi[-1]],
         "chi_hat_relative_change_last_10pct": float(
             np.linalg.norm(chi[-1] - chi[k90]) / max(np.linalg.norm(chi[-1]), 1e-12)),
+        **_chi_hat_settling(chi, k90),
         "rms_v_tilde": _rms(np.linalg.norm(v_c[:, :2] - v[:, :2], axis=1)),
         "slip_max_m_s": float(slip.max()),
         "slip_bound_excess_m_s": float(np.max(slip - (0.01 * u + 0.002))),

@@ -40,6 +40,7 @@ _LABELS = {
     "slip_max_m_s": ("max slip", "mm/s", 1e3),
     "min_obstacle_distance_m": ("min obstacle distance", "mm", 1e3),
     "chi_hat_relative_change_last_10pct": ("χ̂ change, last 10 %", "", 1.0),
+    "chi_hat_worst_range_last_10pct": ("worst θ̂ᵢ range, last 10 %", "%", 100.0),
     "wall_s": ("wall time", "s", 1.0),
     "real_time_factor": ("real-time factor", "", 1.0),
 }

@@ -123,6 +123,7 @@ __all__ = [
     "saturate",
     "saturated_channels",
     "anti_windup",
+    "dead_zone",
     "N_PREDICTION_FILTERS",
     "prediction_filter_derivative",
     "filtered_model_regressor",
@@ -574,6 +575,37 @@ def _anti_windup(f, v_demand, limits):
     return out
 
 
+def dead_zone(v_tilde, delta):
+    """``v_tilde`` with a dead zone of half-width ``delta`` (ours; module docstring).
+
+    Component-wise ``v_tilde_i - clip(v_tilde_i, -delta_i, delta_i)``: zero while
+    ``|v_tilde_i| <= delta_i``, ``v_tilde_i -+ delta_i`` beyond (continuous).
+
+    Parameters
+    ----------
+    v_tilde : array_like, shape (n,)
+        Velocity error (eq. 26): floats or ``pydrake.symbolic`` expressions.
+    delta : array_like, shape (n,)
+        Half-widths, finite and >= 0 (0: no dead zone on that channel).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    v_tilde = _vector("v_tilde", v_tilde)
+    delta = np.asarray(_vector("delta", delta, v_tilde.shape[0]), dtype=float)
+    if not np.all(np.isfinite(delta) & (delta >= 0)):
+        raise ValueError(f"delta must be finite and >= 0, got {delta.tolist()}")
+    return _dead_zone(v_tilde, delta)
+
+
+def _dead_zone(v_tilde, delta):
+    inside = _clip(v_tilde, -delta, delta)
+    if v_tilde.dtype != object:
+        return v_tilde - inside
+    return np.array([x - c for x, c in zip(v_tilde, inside)], dtype=object)
+
+
 def prediction_filter_derivative(z, v, v_ref, tau):
     """Rates of the prediction-error filters ``L = 1 / (tau p + 1)`` (ours; composite
     adaptation, module docstring).
@@ -696,13 +728,17 @@ class PlatformCompensationLaw:
         the prediction error and tau (s) its filters' time constant (composite
         adaptation: :meth:`prediction_term`, :meth:`filter_dot`; ours).
 
+    dead_zone : None (the paper's eq. 30) or (2,) half-widths (m/s, rad/s) of the dead
+        zone through which v_tilde enters eq. (30) (:func:`dead_zone`; ours).
+
     Notes
     -----
     With a box, the estimate is the state ``x`` clipped to it (:meth:`estimate`) and
     :meth:`chi_hat_dot` is the state's rate (module docstring).
     """
 
-    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None, limits=None, prediction=None):
+    def __init__(self, H, K_v, L_v, gamma, Gamma, box=None, limits=None, prediction=None,
+                 dead_zone=None):
         self.H = _diagonal("H", H, 2)
         self.K_v = _diagonal("K_v", K_v, 2)
         self.L_v = _diagonal("L_v", L_v, 2)
@@ -726,6 +762,12 @@ class PlatformCompensationLaw:
         if prediction is not None:
             K_e, tau = prediction
             self.prediction = (_diagonal("K_e", K_e, 2), _diagonal("tau", tau, 1)[0])
+        self.dead_zone = None
+        if dead_zone is not None:
+            delta = np.asarray(_vector("dead_zone", dead_zone, 2), dtype=float)
+            if not np.all(np.isfinite(delta) & (delta >= 0)):
+                raise ValueError(f"dead_zone must be finite and >= 0, got {delta.tolist()}")
+            self.dead_zone = delta if np.any(delta > 0) else None
 
     def regressor(self, v_c, v_c_dot, v):
         """(Phi, v_tilde) from the full velocity vectors (platform entries used)."""
@@ -765,9 +807,12 @@ class PlatformCompensationLaw:
         """The state's rate: the update law with sigma-modification (eq. 30) at the
         estimate ``chi_hat = estimate(x)``, frozen on the platform channels where
         ``v_demand`` (the unsaturated v_ref) is beyond the limits if limits are given,
+        with v_tilde through the dead zone if one is given,
         plus ``extra`` (e.g. :meth:`prediction_term`); with a box, projected onto it,
         plus ``(chi_hat - x) / RETURN_TIME`` (zero inside it) (all but eq. 30 ours)."""
         chi_hat = self.estimate(x)
+        if self.dead_zone is not None:
+            v_tilde = _dead_zone(_signal(v_tilde), self.dead_zone)           # ours
         f = _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)  # eq. 30
         if self.limits is not None and v_demand is not None:
             f = _anti_windup(_signal(f), _signal(v_demand), self.limits)

@@ -116,7 +116,8 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
     law = PlatformCompensationLaw(
         params.H, params.K_v, params.L_v, params.gamma, params.Gamma, box=box,
         limits=limits if params.anti_windup else None,
-        prediction=(params.composite.K_e, params.composite.tau) if composite else None)
+        prediction=(params.composite.K_e, params.composite.tau) if composite else None,
+        dead_zone=params.dead_zone)
     n_chi = N_CHI_PLATFORM
 
     # The state x[:6] is chi_hat but for a discrete step past a face of the box: the
