@@ -882,6 +882,21 @@ def _check_physics(sc, kin) -> None:
             f"{_fmt(float(h0[2]))} m, below the floor (z = {FLOOR_Z:g} m)")
 
 
+def _check_links_above_floor(sc, kin) -> None:
+    """Every link's frame of the model at the start pose on or above the floor (a
+    mount or an arm pose that puts a link under the platform's floor)."""
+    origins = getattr(kin, "link_origins", None)
+    if origins is None:
+        return
+    for name, p in origins(np.asarray(sc.initial_q, dtype=float)):
+        if not p[2] >= FLOOR_Z - REACH_TOLERANCE:
+            raise ScenarioError(
+                f"robot.model_url = {sc.robot.model_url}: link {name!r} starts at z = "
+                f"{_fmt(float(p[2]))} m, below the floor (z = {FLOOR_Z:g} m), at "
+                f"initial_q = {_fmt(sc.initial_q)} (its frame's origin: the joint "
+                "<origin> that places it, or the arm pose)")
+
+
 def model_inertials(root):
     """``(link, mass, I)`` of every ``<link><inertial>`` of a URDF (its parsed XML
     root): the mass and the 3 x 3 rotational inertia as written (Drake's parser
@@ -919,7 +934,7 @@ def _urdf_text(sc):
 def _check_model_file(sc) -> None:
     """A URDF model as written, before Drake sees it: its joint limits (Drake's parser
     stops on a lower limit above the upper one with a bare assertion) ordered, finite
-    where given, velocity and effort limits >= 0; its links' masses and inertias
+    where given, velocity limits > 0 and effort limits >= 0; its links' masses and inertias
     (:func:`_check_inertials`)."""
     import xml.etree.ElementTree as ET
 
@@ -946,17 +961,21 @@ def _check_model_file(sc) -> None:
         if joint.get("type") in ("revolute", "prismatic") and lo > hi:
             raise ScenarioError(f"{where}: lower limit {_fmt(lo)} is above its upper limit "
                                 f"{_fmt(hi)}")
-        for k in ("velocity", "effort"):
-            if k in values and not (math.isfinite(values[k]) and values[k] >= 0):
-                raise ScenarioError(f"{where}: {k} limit {_fmt(values[k])} must be finite "
-                                    "and >= 0")
+        if "velocity" in values and not (math.isfinite(values["velocity"])
+                                         and values["velocity"] > 0):
+            raise ScenarioError(f"{where}: velocity limit {_fmt(values['velocity'])} must "
+                                "be finite and > 0")
+        if "effort" in values and not (math.isfinite(values["effort"])
+                                       and values["effort"] >= 0):
+            raise ScenarioError(f"{where}: effort limit {_fmt(values['effort'])} must be "
+                                "finite and >= 0")
     _check_inertials(sc, root)
 
 
 def _check_inertials(sc, root) -> None:
-    """A URDF model's links (its parsed XML root): masses finite and >= 0, rotational
-    inertias finite with principal moments >= 0 obeying the triangle inequality (what
-    a rigid body has)."""
+    """A URDF model's links (its parsed XML root): the mass of a link's <inertial>
+    finite and > 0, its rotational inertia finite and positive definite, the principal
+    moments obeying the triangle inequality (what a rigid body has)."""
     url = sc.robot.model_url
     try:
         inertials = list(model_inertials(root))
@@ -964,17 +983,18 @@ def _check_inertials(sc, root) -> None:
         return
     for link, mass, inertia in inertials:
         where = f"robot.model_url = {url}: link {link!r}"
-        if not (math.isfinite(mass) and mass >= 0):
-            raise ScenarioError(f"{where} has mass {_fmt(mass)} kg: must be finite and >= 0")
+        if not (math.isfinite(mass) and mass > 0):
+            raise ScenarioError(f"{where} has mass {_fmt(mass)} kg: must be finite and > 0 "
+                                "(a link without mass has no <inertial>)")
         if not np.all(np.isfinite(inertia)):
             raise ScenarioError(f"{where}: its inertia has a non-finite entry")
         moments = np.linalg.eigvalsh(inertia)
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(moments))))
+        tol = 1e-9 * max(1e-12, float(np.max(np.abs(moments))))
         a, b, c = moments
-        if mass > 0 and (a < -tol or a + b < c - tol):
+        if a <= tol or a + b < c - tol:
             raise ScenarioError(
                 f"{where}: its inertia (principal moments {_fmt(list(moments))} kg m^2) is "
-                "not one a rigid body can have (moments >= 0, the two smaller summing to "
+                "not one a rigid body can have (moments > 0, the two smaller summing to "
                 "at least the largest)")
 
 
@@ -1111,6 +1131,7 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_chi_true(scenario)
     _check_joint_limits(scenario, kin)
     _check_tool_axis(scenario, kin)
+    _check_links_above_floor(scenario, kin)
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
     _check_physics(scenario, kin)

@@ -299,6 +299,16 @@ class MobileManipulatorKinematics:
         Ja = self.arm_jacobian(q)  # 3 x na: na < 3 arms have none (0), not eq. 9's m <= n
         return float(np.sqrt(max(np.linalg.det(Ja @ Ja.T), 0.0)))
 
+    def link_origins(self, q) -> list:
+        """``(name, p_W)`` of every link of the model at ``q``: its frame's origin in
+        the world (the model instance's bodies, in body-index order)."""
+        self._set_q(q)
+        plant = self.plant
+        return [(body.name(), plant.EvalBodyPoseInWorld(self._context, body)
+                 .translation().copy())
+                for body in (plant.get_body(i) for i in
+                             plant.GetBodyIndices(self.indices.model_instance))]
+
     def arm_points(self, q) -> np.ndarray:
         """World positions of the arm's chain (each joint's origin, then h), shape (na + 1, 3)."""
         self._set_q(q)
