@@ -259,15 +259,25 @@ def _die_with_parent() -> None:
 
 
 def _run_process_main(conn, runner, args) -> None:
-    """Body of a run's own process: ``conn.send(runner(*args))``."""
+    """Body of a run's own process: ``conn.send(runner(*args))``.
+
+    SIGINT is ignored, as by the worker (:class:`IgnoreInterrupts`): a terminal's
+    Ctrl-C reaches the whole process group, and the sweep's own process handles it.
+    A worker gone before the answer (stopped by the sweep, killed) is nobody left to
+    tell: the process ends without a word."""
+    with contextlib.suppress(ValueError, OSError):  # not the main thread: as it is
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
     try:
         result = runner(*args)
     except BaseException as err:  # noqa: BLE001 - reported to the worker, not lost
         result = {"outcome": "error", "reason": f"{type(err).__name__}: {err}",
                   "traceback": traceback.format_exc()}
-    conn.send(result)
-    conn.close()
+    try:
+        conn.send(result)
+        conn.close()
+    except (OSError, EOFError):  # BrokenPipeError: the worker went meanwhile
+        os._exit(1)
 
 
 def _in_own_process(runner, args):
