@@ -102,3 +102,25 @@ def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
         thread.join()
         server.close()
     assert accepted and time.monotonic() - start < 30.0      # bounded, not for ever
+
+
+def test_a_stop_signal_while_the_sweep_expands_is_one_line(tmp_path, monkeypatch, capsys):
+    # SIGTERM / SIGHUP arrive as SweepInterrupted wherever the main thread is; in the
+    # expansion of the samples, before any run, the sweep ends with one line, status 1.
+    import argparse
+
+    import drake_mm.studies.sweep as sweep
+    from drake_mm.studies.sweep_options import add_sweep_arguments
+
+    def interrupted(*args, **kwargs):
+        raise sweep.SweepInterrupted("SIGTERM")
+
+    monkeypatch.setattr(sweep, "expand_sweep", interrupted)
+    (tmp_path / "s.yaml").write_text("base: trajectory_tracking\n")
+    parser = argparse.ArgumentParser()
+    add_sweep_arguments(parser)
+    args = parser.parse_args([str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out")])
+    assert sweep.main_from_args(args) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["drake-mm sweep: interrupted (SIGTERM) outside the runs; run the same "
+                   "command again to resume"]

@@ -1343,6 +1343,11 @@ def main_from_args(args) -> int:
     except (SweepError, FileNotFoundError, FolderBusy) as err:
         print(f"drake-mm sweep: error: {err}", file=sys.stderr)
         return 2
+    except SweepInterrupted as err:  # outside the runs: expanding, binding, the table
+        print(f"drake-mm sweep: interrupted ({_interrupt_reason(err)}) outside the runs; "
+              "run the same command again to resume",
+              file=sys.stderr, flush=True)
+        return 1
     return status
 
 
