@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
+from oracles import default_signals
 
 from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
@@ -190,9 +191,10 @@ def test_a_killed_worker_run_is_retried_once(dask_cluster, tmp_path):
     from distributed import Client
 
     out = tmp_path / "out"
-    # Runs of 5 s simulated (~1 s of wall each): caught executing by a 10 ms poll however
-    # loaded the machine.
-    sweep = _sweep_file(tmp_path, SIX_RUNS.replace("value: 3.0", "value: 5.0"))
+    # Runs of 10 s simulated (~2 s of wall each, longer on a loaded machine): the event
+    # waited on is the run seen executing on a worker (Dask's own state, polled every
+    # 10 ms), then that worker is killed.
+    sweep = _sweep_file(tmp_path, SIX_RUNS.replace("value: 3.0", "value: 10.0"))
     proc = subprocess.Popen(_cli("sweep", str(sweep), "--out", str(out),
                                  "--scheduler", dask_cluster),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -213,9 +215,8 @@ def test_a_killed_worker_run_is_retried_once(dask_cluster, tmp_path):
     assert "died 2 times" in lost["stopped_because"]
     assert not (out / "runs" / "run0003" / "log.npz").exists()
     assert all(r["status"] == "complete" for k, r in enumerate(rows) if k != 3), rows
-    for pid in killed:
-        assert not psutil.pid_exists(pid) or \
-            psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+    _assert_gone(killed)
+    assert "Traceback" not in stderr and "BrokenPipeError" not in stderr, stderr
     # Run again: the lost run is recorded as finished (failed); --retry-failed runs it.
     again = subprocess.run(_cli("sweep", str(sweep), "--out", str(out),
                                 "--scheduler", dask_cluster, "--retry-failed"),
@@ -245,13 +246,27 @@ def test_a_crashing_run_is_tried_twice_then_recorded(dask_cluster, tmp_path):
     assert not (tmp_path / "abort_me" / "log.npz").exists()
 
 
-def _wait_for_records(out: Path, n: int, proc, timeout=120):
+def _wait_for_records(out: Path, n: int, proc, timeout=300):
+    """Until ``n`` runs have their record in ``out/runs`` (the event the sweep's own
+    process makes when it stores a finished run), however long a loaded machine takes
+    (at most ``timeout`` s, or until the sweep ends)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
         if len(list((out / "runs").glob("*/result.json"))) >= n:
             return
         time.sleep(0.02)
     raise AssertionError(f"fewer than {n} runs finished (exit {proc.poll()})")
+
+
+def _assert_gone(pids, timeout=60):
+    """The processes ``pids`` end (or are zombies) within ``timeout`` s."""
+    procs = []
+    for pid in pids:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            procs.append(psutil.Process(pid))
+    _, alive = psutil.wait_procs(procs, timeout=timeout)
+    alive = [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    assert not alive, alive
 
 
 @pytest.mark.slow
@@ -265,8 +280,7 @@ def test_interrupted_sweep_resumes_where_it_stopped(tmp_path):
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, start_new_session=True,
                                 # a background job's child ignores SIGINT: restore it
-                                preexec_fn=lambda: signal.signal(signal.SIGINT,  # noqa: PLW1509
-                                                                 signal.SIG_DFL))
+                                preexec_fn=default_signals)  # noqa: PLW1509
         _wait_for_records(out, needed, proc)
         if sig == signal.SIGINT:
             os.killpg(proc.pid, sig)       # as a terminal's Ctrl-C: the whole group
@@ -284,9 +298,8 @@ def test_interrupted_sweep_resumes_where_it_stopped(tmp_path):
             if r["run_id"] in finished:
                 assert r["worker_pid"] == finished[r["run_id"]]
             finished[r["run_id"]] = r["worker_pid"]
-        for pid in {r["worker_pid"] for r in done}:   # no worker outlives the sweep
-            assert not psutil.pid_exists(pid) or \
-                psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+        _assert_gone({r["worker_pid"] for r in done})   # no worker outlives the sweep
+        assert "Traceback" not in stderr and "BrokenPipeError" not in stderr, stderr
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert f"{len(finished)} run(s) already finished" in proc.stderr
