@@ -408,3 +408,33 @@ def test_chi_hat_panels_draw_the_bound_faces_the_estimate_came_near(tmp_path, mo
         make_figures(log, tmp_path, "b", dpi=40, chi_bounds=(lower[:3], upper[:3]))
     with pytest.raises(ValueError, match="chi_bounds must be"):
         make_figures(log, tmp_path, "b", dpi=40, chi_bounds=(upper, lower))
+
+
+def test_chi_hat_panels_draw_the_identified_chi_inside_their_range(tmp_path, monkeypatch):
+    import drake_mm.analysis.figures as figures_module
+
+    log = synthetic_log(n=300, t_end=30.0)
+    chi = log["chi_hat"]
+    # the identified value far outside the estimate's range: the panel must widen to show it
+    chi_true = chi[-1] + 10.0 * (np.ptp(chi, axis=0) + 1.0)
+    seen = {}
+
+    def record(fig, path, dpi):
+        if path.name.endswith("_adaptive_parameters.png"):
+            for j, ax in enumerate(fig.axes[:6]):
+                dotted = [line.get_ydata()[0] for line in ax.get_lines()
+                          if line.get_linestyle() == ":"]
+                seen[j] = (dotted, ax.get_ylim())
+        fig.clear()
+        return path
+
+    monkeypatch.setattr(figures_module, "_save", record)
+    make_figures(log, tmp_path, "c", dpi=40, chi_true=chi_true)
+    for j in range(6):
+        dotted, (lo, hi) = seen[j]
+        assert dotted == [pytest.approx(chi_true[j])]
+        assert lo < chi_true[j] < hi and lo <= chi[:, j].min() and chi[:, j].max() <= hi
+    with pytest.raises(ValueError, match="chi_true must be 6 finite values"):
+        make_figures(log, tmp_path, "c", dpi=40, chi_true=chi_true[:5])
+    with pytest.raises(ValueError, match="chi_true must be 6 finite values"):
+        make_figures(log, tmp_path, "c", dpi=40, chi_true=np.full(6, np.nan))

@@ -512,7 +512,7 @@ def _fig_joints(d, problem, path, dpi):
     return _save(fig, path, dpi)
 
 
-def _fig_chi(d, problem, path, dpi, chi_bounds=None):
+def _fig_chi(d, problem, path, dpi, chi_bounds=None, chi_true=None):
     t, chi = d["t"], d["chi_hat"]
     dec = _decimate_index(t.shape[0])
     p = chi.shape[1]
@@ -522,12 +522,18 @@ def _fig_chi(d, problem, path, dpi, chi_bounds=None):
     axs = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True)).reshape(-1)
     for j in range(p):
         ax = axs[j]
-        ax.plot(t[dec], chi[dec, j], color="tab:purple", lw=1.3)
-        ax.set_title(rf"$\hat\chi_{{{j + 1}}}$: {chi[0, j]:.3g} → {chi[-1, j]:.3g}", fontsize=10)
+        ax.plot(t[dec], chi[dec, j], color="tab:purple", lw=1.3, label=r"$\hat\chi$")
+        title = rf"$\hat\chi_{{{j + 1}}}$: {chi[0, j]:.3g} → {chi[-1, j]:.3g}"
+        if chi_true is not None:   # the identified value, as the paper's Figs. 16 and 25
+            ax.axhline(chi_true[j], color="black", ls=":", lw=1.2, label="χ identified")
+            title += f" (χ {chi_true[j]:.3g})"
+        ax.set_title(title, fontsize=10)
         ax.set_ylabel(rf"$\hat\chi_{{{j + 1}}}$ [{CHI_UNITS[j] if j < len(CHI_UNITS) else '-'}]")
         ax.grid(True, alpha=0.4)
         # tiny drifts should not look like huge swings: give a minimum span
         lo, hi = chi[:, j].min(), chi[:, j].max()
+        if chi_true is not None:
+            lo, hi = min(lo, chi_true[j]), max(hi, chi_true[j])
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         half = max(half * 1.1, 0.02 * max(abs(mid), 1e-9), 1e-9)
         ax.set_ylim(mid - half, mid + half)
@@ -538,8 +544,8 @@ def _fig_chi(d, problem, path, dpi, chi_bounds=None):
                     ax.axhline(face, color="0.35", ls="--", lw=0.9,
                                label=None if drawn else "bound (compensator.bound)")
                     drawn = True
-            if drawn:
-                ax.legend(loc="best", fontsize=8)
+        if chi_bounds is not None or chi_true is not None:
+            ax.legend(loc="best", fontsize=8)
         if j >= p - ncols:
             ax.set_xlabel("time [s]")
     for ax in axs[p:]:
@@ -730,6 +736,7 @@ def make_figures(
     n_snapshots: int = 8,
     dpi: int = 110,
     chi_bounds=None,
+    chi_true=None,
     safety_distance: float | None = None,
     blocked: dict | None = None,
 ) -> list[Path]:
@@ -766,6 +773,8 @@ def make_figures(
         the compensator's bound (``compensator.bound.box``; +-inf where a parameter is
         not bounded): a face is drawn, dashed, on a chi_hat panel when it lies within
         the panel's range (the estimate came near it).
+    chi_true : None or the identified chi (the log's chi_hat width), drawn dotted on
+        each chi_hat panel.
     safety_distance : m, d_s of the safety layer: with the log's ``safety`` and ``v_s``
         (the layer on) and obstacles, the safety figure (``safety``) is drawn too.
     blocked : summary.json's ``blocked`` (the layer stopped the robot), shown in it.
@@ -792,6 +801,12 @@ def make_figures(
                 or np.isnan(np.concatenate(bounds)).any() or np.any(bounds[0] > bounds[1])):
             raise ValueError(f"chi_bounds must be (lower, upper) of {width} values each, "
                              f"lower <= upper, got {chi_bounds!r}")
+    true_chi = None
+    if chi_true is not None:
+        true_chi = np.asarray(chi_true, dtype=float).reshape(-1)
+        width = np.shape(log["chi_hat"])[-1] if "chi_hat" in log else None
+        if true_chi.shape != (width,) or not np.isfinite(true_chi).all():
+            raise ValueError(f"chi_true must be {width} finite values, got {chi_true!r}")
     if not isinstance(name, str) or not name or any(c in name for c in "/\\"):
         raise ValueError(f"name must be a non-empty file-name prefix, got {name!r}")
     n_snapshots = int(n_snapshots)
@@ -829,7 +844,7 @@ def make_figures(
         _fig_errors(d, problem, p("errors"), dpi),
         _fig_platform(d, problem, p("platform_commands"), dpi),
         _fig_joints(d, problem, p("joint_commands"), dpi),
-        _fig_chi(d, problem, p("adaptive_parameters"), dpi, bounds),
+        _fig_chi(d, problem, p("adaptive_parameters"), dpi, bounds, true_chi),
     ]
     if problem == "path_following":
         paths.append(_fig_rho(d, problem, p("rho"), dpi))

@@ -787,6 +787,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
                         problem=scenario.reference.problem,
                         chi_bounds=scenario.compensator.bound.projection_box(
                             run.station.chi_hat0),
+                        chi_true=scenario.chi_true,
                         safety_distance=(scenario.safety.safety_distance
                                          if scenario.safety.enabled else None),
                         blocked=summary.get("blocked"))
