@@ -1,11 +1,7 @@
 """Command line: ``drake-mm run SCENARIO.yaml --out DIR`` and ``drake-mm run-paper --out DIR``.
 
-Exit status: 0 done; 1 a run stopped early, was stopped by a signal (SIGINT, SIGTERM,
-SIGHUP: its log and summary are written, the remaining runs are not started) or could
-not write its outputs; 2 bad input, or a run folder in use by another process (nothing
-was run); 4 the robot touched an obstacle in a run (``collisions`` in its summary);
-128 + N a second signal N during a run's final write (the process exits once the run
-is in place, see :func:`drake_mm.pipeline.run.stop_signals`).
+Exit status: see :data:`drake_mm.common.exit_status.EXIT_STATUSES` (the table that
+``--help`` prints).
 """
 
 from __future__ import annotations
@@ -17,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from drake_mm.common.exit_status import help_text as exit_status_help
 from drake_mm.experiments import (
     EXPERIMENTS_DIR,
     PAPER_EXPERIMENTS,
@@ -431,23 +428,8 @@ def _run_status(summaries) -> int:
     return batch_exit_status(summaries, all_complete=all(s["complete"] for s in summaries),
                              interrupted=any(s.get("signal") for s in summaries))
 
-#: The exit statuses, shown by --help.
-EXIT_STATUS_HELP = """exit status:
-  0    done: every run complete
-  1    a run stopped early (a guard, a divergence) or failed, or the command was
-       stopped by a signal (SIGINT / Ctrl-C, SIGTERM, SIGHUP); what finished is
-       written (a sweep resumes from there when run again)
-  2    bad input, or an output folder in use by another drake-mm process (its
-       PID named; --wait waits for it instead): nothing was run
-  4    collision: in a run the robot touched an obstacle (summary.json's
-       collisions; stopped there with guards.on_collision: stop, the default)
-  5    blocked: in a run the safety layer found no safe command (or the robot
-       was held at rest before a gap it cannot pass) and stopped the robot
-       (summary.json's blocked: time, obstacle point, distance)
-  128+N  a second stop signal N during a run's final write: the process exits
-       once the run's files are in place (at most 30 s later; past that, or at a
-       third signal, at once, the run's folder left as it was before the run)
-  130  interrupted outside a run"""
+#: The exit statuses, shown by --help (generated from drake_mm.common.exit_status).
+EXIT_STATUS_HELP = exit_status_help()
 
 
 def _add_sweep_parser(sub) -> None:
