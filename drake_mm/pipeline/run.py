@@ -687,10 +687,10 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
     doing = "building the diagram"
     try:
         meshcat = None
-        if html:
-            from pydrake.geometry import Meshcat, MeshcatParams
+        if html:  # recorded into meshcat.html; its server goes with the process
+            from drake_mm.analysis.recording import recording_meshcat
 
-            meshcat = Meshcat(MeshcatParams(host="localhost"))
+            meshcat = recording_meshcat(run_dir / "meshcat.html", announce=progress)
         run = prepare_run(scenario, meshcat=meshcat) if live is None else live.prepare()
         doing = "writing scenario.yaml"
         save_text(stage / "scenario.yaml", dump_scenario(scenario))
