@@ -2,7 +2,8 @@
 
 Layers, lowest first (a module may import its own layer and the ones below):
 common -> control.laws -> schema -> robot -> control.systems -> analysis -> pipeline ->
-studies -> live -> cli.  Function-level imports count too.
+studies -> live -> cli -> docs (the regeneration of the docs' numbers, which runs the
+commands).  Function-level imports count too.
 """
 
 import ast
@@ -22,6 +23,7 @@ LAYERS = [
     "drake_mm.studies",
     "drake_mm.live",
     "drake_mm.cli",
+    "drake_mm.docs",
     "drake_mm.__main__",
 ]
 

@@ -70,8 +70,7 @@ EXIT_STATUSES = (
         "a second signal N during a run's final write"),
     ExitStatus(
         "130", "interrupted",
-        "Ctrl-C outside a run (while the command starts or checks its input): nothing "
-        "half-written",
+        "Ctrl-C outside a run (while the command starts or checks its input)",
         "interrupted outside a run"),
 )
 
