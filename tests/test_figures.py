@@ -245,8 +245,8 @@ def drawn_figures(monkeypatch):
 
 
 def test_the_overlap_check_catches_the_3d_label_on_a_tick_label(tmp_path, monkeypatch):
-    # matplotlib's own placement (labelpad 4) of the 3-D "x [m]" label of the 60 s run
-    # puts it on the middle tick label: the check must see it (the figure moves it out).
+    # The 3-D "x [m]" label of the 60 s run, with no pad, sits on the middle tick
+    # label: the check must see it (the figure moves it out).
     import drake_mm.analysis.figures as figures_module
 
     found = {}
@@ -254,7 +254,7 @@ def test_the_overlap_check_catches_the_3d_label_on_a_tick_label(tmp_path, monkey
     def default_pad(fig, path, dpi):
         if path.name.endswith("_stroboscopic.png"):
             found["moved out"] = _overlaps(fig)
-            fig.axes[0].xaxis.labelpad = 4.0
+            fig.axes[0].xaxis.labelpad = 0.0
             found["default"] = _overlaps(fig)
         fig.clear()
         return path
@@ -438,3 +438,207 @@ def test_chi_hat_panels_draw_the_identified_chi_inside_their_range(tmp_path, mon
         make_figures(log, tmp_path, "c", dpi=40, chi_true=chi_true[:5])
     with pytest.raises(ValueError, match="chi_true must be 6 finite values"):
         make_figures(log, tmp_path, "c", dpi=40, chi_true=np.full(6, np.nan))
+
+
+# --------------------------------------------------------------------------
+# readable figures: time labels, the 3-D box, subtitles, log error axes
+# --------------------------------------------------------------------------
+def _point_stabilization_log(n=300, t_end=90.0):
+    """The paper's point stabilisation in shape: the platform curves from (0, -0.5) to
+    (1.8, -1.45) while the end effector's error falls from 2.9 m to 0.1 mm."""
+    log = synthetic_log(n=n, t_end=t_end)
+    s = 1.0 - np.exp(-log["t"] / 15.0)
+    log["q"][:, 0], log["q"][:, 1] = 1.8 * s, -0.5 - 0.95 * s ** 1.5
+    log["q"][:, 2] = np.arctan2(np.gradient(log["q"][:, 1]), np.gradient(log["q"][:, 0]) + 1e-12)
+    shift = log["q"][:, None, :2] - log["arm_points"][:, :1, :2]
+    log["arm_points"][:, :, :2] += shift + 0.1
+    log["h"] = log["arm_points"][:, -1]
+    e0 = np.array([2.5, -1.5, 0.06])
+    log["h_tilde"] = e0 * np.exp(-log["t"] / (t_end / (np.log(2912.0 / 0.1))))[:, None]
+    log["h_d"] = log["h"] + log["h_tilde"]
+    return log
+
+
+STROBOSCOPIC_CASES = {   # name -> (log, make_figures keywords)
+    "sine_60s": (lambda: synthetic_log(n=600, t_end=60.0), dict(obstacles=OBSTACLES)),
+    "sine_8s": (lambda: synthetic_log(n=200, t_end=8.0), {}),
+    "point": (_point_stabilization_log, dict(problem="point_stabilization")),
+}
+
+
+@pytest.fixture
+def kept_figures(monkeypatch):
+    """Every figure make_figures makes, drawn and kept (not written): file name -> the
+    Figure."""
+    import drake_mm.analysis.figures as figures_module
+
+    kept = {}
+
+    def keep(fig, path, dpi):
+        fig.canvas.draw()
+        kept[path.name] = fig
+        return path
+
+    monkeypatch.setattr(figures_module, "_save", keep)
+    return kept
+
+
+TIME_LABEL = re.compile(r"^\d+ s$")
+
+
+def _touches_the_drawing(ax, box):
+    """What of ``ax``'s drawing (its patches, lines and markers except the labels'
+    leader lines, its legend, its other texts) the display-space ``box`` touches."""
+    from matplotlib.path import Path as MplPath
+
+    hits = []
+    for patch in ax.patches:
+        if patch.get_transform().transform_path(patch.get_path()).intersects_bbox(box):
+            hits.append(f"patch {patch}")
+    for line in ax.lines:
+        if line.get_gid() == "leader":
+            continue
+        xy = line.get_transform().transform(line.get_xydata())
+        if len(xy) > 1 and line.get_linestyle() not in ("None", ""):
+            if MplPath(xy).intersects_bbox(box, filled=False):
+                hits.append(f"line {line.get_label()}")
+        if line.get_marker() not in (None, "None", ""):
+            r = 0.5 * line.get_markersize() * ax.figure.dpi / 72
+            inside = ((xy[:, 0] > box.x0 - r) & (xy[:, 0] < box.x1 + r)
+                      & (xy[:, 1] > box.y0 - r) & (xy[:, 1] < box.y1 + r))
+            if inside.any():
+                hits.append(f"marker {line.get_label()}")
+    legend = ax.get_legend()
+    if legend is not None and legend.get_window_extent().overlaps(box):
+        hits.append("legend")
+    return hits
+
+
+def test_the_drawing_check_sees_a_label_on_a_platform(tmp_path, kept_figures):
+    # Where the time labels used to be (4 points right of, 11 below the platform's
+    # centre, on its box): the check must report it.
+    make_figures(synthetic_log(n=200, t_end=8.0), tmp_path, "old", dpi=60)
+    fig = kept_figures["old_stroboscopic.png"]
+    top = fig.axes[1]
+    x, y = top.patches[3].get_path().vertices.mean(axis=0)   # a platform's corners
+    x, y = top.patches[3].get_patch_transform().transform((x, y))
+    old = top.annotate("3 s", (x, y), textcoords="offset points", xytext=(4, -11),
+                       fontsize=7)
+    fig.canvas.draw()
+    assert _touches_the_drawing(top, old.get_window_extent())
+
+
+@pytest.mark.parametrize("case", sorted(STROBOSCOPIC_CASES))
+def test_time_labels_are_clear_of_the_drawing(tmp_path, kept_figures, case):
+    make_log, kwargs = STROBOSCOPIC_CASES[case]
+    make_figures(make_log(), tmp_path, case, dpi=60, **kwargs)
+    fig = kept_figures[f"{case}_stroboscopic.png"]
+    top = fig.axes[1]
+    frame = top.get_window_extent()
+    labels = [t for t in top.texts if TIME_LABEL.match(t.get_text())]
+    assert len(labels) == 8
+    boxes = [label.get_window_extent() for label in labels]
+    for label, box in zip(labels, boxes):
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1, label.get_text()
+        assert frame.y0 <= box.y0 and box.y1 <= frame.y1, label.get_text()
+        assert _touches_the_drawing(top, box) == [], label.get_text()
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b)
+    # Each label is nearer its own platform than any other platform (the snapshots
+    # are in time order, so the label's snapshot is the i-th platform box).
+    platforms = [p for p in top.patches if p.get_path().vertices.shape[0] >= 4][:8]
+    centres = np.array([p.get_transform().transform(p.get_path().vertices[:4]).mean(axis=0)
+                        for p in platforms])
+    for i, box in enumerate(boxes):
+        d = np.hypot(*(centres - [box.x0 + box.width / 2, box.y0 + box.height / 2]).T)
+        assert np.argmin(d) == i or d[i] < 1.6 * d.min(), (labels[i].get_text(), d)
+
+
+def _projected_box(ax):
+    """Display-space bounding box of the 3-D axes' box (its 8 corners, projected)."""
+    from mpl_toolkits.mplot3d import proj3d
+
+    lims = [ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()]
+    corners = np.array([[x, y, z] for x in lims[0] for y in lims[1] for z in lims[2]])
+    px, py, _ = proj3d.proj_transform(*corners.T, ax.get_proj())
+    xy = ax.transData.transform(np.column_stack([px, py]))
+    return xy.min(axis=0), xy.max(axis=0)
+
+
+@pytest.mark.parametrize("case", sorted(STROBOSCOPIC_CASES))
+def test_the_3d_panel_has_a_sensible_aspect(tmp_path, kept_figures, case):
+    from drake_mm.analysis.figures import MIN_FLOOR_RATIO, MIN_HEIGHT_RATIO
+
+    make_log, kwargs = STROBOSCOPIC_CASES[case]
+    make_figures(make_log(), tmp_path, case, dpi=60, **kwargs)
+    fig = kept_figures[f"{case}_stroboscopic.png"]
+    ax = fig.axes[0]
+    assert ax.name == "3d"
+    bx, by, bz = ax.get_box_aspect()
+    assert min(bx, by) >= MIN_FLOOR_RATIO * max(bx, by) * (1 - 1e-9)
+    assert bz >= MIN_HEIGHT_RATIO * max(bx, by) * (1 - 1e-9)
+    # x and y at one scale (the floor is not distorted); z stretched only as the
+    # panel's title says.
+    sx, sy, sz = (np.ptp(lim) for lim in (ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()))
+    assert bx / sx == pytest.approx(by / sy, rel=1e-9)
+    stretch = (bz / sz) / (bx / sx)
+    said = re.search(r"height ×([0-9.]+)", ax.get_title())
+    if stretch > 1.05:
+        assert said and float(said.group(1)) == pytest.approx(stretch, abs=0.051)
+    else:
+        assert stretch == pytest.approx(1.0, abs=0.05) and not said
+    # Drawn: not a strip (at most 3 times as wide as high), inside the figure, and
+    # filling at least half of its panel's width.
+    lo, hi = _projected_box(ax)
+    width, height = hi - lo
+    assert width / height <= 3.0, (width, height)
+    figure_box = fig.bbox
+    assert lo[0] >= figure_box.x0 - 1 and hi[0] <= figure_box.x1 + 1
+    assert lo[1] >= figure_box.y0 - 1 and hi[1] <= figure_box.y1 + 1
+    assert width >= 0.5 * ax.get_position().width * figure_box.width
+
+
+def test_subtitles_name_the_problem_and_the_obstacle_avoidance(tmp_path, kept_figures):
+    from drake_mm.analysis.figures import problem_title
+
+    log = synthetic_log(n=200, t_end=20.0)
+    make_figures(log, tmp_path, "obs", obstacles=OBSTACLES, dpi=40)
+    make_figures(log, tmp_path, "free", dpi=40)
+    make_figures(log, tmp_path, "path", problem="path_following", obstacles=OBSTACLES,
+                 dpi=40)
+    titles = {name: fig.get_suptitle() for name, fig in kept_figures.items()}
+    for name, title in titles.items():
+        want = {"obs": "trajectory tracking with obstacle avoidance",
+                "free": "trajectory tracking",
+                "path": "path following with obstacle avoidance"}[name.split("_")[0]]
+        assert title.endswith(f" — {want}"), (name, title)
+    assert problem_title("point_stabilization") == "point stabilization"
+
+
+def _norm_axes(fig):
+    (ax,) = [a for a in fig.axes if a.get_ylabel() == "norm [mm]"]
+    return ax
+
+
+def test_an_error_spanning_decades_is_on_a_log_axis_its_end_visible(tmp_path, kept_figures):
+    log = _point_stabilization_log()
+    make_figures(log, tmp_path, "point", problem="point_stabilization", dpi=60)
+    ax = _norm_axes(kept_figures["point_errors.png"])
+    norm = 1e3 * np.linalg.norm(log["h_tilde"], axis=1)
+    assert norm[-1] == pytest.approx(0.1, rel=0.05) and norm.max() > 2500
+    assert ax.get_yscale() == "log"
+    # The final 0.1 mm and the 2.9 m peak both well inside the axis: the final value
+    # at least a tenth of the axis height above its bottom.
+    frame = ax.get_window_extent()
+    _, y_end = ax.transData.transform((log["t"][-1], norm[-1]))
+    _, y_peak = ax.transData.transform((log["t"][0], norm.max()))
+    assert frame.y0 + 0.1 * frame.height <= y_end and y_peak <= frame.y1
+    assert "final error 0.100 mm" in ax.get_title()
+    # An error that stays within a decade and a half: linear, from zero.
+    calm = synthetic_log(n=200)
+    calm["h_tilde"] = np.tile([0.004, 0.002, 0.001], (200, 1)) * (1 + 0.5 * np.sin(
+        calm["t"]))[:, None]
+    make_figures(calm, tmp_path, "calm", dpi=60)
+    ax = _norm_axes(kept_figures["calm_errors.png"])
+    assert ax.get_yscale() == "linear" and ax.get_ylim()[0] == 0.0

@@ -28,7 +28,7 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers "3d")
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-__all__ = ["make_figures", "obstacle_patch", "PROBLEMS", "MAX_LINE_POINTS"]
+__all__ = ["make_figures", "obstacle_patch", "problem_title", "PROBLEMS", "MAX_LINE_POINTS"]
 
 from drake_mm.analysis.log_schema import CHI_UNITS
 from drake_mm.common.atomic import atomic_write
@@ -61,6 +61,15 @@ _OPTIONAL = {
 }
 
 _XYZ_COLORS = ("tab:red", "tab:green", "tab:blue")
+
+#: The stroboscopic 3-D panel's box (see _fig_stroboscopic): the narrower floor side at
+#: least this fraction of the longer (empty floor added), the height at least this
+#: fraction of the longer floor side (z stretched, the factor in the panel's title).
+MIN_FLOOR_RATIO = 0.4
+MIN_HEIGHT_RATIO = 0.22
+#: Zoom of the 3-D box in its panel (matplotlib's default 1 leaves a wide margin), in
+#: the long layout (3-D view above the top view) and the compact one (side by side).
+BOX_ZOOM = {"long": 1.45, "compact": 1.05}
 
 
 # --------------------------------------------------------------------------
@@ -282,14 +291,32 @@ def _check_clearance(clearance, n: int) -> np.ndarray:
     return c
 
 
-def _title(fig: Figure, what: str, problem: str) -> None:
-    fig.suptitle(f"{what} — {problem.replace('_', ' ')}", fontsize=12)
+def problem_title(problem: str, obstacles: Sequence = ()) -> str:
+    """The name of a scenario's motion problem as the figures' subtitles give it.
+
+    Parameters
+    ----------
+    problem : one of :data:`~drake_mm.schema.PROBLEMS`.
+    obstacles : the scenario's obstacles; with any, the controller adds the
+        obstacle-avoidance terms (eqs. 10-11) to the reference's problem.
+
+    Returns
+    -------
+    str : e.g. ``"trajectory tracking"``, ``"trajectory tracking with obstacle
+    avoidance"``.
+    """
+    name = problem.replace("_", " ")
+    return f"{name} with obstacle avoidance" if len(obstacles) else name
+
+
+def _title(fig: Figure, what: str, subtitle: str) -> None:
+    fig.suptitle(f"{what} — {subtitle}", fontsize=12)
 
 
 # --------------------------------------------------------------------------
 # figures
 # --------------------------------------------------------------------------
-def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dpi):
+def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, subtitle, path, dpi):
     q, h, h_d, arm = d["q"], d["h"], d["h_d"], d["arm_points"]
     t = d["t"]
     n = t.shape[0]
@@ -309,14 +336,22 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
     pad = 0.04 * span.max()
     lo, hi = lo - pad, hi + pad
     span = hi - lo
-    # equal scale on all axes; keep the box from being a pancake by adding
-    # empty height (never by stretching z)
-    min_z = 0.15 * max(span[0], span[1])
-    if span[2] < min_z:
-        hi[2] = lo[2] + min_z
-        span[2] = min_z
+    # The 3-D box: x and y at one scale, the narrower widened with empty floor to at
+    # least MIN_FLOOR_RATIO of the longer (a 9 m run 2 m wide is otherwise a strip);
+    # z stretched (named in the panel's title) to at least MIN_HEIGHT_RATIO of the
+    # floor's longer side, so the arm's motion shows.
+    lo3, hi3 = lo.copy(), hi.copy()
+    for a, b in ((0, 1), (1, 0)):
+        want = MIN_FLOOR_RATIO * span[b]
+        if span[a] < want:
+            mid = 0.5 * (lo[a] + hi[a])
+            lo3[a], hi3[a] = mid - want / 2, mid + want / 2
+    span3 = hi3 - lo3
+    z_stretch = max(1.0, MIN_HEIGHT_RATIO * max(span3[0], span3[1]) / span3[2])
+    box3 = (span3[0], span3[1], span3[2] * z_stretch)
     elongation = max(span[0], span[1]) / max(min(span[0], span[1]), 1e-9)
-    if elongation > 2.0:   # long, narrow run: top view below the 3-D view
+    layout = "long" if elongation > 2.0 else "compact"
+    if layout == "long":   # long, narrow run: top view below the 3-D view
         fig = _new_figure(12.0, 9.0)
         gs = fig.add_gridspec(2, 1, height_ratios=[1.45, 1.0])
         ax = fig.add_subplot(gs[0, 0], projection="3d")
@@ -324,7 +359,7 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
     else:                  # compact run: side by side
         fig = _new_figure(14.0, 6.4)
         # the empty middle column keeps the 3-D z label clear of the top view
-        gs = fig.add_gridspec(1, 3, width_ratios=[1.5, 0.07, 1.0])
+        gs = fig.add_gridspec(1, 3, width_ratios=[1.5, 0.12, 1.0])
         ax = fig.add_subplot(gs[0, 0], projection="3d")
         ax2 = fig.add_subplot(gs[0, 2])
 
@@ -375,10 +410,10 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
                 _box_faces(_obstacle_box_corners(ob)), facecolors=[(1.0, 0.5, 0.05, 0.3)],
                 edgecolors=[(0.8, 0.35, 0.0, 0.9)], linewidths=0.8))
 
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(tuple(span), zoom=1.3 if elongation > 2.0 else 1.15)
+    ax.set_xlim(lo3[0], hi3[0])
+    ax.set_ylim(lo3[1], hi3[1])
+    ax.set_zlim(lo3[2], hi3[2])
+    ax.set_box_aspect(box3, zoom=BOX_ZOOM[layout])
     ax.zaxis.set_major_locator(MaxNLocator(4))
     ax.view_init(elev=28, azim=-60)
     # The labels sit further out than matplotlib's default, which puts them on the
@@ -386,7 +421,8 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
     ax.set_xlabel("x [m]", labelpad=24)
     ax.set_ylabel("y [m]", labelpad=10)
     ax.set_zlabel("z [m]", labelpad=8)
-    ax.set_title(f"3-D view, {len(idx)} snapshots (colour = time, dark → light)")
+    ax.set_title(f"3-D view, {len(idx)} snapshots (colour = time, dark → light)"
+                 + (f"; height ×{z_stretch:.1f}" if z_stretch > 1.05 else ""))
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
 
     # --- top view ----------------------------------------------------------
@@ -397,8 +433,6 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
         p = arm[i]
         ax2.plot(p[:, 0], p[:, 1], color=colors[k], lw=2.2)
         ax2.plot(p[-1, 0], p[-1, 1], "o", color=colors[k], mec="k", mew=0.6, ms=5)
-        ax2.annotate(f"{t[i]:.0f} s", (q[i, 0], q[i, 1]), textcoords="offset points",
-                     xytext=(4, -11), fontsize=7, color="0.25")
     for ob in obstacles:
         c = ob["center"]
         if ob["shape"] == "cylinder":
@@ -419,16 +453,138 @@ def _fig_stroboscopic(d, obstacles, platform_size, z0, n_snap, problem, path, dp
     ax2.set_ylabel("y [m]")
     ax2.set_title("top view (x-y)")
     ax2.grid(True, alpha=0.4)
-    ax2.legend(loc="best", fontsize=8, framealpha=0.85)
-    _title(fig, "Stroboscopic movement of the mobile manipulator", problem)
+    legend = ax2.legend(loc="best", fontsize=8, framealpha=0.85)
+    _title(fig, "Stroboscopic movement of the mobile manipulator", subtitle)
+    _place_time_labels(fig, ax2, legend, q[idx, :2], [f"{t[i]:.0f} s" for i in idx],
+                       colors)
     return _save(fig, path, dpi)
 
 
-def _fig_errors(d, problem, path, dpi):
+def _drawn_shapes(ax) -> list:
+    """What ``ax`` draws, in display coordinates, for :func:`_blocked`: (path, filled)
+    of each patch and line, and (points, radius) of each line's markers."""
+    from matplotlib.path import Path as MplPath
+
+    shapes = []
+    for patch in ax.patches:
+        shapes.append((patch.get_transform().transform_path(patch.get_path()), True))
+    for line in ax.lines:
+        xy = line.get_transform().transform(line.get_xydata())
+        if line.get_marker() not in (None, "None", "", " "):
+            shapes.append((xy, 0.5 * line.get_markersize() * ax.figure.dpi / 72.0))
+        if line.get_linestyle() not in ("None", "", " ") and len(xy) > 1:
+            shapes.append((MplPath(xy), False))
+    return shapes
+
+
+def _blocked(shapes, box, extra=()) -> bool:
+    """Whether the display-space ``box`` touches one of ``shapes`` (see
+    :func:`_drawn_shapes`) or one of the ``extra`` boxes."""
+    for shape, how in shapes:
+        if isinstance(how, bool):
+            if shape.intersects_bbox(box, filled=how):
+                return True
+        elif np.any((shape[:, 0] > box.x0 - how) & (shape[:, 0] < box.x1 + how)
+                    & (shape[:, 1] > box.y0 - how) & (shape[:, 1] < box.y1 + how)):
+            return True
+    return any(box.overlaps(b) for b in extra)
+
+
+def _place_time_labels(fig, ax, legend, anchors, texts, colors) -> list:
+    """Write each snapshot's time next to its platform on the top view, where it
+    touches no drawn patch, line, marker, the legend or another label, inside the axes;
+    a thin leader line joins a label put further out to its platform.
+
+    The layout is fixed first (a draw) so the search is in final display coordinates;
+    the legend is pinned where its ``"best"`` placement put it.  The candidates go out
+    in rings from the platform's centre, 16 directions each; when none is free, the one
+    at the nearest ring inside the axes is taken.
+    """
+    from matplotlib.path import Path as MplPath
+    from matplotlib.transforms import Bbox
+
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    legend_box = legend.get_window_extent(renderer)
+    legend.set_loc(tuple(ax.transAxes.inverted().transform(legend_box.p0)))
+    px = fig.dpi / 72.0
+    placed, boxes = [], [legend_box]
+    shapes = _drawn_shapes(ax)
+    directions = [(math.cos(a), math.sin(a)) for a in
+                  np.deg2rad([-90, 90, 0, 180, -45, -135, 45, 135,
+                              -67.5, -112.5, 67.5, 112.5, -22.5, -157.5, 22.5, 157.5])]
+    for (x, y), text, col in zip(anchors, texts, colors):
+        label = ax.text(x, y, text, fontsize=7, color="0.15", ha="center", va="center")
+        label.set_in_layout(False)
+        w, h = (lambda b: (b.width, b.height))(label.get_window_extent(renderer))
+        cx, cy = ax.transData.transform((x, y))
+        chosen = fallback = None
+        for ring in range(1, 16):
+            dist = (6.0 + 7.0 * ring) * px
+            for dx, dy in directions:
+                bx, by = cx + dx * (dist + 0.5 * w * abs(dx)), cy + dy * (dist + 0.5 * h * abs(dy))
+                box = Bbox.from_bounds(bx - w / 2 - px, by - h / 2 - px, w + 2 * px, h + 2 * px)
+                if not (frame.x0 <= box.x0 and box.x1 <= frame.x1
+                        and frame.y0 <= box.y0 and box.y1 <= frame.y1):
+                    continue
+                if fallback is None:
+                    fallback = (bx, by, box)
+                if not _blocked(shapes, box, boxes):
+                    chosen = (bx, by, box)
+                    break
+            if chosen is not None:
+                break
+        bx, by, box = chosen or fallback or (cx, cy, None)
+        label.set_position(ax.transData.inverted().transform((bx, by)))
+        if box is not None:
+            boxes.append(box)
+        placed.append(label)
+        if math.hypot(bx - cx, by - cy) > 3.0 * h:   # far out: a leader to its platform
+            end = np.array([bx, by]) - np.array([cx, cy])
+            end *= 1.0 - 0.5 * h / max(np.linalg.norm(end), 1e-9)
+            xy = ax.transData.inverted().transform([(cx, cy), (cx + end[0], cy + end[1])])
+            (leader,) = ax.plot(xy[:, 0], xy[:, 1], color=col, lw=0.6, alpha=0.8,
+                                gid="leader", zorder=1.5)
+            shapes.append((MplPath(leader.get_transform().transform(leader.get_xydata())),
+                           False))
+    return placed
+
+
+#: An error norm whose smallest value is below this fraction of its largest is drawn
+#: on a log axis: on a linear one it would lie within 3 % of the axis height.
+LOG_SCALE_RATIO = 1.0 / 30.0
+#: Floor of a log error axis (mm): a norm of exactly zero is drawn at it.
+_LOG_FLOOR_MM = 1e-4
+
+
+def _three_digits(value: float) -> str:
+    """``value`` to three significant digits without an exponent (1306, 12.2, 0.105)."""
+    if not value > 0.0:
+        return f"{value:g}"
+    return f"{value:.{max(0, 2 - math.floor(math.log10(value)))}f}"
+
+
+def _spans_decades(norm: np.ndarray) -> bool:
+    """Whether a non-negative signal is better read on a log axis (see LOG_SCALE_RATIO)."""
+    top = float(np.max(norm))
+    return top > 0.0 and max(float(np.min(norm)), _LOG_FLOOR_MM) < LOG_SCALE_RATIO * top
+
+
+def _log_limits(norm: np.ndarray) -> tuple[float, float]:
+    """Log-axis limits with the whole signal inside: a decade below its smallest value
+    (floored at _LOG_FLOOR_MM), so the final error stands clear of the axis, and a
+    fifth of a decade above its largest."""
+    lo = max(float(np.min(norm)), _LOG_FLOOR_MM)
+    return lo / 10.0, float(np.max(norm)) * 10 ** 0.2
+
+
+def _fig_errors(d, subtitle, path, dpi):
     t, e = d["t"], d["h_tilde"] * 1000.0
     dec = _decimate_index(t.shape[0])
-    fig = _new_figure(9.0, 6.0)
-    ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    fig = _new_figure(9.0, 6.4)
+    norm_log = _spans_decades(np.linalg.norm(e, axis=1))
+    ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[1.4, 1] if norm_log else [2, 1])
     for j, lab in enumerate("xyz"):
         ax1.plot(t[dec], e[dec, j], color=_XYZ_COLORS[j], lw=1.2,
                  label=rf"$\tilde h_{lab}$")
@@ -441,15 +597,22 @@ def _fig_errors(d, problem, path, dpi):
     ax2.plot(t[dec], norm[dec], color="k", lw=1.2, label=r"$\|\tilde h\|$")
     ax2.set_ylabel("norm [mm]")
     ax2.set_xlabel("time [s]")
-    ax2.set_ylim(bottom=0.0)
+    if _spans_decades(norm):
+        ax2.set_yscale("log")
+        ax2.set_ylim(_log_limits(norm))
+        ax2.grid(True, which="minor", alpha=0.15)
+    else:
+        ax2.set_ylim(bottom=0.0)
     ax2.legend(loc="upper right", fontsize=9)
     ax2.grid(True, alpha=0.4)
-    ax2.set_title(f"final error {norm[-1]:.1f} mm, max {norm.max():.1f} mm", fontsize=9)
-    _title(fig, "End-effector control errors", problem)
+    ax2.set_title(f"final error {_three_digits(norm[-1])} mm, "
+                  f"max {_three_digits(norm.max())} mm"
+                  + (" (log scale)" if ax2.get_yscale() == "log" else ""), fontsize=9)
+    _title(fig, "End-effector control errors", subtitle)
     return _save(fig, path, dpi)
 
 
-def _fig_platform(d, problem, path, dpi):
+def _fig_platform(d, subtitle, path, dpi):
     t = d["t"]
     dec = _decimate_index(t.shape[0])
     lim = d.get("_limits")
@@ -471,7 +634,7 @@ def _fig_platform(d, problem, path, dpi):
     axs[0].set_title("linear velocity")
     axs[1].set_title("angular velocity")
     axs[1].set_xlabel("time [s]")
-    _title(fig, "Velocity commands to the mobile platform", problem)
+    _title(fig, "Velocity commands to the mobile platform", subtitle)
     return _save(fig, path, dpi)
 
 
@@ -481,7 +644,7 @@ def _headroom(ax, frac: float = 0.28) -> None:
     ax.set_ylim(lo, hi + frac * (hi - lo))
 
 
-def _fig_joints(d, problem, path, dpi):
+def _fig_joints(d, subtitle, path, dpi):
     t = d["t"]
     dec = _decimate_index(t.shape[0])
     lim = d.get("_limits")
@@ -508,11 +671,11 @@ def _fig_joints(d, problem, path, dpi):
             ax.legend(loc="upper right", fontsize=8, ncols=3, framealpha=0.85)
             _headroom(ax)
         axs[-1].set_xlabel("time [s]")
-    _title(fig, "Joint velocity commands for the robotic arm", problem)
+    _title(fig, "Joint velocity commands for the robotic arm", subtitle)
     return _save(fig, path, dpi)
 
 
-def _fig_chi(d, problem, path, dpi, chi_bounds=None, chi_true=None):
+def _fig_chi(d, subtitle, path, dpi, chi_bounds=None, chi_true=None):
     t, chi = d["t"], d["chi_hat"]
     dec = _decimate_index(t.shape[0])
     p = chi.shape[1]
@@ -550,11 +713,11 @@ def _fig_chi(d, problem, path, dpi, chi_bounds=None, chi_true=None):
             ax.set_xlabel("time [s]")
     for ax in axs[p:]:
         ax.set_axis_off()
-    _title(fig, "Adaptive parameters evolution", problem)
+    _title(fig, "Adaptive parameters evolution", subtitle)
     return _save(fig, path, dpi)
 
 
-def _fig_rho(d, problem, path, dpi):
+def _fig_rho(d, subtitle, path, dpi):
     t, rho = d["t"], d["rho"] * 1000.0
     dec = _decimate_index(t.shape[0])
     fig = _new_figure(9.0, 4.0)
@@ -567,11 +730,11 @@ def _fig_rho(d, problem, path, dpi):
     ax.legend(loc="upper right")
     ax.set_title("distance between the end-effector and the closest point on the path",
                  fontsize=10)
-    _title(fig, "Distance to the path", problem)
+    _title(fig, "Distance to the path", subtitle)
     return _save(fig, path, dpi)
 
 
-def _fig_speeds(d, problem, path, dpi):
+def _fig_speeds(d, subtitle, path, dpi):
     t = d["t"]
     dec = _decimate_index(t.shape[0])
     vd = np.linalg.norm(d["v_hd"], axis=1)
@@ -588,11 +751,11 @@ def _fig_speeds(d, problem, path, dpi):
     ax.legend(loc="upper right")
     _headroom(ax, 0.15)
     ax.set_title("desired and actual end-effector speed", fontsize=10)
-    _title(fig, "End-effector velocities", problem)
+    _title(fig, "End-effector velocities", subtitle)
     return _save(fig, path, dpi)
 
 
-def _fig_obstacle(d, clearance, sensed, problem, path, dpi):
+def _fig_obstacle(d, clearance, sensed, subtitle, path, dpi):
     t = d["t"]
     dec = _decimate_index(t.shape[0])
     fig = _new_figure(9.0, 7.0)
@@ -631,11 +794,11 @@ def _fig_obstacle(d, clearance, sensed, problem, path, dpi):
         _headroom(ax, 0.2)
     axs[1].set_title("obstacle-avoidance velocity terms", fontsize=10)
     axs[2].set_xlabel("time [s]")
-    _title(fig, "Obstacle avoidance", problem)
+    _title(fig, "Obstacle avoidance", subtitle)
     return _save(fig, path, dpi)
 
 
-def _fig_safety(d, log, obstacles, platform_size, safety_distance, blocked, problem,
+def _fig_safety(d, log, obstacles, platform_size, safety_distance, blocked, subtitle,
                 path, dpi):
     """The safety layer (ours): a top view (obstacles, the platform's and the end
     effector's paths, the platform where it came closest or where it was stopped, the
@@ -704,7 +867,7 @@ def _fig_safety(d, log, obstacles, platform_size, safety_distance, blocked, prob
                      + (f"; red: blocked at {blocked['t']:.2f} s" if blocked else ""),
                      fontsize=9)
     axs[2].set_xlabel("time [s]")
-    _title(fig, "Safety layer: stopped, blocked" if blocked else "Safety layer", problem)
+    _title(fig, "Safety layer: stopped, blocked" if blocked else "Safety layer", subtitle)
     return _save(fig, path, dpi)
 
 
@@ -838,21 +1001,22 @@ def make_figures(
     def p(what: str) -> Path:
         return out / f"{name}_{what}.png"
 
+    subtitle = problem_title(problem, obstacles)
     paths = [
-        _fig_stroboscopic(d, obstacles, tuple(psize), z0, n_snapshots, problem,
+        _fig_stroboscopic(d, obstacles, tuple(psize), z0, n_snapshots, problem, subtitle,
                           p("stroboscopic"), dpi),
-        _fig_errors(d, problem, p("errors"), dpi),
-        _fig_platform(d, problem, p("platform_commands"), dpi),
-        _fig_joints(d, problem, p("joint_commands"), dpi),
-        _fig_chi(d, problem, p("adaptive_parameters"), dpi, bounds, true_chi),
+        _fig_errors(d, subtitle, p("errors"), dpi),
+        _fig_platform(d, subtitle, p("platform_commands"), dpi),
+        _fig_joints(d, subtitle, p("joint_commands"), dpi),
+        _fig_chi(d, subtitle, p("adaptive_parameters"), dpi, bounds, true_chi),
     ]
     if problem == "path_following":
-        paths.append(_fig_rho(d, problem, p("rho"), dpi))
-        paths.append(_fig_speeds(d, problem, p("speeds"), dpi))
+        paths.append(_fig_rho(d, subtitle, p("rho"), dpi))
+        paths.append(_fig_speeds(d, subtitle, p("speeds"), dpi))
     if obstacles:
-        paths.append(_fig_obstacle(d, clearance, sensed, problem, p("obstacle"), dpi))
+        paths.append(_fig_obstacle(d, clearance, sensed, subtitle, p("obstacle"), dpi))
     keys = log.files if hasattr(log, "files") else log
     if obstacles and safety_distance is not None and "safety" in keys and "v_s" in keys:
         paths.append(_fig_safety(d, log, obstacles, tuple(psize), float(safety_distance),
-                                 blocked, problem, p("safety"), dpi))
+                                 blocked, subtitle, p("safety"), dpi))
     return paths
