@@ -456,6 +456,42 @@ def exit_status_line(data) -> str:
     return short_line(_statuses(data))
 
 
+# --- the registry's own table ------------------------------------------------------
+
+
+def _template_text(template) -> str:
+    """A command template as a reader types it: ``drake-mm ...`` or ``python ...``, the
+    output folder as ``OUT``, without the trial's ``--duration``."""
+    tokens = [t.replace(OUT, "OUT") for t in template if t != DURATION]
+    if tuple(template[:3]) == _DRAKE_MM:
+        tokens = ["drake-mm", *tokens[3:]]
+    return shlex.join(["python" if t == PYTHON else t for t in tokens])
+
+
+def registry_numbers(out: Path) -> list[dict]:
+    """Every artifact of :data:`ARTIFACTS`: name, estimated time, what, commands, files."""
+    return [{"name": a.name, "estimate_s": a.estimate_s, "what": a.what,
+             "commands": [_template_text(c) for c in a.commands],
+             "files": [dst for _, dst in a.copies] + [f"{t.page} ({t.marker})"
+                                                     for t in a.tables]}
+            for a in ARTIFACTS]
+
+
+def registry_table(data: list[dict]) -> str:
+    """The table of docs/regenerating.md: one row per artifact (Markdown)."""
+    def code(text):
+        return "`" + text.replace("|", "\\|") + "`"
+
+    lines = ["| artifact | idle 2-core time | what | commands |", "|---|---|---|---|"]
+    for a in data:
+        commands = "; ".join(code(c) for c in a["commands"]) or "none"
+        lines.append(f"| `{a['name']}` | {_minutes(a['estimate_s'])} | "
+                     f"{a['what'].replace('|', '/')} | {commands} |")
+    total = sum(a["estimate_s"] for a in data)
+    lines.append(f"| all | {_minutes(total)} | | |")
+    return "\n".join(lines) + "\n"
+
+
 # --- the registry -----------------------------------------------------------------
 
 _DRAKE_MM = (PYTHON, "-m", "drake_mm")
@@ -471,13 +507,16 @@ def _figures(folder: str, names) -> tuple:
 
 #: Every artifact the docs quote, in the order ``python -m drake_mm.docs`` makes them.
 ARTIFACTS = (
+    Artifact("artifact-list", "this table of the artifacts (docs/regenerating.md), from "
+             "drake_mm/docs.py", (), 0.0, numbers=registry_numbers,
+             tables=(Table("docs/regenerating.md", "artifact-list", registry_table),)),
     Artifact("exit-status", "the exit-status table (docs/reliability.md) and the README's "
              "sentence, from drake_mm/common/exit_status.py", (), 0.0,
              numbers=exit_status_numbers,
              tables=(Table("docs/reliability.md", "exit-status", exit_status_table),
                      Table("README.md", "exit-status", exit_status_line))),
     Artifact("diagram", "the Fig. 4 block diagram (docs/fig4_diagram.svg, .png) of the "
-             "obstacle run (the diagram does not depend on the run's length)",
+             "obstacle run (0.1 s: the diagram does not depend on the run's length)",
              (_run("run", "obstacle_avoidance", "--duration", "0.1", "--no-figures", "-q",
                    "--out", OUT),
               ("dot", "-Tpng", "-Gdpi=80", f"{OUT}/obstacle_avoidance/diagram.dot", "-o",
@@ -485,7 +524,7 @@ ARTIFACTS = (
              copies=(("obstacle_avoidance/diagram.svg", "docs/fig4_diagram.svg"),
                      ("fig4_diagram.png", "docs/fig4_diagram.png"))),
     Artifact("paper", "the README's table of the paper's four runs, their figures "
-             "(docs/<run>_*.png) and Theorem 2's (docs/theorem2_*.png)",
+             "(docs/RUN_*.png) and Theorem 2's (docs/theorem2_*.png)",
              (_run("run-paper", "--out", OUT, DURATION),
               (PYTHON, "experiments/theorem2.py", OUT, "--docs", f"{OUT}/theorem2")), 45.0,
              copies=tuple(c for name, whats in PAPER_FIGURES.items() for c in _figures(

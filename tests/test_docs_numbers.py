@@ -237,3 +237,10 @@ def test_the_command_line(tmp_path):
     for name in ("README.md", "docs/reliability.md"):
         new = D.read_block((tree / name).read_text(), "exit-status").partition("\n")[2]
         assert new == _block(name, "exit-status")
+
+
+def test_the_artifact_table_is_the_registry():
+    record = _record("artifact-list")
+    assert record["data"] == D.registry_numbers(None), \
+        "drake_mm/docs.py's ARTIFACTS changed: run python -m drake_mm.docs --only artifact-list"
+    assert _block("docs/regenerating.md", "artifact-list") == D.registry_table(record["data"])
