@@ -393,6 +393,10 @@ class AdaptationBound:
                                self.physical_box(chi_hat0, b) if self.physical else None)
 
 
+#: The gains of the composite law (:class:`CompositeAdaptation`).
+COMPOSITE_GAINS = ("constant", "least_squares")
+
+
 @dataclasses.dataclass
 class CompositeAdaptation:
     """The prediction-error term of composite adaptation (ours; off: the paper's eq. 30).
@@ -407,17 +411,32 @@ class CompositeAdaptation:
     enabled : off by default.
     K_e : (2,) weights of the prediction error of the u and omega rows.
     tau : s, the filters' time constant.
+    gain : ``"constant"`` (``gamma^-1``, as eq. 30) or ``"least_squares"``: the gain
+        ``P(t)``, ``P(0) = gamma^-1``, that decays with the information in the data
+        (Slotine & Li 1991, sec. 8.8), so the estimate settles
+        (:mod:`drake_mm.control.laws.compensation`'s docstring).
+    forgetting : 1/s, >= 0, the least-squares gain's bounded-gain forgetting (0: none,
+        the gain only decays).
     """
 
     enabled: bool = False
     K_e: list[float] = dataclasses.field(default_factory=lambda: [33.4, 16.7])
     tau: float = 0.2
+    gain: str = "constant"
+    forgetting: float = 0.0
 
     def validate(self, where: str = "compensator.composite") -> None:
         val = np.asarray(self.K_e, dtype=float)
         if val.shape != (2,) or not np.all(np.isfinite(val) & (val > 0)):
             raise ValueError(f"{where}.K_e = {self.K_e}: needs 2 finite values > 0")
         require_positive(self, ("tau",), where)
+        if self.gain not in COMPOSITE_GAINS:
+            raise ValueError(f"{where}.gain = {self.gain!r}: must be one of "
+                             f"{', '.join(COMPOSITE_GAINS)}")
+        f = float(self.forgetting)
+        if not (np.isfinite(f) and f >= 0):
+            raise ValueError(f"{where}.forgetting = {self.forgetting}: needs a finite "
+                             f"value >= 0")
 
 
 @dataclasses.dataclass

@@ -93,6 +93,29 @@ persistent excitation of ``Y_f`` it drives chi_hat to chi.  ``L v_ref`` filters 
 references the robot received (saturated): the term stays valid while a channel
 saturates and is not frozen there.
 
+A least-squares gain for the composite law (ours, off by default; Slotine & Li 1991,
+*Applied Nonlinear Control*, sec. 8.8).  With a constant ``gamma^-1`` the estimate
+keeps answering whatever the model (3) does not capture, and never settles.  With the
+gain ``P(t)`` in its place::
+
+    chi_hat' = P (Phi^T H v_tilde - Gamma chi_hat - Y_f^T K_e e)
+    P'       = lambda (1 - tr P_r / tr P_r(0)) P_r - K_e,r (P_r y_r)(P_r y_r)^T   per row r
+
+``P(0) = gamma^-1``, and ``P`` stays block diagonal: one 3 x 3 block ``P_r`` per row of
+the regressor (the u row's theta_1, theta_3, theta_4 and the omega row's theta_2,
+theta_5, theta_6, :data:`PLATFORM_ROW_PARAMETERS`), ``y_r`` that row of ``Y_f`` on its
+three parameters (:func:`least_squares_gain_derivative`).  ``P^-1`` grows by
+``Y_f^T K_e Y_f`` (the information the data carry) and shrinks by the forgetting
+``lambda >= 0``, bounded so that ``tr P_r <= tr P_r(0)`` (bounded-gain forgetting):
+without forgetting the gain decays like ``1 / t`` along the excited directions and
+the estimate settles.  With ``V = ... + 1/2 (chi_hat - chi)^T P^-1 (chi_hat - chi)``
+in place of eq. (34)'s ``gamma`` term, ``(P^-1)' = Y_f^T K_e Y_f - lambda P^-1``
+gives ``V_dot`` = eq. (34)'s terms ``- 1/2 e^T K_e e - lambda/2 (chi_hat - chi)^T P^-1
+(chi_hat - chi)``: Theorem 2's argument holds.  A box is then projected onto in the
+metric of ``P`` (:func:`gain_projected`, Ioannou & Sun 1996, sec. 4.10): on a face the
+rate becomes ``f - P e_i f_i / P_ii``, which removes the component leaving the face and
+keeps the ``V_dot`` term it contributed ``<= 0``.
+
 Diagonal matrices (``K_v``, ``L_v``, ``H``, ``gamma``, ``Gamma``) are passed as
 1-D arrays of their diagonals (scalars are broadcast).  The signals (velocities,
 ``sigma``, ``Phi``, ``chi_hat``) may be float arrays or arrays of
@@ -128,6 +151,11 @@ __all__ = [
     "prediction_filter_derivative",
     "filtered_model_regressor",
     "prediction_error",
+    "N_GAIN_STATES",
+    "gain_matrix",
+    "gain_entries",
+    "least_squares_gain_derivative",
+    "gain_projected",
     "PlatformCompensationLaw",
 ]
 
@@ -144,6 +172,13 @@ N_PREDICTION_FILTERS = 6
 #: The parameters (0-based indices of chi) each row of the platform regressor drives:
 #: the u row theta_1, theta_3, theta_4; the omega row theta_2, theta_5, theta_6.
 PLATFORM_ROW_PARAMETERS = ((0, 2, 3), (1, 4, 5))
+
+#: Number of states of the least-squares gain (:func:`gain_matrix`): per row of the
+#: platform regressor, the 6 upper-triangular entries of its symmetric 3 x 3 block.
+N_GAIN_STATES = 12
+
+#: The (row, column) pairs within a 3 x 3 block, in the order of the gain's states.
+_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
 def _signal(value):
@@ -704,6 +739,175 @@ def prediction_error(Y_f, chi_hat, z):
     return Y_f @ chi_hat - z[4:6]
 
 
+def gain_matrix(p):
+    """The least-squares gain ``P`` (6 x 6, block diagonal, symmetric) from its states.
+
+    Parameters
+    ----------
+    p : array_like, shape (12,)
+        Per row ``r`` of the regressor (:data:`PLATFORM_ROW_PARAMETERS`), the entries
+        ``(0,0), (0,1), (0,2), (1,1), (1,2), (2,2)`` of the block ``P_r`` on that row's
+        parameters.
+
+    Returns
+    -------
+    P : ndarray, shape (6, 6)
+    """
+    return _gain_matrix(_vector("p", p, N_GAIN_STATES))
+
+
+def _gain_matrix(p):
+    P = np.zeros((N_CHI_PLATFORM, N_CHI_PLATFORM), dtype=object if p.dtype == object
+                 else float)
+    if p.dtype == object:
+        P[:] = 0.0 * p[0]
+    for r, params in enumerate(PLATFORM_ROW_PARAMETERS):
+        for k, (a, b) in enumerate(_UPPER):
+            P[params[a], params[b]] = P[params[b], params[a]] = p[6 * r + k]
+    return P
+
+
+def gain_entries(P):
+    """The 12 states of a block-diagonal gain ``P`` (the inverse of :func:`gain_matrix`)."""
+    P = _matrix("P", P)
+    if P.shape != (N_CHI_PLATFORM, N_CHI_PLATFORM):
+        raise ValueError(f"P must be 6 x 6, got {P.shape}")
+    return _gain_entries(P)
+
+
+def _gain_entries(P):
+    return np.array([P[params[a], params[b]] for params in PLATFORM_ROW_PARAMETERS
+                     for a, b in _UPPER], dtype=P.dtype)
+
+
+def least_squares_gain_derivative(p, Y_f, K_e, forgetting, trace0):
+    """Rates of the least-squares gain's states (ours; module docstring).
+
+    Per row ``r``: ``P_r' = lambda (1 - tr P_r / tr P_r(0)) P_r - K_e,r (P_r y_r)(P_r
+    y_r)^T`` with ``y_r`` the row of ``Y_f`` on the row's three parameters.
+
+    Parameters
+    ----------
+    p : array_like, shape (12,)
+        The gain's states (:func:`gain_matrix`).
+    Y_f : array_like, shape (2, 6)
+        The filtered regressor (:func:`filtered_model_regressor`).
+    K_e : array_like, shape (2,) or scalar
+        Positive weights of the prediction error.
+    forgetting : float
+        1/s, ``lambda >= 0`` (0: no forgetting, the gain only decays).
+    trace0 : array_like, shape (2,)
+        ``tr P_r(0)`` of each row's block (> 0): the bound of the forgetting.
+
+    Returns
+    -------
+    ndarray, shape (12,)
+    """
+    p = _vector("p", p, N_GAIN_STATES)
+    Y_f = _matrix("Y_f", Y_f)
+    K_e = _diagonal("K_e", K_e, 2)
+    trace0 = _diagonal("trace0", trace0, 2)
+    forgetting = float(forgetting)
+    if not (np.isfinite(forgetting) and forgetting >= 0):
+        raise ValueError(f"forgetting must be finite and >= 0, got {forgetting}")
+    return _gain_dot(p, Y_f, K_e, forgetting, trace0)
+
+
+def _gain_dot(p, Y_f, K_e, forgetting, trace0):
+    P = _gain_matrix(p)
+    rates = []
+    for r, params in enumerate(PLATFORM_ROW_PARAMETERS):
+        idx = list(params)
+        P_r = P[np.ix_(idx, idx)]
+        Py = P_r @ Y_f[r, idx]
+        P_dot = -K_e[r] * np.outer(Py, Py)
+        if forgetting > 0:
+            trace = P_r[0, 0] + P_r[1, 1] + P_r[2, 2]
+            P_dot = P_dot + forgetting * (1.0 - trace / trace0[r]) * P_r
+        rates.extend(P_dot[a, b] for a, b in _UPPER)
+    return np.array(rates, dtype=object if object in (p.dtype, Y_f.dtype) else float)
+
+
+def gain_projected(f, P, chi_hat, lower, upper):
+    """A rate ``f = P tau`` projected onto the box in the metric of ``P`` (ours).
+
+    For each face in turn (``i = 0 .. 5``) where ``chi_hat_i`` is on it and ``f_i``
+    points out of the box (``chi_hat_i >= upper_i`` and ``f_i > 0``, or ``chi_hat_i <=
+    lower_i`` and ``f_i < 0``): ``f <- f - P e_i f_i / P_ii`` (Ioannou & Sun 1996, sec.
+    4.10), which sets ``f_i = 0`` and keeps ``(chi_hat - chi)^T P^-1 f`` from growing.
+    A later face's step can move an earlier face's component; the component-wise
+    projection (:func:`projected_chi_hat_dot`) then removes what still leaves the box,
+    so the box stays invariant.  With a diagonal ``P`` the result is
+    :func:`projected_chi_hat_dot`'s.
+
+    Parameters
+    ----------
+    f : array_like, shape (6,)
+    P : array_like, shape (6, 6)
+        Symmetric positive definite (:func:`gain_matrix`).
+    chi_hat : array_like, shape (6,)
+    lower, upper : array_like, shape (6,), floats, ``lower <= upper``.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+    """
+    f = _vector("f", f, N_CHI_PLATFORM)
+    P = _matrix("P", P)
+    chi_hat = _vector("chi_hat", chi_hat, N_CHI_PLATFORM)
+    lower = np.asarray(_vector("lower", lower, N_CHI_PLATFORM), dtype=float)
+    upper = np.asarray(_vector("upper", upper, N_CHI_PLATFORM), dtype=float)
+    if not np.all(lower <= upper):
+        raise ValueError(f"lower must be <= upper, got lower = {lower.tolist()}, upper = "
+                         f"{upper.tolist()}")
+    return _gain_projected(f, P, chi_hat, lower, upper)
+
+
+def _gain_projected(f, P, chi_hat, lower, upper):
+    symbolic = object in (f.dtype, P.dtype, chi_hat.dtype)
+    f = np.array(f, dtype=object if symbolic else float)
+    for params in PLATFORM_ROW_PARAMETERS:     # P is block diagonal: faces act per row
+        for i in params:
+            if lower[i] == -np.inf and upper[i] == np.inf:
+                continue
+            step = np.array([f[j] - P[j, i] * f[i] / P[i, i] for j in params],
+                            dtype=f.dtype)
+            out = _leaves(f[i], chi_hat[i], lower[i], upper[i])
+            for k, j in enumerate(params):
+                f[j] = _choose(out, step[k], f[j])
+    return _projected(f, chi_hat, lower, upper)
+
+
+def _leaves(f_i, chi_i, lower_i, upper_i):
+    """Whether the rate ``f_i`` leaves the box at ``chi_i`` (a bool, or a symbolic
+    Formula)."""
+    out = False
+    if upper_i < np.inf:
+        out = _or(out, _and(chi_i >= upper_i, f_i > 0.0))
+    if lower_i > -np.inf:
+        out = _or(out, _and(chi_i <= lower_i, f_i < 0.0))
+    return out
+
+
+def _and(a, b):
+    if isinstance(a, (bool, np.bool_)):
+        return b if a else False
+    if isinstance(b, (bool, np.bool_)):
+        return a if b else False
+    from pydrake.symbolic import logical_and
+
+    return logical_and(a, b)
+
+
+def _or(a, b):
+    if isinstance(a, (bool, np.bool_)):
+        return True if a else b
+    if isinstance(b, (bool, np.bool_)):
+        return True if b else a
+    from pydrake.symbolic import logical_or
+
+    return logical_or(a, b)
+
 class PlatformCompensationLaw:
     """Eqs. (26)-(30) for the platform, with the gains checked once (the loop's law).
 
@@ -731,6 +935,11 @@ class PlatformCompensationLaw:
     dead_zone : None (the paper's eq. 30) or (2,) half-widths (m/s, rad/s) of the dead
         zone through which v_tilde enters eq. (30) (:func:`dead_zone`; ours).
 
+    least_squares : None (the constant gain ``gamma^-1``) or the forgetting ``lambda``
+        (1/s, >= 0) of the least-squares gain ``P(t)`` that replaces ``gamma^-1`` in the
+        update law, ``P(0) = gamma^-1`` (:meth:`gain_dot`, :meth:`initial_gain`; ours,
+        needs ``prediction``).
+
     Notes
     -----
     With a box, the estimate is the state ``x`` clipped to it (:meth:`estimate`) and
@@ -738,7 +947,7 @@ class PlatformCompensationLaw:
     """
 
     def __init__(self, H, K_v, L_v, gamma, Gamma, box=None, limits=None, prediction=None,
-                 dead_zone=None):
+                 dead_zone=None, least_squares=None):
         self.H = _diagonal("H", H, 2)
         self.K_v = _diagonal("K_v", K_v, 2)
         self.L_v = _diagonal("L_v", L_v, 2)
@@ -768,6 +977,16 @@ class PlatformCompensationLaw:
             if not np.all(np.isfinite(delta) & (delta >= 0)):
                 raise ValueError(f"dead_zone must be finite and >= 0, got {delta.tolist()}")
             self.dead_zone = delta if np.any(delta > 0) else None
+        self.least_squares = None
+        if least_squares is not None:
+            if self.prediction is None:
+                raise ValueError("least_squares needs prediction (K_e, tau): the gain "
+                                 "decays by the filtered regressor Y_f")
+            forgetting = float(least_squares)
+            if not (np.isfinite(forgetting) and forgetting >= 0):
+                raise ValueError(f"least_squares forgetting must be finite and >= 0, got "
+                                 f"{least_squares!r}")
+            self.least_squares = forgetting
 
     def regressor(self, v_c, v_c_dot, v):
         """(Phi, v_tilde) from the full velocity vectors (platform entries used)."""
@@ -797,28 +1016,55 @@ class PlatformCompensationLaw:
         return _filter_dot(_signal(z), _signal(v), _signal(v_ref), self.prediction[1])
 
     def prediction_term(self, z, v, chi_hat):
-        """``-gamma^-1 Y_f^T K_e e`` (composite adaptation, ours; module docstring)."""
+        """``-gamma^-1 Y_f^T K_e e`` (composite adaptation, ours; module docstring); with
+        the least-squares gain ``-Y_f^T K_e e`` (the gain applied by :meth:`chi_hat_dot`)."""
         K_e, tau = self.prediction
         Y_f = _filtered_regressor(_signal(z), _signal(v), tau)
         e = Y_f @ chi_hat - _signal(z)[4:6]
+        if self.least_squares is not None:
+            return -(Y_f.T @ (K_e * e))
         return -(Y_f.T @ (K_e * e)) / self.gamma
 
-    def chi_hat_dot(self, Phi, v_tilde, x, v_demand=None, extra=None):
+    def initial_gain(self):
+        """The least-squares gain's states at the start: ``P(0) = gamma^-1``
+        (:func:`gain_entries`)."""
+        return _gain_entries(np.diag(1.0 / self.gamma))
+
+    def gain_dot(self, p, z, v):
+        """Rates of the least-squares gain's states (:func:`least_squares_gain_derivative`),
+        bounded by ``tr P_r(0)`` of :meth:`initial_gain`."""
+        K_e, tau = self.prediction
+        Y_f = _filtered_regressor(_signal(z), _signal(v), tau)
+        trace0 = np.array([sum(1.0 / self.gamma[i] for i in params)
+                           for params in PLATFORM_ROW_PARAMETERS])
+        return _gain_dot(_signal(p), Y_f, K_e, self.least_squares, trace0)
+
+    def chi_hat_dot(self, Phi, v_tilde, x, v_demand=None, extra=None, p=None):
         """The state's rate: the update law with sigma-modification (eq. 30) at the
         estimate ``chi_hat = estimate(x)``, frozen on the platform channels where
         ``v_demand`` (the unsaturated v_ref) is beyond the limits if limits are given,
         with v_tilde through the dead zone if one is given,
         plus ``extra`` (e.g. :meth:`prediction_term`); with a box, projected onto it,
-        plus ``(chi_hat - x) / RETURN_TIME`` (zero inside it) (all but eq. 30 ours)."""
+        plus ``(chi_hat - x) / RETURN_TIME`` (zero inside it) (all but eq. 30 ours).
+
+        With the least-squares gain, ``p`` are its states (:func:`gain_matrix`): the
+        gain ``P`` takes the place of ``gamma^-1`` and a box is projected onto in its
+        metric (:func:`gain_projected`)."""
         chi_hat = self.estimate(x)
         if self.dead_zone is not None:
             v_tilde = _dead_zone(_signal(v_tilde), self.dead_zone)           # ours
-        f = _chi_hat_dot(Phi, self.H, v_tilde, self.gamma, self.Gamma, chi_hat)  # eq. 30
+        gain = None if self.least_squares is None else _gain_matrix(_signal(p))
+        scale = self.gamma if gain is None else np.ones(N_CHI_PLATFORM)
+        f = _chi_hat_dot(Phi, self.H, v_tilde, scale, self.Gamma, chi_hat)  # eq. 30
         if self.limits is not None and v_demand is not None:
             f = _anti_windup(_signal(f), _signal(v_demand), self.limits)
         if extra is not None:
             f = f + extra
+        if gain is not None:
+            f = gain @ f
         if self.box is not None:
             chi_hat = _signal(chi_hat)
-            f = _projected(f, chi_hat, *self.box) + (chi_hat - _signal(x)) / RETURN_TIME
+            f = (_projected(f, chi_hat, *self.box) if gain is None
+                 else _gain_projected(_signal(f), gain, chi_hat, *self.box))
+            f = f + (chi_hat - _signal(x)) / RETURN_TIME
         return f

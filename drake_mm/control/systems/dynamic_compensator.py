@@ -16,7 +16,8 @@ Additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
   the model allows, whose signs of theta_3 and theta_5 are those of ``b``, the distance
   of the centre of mass ahead of the wheel axle (:func:`platform_com_offset`);
 - with ``compensator.composite.enabled`` (off by default), the prediction-error term of
-  composite adaptation is added to eq. (30).
+  composite adaptation is added to eq. (30); with ``composite.gain: least_squares`` the
+  least-squares gain ``P(t)`` takes the place of ``gamma^-1``.
 
 The block is described once (:func:`dynamic_compensator_block`, calling the laws of
 :mod:`drake_mm.control.laws.compensation`) and built as a LeafSystem or as a C++
@@ -43,7 +44,9 @@ State
 Continuous chi_hat (6,), constant in the "fixed" and "none" modes; with
 ``compensator.composite.enabled`` (ours) followed by the six prediction-error filters
 (:func:`~drake_mm.control.laws.compensation.prediction_filter_derivative`, zero at the
-start: the robot at rest).  The update law is
+start: the robot at rest), and with ``composite.gain: least_squares`` by the gain's 12
+states (:func:`~drake_mm.control.laws.compensation.gain_matrix`, ``gamma^-1`` at the
+start).  The update law is
 projected onto :meth:`~drake_mm.schema.AdaptationBound.projection_box` (the physical
 set, and with ``bound.mode: projection`` the box around chi_hat(0) too); the output
 chi_hat is the state clipped to that box (equal to it but for an integration step past
@@ -117,8 +120,11 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
         params.H, params.K_v, params.L_v, params.gamma, params.Gamma, box=box,
         limits=limits if params.anti_windup else None,
         prediction=(params.composite.K_e, params.composite.tau) if composite else None,
-        dead_zone=params.dead_zone)
+        dead_zone=params.dead_zone,
+        least_squares=(params.composite.forgetting
+                       if composite and params.composite.gain == "least_squares" else None))
     n_chi = N_CHI_PLATFORM
+    n_z = n_chi + N_PREDICTION_FILTERS     # the filters' states end there, then the gain's
 
     # The state x[:6] is chi_hat but for a discrete step past a face of the box: the
     # estimate is it clipped to the box (law.estimate; x[:6] itself without a box).
@@ -142,11 +148,15 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
         if not composite:
             # eq. 30, frozen on the saturated channels, projected (both ours)
             return law.chi_hat_dot(Phi, v_tilde, chi, v_demand)
-        z = x[n_chi:]
+        z = x[n_chi:n_z]
         sent = law.saturate(np.concatenate([v_demand, v_c[2:]]))     # what the robot gets
         extra = law.prediction_term(z, v, law.estimate(chi))         # composite (ours)
-        return np.concatenate([law.chi_hat_dot(Phi, v_tilde, chi, v_demand, extra),
-                               law.filter_dot(z, v, sent)])
+        if law.least_squares is None:
+            return np.concatenate([law.chi_hat_dot(Phi, v_tilde, chi, v_demand, extra),
+                                   law.filter_dot(z, v, sent)])
+        p = x[n_z:]                                                  # least squares (ours)
+        return np.concatenate([law.chi_hat_dot(Phi, v_tilde, chi, v_demand, extra, p),
+                               law.filter_dot(z, v, sent), law.gain_dot(p, z, v)])
 
     reads = ("v_c", "v_c_dot", "v")
     return LawBlock(
@@ -155,8 +165,18 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
         outputs={"v_ref": Output(nv, v_ref, reads),
                  "chi_hat": Output(N_CHI_PLATFORM, lambda x: law.estimate(x[:n_chi])),
                  "v_ref_demand": Output(nv, demand, reads)},
-        initial_state=np.concatenate([chi_hat0, np.zeros(N_PREDICTION_FILTERS)])
-        if composite else chi_hat0, dynamics=dynamics)
+        initial_state=_initial_state(law, chi_hat0, composite), dynamics=dynamics)
+
+
+def _initial_state(law, chi_hat0, composite):
+    """chi_hat(0); with composite adaptation the filters at zero (the robot at rest);
+    with the least-squares gain its states at ``gamma^-1``."""
+    if not composite:
+        return chi_hat0
+    parts = [chi_hat0, np.zeros(N_PREDICTION_FILTERS)]
+    if law.least_squares is not None:
+        parts.append(law.initial_gain())
+    return np.concatenate(parts)
 
 
 def make_dynamic_compensator(params: CompensatorParams, chi_hat0, na: int,
