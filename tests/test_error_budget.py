@@ -56,3 +56,44 @@ def test_table_has_a_row_per_budget_entry():
     lines = table.splitlines()
     assert len(lines) == 2 + len(ROWS)
     assert "| (c) + plant and velocity loops, no compensation | 3 | 3 |" in table
+
+
+def _drawn_budget():
+    """The budget figure of made-up rows where (a) and (b) are the same curve and (d)
+    rises to the top right corner, where a legend inside the axes would sit."""
+    from drake_mm.studies.error_budget import budget_plot
+
+    t = np.linspace(0.0, 60.0, 601)
+    curves = {"ideal": 120 * np.exp(-t / 8), "sampled": 120 * np.exp(-t / 8),
+              "none": 20 + 0 * t, "fixed": 5 + 100 * t / 60, "adaptive": 2 + 0 * t}
+    rows = [BudgetRow(k, t, 1e-3 * curves[k]) for k in ROWS]
+    fig = budget_plot({"trajectory_tracking": rows, "path_following": rows})
+    fig.canvas.draw()
+    return fig
+
+
+def test_the_budget_figure_keeps_every_curve_apart_and_its_legend_off_them():
+    from matplotlib.path import Path as MplPath
+
+    fig = _drawn_budget()
+    for ax in fig.axes:
+        lines = [ln for ln in ax.get_lines() if ln.get_label().startswith("(")]
+        assert [ln.get_label()[:3] for ln in lines] == ["(a)", "(b)", "(c)", "(d)", "(e)"]
+        # Each curve drawn differently (colour, dash pattern or width): (a) and (b),
+        # equal here, stay apart: (b) dashed and narrower over a wide (a).
+        looks = {(ln.get_color(), str(ln.get_linestyle()), ln.get_linewidth()) for ln in lines}
+        assert len(looks) == 5
+        a, b = lines[0], lines[1]
+        assert a.get_linewidth() >= 2 * b.get_linewidth() and b.get_linestyle() == "--"
+        # The legend outside the axes: it touches neither the axes nor any curve.
+        legend = ax.get_legend().get_window_extent()
+        assert not legend.overlaps(ax.get_window_extent())
+        for ln in lines:
+            xy = ln.get_transform().transform(ln.get_xydata())
+            assert not MplPath(xy).intersects_bbox(legend, filled=False), ln.get_label()
+        # Inside the figure, clear of the other panel's legend.
+        assert fig.bbox.x0 <= legend.x0 and legend.x1 <= fig.bbox.x1
+        assert fig.bbox.y0 <= legend.y0
+    one, two = (ax.get_legend().get_window_extent() for ax in fig.axes)
+    assert not one.overlaps(two)
+    assert all("[mm]" in ax.get_ylabel() and ax.get_xlabel() == "time [s]" for ax in fig.axes)

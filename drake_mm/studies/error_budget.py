@@ -187,28 +187,53 @@ def budget_table(budgets: dict) -> str:
     return "\n".join(lines)
 
 
-def budget_figure(budgets: dict, path) -> None:
-    """One figure: ‖h̃‖(t) (ρ(t) for path following) of every row, log scale."""
-    import matplotlib
+#: How each row is drawn (colour-blind-safe Okabe-Ito colours): (a) wide and pale,
+#: (b) dashed over it, so the two stay apart where the sampling changes nothing.
+ROW_STYLES = {
+    "ideal": dict(color="#000000", ls="-", lw=3.2, alpha=0.3),
+    "sampled": dict(color="#0072B2", ls=(0, (5, 2)), lw=1.4),
+    "none": dict(color="#E69F00", ls="-", lw=1.2),
+    "fixed": dict(color="#D55E00", ls="-.", lw=1.2),
+    "adaptive": dict(color="#009E73", ls="-", lw=1.6),
+}
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(budgets), figsize=(6.5 * len(budgets), 4.5),
-                             squeeze=False)
-    for ax, (name, rows) in zip(axes[0], budgets.items()):
+def budget_plot(budgets: dict):
+    """The budget figure: per scenario, ‖h̃‖(t) (ρ(t) for path following) of every row
+    on a log axis, its legend below the axes (clear of the curves).
+
+    Parameters
+    ----------
+    budgets : ``{scenario name: [BudgetRow, ...]}`` in :data:`ROWS` order.
+
+    Returns
+    -------
+    matplotlib.figure.Figure (Agg canvas, drawn by ``savefig``).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.5 * len(budgets), 5.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(budgets), squeeze=False)[0]
+    for ax, (name, rows) in zip(axes, budgets.items()):
         for r in rows:
-            ax.semilogy(r.t, np.maximum(r.error, 1e-7) * 1e3, lw=1.0,
+            ax.semilogy(r.t, np.maximum(r.error, 1e-7) * 1e3, **ROW_STYLES[r.name],
                         label=f"{ROW_LABELS[r.name]} ({1e3 * r.rms_second_half():.2g} mm)")
         ax.axvline(0.5 * rows[0].t[-1], color="0.6", ls=":", lw=0.8)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("ρ (mm)" if name == "path_following" else "‖h̃‖ (mm)")
-        ax.set_title(f"{name}: error budget (RMS over the second half in brackets)")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("ρ [mm]" if name == "path_following" else "‖h̃‖ [mm]")
+        ax.set_title(f"{name}: error budget\n(RMS over the second half in brackets)",
+                     fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+                  ncols=1, frameon=False)
+    return fig
+
+
+def budget_figure(budgets: dict, path) -> None:
+    """Write :func:`budget_plot` of ``budgets`` to ``path`` (PNG)."""
+    budget_plot(budgets).savefig(path, dpi=110)
 
 
 def run_error_budget(scenarios: dict, out_dir) -> dict:
