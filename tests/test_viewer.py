@@ -64,10 +64,11 @@ def test_the_camera_frames_the_whole_paper_run():
     # The end of the run (x = 9 m, where the default view showed an empty scene).
     end_x, end_y, _ = pinhole(pts[[1200, 2401, 3602]], camera, target)
     assert np.all(np.abs(end_y) <= 1.0) and np.all(np.abs(end_x) <= 4 / 3)
-    # Looking at the middle of the run from 30 degrees above the horizontal, -y side.
+    # Looking at the middle of the run from 35 degrees above the horizontal, -y side.
     np.testing.assert_allclose(target, [4.35, 0.0, 0.245], atol=0.06)
     view = (camera - target) / np.linalg.norm(camera - target)
-    np.testing.assert_allclose(view, [0.0, -math.cos(math.pi / 6), 0.5], atol=1e-12)
+    el = math.radians(35.0)
+    np.testing.assert_allclose(view, [0.0, -math.cos(el), math.sin(el)], atol=1e-12)
     assert np.linalg.norm(camera - target) < 100.0   # inside Meshcat's far plane
 
 
@@ -134,7 +135,7 @@ def test_the_page_is_standalone_and_holds_the_animation(short_run):
     assert _external_resources(page) == []
     assert "<title>trajectory_tracking — drake_mm</title>" in page
     assert "Drake MeshCat" not in page
-    assert 'id="drake-mm-caption"' in page and "desired h_d (red)" in page
+    assert 'id="drake-mm-caption"' in page and "desired h_d (orange, dashed" in page
     commands = _commands(page)
     animations = [c for c in commands if b"set_animation" in c]
     assert len(animations) == 1
@@ -142,9 +143,7 @@ def test_the_page_is_standalone_and_holds_the_animation(short_run):
     for path in (DESIRED_PATH, EE_TRACE_PATH, PLATFORM_TRACE_PATH):
         assert any(b"set_object" in c and path.encode() in c for c in commands), path
     # The camera: its target (three.js coordinates [x, z, -y]) as msgpack float64s.
-    camera, target = framing_camera(np.vstack([
-        np.column_stack([log["q"][:, :2], np.full(len(log["t"]), 0.005)]), log["h"],
-        log["h_d"], log["arm_points"].reshape(-1, 3)]))
+    camera, target = decorate(Meshcat(MeshcatParams(host="localhost")), log, animate=False)
     (set_target,) = [c for c in commands if b"set_target" in c]
     for value in (target[0], target[2]):
         assert b"\xcb" + struct.pack(">d", value) in set_target
@@ -172,3 +171,171 @@ def test_point_stabilization_draws_the_target_and_bad_logs_are_named():
         decorate(meshcat, {"q": log["q"] * np.nan, "h": log["h"], "h_d": log["h_d"]})
     with pytest.raises(ValueError, match="title"):
         static_html(meshcat, log, "")
+
+
+# ----------------------------------------------------------------------------
+# the start camera, the growing traces, h_d beside h
+# ----------------------------------------------------------------------------
+from drake_mm.analysis.viewer import (  # noqa: E402
+    DESIRED_LIFT,
+    VIEW_ASPECT,
+    robot_width_fraction,
+    start_camera,
+    trace_pieces,
+)
+
+#: The shipped platform (length, width, height, z of its bottom) and the paper's arm at
+#: the start: the robot's points at t = 0 of the paper's trajectory.
+BOX = (0.508, 0.497, 0.274, 0.0)
+
+
+def paper_robot_at_start():
+    lx, ly, lz, z0 = BOX
+    box = [[x, y, z] for x in (-lx / 2, lx / 2) for y in (-ly / 2, ly / 2) for z in (z0, z0 + lz)]
+    arm = [[0.1, 0.0, lz], [0.1, 0.0, lz + 0.12], [0.34, 0.0, 0.57], [0.45, 0.0, 0.43]]
+    return np.array(box + arm) + [-0.35, -0.1, 0.0]
+
+
+def elevation_deg(camera, target):
+    d = np.asarray(camera) - np.asarray(target)
+    return math.degrees(math.atan2(d[2], math.hypot(d[0], d[1])))
+
+
+def test_the_start_camera_is_35_degrees_up_and_the_robot_a_third_of_the_view_wide():
+    robot = paper_robot_at_start()
+    run = np.vstack([paper_run_points(), robot])
+    camera, target = start_camera(robot, run)
+    assert elevation_deg(camera, target) == pytest.approx(35.0, abs=1e-9)
+    # 1280 x 800 window: the robot at least a third of its width, and whole in view
+    # (also in a narrower 4:3 window).
+    assert robot_width_fraction(robot, camera, target, aspect=1280 / 800) >= 1 / 3
+    x, y, depth = pinhole(robot, camera, target)
+    assert np.all(depth > 0.05) and np.all(np.abs(y) <= 1.0) and np.all(np.abs(x) <= 4 / 3)
+    # Seen from where the whole 9 m run fits, it would be about 50 px of 1280.
+    whole, whole_target = framing_camera(run)
+    assert robot_width_fraction(robot, whole, whole_target) * 1280 < 120
+
+
+def test_a_run_that_fits_with_the_robot_large_is_framed_whole():
+    robot = paper_robot_at_start()
+    run = np.vstack([robot, robot + [0.02, 0.01, 0.0]])   # a 2 cm move
+    camera, target = start_camera(robot, run)
+    assert elevation_deg(camera, target) == pytest.approx(35.0, abs=1e-9)
+    whole = framing_camera(run, aspect=4 / 3)
+    np.testing.assert_allclose(camera, whole[0]) and np.testing.assert_allclose(target, whole[1])
+    x, y, _ = pinhole(run, camera, target)
+    assert np.all(np.abs(y) <= 1.0) and np.all(np.abs(x) <= 4 / 3)
+    assert robot_width_fraction(robot, camera, target, aspect=VIEW_ASPECT) >= 0.45
+    # A 30 cm move does not fit with the robot that wide: the robot is framed.
+    camera, target = start_camera(robot, np.vstack([robot, robot + [0.3, 0.1, 0.0]]))
+    assert robot_width_fraction(robot, camera, target) == pytest.approx(0.45, abs=0.005)
+
+
+class RecordingMeshcat:
+    """What decorate asks of a Meshcat, recorded: objects, lines, the recording's
+    visibility key frames (64 frames per second, as Drake's), the camera."""
+
+    def __init__(self):
+        self.lines, self.segments, self.visible, self.published = {}, {}, {}, 0
+        self.camera = None
+
+    # the recording
+    def get_mutable_recording(self):
+        return self
+
+    def frame(self, t):
+        return int(round(64.0 * t))
+
+    def SetProperty(self, frame, path, prop, value):
+        assert prop == "visible"
+        self.visible.setdefault(path, []).append((frame, value))
+
+    def PublishRecording(self):
+        self.published += 1
+
+    # the scene
+    def SetLine(self, path, vertices, width, rgba):
+        self.lines[path] = (np.asarray(vertices), rgba)
+
+    def SetLineSegments(self, path, start, end, width, rgba):
+        self.segments[path] = (np.asarray(start), np.asarray(end), rgba)
+
+    def SetObject(self, *args):
+        pass
+
+    def SetTransform(self, *args):
+        pass
+
+    def Delete(self, path):
+        for store in (self.lines, self.visible):
+            for key in [k for k in store if k.startswith(path)]:
+                del store[key]
+
+    def SetCameraPose(self, camera, target):
+        self.camera = (np.asarray(camera), np.asarray(target))
+
+
+def _paper_log(n=1201):
+    t = np.linspace(0.0, 60.0, n)
+    h_d = np.column_stack([0.15 * t, np.sin(np.pi * t / 17), np.full_like(t, 0.47)])
+    h = h_d + 0.002
+    q = np.column_stack([h_d[:, 0] - 0.3, h_d[:, 1], 0 * t, 0 * t, 0 * t, 0 * t])
+    return {"t": t, "q": q, "h": h, "h_d": h_d}
+
+
+def _visible_at(m, path, frame):
+    """The pieces of the trace at ``path`` shown at ``frame`` (their last key frame at
+    or before it says True)."""
+    shown = []
+    for piece, keys in m.visible.items():
+        if piece.startswith(path + "/"):
+            before = [v for f, v in sorted(keys) if f <= frame]
+            if before and before[-1]:
+                shown.append(piece)
+    return sorted(shown)
+
+
+def test_the_traces_grow_with_the_animation():
+    log = _paper_log()
+    m = RecordingMeshcat()
+    decorate(m, log, problem="trajectory_tracking")
+    assert m.published == 1
+    pieces = trace_pieces(len(log["t"]), log["t"])
+    for path, points in ((EE_TRACE_PATH, log["h"]), (PLATFORM_TRACE_PATH, log["q"][:, :2])):
+        drawn = sorted(k for k in m.lines if k.startswith(path + "/"))
+        assert len(drawn) == len(pieces) >= 100
+        # Together the pieces are the whole trace, each ending where the next begins.
+        for (first, last, _), key in zip(pieces, drawn):
+            vertices = m.lines[key][0]
+            np.testing.assert_allclose(vertices[:2, 0], points[first, :2])
+            np.testing.assert_allclose(vertices[:2, -1], points[last, :2])
+        # The number of trace points shown at frame k: from the first piece at 0 to the
+        # whole trace at the end, growing with k, and never ahead of the robot (a
+        # piece shown at frame k starts at a sample of time <= k / 64).
+        sizes = {key: last - first for (first, last, _), key in zip(pieces, drawn)}
+        frames = np.arange(0, 64 * 60 + 1, 16)
+        shown = [sum(sizes[p] for p in _visible_at(m, path, f)) + 1 for f in frames]
+        assert shown[0] <= 1 + pieces[0][1] and shown[-1] == len(log["t"])
+        assert np.all(np.diff(shown) >= 0) and len(set(shown)) > 100
+        for f in frames[::20]:
+            for p in _visible_at(m, path, f):
+                assert pieces[drawn.index(p)][2] <= f / 64 + 1e-9
+
+
+def test_h_d_is_dashed_orange_above_a_blue_h():
+    log = _paper_log()
+    m = RecordingMeshcat()
+    decorate(m, log, problem="trajectory_tracking", animate=False)
+    start, end, rgba = m.segments[DESIRED_PATH]
+    assert (round(rgba.r() * 255), round(rgba.g() * 255), round(rgba.b() * 255)) == (0xE6, 0x9F, 0)
+    # Dashed: the drawn segments cover 50 to 75 % of the curve's length.
+    drawn = np.linalg.norm(end - start, axis=0).sum()
+    length = np.linalg.norm(np.diff(log["h_d"], axis=0), axis=1).sum()
+    assert 0.5 * length < drawn < 0.75 * length
+    # Lifted by DESIRED_LIFT over h_d (h, 2 mm away, no longer on top of it).
+    assert np.allclose(start[2], 0.47 + DESIRED_LIFT) and DESIRED_LIFT >= 0.005
+    ee = [v for k, v in m.lines.items() if k.startswith(EE_TRACE_PATH + "/")]
+    r, g, b = (round(c * 255) for c in (ee[0][1].r(), ee[0][1].g(), ee[0][1].b()))
+    assert (r, g, b) == (0x00, 0x72, 0xB2)
+    assert np.allclose(ee[0][0][2], 0.472)   # h itself where it is
+    assert m.visible == {}                  # drawn whole without the animation

@@ -4,18 +4,22 @@ The run records the robot's motion with Drake's ``MeshcatVisualizer`` (the robot
 the obstacles, from the scene graph's illustration geometry); once it has stopped,
 :func:`static_html` adds to the scene, from the run's log:
 
-- the desired end-effector trajectory or path ``h_d`` as a red line (for point
-  stabilisation, the target as a red ball);
-- the trace of the end effector ``h`` (dark blue) and of the platform's reference
-  point on the floor (grey);
-- a fixed camera that frames the whole run (:func:`framing_camera`): every logged
-  position of the platform, the arm and ``h_d`` is in view from start to end, for a
-  browser window of 4:3 or wider; the view can still be turned and zoomed with the
-  mouse;
+- the desired end-effector trajectory or path ``h_d`` as an orange dashed line drawn
+  1 cm above where it is, so the end effector's trace does not hide it (for point
+  stabilisation, the target as an orange ball);
+- the trace of the end effector ``h`` (blue) and of the platform's reference point on
+  the floor (grey), which grow with the animation: each is cut into pieces
+  (:data:`TRACE_PIECES` at most) that the recording makes visible from the time of
+  their first sample on;
+- a fixed camera (:func:`start_camera`) 35 degrees above the floor that frames the
+  robot at the start, at least a third of the window's width; when the whole run
+  fits in view with the robot that large, the whole run (:func:`framing_camera`);
+  the view can still be turned and zoomed with the mouse;
 
 and returns Meshcat's standalone page (``Meshcat.StaticHtml``: the viewer's script
 and the animation inlined, no network needed) with the scenario's name as its title
-and a caption naming the lines.
+and a caption naming the lines.  Blue #0072B2 and orange #E69F00 are a pair told apart
+with every common colour-vision deficiency (Okabe and Ito).
 """
 
 from __future__ import annotations
@@ -29,7 +33,9 @@ from pydrake.geometry import Rgba, Sphere
 from pydrake.math import RigidTransform
 
 __all__ = ["DESIRED_PATH", "EE_TRACE_PATH", "MIN_ASPECT", "PLATFORM_TRACE_PATH", "TARGET_PATH",
-           "VIEW_FOV_DEG", "decorate", "framing_camera", "static_html"]
+           "TRACE_PIECES", "VIEW_ASPECT", "VIEW_ELEVATION_DEG", "VIEW_FOV_DEG",
+           "decorate", "framing_camera", "robot_width_fraction", "start_camera",
+           "static_html", "trace_pieces"]
 
 #: Vertical field of view of Meshcat's default perspective camera (degrees).
 VIEW_FOV_DEG = 75.0
@@ -42,10 +48,23 @@ EE_TRACE_PATH = "/drake_mm/end_effector_trace"
 PLATFORM_TRACE_PATH = "/drake_mm/platform_trace"
 TARGET_PATH = "/drake_mm/target"
 
-#: Colours and widths of the lines (ours).
-_DESIRED_RGBA = Rgba(0.85, 0.10, 0.10, 1.0)
-_EE_RGBA = Rgba(0.05, 0.15, 0.55, 1.0)
+#: The window the start camera is made for (width / height: 1280 x 800).
+VIEW_ASPECT = 1.6
+#: The cameras' elevation above the floor (degrees).
+VIEW_ELEVATION_DEG = 35.0
+#: The robot's width in the start view, as a fraction of the window's width.
+ROBOT_WIDTH_FRACTION = 0.45
+#: The most pieces a growing trace is cut into (one appears per piece's first sample).
+TRACE_PIECES = 200
+
+#: Colours and widths of the lines (ours): Okabe-Ito blue and orange.
+_DESIRED_RGBA = Rgba(0xE6 / 255, 0x9F / 255, 0x00 / 255, 1.0)
+_EE_RGBA = Rgba(0x00 / 255, 0x72 / 255, 0xB2 / 255, 1.0)
 _PLATFORM_RGBA = Rgba(0.40, 0.40, 0.40, 1.0)
+#: Height (m) h_d is drawn above itself, so h, drawn where it is, does not cover it.
+DESIRED_LIFT = 0.01
+#: Dashes of the h_d line: drawn and gap lengths along it (m).
+_DASH, _GAP = 0.04, 0.025
 _LINE_WIDTH = 3.0
 #: Lines keep at most this many vertices (uniform stride; the end point is kept).
 MAX_LINE_VERTICES = 3000
@@ -54,7 +73,7 @@ _FLOOR_LIFT = 0.005
 
 
 def framing_camera(points, *, fov_deg: float = VIEW_FOV_DEG, aspect: float = MIN_ASPECT,
-                   elevation_deg: float = 30.0, azimuth_deg: float = -90.0,
+                   elevation_deg: float = VIEW_ELEVATION_DEG, azimuth_deg: float = -90.0,
                    margin: float = 1.05):
     """A camera position and target (Drake's z-up world frame) that keep ``points`` in view.
 
@@ -117,6 +136,107 @@ def framing_camera(points, *, fov_deg: float = VIEW_FOV_DEG, aspect: float = MIN
     return target + distance * back, target
 
 
+def _image_xy(points, camera, target, fov_deg: float = VIEW_FOV_DEG):
+    """Pinhole image coordinates of ``points`` seen from ``camera`` looking at
+    ``target`` (up vector towards +z), in half-heights of the image: in view where
+    |y| <= 1 and |x| <= the window's aspect; and the depth of each point."""
+    f = np.asarray(target, float) - np.asarray(camera, float)
+    f /= np.linalg.norm(f)
+    right = np.cross(f, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, f)
+    rel = np.asarray(points, float) - camera
+    depth = rel @ f
+    scale = depth * math.tan(math.radians(fov_deg) / 2)
+    return rel @ right / scale, rel @ up / scale, depth
+
+
+def robot_width_fraction(points, camera, target, *, aspect: float = VIEW_ASPECT,
+                         fov_deg: float = VIEW_FOV_DEG) -> float:
+    """The fraction of a window's width (width / height ``aspect``) that ``points``
+    (the robot) span, seen from ``camera`` looking at ``target``."""
+    x, _, _ = _image_xy(points, camera, target, fov_deg)
+    return float(np.ptp(x)) / (2.0 * aspect)
+
+
+def _robot_points(q0, arm0, platform_box) -> np.ndarray:
+    """The robot at its first sample: the platform box's corners (``platform_box`` =
+    length, width, height, z of its bottom; None: its floor point only) and the arm's
+    chain points."""
+    pts = [np.array([[q0[0], q0[1], 0.0]])]
+    if platform_box is not None:
+        lx, ly, lz, z0 = (float(v) for v in platform_box)
+        c, s = math.cos(q0[2]), math.sin(q0[2])
+        for dx in (-lx / 2, lx / 2):
+            for dy in (-ly / 2, ly / 2):
+                xy = [q0[0] + c * dx - s * dy, q0[1] + s * dx + c * dy]
+                pts.append(np.array([[*xy, z0], [*xy, z0 + lz]]))
+    if arm0 is not None:
+        pts.append(arm0[np.isfinite(arm0).all(axis=1)])
+    return np.vstack(pts)
+
+
+def start_camera(robot, run, *, aspect: float = VIEW_ASPECT,
+                 elevation_deg: float = VIEW_ELEVATION_DEG,
+                 fraction: float = ROBOT_WIDTH_FRACTION):
+    """The camera of the page: ``elevation_deg`` above the floor, the robot at the
+    start (``robot``, points) at least ``fraction`` of the window's width.
+
+    The whole run (``run``, points; :func:`framing_camera`) when it fits in view with
+    the robot that wide; otherwise a camera looking at the robot's centre from the
+    distance at which it spans ``fraction`` of the width (the rest of the run is seen
+    by turning or zooming out).
+
+    Returns
+    -------
+    (camera, target) : two ndarrays of shape (3,).
+    """
+    robot = np.asarray(robot, float)
+    camera, target = framing_camera(run, aspect=min(aspect, MIN_ASPECT),
+                                    elevation_deg=elevation_deg)
+    if robot_width_fraction(robot, camera, target, aspect=aspect) >= fraction:
+        return camera, target
+    near, near_target = framing_camera(robot, aspect=aspect, elevation_deg=elevation_deg)
+    back = near - near_target
+    # The width fraction scales about as 1 / distance: two corrections land on it.
+    distance = np.linalg.norm(back)
+    for _ in range(3):
+        got = robot_width_fraction(robot, near_target + back / np.linalg.norm(back) * distance,
+                                   near_target, aspect=aspect)
+        distance *= got / fraction
+    return near_target + back / np.linalg.norm(back) * distance, near_target
+
+
+def trace_pieces(n: int, t, pieces: int = TRACE_PIECES) -> list[tuple[int, int, float]]:
+    """How a trace of ``n`` samples at times ``t`` is cut to grow: (first, last, time)
+    of each piece, consecutive pieces sharing their end sample (the line stays whole),
+    ``time`` the time of the piece's first sample, from which it is shown."""
+    if n < 2:
+        return [(0, max(n - 1, 0), float(t[0]) if n else 0.0)]
+    edges = np.unique(np.linspace(0, n - 1, min(pieces, n - 1) + 1).round().astype(int))
+    return [(int(a), int(b), float(t[a])) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def _dashes(points: np.ndarray):
+    """(start, end) columns of the dashes of a dashed line along ``points`` (3, M) each."""
+    seg = np.diff(points, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(seg, axis=1))])
+    if s[-1] <= 0.0:
+        return points[:1].T.copy(), points[:1].T.copy()
+    period = _DASH + _GAP
+    starts = np.arange(0.0, s[-1], period)
+    ends = np.minimum(starts + _DASH, s[-1])
+    # Each dash as short straight pieces following the curve (about 1 cm each).
+    a, b = [], []
+    for s0, s1 in zip(starts, ends):
+        k = max(1, int(math.ceil((s1 - s0) / 0.01)))
+        u = np.linspace(s0, s1, k + 1)
+        p = np.column_stack([np.interp(u, s, points[:, i]) for i in range(3)])
+        a.append(p[:-1])
+        b.append(p[1:])
+    return np.vstack(a).T.copy(), np.vstack(b).T.copy()
+
+
 def _decimated(points: np.ndarray) -> np.ndarray:
     n = points.shape[0]
     step = max(1, math.ceil(n / MAX_LINE_VERTICES))
@@ -136,21 +256,28 @@ def _rows(name: str, log) -> np.ndarray:
     return a[:, :3]
 
 
-def decorate(meshcat, log, *, problem: str = "trajectory_tracking"):
-    """Draw the desired curve, the traces and set the framing camera on ``meshcat``.
+def decorate(meshcat, log, *, problem: str = "trajectory_tracking", platform_box=None,
+             animate: bool = True):
+    """Draw the desired curve and the traces, and set the camera, on ``meshcat``.
 
     Parameters
     ----------
     meshcat : pydrake.geometry.Meshcat
-    log : mapping with ``q`` (N, 3+na), ``h`` (N, 3), ``h_d`` (N, 3) and, if present,
-        ``arm_points`` (N, na+1, 3) (the arrays of ``log.npz``); samples with a
-        non-finite position (the end of a run stopped by a NaN) are left out.
+    log : mapping with ``t`` (N,) (if absent: one sample per index), ``q`` (N, 3+na),
+        ``h`` (N, 3), ``h_d`` (N, 3) and, if present, ``arm_points`` (N, na+1, 3)
+        (the arrays of ``log.npz``); samples with a non-finite position (the end of a
+        run stopped by a NaN) are left out.
     problem : the scenario's motion problem; ``"point_stabilization"`` draws the
         target as a ball instead of a line.
+    platform_box : (length, width, height, z of the bottom) of the platform (m), for
+        the start camera; default: the shipped model's.
+    animate : make the traces grow in ``meshcat``'s recording (each piece shown from
+        its first sample's time on) and publish the recording again; off, the traces
+        are drawn whole.
 
     Returns
     -------
-    (camera, target) : the camera pose set (see :func:`framing_camera`).
+    (camera, target) : the camera pose set (see :func:`start_camera`).
 
     Raises
     ------
@@ -161,41 +288,68 @@ def decorate(meshcat, log, *, problem: str = "trajectory_tracking"):
     if not (q.shape[0] == h.shape[0] == h_d.shape[0]):
         raise ValueError(f"log arrays q, h, h_d have {q.shape[0]}, {h.shape[0]}, "
                          f"{h_d.shape[0]} samples: they must have as many")
+    t = (np.asarray(log["t"], dtype=float).reshape(-1) if "t" in log
+         else np.arange(q.shape[0], dtype=float))
+    if t.shape[0] != q.shape[0]:
+        raise ValueError(f"log array 't' has {t.shape[0]} samples, q has {q.shape[0]}")
     # Samples with a non-finite position (the last ones of a run stopped by a NaN) are
     # not positions: they are left out of the lines.
     ok = np.isfinite(q).all(axis=1) & np.isfinite(h).all(axis=1) & np.isfinite(h_d).all(axis=1)
     if not ok.any():
         raise ValueError("log arrays q, h, h_d have no finite sample: nothing to draw")
-    q, h, h_d = q[ok], h[ok], h_d[ok]
-    floor = np.column_stack([q[:, :2], np.full(q.shape[0], _FLOOR_LIFT)])
-    if problem == "point_stabilization":
-        meshcat.SetObject(TARGET_PATH, Sphere(0.025), _DESIRED_RGBA)
-        meshcat.SetTransform(TARGET_PATH, RigidTransform(h_d[-1]))
-    else:
-        meshcat.SetLine(DESIRED_PATH, _decimated(h_d).T.copy(), _LINE_WIDTH, _DESIRED_RGBA)
-    meshcat.SetLine(EE_TRACE_PATH, _decimated(h).T.copy(), _LINE_WIDTH, _EE_RGBA)
-    meshcat.SetLine(PLATFORM_TRACE_PATH, _decimated(floor).T.copy(), _LINE_WIDTH,
-                    _PLATFORM_RGBA)
-    seen = [floor, h, h_d]
+    arm = None
     if "arm_points" in log:
         arm = np.asarray(log["arm_points"], dtype=float)
         if arm.ndim != 3 or arm.shape[2] != 3 or arm.shape[0] != ok.shape[0]:
             raise ValueError(f"log array 'arm_points' must have shape (N, na+1, 3) with N = "
                              f"{ok.shape[0]}, got {arm.shape}")
-        arm = arm[ok].reshape(-1, 3)
-        seen.append(arm[np.isfinite(arm).all(axis=1)])
-    camera, target = framing_camera(np.vstack(seen))
+        arm = arm[ok]
+    q, h, h_d, t = q[ok], h[ok], h_d[ok], t[ok]
+    floor = np.column_stack([q[:, :2], np.full(q.shape[0], _FLOOR_LIFT)])
+    if problem == "point_stabilization":
+        meshcat.SetObject(TARGET_PATH, Sphere(0.025), _DESIRED_RGBA)
+        meshcat.SetTransform(TARGET_PATH, RigidTransform(h_d[-1]))
+    else:
+        start, end = _dashes(_decimated(h_d + [0.0, 0.0, DESIRED_LIFT]))
+        meshcat.SetLineSegments(DESIRED_PATH, start, end, _LINE_WIDTH, _DESIRED_RGBA)
+    recording = meshcat.get_mutable_recording() if animate else None
+    for path, points, rgba in ((EE_TRACE_PATH, h, _EE_RGBA),
+                               (PLATFORM_TRACE_PATH, floor, _PLATFORM_RGBA)):
+        meshcat.Delete(path)
+        for k, (first, last, shown_from) in enumerate(trace_pieces(points.shape[0], t)):
+            piece = f"{path}/{k:03d}"
+            meshcat.SetLine(piece, _decimated(points[first:last + 1]).T.copy(), _LINE_WIDTH,
+                            rgba)
+            if recording is not None:
+                frame = recording.frame(shown_from)
+                if frame > recording.frame(float(t[0])):
+                    recording.SetProperty(recording.frame(float(t[0])), piece, "visible",
+                                          False)
+                recording.SetProperty(frame, piece, "visible", True)
+    if recording is not None:
+        meshcat.PublishRecording()
+    seen = [floor, h, h_d]
+    if arm is not None:
+        flat = arm.reshape(-1, 3)
+        seen.append(flat[np.isfinite(flat).all(axis=1)])
+    if platform_box is None:
+        from drake_mm.robot.kinematics import shared_kinematics
+
+        platform_box = shared_kinematics().platform_box()
+    robot = _robot_points(q[0], None if arm is None else arm[0], platform_box)
+    camera, target = start_camera(robot, np.vstack(seen + [robot]))
     meshcat.SetCameraPose(camera, target)
     return camera, target
 
 
 def _caption(title: str, description: str, problem: str) -> str:
-    desired = ("target h_d (red ball)" if problem == "point_stabilization"
-               else "desired h_d (red)")
+    desired = ("target h_d (orange ball)" if problem == "point_stabilization"
+               else "desired h_d (orange, dashed, drawn 1 cm above)")
     lines = [f"<b>{html.escape(title)}</b>"]
     if description:
         lines.append(html.escape(description))
-    lines.append(f"{desired}, end effector h (blue), platform on the floor (grey)")
+    lines.append(f"{desired}, end effector h (blue), platform on the floor (grey); "
+                 "the traces grow with the animation")
     return ('<div id="drake-mm-caption" style="position: fixed; top: 8px; left: 8px; '
             'z-index: 10; padding: 4px 8px; font: 13px sans-serif; color: #222; '
             'background: rgba(255, 255, 255, 0.75); border-radius: 4px;">'
