@@ -302,8 +302,8 @@ def problem_title(problem: str, obstacles: Sequence = ()) -> str:
 
     Returns
     -------
-    str : e.g. ``"trajectory tracking"``, ``"trajectory tracking with obstacle
-    avoidance"``.
+    str
+        e.g. "trajectory tracking", "trajectory tracking with obstacle avoidance".
     """
     name = problem.replace("_", " ")
     return f"{name} with obstacle avoidance" if len(obstacles) else name
