@@ -312,6 +312,28 @@ def test_interrupted_sweep_resumes_where_it_stopped(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_hangup_of_the_whole_group_ends_the_sweep_with_one_line(tmp_path):
+    """SIGHUP to the sweep's whole process group (a terminal or an ssh session that
+    closes): the sweep stops with its one line and status 1; no process of the group
+    (the resource tracker of the embedded cluster included) prints a traceback."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_cli("sweep", str(_sweep_file(tmp_path)), "--out", str(out),
+                                 "--workers", "2", "--no-progress-bar"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True,
+                            preexec_fn=default_signals)  # noqa: PLW1509
+    _wait_for_records(out, 1, proc)
+    os.killpg(proc.pid, signal.SIGHUP)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stdout + stderr
+    assert "interrupted (SIGHUP)" in stderr
+    assert "Traceback" not in stderr and "KeyError" not in stderr, stderr
+    rows = read_csv(out / "results.csv")
+    assert {r["status"] for r in rows} <= {"complete", "not_run"}
+    assert sum(r["status"] == "complete" for r in rows) >= 1
+
+
+@pytest.mark.slow
 def test_run_with_jobs_goes_through_the_engine(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.run(_cli("run", "trajectory_tracking", "point_stabilization",

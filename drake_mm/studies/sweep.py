@@ -449,6 +449,29 @@ def probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> dict:
     return identity
 
 
+def _start_resource_tracker_ignoring_hangup() -> None:
+    """Start multiprocessing's resource tracker (shared by the embedded cluster's
+    processes) with SIGHUP ignored, as it ignores SIGINT and SIGTERM itself.
+
+    A terminal's hang-up reaches the whole process group; a tracker killed by it is
+    started again by the next process that needs one, which then prints a KeyError
+    traceback for every semaphore registered with the old one.  An ignored signal
+    stays ignored in the child, so the tracker started here outlives the hang-up and
+    the sweep ends with its one line.  Nothing is done off the main thread or where
+    a tracker already runs.
+    """
+    from multiprocessing import resource_tracker
+
+    if not hasattr(signal, "SIGHUP") or \
+            threading.current_thread() is not threading.main_thread():
+        return
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+
+
 @contextlib.contextmanager
 def connect(workers=None, scheduler=None, *, log=print):
     """A Dask client: to ``scheduler`` if given, else to an embedded LocalCluster of
@@ -472,6 +495,7 @@ def connect(workers=None, scheduler=None, *, log=print):
         n = workers or default_workers()
         import logging
 
+        _start_resource_tracker_ignoring_hangup()
         with dask.config.set(config):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    dashboard_address=":0", host="127.0.0.1",
