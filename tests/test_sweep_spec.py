@@ -152,6 +152,40 @@ def test_invalid_combination_is_a_recorded_run_not_an_error():
     assert "reference.paper.z" in bad.invalid and "reach" in bad.invalid
 
 
+def test_the_expansion_reports_each_run_done_of_the_total():
+    spec = _spec(grid=[GridAxis("compensator.mode", ["adaptive", "fixed", "none"])],
+                 cases=[Case("a"), Case("b", set=[Assignment("compensator.initial_error", 0.5)])])
+    calls = []
+    expand_sweep(spec, check=False, progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(k, 6) for k in range(1, 7)]   # 2 cases x 3 modes
+
+
+def test_a_long_expansion_is_shown_after_five_seconds_then_every_ten():
+    """A fake clock: 1 run a second over 30 runs.  Nothing before 5 s; lines at
+    5 s, 15 s, 25 s with the rate measured so far, then the end."""
+    import io
+
+    from drake_mm.studies.sweep import ExpansionProgress
+
+    now = [100.0]
+    text = io.StringIO()
+    shown = ExpansionProgress("drake-mm sweep", stream=text, clock=lambda: now[0])
+    for done in range(1, 31):
+        now[0] = 100.0 + done
+        shown(done, 30)
+    lines = text.getvalue().splitlines()
+    assert lines == [
+        "drake-mm sweep: expanding and checking the runs: 5 of 30, 5s, about 25s left",
+        "drake-mm sweep: expanding and checking the runs: 15 of 30, 15s, about 15s left",
+        "drake-mm sweep: expanding and checking the runs: 25 of 30, 25s, about 5s left",
+        "drake-mm sweep: expanding and checking the runs: 30 of 30, 30s, done"]
+    quick = io.StringIO()
+    fast = ExpansionProgress(stream=quick, clock=lambda: now[0])
+    for done in range(1, 31):   # all within the quiet time: not a line
+        fast(done, 30)
+    assert quick.getvalue() == ""
+
+
 def test_the_same_run_twice_is_refused():
     with pytest.raises(SweepError, match="same scenario"):
         expand_sweep(_spec(samples=2), check=False)

@@ -630,6 +630,45 @@ def _fmt_duration(seconds) -> str:
     return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
 
 
+#: Seconds of a sweep's expansion before its progress is shown, and between lines.
+EXPANSION_QUIET_S, EXPANSION_EVERY_S = 5.0, 10.0
+
+
+class ExpansionProgress:
+    """The expansion of a large sweep on stderr: nothing for the first
+    :data:`EXPANSION_QUIET_S` seconds, then a line every :data:`EXPANSION_EVERY_S`
+    (``PROG: expanding and checking the runs: K of N, T s, about R left``) and one
+    when it is done, so that a sweep of many runs is never silent for minutes.
+
+    Parameters
+    ----------
+    prog : the command's name at the start of each line.
+    stream : where the lines go (default stderr).
+    clock : the time source (seconds).
+    """
+
+    def __init__(self, prog: str = "drake-mm sweep", stream=None, clock=time.monotonic):
+        self._prog, self._stream, self._clock = prog, stream, clock
+        self._start = clock()
+        self._next = self._start + EXPANSION_QUIET_S
+        self.shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        now = self._clock()
+        if done < total and now < self._next:
+            return
+        if done >= total and not self.shown:
+            return
+        self._next = now + EXPANSION_EVERY_S
+        self.shown = True
+        elapsed = now - self._start
+        left = elapsed / done * (total - done) if done else math.inf
+        tail = "done" if done >= total else f"about {_fmt_duration(left)} left"
+        print(f"{self._prog}: expanding and checking the runs: {done} of {total}, "
+              f"{_fmt_duration(elapsed)}, {tail}",
+              file=self._stream if self._stream is not None else sys.stderr, flush=True)
+
+
 class Progress:
     """Runs done / failed / ETA: a tqdm bar on a terminal, else one plain line per run.
 
@@ -1188,7 +1227,8 @@ def _run_sweep_locked(sweep_file, out_dir, *, workers, scheduler, figures, durat
     """:func:`run_sweep`, its folder locked."""
     sweep_file = Path(sweep_file)
     spec = load_sweep(sweep_file)
-    requests = expand_sweep(spec, sweep_file.parent, duration=duration)
+    requests = expand_sweep(spec, sweep_file.parent, duration=duration,
+                            progress=ExpansionProgress())
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     bind_folder(out, sweep_file, requests, force=force, stream=stream)
@@ -1330,7 +1370,8 @@ def check_sweep(sweep_file, *, duration=None, prog: str = "drake-mm sweep",
     :class:`SweepError` / ``FileNotFoundError`` for a bad sweep file."""
     stream = stream if stream is not None else sys.stdout
     sweep_file = Path(sweep_file)
-    requests = expand_sweep(load_sweep(sweep_file), sweep_file.parent, duration=duration)
+    requests = expand_sweep(load_sweep(sweep_file), sweep_file.parent, duration=duration,
+                            progress=ExpansionProgress(prog))
     refused = [r for r in requests if r.invalid is not None]
     print(f"{prog} --check {sweep_file}: {len(requests)} run(s), "
           f"{len(requests) - len(refused)} valid, {len(refused)} refused", file=stream)

@@ -472,8 +472,8 @@ def _draw(scenario, r: RandomDraw, rng, where: str):
     return get_field(scenario, r.field)
 
 
-def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True
-                 ) -> list[RunRequest]:
+def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True,
+                 progress=None) -> list[RunRequest]:
     """The runs of a sweep, in order: cases x grid (last axis fastest) x samples.
 
     Parameters
@@ -484,6 +484,9 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True
     check : run :func:`drake_mm.pipeline.validation.check_scenario` on each run; a
         scenario it refuses becomes a run with ``invalid`` set (recorded as failed,
         never submitted).
+    progress : if given, called as ``progress(done, total)`` after each run (the
+        expansion and its checks take tens of milliseconds a run: minutes for a large
+        sweep).
 
     Raises
     ------
@@ -506,6 +509,7 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True
                 raise SweepError(f"base = {name!r}: {err}") from err
         return copy.deepcopy(bases[path])
 
+    total = run_count(spec)
     cases = spec.cases or [None]
     grid_values = [axis.values for axis in spec.grid]
     runs: list[RunRequest] = []
@@ -560,4 +564,6 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True
                                        scenario_yaml=text, key=key, values=values,
                                        invalid=invalid))
                 index += 1
+                if progress is not None:
+                    progress(index, total)
     return runs
