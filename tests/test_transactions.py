@@ -40,7 +40,7 @@ _HELD_RUN = """
     import os, sys, time
     import drake_mm.pipeline.run as run
     module, name, mark, go = sys.argv[1:5]
-    target = {"run": run, "np": run.np}[module]
+    target = {"run": run, "np": run.np, "progress": run._RunProgress}[module]
     original = getattr(target, name)
     def held(*args, **kwargs):
         print(mark, file=sys.stderr, flush=True)
@@ -295,6 +295,62 @@ def test_a_double_signal_during_the_write_keeps_the_log_and_the_summary(tmp_path
     assert "final_error_m" in summary["metrics"]
     assert np.load(run_dir / "log.npz")["t"][-1] == pytest.approx(0.5)
     assert not list(out.glob(".tracking.staging-*")) and not list(run_dir.glob("*.tmp"))
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT],
+                         ids=["SIGTERM", "SIGINT"])
+def test_two_signals_as_the_simulation_ends_keep_the_finished_run(tmp_path, signum):
+    """The run is held where its simulation has just reached its end (the progress
+    display closing, before the log is collected): two signals there, as a Ctrl-C
+    pressed twice the moment a run finishes, wait for the whole run; the process exits
+    (128 + N) with the finished simulation's log and summary in place."""
+    out, go = tmp_path / "out", tmp_path / "go"
+    old = _run("run", _scenario(tmp_path, 0.2), "--out", out, "--no-figures", "-q")
+    assert old.returncode == 0, old.stderr
+    proc = _start("run", _scenario(tmp_path, 0.5), "--out", out, "--no-figures", "-q",
+                  held=("progress", "close", "ENDED", go))
+    _wait_for(proc, "ENDED")
+    proc.send_signal(signum)
+    _wait_for(proc, "writing the log and the summary first")
+    proc.send_signal(signum)
+    _wait_for(proc, "again: exiting once the run's files are written")
+    go.touch()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signum, stdout + stderr
+    assert "Traceback" not in stderr
+    run_dir = out / "tracking"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert math.isclose(summary["simulated_s"], 0.5) and summary["stopped_because"] == (
+        f"interrupted by {signal.Signals(signum).name} while writing the log (the "
+        "simulation had ended; no figures made)")
+    assert np.load(run_dir / "log.npz")["t"][-1] == pytest.approx(0.5)
+    assert not list(out.glob(".tracking.staging-*"))
+
+
+def test_two_signals_during_the_simulation_still_write_the_run(tmp_path):
+    """SIGTERM twice in a row while the simulation runs: the first stops it, the second
+    waits until the run so far is in place (status 128 + 15); the log ends where the
+    simulation stopped."""
+    out, go = tmp_path / "out", tmp_path / "go"
+    # held where the simulation, stopped by the first signal, has unwound (the progress
+    # display closing): the second comes before the final write has begun
+    proc = _start("run", _scenario(tmp_path, 30.0), "--out", out, "--no-figures",
+                  held=("progress", "close", "UNWOUND", go))
+    _wait_for(proc, "t =")  # a progress line: the simulation is under way
+    proc.send_signal(signal.SIGTERM)
+    _wait_for(proc, "UNWOUND")
+    proc.send_signal(signal.SIGTERM)
+    _wait_for(proc, "again: exiting once the run's files are written")
+    go.touch()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, stdout + stderr
+    assert "Traceback" not in stderr and "the run's files are written; exiting" in stderr
+    summary = json.loads((out / "tracking" / "summary.json").read_text())
+    assert summary["complete"] is False and summary["signal"] == "SIGTERM"
+    t_stop = float(summary["stopped_because"].split("at t = ")[1].split(" s")[0])
+    assert 0 < t_stop < 30.0
+    t_log = np.load(out / "tracking" / "log.npz")["t"]
+    assert 0 <= t_stop - t_log[-1] <= 0.05 + 1e-9   # one log period
 
 
 def test_a_signal_during_the_build_writes_a_summary_saying_so(tmp_path):

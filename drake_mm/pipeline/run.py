@@ -202,17 +202,22 @@ def stop_signals():
 
 
 class _FinalWrite:
-    """The final write of a run, from :meth:`begin` (the simulation has ended) to the
-    end of the ``with`` block (the run's folder in place): stop signals are held or
-    deferred meanwhile (see :func:`stop_signals`)."""
+    """A run inside its transaction, from the build to the end of the ``with`` block
+    (the run's folder in place).  Until :meth:`begin` (the build and the simulation) a
+    first stop signal stops the run; from :meth:`begin` (the simulation has ended) it
+    is held until the log and the summary are written.  A second signal, from the
+    build on, is deferred until the run is in place (see :func:`stop_signals`): a
+    first signal always ends in a written run, however soon the second follows it, and
+    no moment between the simulation's end and the final write lets a signal through
+    unhandled."""
 
     def __init__(self):
         self._held = False
+        self._before = False
 
     def begin(self) -> None:
-        if not self._held:
-            self._held = True
-            _STOP.hold += 1
+        """The simulation has ended: a first stop signal from here is held."""
+        _STOP.interruptible = False
 
     @contextlib.contextmanager
     def interruptible(self):
@@ -225,12 +230,16 @@ class _FinalWrite:
             _STOP.interruptible = before
 
     def __enter__(self):
+        self._held, self._before = True, _STOP.interruptible
+        _STOP.hold += 1
+        _STOP.interruptible = True
         return self
 
     def __exit__(self, *exc):
         if self._held:
             self._held = False
             _STOP.hold -= 1
+            _STOP.interruptible = self._before
         return False
 
 
@@ -433,7 +442,8 @@ class _RunProgress:
             self._bar.close()
 
 
-def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, advance=None):
+def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, advance=None,
+             on_end=None):
     """Simulate the run's scenario; returns (context, wall seconds, error or None).
 
     With ``progress``, a progress bar with the ETA on stderr when it is a terminal, plain
@@ -441,7 +451,9 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, adva
     runs the simulation after its initialisation instead of the chunks to the duration:
     ``advance(simulator, events, progress, drain_limit_loggers)`` (a live run's loop;
     ``events`` the station's timed events, ``progress`` with ``note(t, what)`` and
-    ``update(t)``)."""
+    ``update(t)``).  ``on_end``, if given, is called as the last step of the
+    simulation that reached its end (a stop signal from its return on is the final
+    write's; one before it interrupts the simulation)."""
     station, scenario = run.station, run.scenario
     simulator = Simulator(run.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
@@ -478,6 +490,8 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, adva
             simulator.AdvanceTo(t)
             drain_limit_loggers()
             shown.update(t)
+        if on_end is not None:
+            on_end()
     except KeyboardInterrupt as err:
         name = err.name if isinstance(err, StopSignal) else "Ctrl-C"
         error = f"interrupted by {name} at t = {context.get_time():.3f} s"
@@ -717,9 +731,12 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
     if meshcat is not None:
         meshcat.StartRecording()
     context, wall, error = simulate(run, progress=progress,
-                                    advance=None if live is None else live.advance)
-    final.begin()  # from here a stop signal waits until the run's files are in place
-    stopped_by = _stop_signal_of(error)
+                                    advance=None if live is None else live.advance,
+                                    on_end=final.begin)
+    final.begin()  # (also after a stop) a first signal now waits for the log and summary
+    # A signal that came once the simulation had reached its end did not stop it: it is
+    # the final write's (below), the simulation complete.
+    stopped_by = _stop_signal_of(error) if error is not None else None
     # The log and the summary first; a stop signal meanwhile waits until they are written.
     log = collect_log(run, context)
     t_end = float(log["t"][-1]) if len(log["t"]) else 0.0
