@@ -278,7 +278,9 @@ PAPER_RUNS = ("point_stabilization", "trajectory_tracking", "path_following",
 #: The metrics of summary.json the table reads.
 PAPER_METRICS = ("final_error_m", "rms_error_second_half_m", "rms_rho_second_half_m",
                  "command_peak_ratio", "scaling_count",
-                 "chi_hat_relative_change_last_10pct", "slip_max_m_s", "theta_final",
+                 "chi_hat_range_last_10pct", "chi_hat_sign_changes", "chi_hat_final",
+                 "slip_max_m_s",
+                 "theta_final",
                  "theta_d", "theta1_fraction_of_way", "mean_speed_m_s", "mean_v_hd_m_s",
                  "min_clearance_m", "v_ref_over_firmware_samples")
 #: The figures of each run that the docs show (``docs/NAME_WHAT.png``).
@@ -316,8 +318,49 @@ def paper_numbers(out: Path) -> list[dict]:
             "collisions": len(s.get("collisions") or []),
             "run_commit": versions.get("git_commit"),
             "run_timestamp": versions.get("timestamp"),
+            "chi_true": _chi_true(out / name / "scenario.yaml"),
         })
     return rows
+
+
+def _chi_true(path: Path):
+    """The run's identified chi (``chi_true`` of the scenario it wrote), or None."""
+    from pydrake.common.yaml import yaml_load_file
+
+    if not path.is_file():
+        return None
+    chi = (yaml_load_file(str(path)) or {}).get("chi_true")
+    return [float(c) for c in chi] if chi else None
+
+
+def settling_table(rows: list[dict]) -> str:
+    """docs/control_quality.md's table of the estimates at the end of the paper's runs.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`paper_numbers`' rows.
+
+    Returns
+    -------
+    str
+        Markdown, one line per run: χ̂_i(T)/χ_i for each i, the largest range of one
+        θ̂_i over the last 10 % (relative to its magnitude), its sign changes, RMS ‖h̃‖
+        over the second half and the final ‖h̃‖.
+    """
+    lines = ["| run | θ̂1/θ1 | θ̂2/θ2 | θ̂3/θ3 | θ̂4/θ4 | θ̂5/θ5 | θ̂6/θ6 "
+             "| largest range last 10 % | sign changes | RMS ‖h̃‖ 2nd half | final ‖h̃‖ |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        m, chi = row["metrics"], row.get("chi_true")
+        final = m["chi_hat_final"]
+        ratios = [f"{f / c:.3f}" if chi and c else "–"
+                  for f, c in zip(final, chi or [None] * len(final))]
+        lines.append("| " + " | ".join(
+            [row["name"], *ratios, _worst_range(m["chi_hat_range_last_10pct"]),
+             str(m["chi_hat_sign_changes"]), _mm(m.get("rms_error_second_half_m")),
+             _mm(m.get("final_error_m"))]) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _paper_other(row: dict) -> str:
@@ -338,11 +381,19 @@ def _paper_other(row: dict) -> str:
         if n is not None:
             parts.append("the safety layer corrects no sample" if n == 0 else
                          f"the safety layer corrects {n} samples")
+    if m.get("chi_hat_sign_changes"):
+        parts.append(f"{m['chi_hat_sign_changes']} sign change(s) of θ̂")
     if row.get("collisions"):
         parts.append(f"{row['collisions']} contact(s)")
     if not row.get("complete"):
         parts.append("INCOMPLETE")
     return "; ".join(parts)
+
+
+def _worst_range(ranges) -> str:
+    """``"0.20 % (θ̂1)"``: the largest of the per-parameter ranges and its parameter."""
+    i = max(range(len(ranges)), key=lambda k: ranges[k])
+    return f"{100 * ranges[i]:.2f} % (θ̂{i + 1})"
 
 
 def paper_table(rows: list[dict]) -> str:
@@ -357,17 +408,18 @@ def paper_table(rows: list[dict]) -> str:
     -------
     str
         A header and one line per run: final and second-half RMS ‖h̃‖ (and ρ), peak
-        |v_c|/limit, scaled samples, χ̂ change over the last 10 %, max slip, other.
+        |v_c|/limit, scaled samples, the largest range of one θ̂_i over the last 10 %
+        of the run (relative to its magnitude, and which i), max slip, other.
     """
     lines = ["| run | final ‖h̃‖ | RMS ‖h̃‖ 2nd half | RMS ρ 2nd half | peak \\|v_c\\|/limit "
-             "| scaled | χ̂ change last 10 % | max slip | other |",
+             "| scaled | largest θ̂ range last 10 % | max slip | other |",
              "|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         m = row["metrics"]
         cells = [row["name"], _mm(m.get("final_error_m")),
                  _mm(m.get("rms_error_second_half_m")), _mm(m.get("rms_rho_second_half_m")),
                  f"{m['command_peak_ratio']:.2f}", str(m["scaling_count"]),
-                 f"{100 * m['chi_hat_relative_change_last_10pct']:.2f} %",
+                 _worst_range(m["chi_hat_range_last_10pct"]),
                  f"{1e3 * m['slip_max_m_s']:.2f} mm/s", _paper_other(row)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -531,7 +583,9 @@ ARTIFACTS = (
                  f"{name}/", [f"{name}_{w}" for w in whats]))
              + _figures("theorem2/", [f"theorem2_{n}" for n in PAPER_RUNS]),
              numbers=paper_numbers, tables=(Table("README.md", "paper-metrics",
-                                                  paper_table),)),
+                                                  paper_table),
+                                            Table("docs/control_quality.md", "settling",
+                                                  settling_table))),
     Artifact("identify", "the identified chi of the simulated robot (docs/robot.md)",
              (_run("identify", DURATION),), 15.0, numbers=identify_numbers,
              tables=(Table("docs/robot.md", "identify", identify_text),)),
@@ -588,6 +642,13 @@ ARTIFACTS = (
                    "--no-progress-bar", DURATION),), 80.0,
              copies=(("sweep_compensator_gamma.png",
                       "docs/sweep_compensator_tuning_2.png"),)),
+    Artifact("sweep-tuning-5", "the fifth tuning sweep, gamma of theta_3, theta_5 with the "
+             "least-squares composite gain on the four paper runs "
+             "(docs/sweep_compensator_tuning_5.png)",
+             (_run("sweep", "experiments/sweeps/compensator_tuning_5.yaml", "--out", OUT,
+                   "--no-progress-bar", DURATION),), 420.0,
+             copies=(("sweep_compensator_gamma.png",
+                      "docs/sweep_compensator_tuning_5.png"),)),
     Artifact("layout-study", "the obstacle layout study, 210 runs of 60 s "
              "(docs/avoidance_clearance.png, avoidance_failures.png)",
              (_run("sweep", "experiments/sweeps/obstacle_layouts.yaml", "--out", OUT,

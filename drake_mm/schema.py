@@ -553,7 +553,7 @@ class SafetyParams:
         (default): the command closest to v_c in the W metric alone; the tracking task
         yields wholly to the constraints and eq. (8) takes the error back.  A large rho
         keeps the end effector's line while the platform goes round, but was measured
-        to turn the platform into the obstacle and stall it there (README, safety layer).
+        to turn the platform into the obstacle and stall it there (docs/safety.md, measured choices).
     cell : m, cell of the scan memory.
     memory : s, how long a scan return is kept after it was last seen.
     memory_radius : m, returns farther than this from the platform are forgotten.

@@ -155,25 +155,27 @@ def test_paper_table_of_a_small_json_by_hand():
          "safety_corrected_samples": None,
          "metrics": {"final_error_m": 9.1e-5, "rms_error_second_half_m": 0.00683,
                      "command_peak_ratio": 0.184, "scaling_count": 0,
-                     "chi_hat_relative_change_last_10pct": 0.00781, "slip_max_m_s": 4.2e-5,
+                     "chi_hat_range_last_10pct": [0.0001, 0.0078, 0.0, 0.0, 0.002, 0.0],
+                     "chi_hat_sign_changes": 0, "slip_max_m_s": 4.2e-5,
                      "theta_final": [1.8149, 0.6], "theta_d": [3.141592653589793, 0.6],
                      "theta1_fraction_of_way": 0.5771}},
         {"name": "obstacle_avoidance", "complete": False, "collisions": 1,
          "safety_corrected_samples": 3,
          "metrics": {"final_error_m": 0.0016, "rms_error_second_half_m": 0.01,
                      "rms_rho_second_half_m": 0.000719, "command_peak_ratio": 0.355,
-                     "scaling_count": 2, "chi_hat_relative_change_last_10pct": 0.0209,
+                     "scaling_count": 2, "chi_hat_sign_changes": 2,
+                     "chi_hat_range_last_10pct": [0.001, 0.0, 0.0209, 0.0, 0.0, 0.0],
                      "slip_max_m_s": 0.000136, "min_clearance_m": 0.1544}},
     ]
     assert D.paper_table(rows) == (
         "| run | final ‖h̃‖ | RMS ‖h̃‖ 2nd half | RMS ρ 2nd half | peak \\|v_c\\|/limit "
-        "| scaled | χ̂ change last 10 % | max slip | other |\n"
+        "| scaled | largest θ̂ range last 10 % | max slip | other |\n"
         "|---|---|---|---|---|---|---|---|---|\n"
-        "| point_stabilization | 0.0910 mm | 6.83 mm | – | 0.18 | 0 | 0.78 % | 0.04 mm/s "
+        "| point_stabilization | 0.0910 mm | 6.83 mm | – | 0.18 | 0 | 0.78 % (θ̂2) | 0.04 mm/s "
         "| θ1 = 1.81 rad (58 % of the way to π) |\n"
-        "| obstacle_avoidance | 1.60 mm | 10.0 mm | 0.719 mm | 0.35 | 2 | 2.09 % "
+        "| obstacle_avoidance | 1.60 mm | 10.0 mm | 0.719 mm | 0.35 | 2 | 2.09 % (θ̂3) "
         "| 0.14 mm/s | clearance 154 mm; the safety layer corrects 3 samples; "
-        "1 contact(s); INCOMPLETE |\n")
+        "2 sign change(s) of θ̂; 1 contact(s); INCOMPLETE |\n")
 
 
 def test_an_artifact_is_run_stamped_and_written(tmp_path):
@@ -244,3 +246,21 @@ def test_the_artifact_table_is_the_registry():
     assert record["data"] == D.registry_numbers(None), \
         "drake_mm/docs.py's ARTIFACTS changed: run python -m drake_mm.docs --only artifact-list"
     assert _block("docs/regenerating.md", "artifact-list") == D.registry_table(record["data"])
+
+
+def test_settling_table_of_a_small_json_by_hand():
+    """chi_hat(T) / chi: 0.3 / 0.25 = 1.200, 0.2 / 0.2 = 1.000, 0.0022 / 0.0011 = 2.000,
+    0.99 / 1.0 = 0.990, 0.013 / 0.013 = 1.000, 1.01 / 1.0 = 1.010; the largest range
+    0.0125 of theta_5."""
+    rows = [{"name": "trajectory_tracking", "complete": True, "collisions": 0,
+             "chi_true": [0.25, 0.2, 0.0011, 1.0, 0.013, 1.0],
+             "metrics": {"chi_hat_final": [0.3, 0.2, 0.0022, 0.99, 0.013, 1.01],
+                         "chi_hat_range_last_10pct": [0.001, 0.0, 0.004, 0.0, 0.0125, 0.0],
+                         "chi_hat_sign_changes": 0, "rms_error_second_half_m": 0.00135,
+                         "final_error_m": 0.000182}}]
+    assert D.settling_table(rows) == (
+        "| run | θ̂1/θ1 | θ̂2/θ2 | θ̂3/θ3 | θ̂4/θ4 | θ̂5/θ5 | θ̂6/θ6 "
+        "| largest range last 10 % | sign changes | RMS ‖h̃‖ 2nd half | final ‖h̃‖ |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| trajectory_tracking | 1.200 | 1.000 | 2.000 | 0.990 | 1.000 | 1.010 "
+        "| 1.25 % (θ̂5) | 0 | 1.35 mm | 0.182 mm |\n")

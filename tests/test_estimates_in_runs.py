@@ -60,3 +60,26 @@ def test_excited_run_drives_the_well_excited_estimates_to_chi(tmp_path):
     assert np.all(np.abs(ratio[[0, 1, 3, 5]] - 1.0) < start[[0, 1, 3, 5]])
     chi = log["chi_hat"]
     assert np.all(chi >= LOWER * (1 - 1e-12)) and np.all(chi <= UPPER * (1 + 1e-12))
+
+
+@pytest.mark.slow
+def test_a_short_excited_run_settles_with_the_paper_files_least_squares_gain(tmp_path):
+    """The excited reference for 20 s with the paper files' compensator (composite
+    adaptation with the least-squares gain, trajectory_tracking.yaml's gamma and K_e):
+    over the last 10 % every estimate moves by at most 1 % of its magnitude (range over
+    the samples of 18-20 s, computed here from the log), none changes sign, and theta_1,
+    theta_2, theta_4, theta_6 end within 10 % of the identified chi from 30 % off."""
+    paper = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml").compensator
+    assert paper.composite.enabled and paper.composite.gain == "least_squares"
+    base = load_scenario(EXPERIMENTS_DIR / "excited_tracking.yaml")
+    base.compensator.gamma = list(paper.gamma)
+    base.compensator.composite = paper.composite
+    ((_, summary, log),) = run_variants(base, {"e": ("excited", lambda sc: None)}, tmp_path,
+                                        duration=20.0, progress=False).values()
+    assert summary["complete"], summary["stopped_because"]
+    t, chi = log["t"], log["chi_hat"]
+    last = chi[t >= 18.0]
+    ranges = (last.max(axis=0) - last.min(axis=0)) / np.abs(last[-1])
+    assert np.all(ranges <= 0.01), ranges
+    assert np.all(np.sign(chi) == np.sign(CHI))
+    np.testing.assert_allclose((chi[-1] / CHI)[[0, 1, 3, 5]], 1.0, atol=0.10)

@@ -324,7 +324,7 @@ controller:
   L_D: [0.7, 1.0, 0.1, 0.1, 0.1]
   k_v: [1.0, 1.0, 1.0]
   limits: [1.0, 2.0, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
-  W: [1.0, 1.0, 1000.0, 1000.0, 500.0]   # ours: the arm kept near theta_d (README, secondary objective)
+  W: [1.0, 1.0, 1000.0, 1000.0, 500.0]   # ours: the arm kept near theta_d (docs/control_quality.md, secondary objective)
   period: 0.005                       # ours: 200 Hz sampled controller (was 100 Hz)
   v_c_dot: exact                      # ours: d/dt of eq. (8) along the ideal motion, not a backward difference
   theta_d: [0.0, 0.6065, -1.2346]     # paper: manipulability optimum
@@ -337,6 +337,6 @@ compensator:
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
   gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
-  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (README, sensor noise)
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, faults: sensor noise)
 chi_true: [0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848]   # as the paper's runs
 log_period: 0.05                      # ours

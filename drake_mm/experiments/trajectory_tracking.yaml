@@ -15,7 +15,7 @@ controller:
   L_D: [0.7, 1.0, 0.1, 0.1, 0.1]
   k_v: [1.0, 1.0, 1.0]
   limits: [1.0, 2.0, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
-  W: [1.0, 1.0, 1000.0, 1000.0, 500.0]   # ours: the arm kept near theta_d (README, secondary objective)
+  W: [1.0, 1.0, 1000.0, 1000.0, 500.0]   # ours: the arm kept near theta_d (docs/control_quality.md, secondary objective)
   period: 0.005                       # ours: 200 Hz sampled controller (was 100 Hz)
   v_c_dot: exact                      # ours: d/dt of eq. (8) along the ideal motion, not a backward difference
   theta_d: [0.0, 0.6065, -1.2346]     # paper: manipulability optimum
@@ -26,9 +26,10 @@ compensator:
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
   K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
-  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  gamma: [2.0, 2.0, 1000.0, 0.1, 100.0, 0.1]   # ours: P(0)^-1 of the least-squares gain, experiments/sweeps/compensator_tuning_3.yaml ... _5.yaml
+  composite: {enabled: true, K_e: [100.0, 50.0], gain: least_squares}   # ours: the estimates settle, experiments/sweeps/compensator_tuning_4.yaml, _5.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
-  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (README, sensor noise)
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, faults: sensor noise)
 # obstacle_avoidance, sensor: the project's defaults (no obstacle here).
 # chi_true: identified on the simulated robot (python -m drake_mm identify); the
 # initial chi_hat is chi_true with the error above.

@@ -17,6 +17,6 @@ set:
   - {field: compensator.composite.gain, value: least_squares}
   - {field: compensator.composite.K_e, value: [100.0, 50.0]}
 grid:
-  - {field: compensator.gamma, values: [[2.0, 2.0, 10.0, 0.1, 10.0, 0.1], [2.0, 2.0, 100.0, 0.1, 10.0, 0.1], [2.0, 2.0, 100.0, 0.1, 100.0, 0.1]]}
-metrics: [true_rms_error_second_half_m, rms_error_second_half_m, final_error_m, chi_hat_worst_range_last_10pct, chi_hat_sign_changes, v_ref_peak_ratio]
+  - {field: compensator.gamma, values: [[2.0, 2.0, 10.0, 0.1, 10.0, 0.1], [2.0, 2.0, 100.0, 0.1, 10.0, 0.1], [2.0, 2.0, 100.0, 0.1, 100.0, 0.1], [2.0, 2.0, 1000.0, 0.1, 100.0, 0.1]]}
+metrics: [rms_error_second_half_m, final_error_m, chi_hat_worst_range_last_10pct, chi_hat_sign_changes, v_ref_peak_ratio]
 group_by: compensator.gamma

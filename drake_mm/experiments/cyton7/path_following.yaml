@@ -34,9 +34,9 @@ compensator:
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
   K_v: [30.0, 30.0]                   # ours: as the 3-DOF files (tuned there)
   L_v: [1.0, 1.0]                     # ours: as the 3-DOF files
-  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: as the 3-DOF files
+  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: eq. (30) alone, compensator_tuning_2.yaml (the 3-DOF paper files add composite adaptation: compensator_tuning_5.yaml)
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification), as the 3-DOF files
-  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: as the 3-DOF files (README, sensor noise)
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: as the 3-DOF files (docs/reliability.md, faults: sensor noise)
 obstacle_avoidance:
   k_uobs: 0.5                         # paper
   k_wobs: 0.9                         # paper
