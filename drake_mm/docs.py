@@ -375,7 +375,8 @@ def _paper_other(row: dict) -> str:
         parts.append(f"mean \\|ḣ\\| {m['mean_speed_m_s']:.3f} vs \\|v_hd\\| "
                      f"{m['mean_v_hd_m_s']:.3f} m/s")
     clearance = m.get("min_clearance_m")
-    if clearance is not None and math.isfinite(clearance):
+    # summary.json writes an infinite clearance (no obstacle) as a string
+    if isinstance(clearance, (int, float)) and math.isfinite(clearance):
         parts.append(f"clearance {1e3 * clearance:.0f} mm")
         n = row.get("safety_corrected_samples")
         if n is not None:
