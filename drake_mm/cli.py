@@ -351,14 +351,33 @@ def main(argv=None) -> int:
             _error(f"error: {err}")
             return 2
         return live_main(scenario_file, args, _print_summary)
-    from drake_mm.common.arguments import ArgumentError, check_arguments, non_negative, positive
+    from drake_mm.common.arguments import (
+        ArgumentError,
+        at_most,
+        check_arguments,
+        non_negative,
+        positive,
+    )
 
+    duration = positive
+    if args.command in ("identify", "error-budget"):  # their samples held in memory
+        duration = at_most(STUDY_MAX_DURATION_S, "s for identify and error-budget (ours: "
+                           "their samples are held in memory)")
     try:  # every command's numbers, before anything runs or is written
-        check_arguments(args, [("duration", positive), ("seed", non_negative),
+        check_arguments(args, [("duration", duration), ("seed", non_negative),
                                ("payload_mass", non_negative)])
     except ArgumentError as err:
         _error(err)
         return 2
+    if args.command in ("error-budget", "fault-table", "sweep") and not getattr(
+            args, "check", False):
+        from drake_mm.pipeline.validation import OutputError, check_output_dir
+
+        try:  # a file, an unwritable folder: refused before anything runs
+            check_output_dir(args.out)
+        except OutputError as err:
+            _error(f"error: {err}")
+            return 2
     if args.command == "error-budget":
         from drake_mm.studies.error_budget import main as budget_main
 
@@ -408,6 +427,11 @@ def main(argv=None) -> int:
                       quiet=args.quiet, force=args.force, check=args.check, wait=args.wait)
 
 
+
+
+#: The longest ``--duration`` of identify and error-budget (s, ours): their samples
+#: (1 ms and 10 ms apart) are arrays in memory, 1e9 s asked for terabytes.
+STUDY_MAX_DURATION_S = 3600.0
 
 
 def default_paper_jobs() -> int:

@@ -30,6 +30,9 @@ def test_the_checks_accept_what_they_should():
     (["error-budget", "--duration", "0"], ["--duration = 0.0"]),
     (["fault-table", "--duration", "-1"], ["--duration = -1.0"]),
     (["run", "trajectory_tracking", "--duration", "nan"], ["--duration = nan"]),
+    # 1e9 s of 1 ms samples would be 8 TB per array: refused before any allocation
+    (["identify", "--duration", "1e9"], ["--duration = 1e+09", "at most 3600 s"]),
+    (["error-budget", "--duration", "3601"], ["--duration = 3601", "at most 3600 s"]),
 ])
 def test_bad_arguments_exit_2_with_one_line_and_touch_nothing(argv, words, tmp_path,
                                                               capsys, monkeypatch):
@@ -43,6 +46,36 @@ def test_bad_arguments_exit_2_with_one_line_and_touch_nothing(argv, words, tmp_p
     for w in words:
         assert w in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [["error-budget"], ["fault-table"],
+                                     ["sweep", "SWEEP"]], ids=lambda c: c[0])
+@pytest.mark.parametrize("where", ["itself", "a parent"])
+def test_an_out_that_is_a_file_exits_2_with_one_line(command, where, tmp_path, capsys):
+    """``--out`` a file (or under one): refused like run's, the file untouched."""
+    blocker = tmp_path / "results"
+    blocker.write_text("keep me\n")
+    out = blocker if where == "itself" else blocker / "sub"
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(SWEEP)
+    argv = [str(sweep) if a == "SWEEP" else a for a in command]
+    assert main(argv + ["--out", str(out), "--duration", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert f"--out {out}" in err and str(blocker) in err
+    assert blocker.read_text() == "keep me\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results", "s.yaml"]
+
+
+def test_at_most_refuses_above_its_limit():
+    from drake_mm.common.arguments import at_most
+
+    test = at_most(10.0, "s (a reason)")
+    assert test("--duration", 10.0) == 10.0 and test("--duration", None) is None
+    with pytest.raises(ArgumentError, match=r"--duration = 10.5: at most 10 s \(a reason\)"):
+        test("--duration", 10.5)
+    with pytest.raises(ArgumentError, match="must be a finite number > 0"):
+        test("--duration", -1.0)
 
 
 SWEEP = """\

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["ArgumentError", "positive", "non_negative", "check_arguments"]
+__all__ = ["ArgumentError", "positive", "non_negative", "at_most", "check_arguments"]
 
 
 class ArgumentError(ValueError):
@@ -28,6 +28,17 @@ def non_negative(option: str, value, *, allow_none: bool = True):
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
         raise ArgumentError(f"{option} = {value}: must be a finite number >= 0")
     return value
+
+
+def at_most(limit: float, why: str):
+    """A test like :func:`positive` that also refuses values above ``limit``; the
+    message gives the limit and ``why`` (its unit, and what holds the command to it)."""
+    def test(option: str, value, *, allow_none: bool = True):
+        positive(option, value, allow_none=allow_none)
+        if value is not None and value > limit:
+            raise ArgumentError(f"{option} = {value:g}: at most {limit:g} {why}")
+        return value
+    return test
 
 
 def check_arguments(args, checks) -> None:
