@@ -109,3 +109,20 @@ def test_fault_table_check_validates_the_packaged_sweep(tmp_path, capsys):
     assert main(["fault-table", "--out", str(out), "--check"]) == 0
     assert "30 run(s), 30 valid, 0 refused" in capsys.readouterr().out
     assert not out.exists()
+
+
+def test_a_sweep_whose_every_run_is_refused_exits_2_and_writes_nothing(tmp_path, capsys):
+    """``--duration 1e9`` makes every run too large for the memory: bad input, not a
+    sweep of failed rows; an earlier result in the folder stays as it was."""
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("base: trajectory_tracking\ngrid:\n"
+                     "  - {field: compensator.mode, values: [adaptive, none]}\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.csv").write_text("an earlier result\n")
+    assert main(["sweep", str(sweep), "--out", str(out), "--duration", "1e9"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "every run" in err and "(2 of 2; run0000: " in err and "duration = 1e+09" in err
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
+    assert (out / "results.csv").read_text() == "an earlier result\n"

@@ -1229,6 +1229,12 @@ def _run_sweep_locked(sweep_file, out_dir, *, workers, scheduler, figures, durat
     spec = load_sweep(sweep_file)
     requests = expand_sweep(spec, sweep_file.parent, duration=duration,
                             progress=ExpansionProgress())
+    refused = [r for r in requests if r.invalid is not None]
+    if requests and len(refused) == len(requests):  # nothing to run: bad input
+        raise SweepError(f"every run of {sweep_file} is refused by the validation "
+                         f"({len(refused)} of {len(requests)}; {refused[0].run_id}: "
+                         + " ".join(str(refused[0].invalid).split())
+                         + "): nothing run or written; --check lists them")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     bind_folder(out, sweep_file, requests, force=force, stream=stream)
