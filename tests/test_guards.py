@@ -66,7 +66,8 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
         def poisoned(context):
             orig(context)
             comp = st.system("dynamic_compensator")
-            comp.GetMyMutableContextFromRoot(context).SetContinuousState(np.full(6, np.nan))
+            sub = comp.GetMyMutableContextFromRoot(context)
+            sub.SetContinuousState(np.full(sub.num_continuous_states(), np.nan))
         st.set_initial_state = poisoned
         ctx, wall, err = run.simulate(prepared, progress=False)
         print("ERROR:", err)
@@ -190,6 +191,7 @@ def test_a_write_that_hangs_still_lets_the_signals_end_the_process(tmp_path, dur
 def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):
     import os
     import threading
+    import time
 
     from drake_mm.pipeline import run
     from drake_mm.pipeline.scenario import load_scenario
@@ -199,9 +201,15 @@ def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):
     sc.duration = 30.0
     original = Station.set_initial_state
 
-    def set_initial_state(self, context):  # the simulation starts: SIGHUP in 0.3 s
+    def set_initial_state(self, context):  # SIGHUP once the run is 0.2 s in, however slow
         original(self, context)
-        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGHUP)).start()
+
+        def hang_up():
+            deadline = time.monotonic() + 120.0
+            while context.get_time() < 0.2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            os.kill(os.getpid(), signal.SIGHUP)
+        threading.Thread(target=hang_up, daemon=True).start()
     monkeypatch.setattr(Station, "set_initial_state", set_initial_state)
     with run.stop_signals():
         assert signal.getsignal(signal.SIGHUP) is run._on_stop_signal  # or SIGHUP kills
