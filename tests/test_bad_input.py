@@ -526,12 +526,38 @@ def test_disk_full_while_writing_the_log(tmp_path, monkeypatch):
     _fill_the_disk(monkeypatch)
     with pytest.raises(OutputError, match=f"cannot write {run_dir / 'log.npz'}: No space"):
         run_module.run_scenario(sc, out, figures=False, progress=False)
-    # No log and no half-written file; what was written before is whole.
-    assert not (run_dir / "log.npz").exists() and not list(run_dir.glob("*.tmp"))
-    assert load_scenario(run_dir / "scenario.yaml").duration == 0.5
-    assert (run_dir / "diagram.dot").read_text().startswith("digraph")
-    summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["complete"] is False and "log.npz" in summary["output_error"]
+    # A run without its log is not kept: no run folder, no half-written file, no
+    # staging folder left.
+    assert not run_dir.exists()
+    assert [p.name for p in out.iterdir()] == [".short.lock"]
+
+
+def _digests(folder):
+    import hashlib
+
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.iterdir())}
+
+
+def test_disk_full_while_writing_a_rerun_s_log_keeps_the_old_run(tmp_path, monkeypatch):
+    """A rerun whose log.npz cannot be written (the disk full) does not replace the
+    complete earlier run: its files stay byte for byte, the command exits 1 with one
+    line naming the file and the system's reason, and no staging folder is left."""
+    out = tmp_path / "out"
+    status, _, err = cli_main("run", _short(tmp_path, duration=0.3), "--out", out,
+                              "--no-figures", "-q")
+    assert status == 0, err
+    run_dir = out / "short"
+    before = _digests(run_dir)
+    assert {"log.npz", "summary.json", "scenario.yaml"} <= set(before)
+    _fill_the_disk(monkeypatch)
+    status, _, err = cli_main("run", _short(tmp_path, duration=0.5), "--out", out,
+                              "--no-figures", "-q")
+    assert status == 1
+    assert_one_error_line(err, f"cannot write {run_dir / 'log.npz'}: No space left on "
+                               "device", f"{run_dir} is left as it was")
+    assert _digests(run_dir) == before
+    assert not list(out.glob(".short.staging-*"))
 
 
 def test_disk_full_in_a_batch_exits_1_naming_the_file(tmp_path, monkeypatch):

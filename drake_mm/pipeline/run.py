@@ -12,10 +12,11 @@ beside it (``OUT/.NAME.staging-PID``) and, once the last summary is written, put
 in place of the old folder in one rename.  Until then the old run is untouched: a
 process killed (SIGKILL, a power cut) leaves the old run whole, and the next run of
 the folder removes the stale staging folder and says so on stderr.  The new run
-replaces the old one whenever its summary could be written, also when it stopped
-early, was interrupted or could not write a file (the summary says so); a file that
-cannot be written (a full disk, a folder made read-only) is an :class:`OutputError`
-naming it.  Files of the old folder that are not a run's outputs (:data:`RUN_OUTPUTS`)
+replaces the old one whenever its log and its summary could be written, also when it
+stopped early, was interrupted or could not write a figure or a page (the summary
+says so); a run whose log or summary cannot be written is not kept: the old run stays
+as it was and the staging folder is removed.  A file that cannot be written (a full
+disk, a folder made read-only) is an :class:`OutputError` naming it.  Files of the old folder that are not a run's outputs (:data:`RUN_OUTPUTS`)
 are carried over.
 
 Stop signals.  Inside :func:`stop_signals` (the command line's main thread) SIGINT,
@@ -607,12 +608,19 @@ def _stop_signal_of(error: str | None) -> str | None:
 
 
 class _Written:
-    """Whether the run's last summary.json write succeeded (the run is put in place
-    only then), and the run's first output error."""
+    """Whether the run's last summary.json write succeeded, whether its log could not
+    be written (the run is put in place only with its summary and, once simulated, its
+    log), and the run's first output error."""
 
     def __init__(self):
         self.summary = False
+        self.log_failed = False
         self.error = None
+
+    @property
+    def whole(self) -> bool:
+        """The run can replace the old one: its summary and its log are written."""
+        return self.summary and not self.log_failed
 
 
 def _write_summary(run_dir: Path, summary: dict, written: _Written) -> None:
@@ -649,8 +657,9 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
         Another process holds the folder's lock (nothing is written).
     OutputError
         A file of the run cannot be written (a full disk, a read-only folder), naming
-        it.  If the summary could be written (it says ``"output_error"``) the run is
-        put in place; else the old run is left as it was.
+        it.  If the log and the summary could be written (the summary says
+        ``"output_error"``: a figure or a page) the run is put in place; else the old
+        run is left as it was and the staging folder removed.
     SystemExit
         A second stop signal came during the final write: 128 + its number, once the
         run is in place.
@@ -670,12 +679,15 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
                 summary = _write_run(scenario, stage.path, run_dir, final, written,
                                      figures=figures, html=html, progress=progress,
                                      live=live)
-                if written.summary:
+                if written.whole:
                     stage.commit()
         finally:
             stage.abandon()  # nothing once committed
     _exit_if_deferred()
     if written.error is not None:
+        if not written.whole:
+            raise OutputError(f"{written.error}; the run is not kept ({run_dir} is left "
+                              "as it was)") from written.error
         raise written.error
     return summary
 
@@ -754,8 +766,9 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
         save_npz(stage / "log.npz", log)
         if live is not None:
             live.write_files(stage)
-    except OutputError as err:
+    except OutputError as err:  # the run is not put in place (the old one is kept)
         written.error = err
+        written.log_failed = True
         summary["complete"] = False
         summary["output_error"] = str(err)
     # The clearance (platform collision geometry to obstacles): metrics and figure.
