@@ -246,13 +246,17 @@ def _run_checked(runs, out, html, figures, *, quiet) -> int:
     results = []
     for i, r in enumerate(runs, 1):
         sc = r.scenario
-        if not quiet:
-            print(f"[{i}/{len(runs)}] {sc.name}: {sc.duration:.0f} s simulated -> "
-                  f"{out / sc.name}{_robot_notes(sc)}", flush=True)
-        elif _robot_notes(sc):
-            print(f"{sc.name}{_robot_notes(sc)}", flush=True)
+
+        def announce(i=i, sc=sc):
+            """The run's first line, once a stop signal is the run's to handle."""
+            if not quiet:
+                print(f"[{i}/{len(runs)}] {sc.name}: {sc.duration:.0f} s simulated -> "
+                      f"{out / sc.name}{_robot_notes(sc)}", flush=True)
+            elif _robot_notes(sc):
+                print(f"{sc.name}{_robot_notes(sc)}", flush=True)
         try:
-            summary = run_scenario(sc, out, html=html, figures=figures, progress=not quiet)
+            summary = run_scenario(sc, out, html=html, figures=figures, progress=not quiet,
+                                   announce=announce)
         except OutputError as err:
             _error(f"error: {err} (the files written before are whole; the remaining "
                    "runs are not started)")

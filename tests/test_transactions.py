@@ -373,6 +373,33 @@ def test_a_signal_during_the_build_writes_a_summary_saying_so(tmp_path):
     assert not (run_dir / "log.npz").exists()
 
 
+@pytest.mark.parametrize("moment", ["folder_lock", "StagedFolder"])
+def test_a_signal_as_the_run_takes_its_folder_writes_a_summary_saying_so(tmp_path,
+                                                                         moment):
+    """A signal after the ``[1/1] NAME`` line, while the run takes its folder's lock or
+    makes its staging folder, stops the run as one during the build does: a summary
+    saying where it stopped, no traceback."""
+    out, go = tmp_path / "out", tmp_path / "go"
+    proc = _start("run", _scenario(tmp_path, 0.5), "--out", out, "--no-figures",
+                  held=("run", moment, "TAKING", go))
+    _wait_for(proc, "TAKING")
+    proc.send_signal(signal.SIGTERM)  # pending before GO exists: handled while held
+    go.touch()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stdout + stderr
+    assert "Traceback" not in stderr
+    assert "interrupted by SIGTERM: the remaining runs are not started" in stderr
+    assert "[1/1] tracking" in stdout
+    assert "INCOMPLETE: interrupted by SIGTERM while starting the run" in stdout
+    run_dir = out / "tracking"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is False and summary["signal"] == "SIGTERM"
+    assert summary["stopped_because"] == ("interrupted by SIGTERM while starting the "
+                                          "run, before the simulation started")
+    assert "duration: 0.5" in (run_dir / "scenario.yaml").read_text()
+    assert not list(out.glob(".tracking.staging-*"))
+
+
 # ----------------------------------------------------------------------------
 # standard JSON
 # ----------------------------------------------------------------------------

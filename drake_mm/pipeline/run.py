@@ -25,7 +25,10 @@ handler raises :class:`StopSignal`, a KeyboardInterrupt, in the next Python call
 of the loop), the log up to that moment and a summary with ``"complete": false`` and
 ``"stopped_because"`` naming the signal are written, and the summary's ``"signal"``
 tells the caller not to start further runs.  A signal during the build (before the
-simulation) writes a summary saying what was being built.  From the end of the
+simulation) writes a summary saying what was being built; one while the run takes its
+folder (from the command line's ``[i/n] NAME`` line: the lock, the stale staging
+folders, the new staging folder) is noted and stops the run the same way as soon as
+it can write its summary.  From the end of the
 simulation until the run's folder is in place (the final write) a first signal is
 held until the log and the summary are written (during the figures it stops the
 figures); a second one is deferred until the final write ends, at most
@@ -109,14 +112,17 @@ DEFER_LIMIT_S = 30.0
 class _StopState:
     """What the handler of :func:`stop_signals` knows: the first signal received,
     whether a final write is under way (``hold``) and whether a first signal stops
-    what is being written (``interruptible``: the figures), the deferred second
-    signal and the timer that bounds its wait."""
+    what is being written (``interruptible``: the figures), whether a run is taking
+    its folder (``starting``: a first signal is noted, and stops the run once it can
+    write a summary), the deferred second signal and the timer that bounds its
+    wait."""
 
     def __init__(self):
         self.installed = False
         self.received: int | None = None
         self.hold = 0
         self.interruptible = False
+        self.starting = False
         self.deferred: int | None = None
         self.timer = None
 
@@ -124,7 +130,8 @@ class _StopState:
         if self.timer is not None:
             self.timer.cancel()
         self.installed, self.received, self.hold = installed, None, 0
-        self.interruptible, self.deferred, self.timer = False, None, None
+        self.interruptible, self.starting = False, False
+        self.deferred, self.timer = None, None
 
 
 _STOP = _StopState()
@@ -156,6 +163,8 @@ def _on_stop_signal(signum, frame):
     state = _STOP
     if state.received is None:
         state.received = signum
+        if state.hold and state.starting:  # raised once the run can write its summary
+            return
         if state.hold and not state.interruptible:  # once the log and summary are written
             os.write(2, f"drake-mm: {signal_name(signum)}: writing the log and the "
                         "summary first (a second signal exits once they are)\n".encode())
@@ -220,6 +229,19 @@ class _FinalWrite:
         """The simulation has ended: a first stop signal from here is held."""
         _STOP.interruptible = False
 
+    def starting(self) -> None:
+        """The run is taking its folder (lock, stale staging, the new staging folder): a
+        first stop signal from here is noted and stops the run at :meth:`started`."""
+        _STOP.starting = True
+
+    def started(self) -> None:
+        """The run can write its summary: a first stop signal noted since
+        :meth:`starting` stops it now (raises :class:`StopSignal`), as one during the
+        build does."""
+        _STOP.starting = False
+        if self._held and _STOP.received is not None:
+            raise StopSignal(_STOP.received)
+
     @contextlib.contextmanager
     def interruptible(self):
         """A first stop signal inside stops it (the figures: they can be dropped)."""
@@ -241,6 +263,7 @@ class _FinalWrite:
             self._held = False
             _STOP.hold -= 1
             _STOP.interruptible = self._before
+            _STOP.starting = False
         return False
 
 
@@ -635,7 +658,7 @@ def _write_summary(run_dir: Path, summary: dict, written: _Written) -> None:
 
 
 def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: bool = False,
-                 progress: bool = True, live=None) -> dict:
+                 progress: bool = True, live=None, announce=None) -> dict:
     """Run one scenario and write its outputs in ``out_dir / scenario.name``.
 
     The run holds the lock of its folder and writes in a staging folder, put in place
@@ -667,22 +690,30 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     ``live``: a live run's :class:`~drake_mm.live.driver.LiveRun`, which builds the
     diagram, runs the simulation, and adds its obstacles, summary entries and
     ``interactions.yaml`` to the run's outputs.
+
+    ``announce``: called once the folder's lock is taken, before the run starts (the
+    command line's ``[i/n] NAME`` line).  A stop signal from the call of this function
+    on is handled as one during the build: while the run takes its folder it is noted,
+    and once the staging folder exists the run stops with a summary saying so.
     """
     run_dir = Path(out_dir) / scenario.name
     written = _Written()
-    with folder_lock(run_dir):
-        clean_stale(run_dir)
-        stage = StagedFolder(run_dir,
-                             owned=lambda entry: is_run_output(entry, scenario.name))
-        try:
-            with _FinalWrite() as final:
+    with _FinalWrite() as final:
+        final.starting()
+        with folder_lock(run_dir):
+            if announce is not None:
+                announce()
+            clean_stale(run_dir)
+            stage = StagedFolder(run_dir,
+                                 owned=lambda entry: is_run_output(entry, scenario.name))
+            try:
                 summary = _write_run(scenario, stage.path, run_dir, final, written,
                                      figures=figures, html=html, progress=progress,
                                      live=live)
                 if written.whole:
                     stage.commit()
-        finally:
-            stage.abandon()  # nothing once committed
+            finally:
+                stage.abandon()  # nothing once committed
     _exit_if_deferred()
     if written.error is not None:
         if not written.whole:
@@ -710,8 +741,10 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
                live=None) -> dict:
     """Build, simulate and write the run's files in ``stage`` (``run_dir`` is where
     they will be, for the messages); returns the summary."""
-    doing = "building the diagram"
+    doing = "starting the run"
     try:
+        final.started()  # a signal noted while the folder was taken stops the run here
+        doing = "building the diagram"
         meshcat = None
         if html:  # recorded into meshcat.html; its server goes with the process
             from drake_mm.analysis.recording import recording_meshcat
