@@ -375,13 +375,31 @@ def main(argv=None) -> int:
         return 2
     if args.command in ("error-budget", "fault-table", "sweep") and not getattr(
             args, "check", False):
-        from drake_mm.pipeline.validation import OutputError, check_output_dir
+        from drake_mm.common.atomic import NewFolder
 
-        try:  # a file, an unwritable folder: refused before anything runs
-            check_output_dir(args.out)
-        except OutputError as err:
-            _error(f"error: {err}")
-            return 2
+        new = NewFolder(args.out)
+        status = _study(args)
+        if status == 2:  # bad input, or no cluster: a new --out is not left behind
+            new.remove(own=("sweep.json", "runs"))
+        return status
+    return _command(args)
+
+
+def _study(args) -> int:
+    """error-budget, fault-table or sweep, its ``--out`` checked first."""
+    from drake_mm.pipeline.validation import OutputError, check_output_dir
+
+    try:  # a file, an unwritable folder: refused before anything runs
+        check_output_dir(args.out)
+    except OutputError as err:
+        _error(f"error: {err}")
+        return 2
+    return _command(args)
+
+
+def _command(args) -> int:
+    """The command of the parsed ``args`` (identify, run, run-paper and the studies),
+    its numbers checked."""
     if args.command == "error-budget":
         from drake_mm.studies.error_budget import main as budget_main
 

@@ -126,3 +126,21 @@ def test_a_sweep_whose_every_run_is_refused_exits_2_and_writes_nothing(tmp_path,
     assert "every run" in err and "(2 of 2; run0000: " in err and "duration = 1e+09" in err
     assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
     assert (out / "results.csv").read_text() == "an earlier result\n"
+
+
+@pytest.mark.parametrize("command", ["sweep", "fault-table"])
+def test_a_refused_study_leaves_no_new_out_folder(command, tmp_path, capsys):
+    """Every run refused (``--duration 1e9``): exit 2, and the new ``--out`` that the
+    check of ``--out`` made is not left behind (its lock file beside it stays: removing
+    it would race with the next locker)."""
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("base: trajectory_tracking\ngrid:\n"
+                     "  - {field: compensator.mode, values: [adaptive, none]}\n")
+    out = tmp_path / "out"
+    argv = ([command, str(sweep)] if command == "sweep" else [command]) + [
+        "--out", str(out), "--duration", "1e9"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "every run" in err, err
+    assert not out.exists()
+    assert {p.name for p in tmp_path.iterdir()} <= {"s.yaml", ".out.lock"}

@@ -104,6 +104,49 @@ def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
     assert accepted and time.monotonic() - start < 30.0      # bounded, not for ever
 
 
+def test_a_scheduler_that_never_answers_leaves_no_sweep_folder(tmp_path, monkeypatch,
+                                                                capsys):
+    """``drake-mm sweep --scheduler`` to a port that accepts and never answers: exit 2
+    with one line, and the new ``--out`` is not left behind (no sweep.json, no runs/)."""
+    import socket
+    import threading
+
+    import drake_mm.studies.sweep as sweep
+    from drake_mm.cli import main
+
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", 1.0)
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    stop = threading.Event()
+    accepted = []
+
+    def accept():                       # accepts every connection, never says a word
+        server.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                accepted.append(server.accept()[0])
+            except OSError:
+                pass
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    f = tmp_path / "s.yaml"
+    f.write_text("base: trajectory_tracking\n")
+    out = tmp_path / "out"
+    try:
+        status = main(["sweep", str(f), "--out", str(out), "--duration", "0.2",
+                       "--scheduler", f"tcp://127.0.0.1:{server.getsockname()[1]}"])
+    finally:
+        stop.set()
+        thread.join()
+        server.close()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and accepted
+    assert len(err) == 1 and "no Dask scheduler answered there within 1 s" in err[0]
+    assert not out.exists()
+
+
 def test_a_stop_signal_while_the_sweep_expands_is_one_line(tmp_path, monkeypatch, capsys):
     # SIGTERM / SIGHUP arrive as SweepInterrupted wherever the main thread is; in the
     # expansion of the samples, before any run, the sweep ends with one line, status 1.

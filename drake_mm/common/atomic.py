@@ -53,6 +53,7 @@ from drake_mm.common.errors import OutputError
 
 __all__ = [
     "FolderBusy",
+    "NewFolder",
     "OutputError",
     "StagedFolder",
     "atomic_write",
@@ -382,6 +383,59 @@ def clean_stale_in(folder, names, *, log=None) -> list[Path]:
     for dest in sorted(dests):
         done += clean_stale(folder / dest, log=log)
     return done
+
+
+class NewFolder:
+    """An output folder a command may create, removed again when the command fails
+    before writing any result (bad input, a scheduler that never answers).
+
+    Parameters
+    ----------
+    path : the folder, noted before anything creates it.
+
+    Attributes
+    ----------
+    created : the folders of ``path`` (it, then its parents) that did not exist when
+        noted, deepest first; empty for a folder that existed (it is never removed).
+    """
+
+    def __init__(self, path):
+        self.created = []
+        folder = Path(path).absolute()
+        while not folder.exists() and not folder.is_symlink() and folder != folder.parent:
+            self.created.append(folder)
+            folder = folder.parent
+
+    def remove(self, own=()) -> bool:
+        """Remove the folders this process created, if they hold nothing else than the
+        entries named in ``own`` in the folder itself (a file, or an empty folder: a
+        sweep's ``sweep.json`` and ``runs/``) and ``*.tmp`` files; a parent only when
+        empty.  Anything else (a run's result, a file put there meanwhile) leaves the
+        folder and its parents in place.
+
+        Returns
+        -------
+        Whether every folder created was removed.
+        """
+        for depth, folder in enumerate(self.created):
+            try:
+                entries = list(folder.iterdir())
+                for entry in entries:
+                    empty_dir = entry.is_dir() and not entry.is_symlink() and \
+                        not any(entry.iterdir())
+                    mine = depth == 0 and (entry.name.endswith(".tmp") or (
+                        entry.name in own and (empty_dir or entry.is_file())))
+                    if not mine:
+                        return False
+                for entry in entries:
+                    if entry.is_dir() and not entry.is_symlink():
+                        entry.rmdir()
+                    else:
+                        entry.unlink()
+                folder.rmdir()
+            except OSError:
+                return False
+        return True
 
 
 # ----------------------------------------------------------------------------

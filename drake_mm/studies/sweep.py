@@ -421,11 +421,14 @@ SCHEDULER_TIMEOUT = 20.0
 WORKERS_TIMEOUT = 60.0
 
 
-def probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> dict:
+def probe_scheduler(address: str, timeout: float | None = None) -> dict:
     """The identity of the Dask scheduler at ``address``, asked with a deadline: a port
     that accepts but never answers, or nothing there, is a :class:`SweepError` after
-    ``timeout`` s (Dask's own client would wait on such a port for ever)."""
+    ``timeout`` s (default :data:`SCHEDULER_TIMEOUT`; Dask's own client would wait on
+    such a port for ever)."""
     import asyncio
+
+    timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
 
     from distributed.core import rpc
 
