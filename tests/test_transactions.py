@@ -443,3 +443,25 @@ def test_summaries_and_sweep_records_are_standard_json(tmp_path, capsys):
     sweep._store(tmp_path / "runs" / "run0000", req, row, {"files": {}}, True)
     record = _strict_loads((tmp_path / "runs" / "run0000" / sweep.RECORD).read_text())
     assert record["row"]["min_clearance_m"] == "inf" and record["row"]["rms"] is None
+
+
+def test_a_signal_during_a_rerun_s_build_keeps_the_finished_run(tmp_path):
+    """A rerun stopped during its build (no simulation, no log) does not replace the
+    complete earlier run: its files stay byte for byte, the command says the earlier
+    run is kept, no staging folder is left."""
+    out = tmp_path / "out"
+    scenario = _scenario(tmp_path, 0.5)
+    first = _run("run", scenario, "--out", out, "--no-figures")
+    assert first.returncode == 0, first.stdout + first.stderr
+    run_dir = out / "tracking"
+    before = _digests(run_dir)
+    proc = _start("run", scenario, "--out", out, "--no-figures",
+                  held=("run", "prepare_run", "BUILDING", tmp_path / "never"))
+    _wait_for(proc, "BUILDING")
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stdout + stderr
+    assert "Traceback" not in stderr
+    assert f"the earlier complete run in {run_dir} is kept" in stdout
+    assert _digests(run_dir) == before
+    assert not list(out.glob(".tracking.staging-*"))

@@ -46,6 +46,7 @@ import dataclasses
 import datetime
 import fnmatch
 import importlib.metadata
+import json
 import os
 import platform
 import signal
@@ -639,6 +640,7 @@ class _Written:
         self.summary = False
         self.log_failed = False
         self.error = None
+        self.simulated = False   # the simulation ran (a log exists, whole or not)
 
     @property
     def whole(self) -> bool:
@@ -668,7 +670,8 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     again.  A stop signal (see :func:`stop_signals`) or Ctrl-C during the simulation
     stops it: the log so far and the summary are still written, with ``"complete":
     false``, ``"stopped_because"`` and ``"signal"`` naming it, and no figures are made;
-    during the build, a summary says what was being built.
+    during the build, a summary says what was being built, unless the folder holds a
+    complete earlier run: that run is kept and the returned summary says so.
 
     Returns
     -------
@@ -710,8 +713,11 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
                 summary = _write_run(scenario, stage.path, run_dir, final, written,
                                      figures=figures, html=html, progress=progress,
                                      live=live)
-                if written.whole:
+                if written.whole and (written.simulated or not _finished_run(run_dir)):
                     stage.commit()
+                elif written.whole:  # stopped before simulating: the finished run stays
+                    summary["stopped_because"] += (f"; the earlier complete run in "
+                                                   f"{run_dir} is kept")
             finally:
                 stage.abandon()  # nothing once committed
     _exit_if_deferred()
@@ -721,6 +727,17 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
                               "as it was)") from written.error
         raise written.error
     return summary
+
+
+def _finished_run(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a complete run (its summary says so, its log is there):
+    one stopped before its simulation does not replace it."""
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return (isinstance(summary, dict) and summary.get("complete") is True
+            and (run_dir / "log.npz").is_file())
 
 
 def _build_stopped_summary(scenario: Scenario, err: KeyboardInterrupt, doing: str) -> dict:
@@ -779,6 +796,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
                                     advance=None if live is None else live.advance,
                                     on_end=final.begin)
     final.begin()  # (also after a stop) a first signal now waits for the log and summary
+    written.simulated = True
     # A signal that came once the simulation had reached its end did not stop it: it is
     # the final write's (below), the simulation complete.
     stopped_by = _stop_signal_of(error) if error is not None else None
