@@ -5,6 +5,11 @@
 #   drake-mm sweep experiments/sweeps/initial_error.yaml --out out/initial_error
 description: "Initial parameter error 0-90 % x compensator mode x 5 initial poses"
 base: trajectory_tracking
+set:
+  # eq. (30) alone, as when this study's numbers in the docs were measured (the paper
+  # files adapt with the least-squares composite law, compensator_tuning_5.yaml)
+  - {field: compensator.gamma, value: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]}
+  - {field: compensator.composite.enabled, value: false}
 grid:
   - field: compensator.initial_error
     values: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]

@@ -14,6 +14,10 @@ description: "Safety layer on random close layouts: 2-5 obstacles x 3 references
 base: obstacle_avoidance
 set:
   - {field: duration, value: 60.0}   # the obstacle run's own duration
+  # eq. (30) alone, as when this study's numbers in the docs were measured (the paper
+  # files adapt with the least-squares composite law, compensator_tuning_5.yaml)
+  - {field: compensator.gamma, value: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]}
+  - {field: compensator.composite.enabled, value: false}
 cases:
   - {name: paper_trajectory}
   - name: straight_line       # h_d(t) = [0.15 t, 0, 0.47], the end-effector starting on it
