@@ -8,6 +8,8 @@
 #   drake-mm sweep experiments/sweeps/compensator_tuning_3_path.yaml --out out/compensator_tuning_3_path --workers 2
 description: "gamma of theta_3, theta_5 (path following, 60 s)"
 base: path_following
+set:
+  - {field: compensator.composite.enabled, value: false}   # eq. (30) alone
 grid:
   - {field: compensator.gamma, values: [[0.5, 0.5, 0.1, 0.1, 0.1, 0.1], [0.5, 0.5, 1.0, 0.1, 1.0, 0.1], [0.5, 0.5, 10.0, 0.1, 10.0, 0.1], [0.5, 0.5, 100.0, 0.1, 100.0, 0.1], [2.0, 2.0, 10.0, 0.1, 10.0, 0.1]]}
 metrics: [true_rms_error_second_half_m, rms_error_second_half_m, chi_hat_worst_range_last_10pct, chi_hat_sign_changes, v_ref_peak_ratio]

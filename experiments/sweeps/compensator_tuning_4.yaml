@@ -9,6 +9,7 @@
 description: "gamma of theta_4, theta_6 x composite K_e (path following, 60 s)"
 base: path_following
 set:
+  - {field: compensator.composite.gain, value: constant}   # gamma^-1, as eq. (30)
   - {field: compensator.composite.enabled, value: true}
 grid:
   - {field: compensator.gamma, values: [[2.0, 2.0, 10.0, 0.1, 10.0, 0.1], [2.0, 2.0, 10.0, 0.3, 10.0, 0.3], [2.0, 2.0, 10.0, 1.0, 10.0, 1.0]]}
