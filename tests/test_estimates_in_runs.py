@@ -21,24 +21,34 @@ UPPER = CHI0 * np.array([3, 3, 4, 4, 4, 4])
 
 @pytest.mark.slow
 def test_signs_and_the_physical_set_hold_on_a_noisy_run(tmp_path):
-    """The fault table's sensor noise on trajectory tracking, 15 s: every logged chi_hat
-    in [chi_hat(0) / 4, 4 chi_hat(0)] (the physical set, factor 4; b > 0 for the shipped
-    robot, so theta_3, theta_5 > 0 too), intersected with the file's box on theta_1,
-    theta_2: at most 3 chi_hat(0) there."""
+    """The fault table's sensor noise on trajectory tracking, 15 s, with the shipped
+    file's compensator and with eq. (30) alone (gamma [0.5, 0.5, 0.1, 0.1, 0.1, 0.1],
+    composite off, whose noisy updates push estimates onto the faces): every logged
+    chi_hat in [chi_hat(0) / 4, 4 chi_hat(0)] (the physical set, factor 4; b > 0 for
+    the shipped robot, so theta_3, theta_5 > 0 too), intersected with the file's box on
+    theta_1, theta_2: at most 3 chi_hat(0) there."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
     np.testing.assert_allclose(base.compensator.initial_chi_hat(base.chi_true), CHI0)
     base.faults.noise.q_sigma = [0.002] * 6
     base.faults.noise.v_sigma = [0.01, 0.02, 0.01, 0.01, 0.01]
     base.faults.noise.seed = 1
-    ((_, summary, log),) = run_variants(base, {"noisy": ("noisy", lambda sc: None)}, tmp_path,
-                                        duration=15.0, progress=False).values()
-    assert summary["complete"], summary["stopped_because"]
-    chi = log["chi_hat"]
-    assert np.all(chi > 0)                                   # no sign crossed
-    assert np.all(chi >= LOWER * (1 - 1e-12)) and np.all(chi <= UPPER * (1 + 1e-12))
-    # The set is not idle here: some estimate reaches a face.
+
+    def paper_law(sc):
+        sc.compensator.gamma = [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]
+        sc.compensator.composite.enabled = False
+
+    runs = run_variants(base, {"shipped": ("noisy", lambda sc: None),
+                               "paper": ("noisy_paper_law", paper_law)}, tmp_path,
+                        duration=15.0, progress=False)
+    for name, (_, summary, log) in runs.items():
+        assert summary["complete"], (name, summary["stopped_because"])
+        chi = log["chi_hat"]
+        assert np.all(chi > 0), name                                   # no sign crossed
+        assert np.all(chi >= LOWER * (1 - 1e-12)) and np.all(chi <= UPPER * (1 + 1e-12))
+        assert summary["v_ref_limit_events"]["count"] == 0, name
+    # The set is not idle under eq. (30): some estimate reaches a face.
+    chi = runs["paper"][2]["chi_hat"]
     assert np.any(np.isclose(chi, LOWER, rtol=1e-9) | np.isclose(chi, UPPER, rtol=1e-9))
-    assert summary["v_ref_limit_events"]["count"] == 0
 
 
 @pytest.mark.slow
