@@ -100,8 +100,8 @@ def test_projection_in_the_gain_metric_by_hand():
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2 ** 31 - 1))
 def test_the_projection_never_leaves_the_box_and_never_raises_the_lyapunov_term(seed):
-    """At random states on and inside the box, with chi inside it, the projected rate (i)
-    leaves no face it is on and (ii) gives ``(chi_hat - chi)^T P^-1 f_projected <=
+    """At random states on and inside the box (one face active), with chi inside it, the
+    projected rate (i) leaves no face it is on and (ii) gives ``(chi_hat - chi)^T P^-1 f_projected <=
     (chi_hat - chi)^T P^-1 f`` for one active face (Theorem 2's term)."""
     rng = np.random.default_rng(seed)
     blocks = []
@@ -118,8 +118,9 @@ def test_the_projection_never_leaves_the_box_and_never_raises_the_lyapunov_term(
     chi = rng.uniform(-1, 1, 6)
     f = rng.normal(size=6)
     out = gain_projected(f, P, chi_hat, lower, upper)
-    assert not (chi_hat[face] >= 1 and out[face] > 0) and not (chi_hat[face] <= -1
-                                                                and out[face] < 0)
+    tol = 1e-12 * (1 + abs(f[face]))   # the step leaves f_i - P_ii f_i / P_ii: round-off
+    assert not (chi_hat[face] >= 1 and out[face] > tol) and not (chi_hat[face] <= -1
+                                                                  and out[face] < -tol)
     err = chi_hat - chi
     Pinv = np.linalg.inv(P)
     assert err @ Pinv @ out <= err @ Pinv @ f + 1e-9

@@ -831,14 +831,15 @@ def _gain_dot(p, Y_f, K_e, forgetting, trace0):
 def gain_projected(f, P, chi_hat, lower, upper):
     """A rate ``f = P tau`` projected onto the box in the metric of ``P`` (ours).
 
-    For each face in turn (``i = 0 .. 5``) where ``chi_hat_i`` is on it and ``f_i``
-    points out of the box (``chi_hat_i >= upper_i`` and ``f_i > 0``, or ``chi_hat_i <=
-    lower_i`` and ``f_i < 0``): ``f <- f - P e_i f_i / P_ii`` (Ioannou & Sun 1996, sec.
-    4.10), which sets ``f_i = 0`` and keeps ``(chi_hat - chi)^T P^-1 f`` from growing.
-    A later face's step can move an earlier face's component; the component-wise
-    projection (:func:`projected_chi_hat_dot`) then removes what still leaves the box,
-    so the box stays invariant.  With a diagonal ``P`` the result is
-    :func:`projected_chi_hat_dot`'s.
+    For each face ``i`` where ``chi_hat_i`` is on it and ``f_i`` points out of the box
+    (``chi_hat_i >= upper_i`` and ``f_i > 0``, or ``chi_hat_i <= lower_i`` and ``f_i <
+    0``), the step ``- P e_i f_i / P_ii`` (Ioannou & Sun 1996, sec. 4.10), each from the
+    unprojected ``f``: with one active face per row it sets ``f_i = 0`` and keeps
+    ``(chi_hat - chi)^T P^-1 f`` from growing; with a diagonal ``P`` the result is
+    :func:`projected_chi_hat_dot`'s whatever the faces.  With several active faces in
+    a row and a ``P`` not diagonal it is an approximation; the compensator's estimate
+    is its state clipped to the box (:func:`clip_to_box`), so it never leaves the box
+    either way.
 
     Parameters
     ----------
@@ -866,16 +867,15 @@ def gain_projected(f, P, chi_hat, lower, upper):
 def _gain_projected(f, P, chi_hat, lower, upper):
     symbolic = object in (f.dtype, P.dtype, chi_hat.dtype)
     f = np.array(f, dtype=object if symbolic else float)
+    out = f.copy()
     for params in PLATFORM_ROW_PARAMETERS:     # P is block diagonal: faces act per row
         for i in params:
             if lower[i] == -np.inf and upper[i] == np.inf:
                 continue
-            step = np.array([f[j] - P[j, i] * f[i] / P[i, i] for j in params],
-                            dtype=f.dtype)
-            out = _leaves(f[i], chi_hat[i], lower[i], upper[i])
-            for k, j in enumerate(params):
-                f[j] = _choose(out, step[k], f[j])
-    return _projected(f, chi_hat, lower, upper)
+            leaves = _leaves(f[i], chi_hat[i], lower[i], upper[i])
+            for j in params:   # each face's step from the unprojected rate: no nesting
+                out[j] = out[j] - _choose(leaves, P[j, i] * f[i] / P[i, i], 0.0 * f[i])
+    return out
 
 
 def _leaves(f_i, chi_i, lower_i, upper_i):
