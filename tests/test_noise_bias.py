@@ -61,6 +61,12 @@ def test_bound_parameters_are_checked():
                                                     parameters=bad)).validate()
 
 
+def _eq30_alone(sc):
+    """The paper's update law, eq. (30), with the gains it was tuned with."""
+    sc.compensator.gamma = [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]
+    sc.compensator.composite.enabled = False
+
+
 def _noisy(sc):
     sc.faults.noise.v_sigma = [0.01, 0.02, 0.0, 0.0, 0.0]
     sc.faults.noise.seed = 1
@@ -70,6 +76,7 @@ def _noisy(sc):
 def noisy_runs(tmp_path_factory):
     """5 s of trajectory tracking, bound off, with and without encoder noise on u, omega."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    _eq30_alone(base)   # the drift is eq. (30)'s (the shipped files add composite adaptation)
     base.compensator.bound.mode = "off"
     base.compensator.bound.physical = False     # eq. (30) as it is
     runs = run_variants(base, {False: ("quiet", lambda sc: None), True: ("noisy", _noisy)},
@@ -96,6 +103,7 @@ def test_the_paper_files_bound_keeps_v_ref_within_the_firmware_limits_under_nois
     firmware limits from about 6.5 s (theta_1_hat, theta_2_hat at 5 x their true values);
     with the file's bound (theta_1, theta_2 in [-chi_hat(0), 3 chi_hat(0)]) never."""
     base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    _eq30_alone(base)   # the drift is eq. (30)'s (the shipped files add composite adaptation)
     assert base.compensator.bound.mode == "projection"
     assert base.compensator.bound.parameters == [1, 2]
     base.faults.noise.q_sigma = [0.002] * 6

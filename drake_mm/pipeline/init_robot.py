@@ -151,7 +151,14 @@ def init_robot(model_url, folder, *, platform_body: str, end_effector_frame: str
             setattr(sc.controller, field, list(getattr(ctrl_default, field)))
         sc.initial_q = list(shipped.initial_q)
         sc.chi_true = list(shipped.chi_true)
+        # eq. (30) alone: the shipped files' least-squares composite gains (gamma up to
+        # 1000 on theta_3) are chosen for the shipped robot's chi
+        sc.compensator.gamma = [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]
+        sc.compensator.composite = dataclasses.replace(sc.compensator.composite,
+                                                       enabled=False)
         sources = {k: v for k, v in KEPT.items()}
+        sources["compensator.composite"] = ("ours: off (eq. 30 alone); the shipped "
+                                            "files' gains are tuned for their robot")
         filled = fill_model_defaults(sc, kin)
         sources.update({k: f"model: {v}" for k, v in filled.items()})
         if arm_weight != 1.0:
