@@ -24,6 +24,16 @@ from tests.test_compensator_limits import CHI, LIMITS, Z, _within_the_limits_cas
 IMPLEMENTATIONS = ["python", "symbolic"]
 
 
+def _random_gain_states(rng, ridge):
+    """The 12 states of a random gain: two blocks A A^T + ridge I, positive definite."""
+    blocks = []
+    for _ in range(2):
+        A = rng.normal(size=(3, 3))
+        blocks.append(A @ A.T + ridge * np.eye(3))
+    return np.concatenate([[B[a, b] for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2),
+                                                 (2, 2))] for B in blocks])
+
+
 def test_gain_states_are_two_symmetric_blocks():
     """States 0-5: the u row's block on theta_1, theta_3, theta_4 (indices 0, 2, 3);
     states 6-11: the omega row's on theta_2, theta_5, theta_6 (1, 4, 5)."""
@@ -63,12 +73,7 @@ def test_the_information_grows_by_the_regressor():
     ``Y_f`` of the structure of eq. (3) (the u row on theta_1, theta_3, theta_4, the omega
     row on theta_2, theta_5, theta_6)."""
     rng = np.random.default_rng(3)
-    blocks = []
-    for _ in range(2):
-        A = rng.normal(size=(3, 3))
-        blocks.append(A @ A.T + 0.5 * np.eye(3))
-    p = np.concatenate([[B[a, b] for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2),
-                                              (2, 2))] for B in blocks])
+    p = _random_gain_states(rng, 0.5)
     Y_f = rng.normal(size=(2, 6)) * [[1, 0, 1, 1, 0, 0], [0, 1, 0, 0, 1, 1]]
     K_e = np.array([3.0, 0.7])
     rate = least_squares_gain_derivative(p, Y_f, K_e, 0.0, [1e9, 1e9])
@@ -104,12 +109,7 @@ def test_the_projection_never_leaves_the_box_and_never_raises_the_lyapunov_term(
     projected rate (i) leaves no face it is on and (ii) gives ``(chi_hat - chi)^T P^-1 f_projected <=
     (chi_hat - chi)^T P^-1 f`` for one active face (Theorem 2's term)."""
     rng = np.random.default_rng(seed)
-    blocks = []
-    for _ in range(2):
-        A = rng.normal(size=(3, 3))
-        blocks.append(A @ A.T + 0.2 * np.eye(3))
-    p = np.concatenate([[B[a, b] for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2),
-                                              (2, 2))] for B in blocks])
+    p = _random_gain_states(rng, 0.2)
     P = gain_matrix(p)
     lower, upper = -np.ones(6), np.ones(6)
     chi_hat = rng.uniform(-0.9, 0.9, 6)
