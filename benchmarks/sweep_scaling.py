@@ -2,7 +2,7 @@
 
 1. Speed-up: ``--runs`` runs (default 8) of ``--duration`` s (default 20) of the
    paper's trajectory tracking (initial poses drawn, figures off) through the engine
-   (:func:`drake_mm.studies.sweep.run_batch` on an embedded LocalCluster) with 1 worker
+   (:func:`drake_mm.studies.sweep.batch.run_batch` on an embedded LocalCluster) with 1 worker
    and with 2 workers; the speed-up is the ratio of the wall times of the runs (from
    the first submission to the last result; the cluster's start is printed apart).
 2. Overhead: the same runs called directly, one after the other in this process
@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 from drake_mm.pipeline.run import run_scenario, versions
-from drake_mm.studies.sweep import run_batch
+from drake_mm.studies.sweep.batch import run_batch
 from drake_mm.studies.sweep_spec import Assignment, RandomDraw, SweepSpec, expand_sweep
 
 

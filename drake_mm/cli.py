@@ -237,8 +237,8 @@ def _robot_notes(scenario) -> str:
 
 def _run_checked(runs, out, html, figures, *, quiet) -> int:
     """Run checked runs one after the other (their folders locked); the exit status."""
-    from drake_mm.common.atomic import json_text
-    from drake_mm.pipeline.run import run_scenario, save_text
+    from drake_mm.common.atomic import json_text, write_text
+    from drake_mm.pipeline.run import run_scenario
     from drake_mm.pipeline.validation import OutputError
 
     status = 0
@@ -276,7 +276,7 @@ def _run_checked(runs, out, html, figures, *, quiet) -> int:
         _print_final_table(results)
     if len(results) > 1:
         try:
-            save_text(out / "summary_all.json", json_text(results))
+            write_text(out / "summary_all.json", json_text(results))
         except OutputError as err:
             _error(f"error: {err}")
             return 1
@@ -417,7 +417,7 @@ def _command(args) -> int:
                           + (["--check"] if args.check else [])
                           + (["--force"] if args.force else []))
     if args.command == "sweep":
-        from drake_mm.studies.sweep import main_from_args
+        from drake_mm.studies.sweep.cli import main_from_args
 
         return main_from_args(args)
     if args.command == "identify":
@@ -491,7 +491,7 @@ def _add_sweep_parser(sub) -> None:
 
 def _print_final_table(summaries) -> None:
     """The final table of a multi-run command: one line per run."""
-    from drake_mm.studies.sweep import run_table
+    from drake_mm.studies.sweep.report import run_table
 
     rows = []
     for s in summaries:
@@ -506,7 +506,7 @@ def _run_jobs(files, out: Path, args) -> int:
     """``--jobs N``: check every file as the one-after-the-other path does, then run
     them through the sweep engine, N worker processes (exit status as above)."""
     from drake_mm.common.atomic import FolderBusy
-    from drake_mm.studies.sweep import run_scenarios
+    from drake_mm.studies.sweep.engine import run_scenarios
     from drake_mm.studies.sweep_spec import SweepError
 
     runs = _checked_batch(files, out, args.duration, args.force)

@@ -190,17 +190,15 @@ def test_scenario_file_option(tmp_path):
 def test_sweep_row_counts_the_contacts(runs):
     """results.csv (the sweep engine's row of a run) has the number of contacts and of
     v_ref samples beyond the firmware limits."""
-    from drake_mm.studies.sweep import (
-        _row_from_result,
-        execute_run,
-        requests_from_scenarios,
-    )
+    from drake_mm.studies.sweep.batch import requests_from_scenarios
+    from drake_mm.studies.sweep.results import row_from_result
+    from drake_mm.studies.sweep.worker import execute_run
 
     (req,) = requests_from_scenarios([load_scenario(runs["files"]["into_continue"])])
     result = execute_run(req.scenario_yaml)
     assert result["outcome"] == "ran", result.get("traceback")
     result.update(worker="here", worker_pid=0, worker_rss_mb=0.0, tries=1, wall_s=0.0)
-    row = _row_from_result(req, result, attempts=1)
+    row = row_from_result(req, result, attempts=1)
     s = runs["summaries"]["into_continue"]
     assert row["status"] == "complete" and row["collisions"] == 1
     assert row["v_ref_limit_events"] == s["v_ref_limit_events"]["count"] > 0

@@ -7,7 +7,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from drake_mm.studies.sweep import BINDING, RECORD, RUNS_DIR, bind_folder, sweep_key
+from drake_mm.studies.sweep.engine import BINDING, bind_folder, sweep_key
+from drake_mm.studies.sweep.results import RECORD, RUNS_DIR
 from drake_mm.studies.sweep_spec import MAX_RUNS, SweepError, expand_sweep, load_sweep
 
 
@@ -75,7 +76,7 @@ def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
     import threading
     import time
 
-    from drake_mm.studies.sweep import probe_scheduler
+    from drake_mm.studies.sweep.cluster import probe_scheduler
 
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
@@ -111,10 +112,10 @@ def test_a_scheduler_that_never_answers_leaves_no_sweep_folder(tmp_path, monkeyp
     import socket
     import threading
 
-    import drake_mm.studies.sweep as sweep
+    import drake_mm.studies.sweep.cluster as cluster
     from drake_mm.cli import main
 
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", 1.0)
+    monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT", 1.0)
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen(4)
@@ -152,18 +153,20 @@ def test_a_stop_signal_while_the_sweep_expands_is_one_line(tmp_path, monkeypatch
     # expansion of the samples, before any run, the sweep ends with one line, status 1.
     import argparse
 
-    import drake_mm.studies.sweep as sweep
+    import drake_mm.studies.sweep.engine as engine
+    from drake_mm.studies.sweep.cli import main_from_args
+    from drake_mm.studies.sweep.signals import SweepInterrupted
     from drake_mm.studies.sweep_options import add_sweep_arguments
 
     def interrupted(*args, **kwargs):
-        raise sweep.SweepInterrupted("SIGTERM")
+        raise SweepInterrupted("SIGTERM")
 
-    monkeypatch.setattr(sweep, "expand_sweep", interrupted)
+    monkeypatch.setattr(engine, "expand_sweep", interrupted)
     (tmp_path / "s.yaml").write_text("base: trajectory_tracking\n")
     parser = argparse.ArgumentParser()
     add_sweep_arguments(parser)
     args = parser.parse_args([str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out")])
-    assert sweep.main_from_args(args) == 1
+    assert main_from_args(args) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["drake-mm sweep: interrupted (SIGTERM) outside the runs; run the same "
                    "command again to resume"]

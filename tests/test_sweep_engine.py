@@ -14,15 +14,11 @@ import pytest
 from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.scenario import dump_scenario, load_scenario
 from drake_mm.studies.fault_table import markdown
-from drake_mm.studies.sweep import (
-    Progress,
-    execute_isolated,
-    execute_run,
-    format_table,
-    read_csv,
-    run_metrics,
-    write_csv,
-)
+from drake_mm.analysis.metrics import true_error_metrics
+from drake_mm.studies.sweep.progress import Progress
+from drake_mm.studies.sweep.report import format_table
+from drake_mm.studies.sweep.results import read_csv, write_csv
+from drake_mm.studies.sweep.worker import execute_isolated, execute_run
 
 
 def abort_if_marked(scenario_yaml, figures=False, html=False):
@@ -39,20 +35,20 @@ def _scenario_text(name, duration=1.0):
     return dump_scenario(sc)
 
 
-def test_run_metrics_against_hand_numbers():
+def test_true_error_metrics_against_hand_numbers():
     t = np.array([0.0, 1.0, 2.0, 3.0])
     h_d = np.zeros((4, 3))
     h = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 1.0], [0.0, 2.0, 0.0], [1.0, 0.0, 0.0]])
     v_c = np.array([[1.0, 0.0, 9.0], [0.0, 0.0, 9.0], [0.0, 3.0, 9.0], [4.0, 0.0, 9.0]])
     v = np.zeros((4, 3))
-    m = run_metrics({"t": t, "h_d": h_d, "h": h, "v_c": v_c, "v": v}, None)
+    m = true_error_metrics({"t": t, "h_d": h_d, "h": h, "v_c": v_c, "v": v})
     # |h_d - h| = 5, 1, 2, 1; second half: t >= 1.5 -> samples 2, 3
     assert m["true_rms_error_m"] == pytest.approx(math.sqrt((25 + 1 + 4 + 1) / 4))
     assert m["true_rms_error_second_half_m"] == pytest.approx(math.sqrt((4 + 1) / 2))
     # platform |v_c - v| (first two channels only) = 1, 0, 3, 4; second half: 3, 4
     assert m["rms_v_tilde_second_half"] == pytest.approx(math.sqrt((9 + 16) / 2))
-    assert run_metrics({"t": t[:1], "h_d": h_d[:1], "h": h[:1], "v_c": v_c[:1],
-                        "v": v[:1]}, None) == {}
+    assert true_error_metrics({"t": t[:1], "h_d": h_d[:1], "h": h[:1], "v_c": v_c[:1],
+                               "v": v[:1]}) == {}
 
 
 def test_a_run_in_its_own_process_and_a_crashing_one():

@@ -165,7 +165,7 @@ def test_a_long_expansion_is_shown_after_five_seconds_then_every_ten():
     5 s, 15 s, 25 s with the rate measured so far, then the end."""
     import io
 
-    from drake_mm.studies.sweep import ExpansionProgress
+    from drake_mm.studies.sweep.progress import ExpansionProgress
 
     now = [100.0]
     text = io.StringIO()

@@ -424,7 +424,7 @@ def test_summaries_and_sweep_records_are_standard_json(tmp_path, capsys):
     and a sweep's result.json still parse as strict JSON."""
     from drake_mm import cli
     from drake_mm.pipeline.scenario import dump_scenario, load_scenario
-    from drake_mm.studies import sweep
+    from drake_mm.studies.sweep import batch, results
     from drake_mm.studies.sweep_spec import RunRequest, scenario_key
 
     out = tmp_path / "out"
@@ -440,8 +440,8 @@ def test_summaries_and_sweep_records_are_standard_json(tmp_path, capsys):
                      key=scenario_key(text), values={})
     row = {"index": 0, "run_id": "run0000", "status": "complete",
            "min_clearance_m": math.inf, "rms": math.nan}
-    sweep._store(tmp_path / "runs" / "run0000", req, row, {"files": {}}, True)
-    record = _strict_loads((tmp_path / "runs" / "run0000" / sweep.RECORD).read_text())
+    batch._store(tmp_path / "runs" / "run0000", req, row, {"files": {}}, True)
+    record = _strict_loads((tmp_path / "runs" / "run0000" / results.RECORD).read_text())
     assert record["row"]["min_clearance_m"] == "inf" and record["row"]["rms"] is None
 
 

@@ -228,3 +228,22 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
         m["mean_speed_m_s"] = float(np.mean(np.linalg.norm(hdot, axis=1)[half]))
         m["mean_v_hd_m_s"] = float(np.mean(np.linalg.norm(log["v_hd"], axis=1)[half]))
     return m
+
+
+def true_error_metrics(log: dict) -> dict:
+    """The true errors of a run, from its log (a sweep adds them to the run's metrics).
+
+    Keys
+    ----
+    true_rms_error_m, true_rms_error_second_half_m : RMS of |h_d - h| (the true
+        end-effector error, h from the plant) over the run and its second half.
+    rms_v_tilde_second_half : RMS of |v_c - v| of the platform over the second half.
+    """
+    t = np.asarray(log["t"])
+    if len(t) < 2:
+        return {}
+    half = _second_half(t)
+    e = np.linalg.norm(log["h_d"] - log["h"], axis=1)
+    v_tilde = np.linalg.norm(log["v_c"][:, :2] - log["v"][:, :2], axis=1)
+    return {"true_rms_error_m": _rms(e), "true_rms_error_second_half_m": _rms(e[half]),
+            "rms_v_tilde_second_half": _rms(v_tilde[half])}

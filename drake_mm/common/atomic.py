@@ -64,6 +64,7 @@ __all__ = [
     "standard_json",
     "lock_path",
     "os_reason",
+    "remove_partial_writes",
     "save_npz",
     "shown_path",
     "staging_path",
@@ -131,6 +132,13 @@ def save_npz(path, arrays: dict) -> None:
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
     atomic_write(path, write)
+
+
+def remove_partial_writes(folder) -> None:
+    """Remove the ``*.tmp`` files directly in ``folder``: writes of :func:`atomic_write`
+    cut short by a kill (call it holding the folder's lock)."""
+    for tmp in Path(folder).glob("*.tmp"):
+        tmp.unlink(missing_ok=True)
 
 
 def standard_json(value):
@@ -288,8 +296,7 @@ class StagedFolder:
         if self._done:
             return
         try:
-            for tmp in self.path.glob("*.tmp"):
-                tmp.unlink(missing_ok=True)
+            remove_partial_writes(self.path)
             self._carry_over()
             if not self.dest.exists() and not self.dest.is_symlink():
                 os.rename(self.path, self.dest)

@@ -293,16 +293,6 @@ def consume_stop_signal() -> None:
     _STOP.received = None
 
 
-def save_npz(path: Path, arrays: dict) -> None:
-    """np.savez to a temporary file, then rename (never a half-written log.npz)."""
-    atomic.save_npz(path, arrays)
-
-
-def save_text(path: Path, text: str) -> None:
-    """Write a text file atomically (:func:`drake_mm.common.atomic.write_text`)."""
-    atomic.write_text(path, text)
-
-
 #: The names of a run's outputs in its folder (``NAME`` the run's name): a new run
 #: replaces them all; any other file of the folder is carried over.
 RUN_OUTPUTS = ("summary.json", "log.npz", "scenario.yaml", "meshcat.html", "diagram.*",
@@ -651,7 +641,7 @@ class _Written:
 def _write_summary(run_dir: Path, summary: dict, written: _Written) -> None:
     """Write summary.json; note whether it was written and the first output error."""
     try:
-        save_text(run_dir / "summary.json", _summary_text(summary))
+        atomic.write_text(run_dir / "summary.json", _summary_text(summary))
     except OutputError as err:
         written.summary = False
         written.error = written.error or err
@@ -769,7 +759,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
             meshcat = recording_meshcat(run_dir / "meshcat.html", announce=progress)
         run = prepare_run(scenario, meshcat=meshcat) if live is None else live.prepare()
         doing = "writing scenario.yaml"
-        save_text(stage / "scenario.yaml", dump_scenario(scenario))
+        atomic.write_text(stage / "scenario.yaml", dump_scenario(scenario))
         # The block diagram of Fig. 4 (the station), and the whole diagram as run.
         doing = "writing the block diagrams"
         try:
@@ -787,7 +777,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
         summary = _build_stopped_summary(scenario, err, doing)
         if not (stage / "scenario.yaml").exists():
             with contextlib.suppress(OutputError):
-                save_text(stage / "scenario.yaml", dump_scenario(scenario))
+                atomic.write_text(stage / "scenario.yaml", dump_scenario(scenario))
         _write_summary(stage, summary, written)
         return summary
     if meshcat is not None:
@@ -814,7 +804,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
         "real_time_factor": round(t_end / wall, 2) if wall > 0 else None,
     }
     try:
-        save_npz(stage / "log.npz", log)
+        atomic.save_npz(stage / "log.npz", log)
         if live is not None:
             live.write_files(stage)
     except OutputError as err:  # the run is not put in place (the old one is kept)
@@ -850,7 +840,7 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: _FinalWrit
                     meshcat.PublishRecording()
                     from drake_mm.analysis.viewer import static_html
 
-                    save_text(stage / "meshcat.html", static_html(
+                    atomic.write_text(stage / "meshcat.html", static_html(
                         meshcat, log, scenario.name, description=scenario.description,
                         problem=scenario.reference.problem))
                 if figures and len(log["t"]) >= 2:

@@ -173,7 +173,7 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
 
     Returns the report (what ``avoidance_study.json`` holds).
     """
-    from drake_mm.studies.sweep import read_csv
+    from drake_mm.studies.sweep.results import read_csv
 
     sweep_dir = Path(sweep_dir)
     rows = read_csv(sweep_dir / "results.csv")

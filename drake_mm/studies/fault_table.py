@@ -62,10 +62,9 @@ def fault_scenario(case: str, mode: str, duration=None, sweep_file=None):
 
 def table_metrics(log, scenario) -> dict:
     """The table's numbers of one logged run (the keys of :data:`COLUMNS`)."""
-    from drake_mm.analysis.metrics import compute_metrics
-    from drake_mm.studies.sweep import run_metrics
+    from drake_mm.analysis.metrics import compute_metrics, true_error_metrics
 
-    m = {**compute_metrics(log, scenario), **run_metrics(log, scenario)}
+    m = {**compute_metrics(log, scenario), **true_error_metrics(log)}
     return {key: m[key] for key, *_ in COLUMNS}
 
 
@@ -108,7 +107,8 @@ def main(argv=None) -> int:
     import argparse
 
     from drake_mm.common.atomic import FolderBusy, describe_holder, folder_lock
-    from drake_mm.studies.sweep import run_sweep, signals_interrupt
+    from drake_mm.studies.sweep.engine import run_sweep
+    from drake_mm.studies.sweep.signals import signals_interrupt
     from drake_mm.studies.sweep_spec import SweepError
 
     parser = argparse.ArgumentParser(prog="drake-mm fault-table",
@@ -140,7 +140,7 @@ def main(argv=None) -> int:
         print(f"drake-mm fault-table: {err}", file=sys.stderr)
         return 2
     if args.check:
-        from drake_mm.studies.sweep import check_sweep
+        from drake_mm.studies.sweep.cli import check_sweep
 
         try:
             return check_sweep(_sweep_file(args.sweep), duration=args.duration,
@@ -171,7 +171,7 @@ def main(argv=None) -> int:
 def _write_table(out: Path, sweep_file) -> str:
     """fault_table.md and fault_table.json from the sweep's results.csv; the table."""
     from drake_mm.common.atomic import write_json, write_text
-    from drake_mm.studies.sweep import read_csv
+    from drake_mm.studies.sweep.results import read_csv
 
     rows = read_csv(out / "results.csv")
     text = markdown(rows, case_names(sweep_file))
