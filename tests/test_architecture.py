@@ -42,15 +42,18 @@ def _imports(package: Path = PACKAGE):
     graph = {}
     for path in package.rglob("*.py"):
         name = _module_name(path, package)
-        deps = set()
+        deps, named = set(), set()
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module \
                     and node.module.startswith("drake_mm"):
                 deps.add(node.module)
+                # ``from drake_mm.pkg import module`` imports that module too
+                named |= {f"{node.module}.{a.name}" for a in node.names}
             elif isinstance(node, ast.Import):
                 deps |= {a.name for a in node.names if a.name.startswith("drake_mm")}
-        graph[name] = deps - {name}
-    return graph
+        graph[name] = (deps - {name}, named - {name})
+    # of the names imported from a package, those that are modules of it
+    return {m: deps | (named & set(graph)) for m, (deps, named) in graph.items()}
 
 
 def _upward(graph):
@@ -65,8 +68,8 @@ def test_every_module_has_a_layer_and_imports_only_downward():
         f"{m} -> {d}" for m, d in upward)
 
 
-def test_no_import_cycle():
-    graph = _imports()
+def _cycle(graph):
+    """The first import circle found in ``graph`` (a list of modules), or None."""
     state = {}
 
     def visit(m, stack):
@@ -75,14 +78,39 @@ def test_no_import_cycle():
             if d not in graph:
                 continue
             if state.get(d) == "open":
-                raise AssertionError("import cycle: " + " -> ".join(stack + [m, d]))
+                return stack + [m, d]
             if d not in state:
-                visit(d, stack + [m])
+                found = visit(d, stack + [m])
+                if found:
+                    return found
         state[m] = "done"
+        return None
 
     for m in graph:
         if m not in state:
-            visit(m, [])
+            found = visit(m, [])
+            if found:
+                return found
+    return None
+
+
+def test_no_import_cycle():
+    circle = _cycle(_imports())
+    assert circle is None, "import cycle: " + " -> ".join(circle)
+
+
+def test_the_cycle_check_finds_a_real_circle(tmp_path):
+    # a -> b -> c -> a inside one layer (allowed by the layers, refused as a circle).
+    pkg = tmp_path / "drake_mm" / "common"
+    pkg.mkdir(parents=True)
+    (pkg / "a.py").write_text("from drake_mm.common import b\n")
+    (pkg / "b.py").write_text("import drake_mm.common.c\n")
+    (pkg / "c.py").write_text("def f():\n    from drake_mm.common.a import x\n")
+    graph = _imports(tmp_path / "drake_mm")
+    assert _upward(graph) == []
+    circle = _cycle(graph)
+    assert circle is not None and circle[0] == circle[-1]
+    assert set(circle) == {"drake_mm.common.a", "drake_mm.common.b", "drake_mm.common.c"}
 
 
 def test_the_checker_catches_an_upward_import(tmp_path):

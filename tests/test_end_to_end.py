@@ -48,10 +48,9 @@ def test_common_requirements(paper_runs, name):
     limits = np.array([1.0, 2.0, 1.5, 1.5, 1.5])
     assert np.all(np.abs(log["v_c"]) <= limits + 1e-12)
     assert m["scaling_count"] == 0 and m["damped_count"] == 0
-    # chi_hat settles: relative change over the last 10 % < 5 %.  (Was 1 %: the
-    # adaptation tuned for the error targets of the control-quality work, gamma 0.1 on
-    # theta_3..6, keeps chi_hat following the plant, which is not exactly model (3):
-    # 2.1-3.5 % measured; the paper's Note 1 does not ask chi_hat to converge.)
+    # chi_hat settles: relative change over the last 10 % < 5 %.  The plant is not
+    # exactly model (3), so chi_hat keeps following it a little; the paper's Note 1
+    # does not ask chi_hat to converge.
     t, chi = log["t"], log["chi_hat"]
     k = np.searchsorted(t, 0.9 * t[-1])
     assert np.linalg.norm(chi[-1] - chi[k]) / np.linalg.norm(chi[-1]) < 0.05
@@ -91,7 +90,7 @@ def test_path_following(paper_runs):
     log = paper_runs["path_following"]["log"]
     t = log["t"]
     half = t >= t[-1] / 2
-    assert np.sqrt(np.mean(log["rho"][half] ** 2)) <= 0.002   # target (0.46 mm measured)
+    assert np.sqrt(np.mean(log["rho"][half] ** 2)) <= 0.002   # the 2 mm target
     # |h_dot| follows |v_hd| once on the path, and |v_hd| drops when the error is large.
     speed = np.linalg.norm(np.gradient(log["h"], t, axis=0), axis=1)
     v_hd = np.linalg.norm(log["v_hd"], axis=1)
@@ -118,7 +117,7 @@ def test_obstacle_avoidance(paper_runs):
     after = t > t[np.nonzero(seen)[0][-1]] + 10.0
     assert np.sqrt(np.mean(e[after] ** 2)) <= 0.010
     half = t >= t[-1] / 2
-    assert np.sqrt(np.mean(e[half] ** 2)) <= 0.003   # target (1.75 mm measured)
+    assert np.sqrt(np.mean(e[half] ** 2)) <= 0.003   # the 3 mm target
 
 
 def test_run_paper_runs_the_four_experiments(tmp_path):

@@ -515,8 +515,8 @@ def _touches_the_drawing(ax, box):
 
 
 def test_the_drawing_check_sees_a_label_on_a_platform(tmp_path, kept_figures):
-    # Where the time labels used to be (4 points right of, 11 below the platform's
-    # centre, on its box): the check must report it.
+    # A label 4 points right of and 11 below the platform's centre, on its box: the
+    # check must report it.
     make_figures(synthetic_log(n=200, t_end=8.0), tmp_path, "old", dpi=60)
     fig = kept_figures["old_stroboscopic.png"]
     top = fig.axes[1]

@@ -66,7 +66,7 @@ def fix(system, context, **values):
 
 def test_implementations():
     assert set(IMPLEMENTATIONS) == {"python", "symbolic"}
-    with pytest.raises(AssertionError):
+    with pytest.raises(ValueError):
         build_block(stateful_block(), "bogus")
 
 
@@ -242,13 +242,13 @@ def test_python_unchecked_inputs_pass_non_finite_values():
 
 
 def test_malformed_blocks_are_refused():
-    with pytest.raises(AssertionError):      # dynamics without a state
+    with pytest.raises(ValueError):      # dynamics without a state
         LawBlock(name="bad", inputs={}, outputs={}, dynamics=lambda x: x)
-    with pytest.raises(AssertionError):      # a state without dynamics
+    with pytest.raises(ValueError):      # a state without dynamics
         LawBlock(name="bad", inputs={}, outputs={}, initial_state=[1.0])
-    with pytest.raises(AssertionError):      # an output reading an undeclared input
+    with pytest.raises(ValueError):      # an output reading an undeclared input
         LawBlock(name="bad", inputs={"u": 1}, outputs={"y": Output(1, lambda x, v: v, ("v",))})
     wrong_size = LawBlock(name="bad", inputs={"u": 1},
                           outputs={"y": Output(2, lambda x, u: u, ("u",))})
-    with pytest.raises(AssertionError, match="bad.y"):
+    with pytest.raises(ValueError, match="bad.y"):
         build_block(wrong_size, "symbolic")

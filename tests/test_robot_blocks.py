@@ -163,7 +163,7 @@ def test_robot_ports_and_shared_kinematics(kinematics):
 
 
 def test_arm_gains_from_the_models_optimal_posture(kinematics):
-    """The arm loops are tuned at theta_d from the model (was the paper's numbers)."""
+    """The arm loops are tuned at theta_d from the model (not the paper's numbers)."""
     robot = make_robot(RobotConfig(), kinematics=kinematics)
     theta, _ = kinematics.optimal_arm_configuration()
     assert kinematics.optimal_arm_configuration()[0] is not theta  # a copy of the cache
@@ -192,7 +192,7 @@ def run_robot(kinematics, implementation, duration=3.0):
 
 
 def test_closed_robot_run_is_the_same_in_both_implementations(kinematics):
-    """Same law, same integrator: the two agree to rounding (measured 3e-16)."""
+    """Same law, same integrator: the two agree to rounding."""
     runs = {impl: run_robot(kinematics, impl) for impl in IMPLEMENTATIONS}
     a, b = runs["symbolic"], runs["python"]
     assert a["q"].shape == (301, 6)

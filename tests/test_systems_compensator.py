@@ -156,9 +156,9 @@ def test_validation(impl):
     with pytest.raises(ValueError, match=r"\bH\b"):
         CompensatorParams(H=[33.4]).validate()
     for chi_hat0 in (CHI_HAT0[:5], np.full(6, np.nan)):
-        with pytest.raises(AssertionError):
+        with pytest.raises(ValueError):
             make_dynamic_compensator(CompensatorParams(), chi_hat0, NA, impl)
-    with pytest.raises(AssertionError):
+    with pytest.raises(ValueError):
         make_dynamic_compensator(CompensatorParams(bound=AdaptationBound(physical=False)),
                                  CHI_HAT0, NA, "bogus")
     # The physical set (the default) needs the robot's b.

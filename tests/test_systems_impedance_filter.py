@@ -259,7 +259,7 @@ def test_validation(impl):
         ObstacleAvoidanceParams(r=-1.0).validate()
     for bad in (ObstacleAvoidanceParams(B=0.0), ObstacleAvoidanceParams(r=-1.0),
                 ObstacleAvoidanceParams(K=math.nan)):
-        with pytest.raises(AssertionError):
+        with pytest.raises(ValueError):
             make_impedance_filter(bad, impl)
-    with pytest.raises(AssertionError):
+    with pytest.raises(ValueError):
         make_impedance_filter(ObstacleAvoidanceParams(), "bogus")

@@ -245,7 +245,7 @@ def test_validation_names_the_field(kinematics, field, value):
     params = KinematicControllerParams(**{field: value})
     with pytest.raises(ValueError, match=rf"\b{field}\b"):
         params.validate(kinematics.na)
-    with pytest.raises((AssertionError, ValueError), match=rf"\b{field}\b"):
+    with pytest.raises(ValueError, match=rf"\b{field}\b"):
         KinematicController(kinematics, params)
 
 
@@ -253,7 +253,7 @@ def test_validation_of_period(kinematics):
     params = KinematicControllerParams(period=0.0)
     with pytest.raises(ValueError, match=r"\bperiod\b"):
         params.validate(kinematics.na)
-    with pytest.raises(AssertionError, match=r"\bperiod\b"):
+    with pytest.raises(ValueError, match=r"\bperiod\b"):
         KinematicController(kinematics, params)
 
 

@@ -136,7 +136,7 @@ def test_validation():
         RangeSensorParams(field_of_view_deg=400.0).validate()
     with pytest.raises(ValueError, match="sensor.mount"):
         RangeSensorParams(mount=[0.2, 0.0]).validate()
-    with pytest.raises(AssertionError):
+    with pytest.raises(ValueError):
         RangeSensor(RangeSensorParams(max_range=0.0))
 
 

@@ -275,9 +275,9 @@ def test_point_behind_the_start_gives_s_min():
 
 def test_invalid_path_reference_arguments():
     # validated with the scenario (reference.v_P, reference.k1); asserted by the block
-    with pytest.raises(AssertionError, match="v_P"):
+    with pytest.raises(ValueError, match="v_P"):
         PathReference(PaperPath(), v_P=0.0, k1=K1, period=PERIOD)
-    with pytest.raises(AssertionError, match="k1"):
+    with pytest.raises(ValueError, match="k1"):
         PathReference(PaperPath(), v_P=V_P, k1=-1.0, period=PERIOD)
 
 

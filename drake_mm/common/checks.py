@@ -56,3 +56,21 @@ def require_positive(config, names, where: str, *, allow_zero: bool = False) -> 
         ok = np.isfinite(val) and (val >= 0 if allow_zero else val > 0)
         if not ok:
             raise ValueError(f"{where}.{name} = {val}: must be {'>=' if allow_zero else '>'} 0")
+
+
+def require(condition, message, error: type[Exception] = ValueError) -> None:
+    """Raise ``error(message)`` unless ``condition`` holds.
+
+    The package's invariant checks: unlike ``assert`` they stay under ``python -O``.
+
+    Parameters
+    ----------
+    condition : bool
+        What must hold.
+    message : object
+        What the error says (``str()`` of it), naming the value that failed.
+    error : type
+        The exception raised, ``ValueError`` by default (``TypeError`` for a wrong type).
+    """
+    if not condition:
+        raise error(str(message))

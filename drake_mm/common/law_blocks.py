@@ -41,6 +41,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, Multiplexer, SymbolicVectorSystem
 
 from drake_mm.common.errors import check_finite
+from drake_mm.common.checks import require
 
 IMPLEMENTATIONS = ("symbolic", "python")
 
@@ -95,10 +96,10 @@ class LawBlock:
 
     def __post_init__(self):
         self.initial_state = np.asarray(self.initial_state, dtype=float).reshape(-1)
-        assert (self.dynamics is None) == (self.initial_state.size == 0), self.name
+        require((self.dynamics is None) == (self.initial_state.size == 0), self.name)
         for out in self.outputs.values():
-            assert set(out.reads) <= set(self.inputs), (self.name, out.reads)
-        assert set(self.infinite_allowed) <= set(self.inputs), self.infinite_allowed
+            require(set(out.reads) <= set(self.inputs), (self.name, out.reads))
+        require(set(self.infinite_allowed) <= set(self.inputs), self.infinite_allowed)
 
     @property
     def num_states(self) -> int:
@@ -165,7 +166,7 @@ class StatefulPythonLawSystem(PythonLawSystem):
 
 def _expressions(values, size: int, what: str) -> list:
     values = list(np.asarray(values, dtype=object).reshape(-1))
-    assert len(values) == size, f"{what}: {len(values)} values, port has {size}"
+    require(len(values) == size, f"{what}: {len(values)} values, port has {size}")
     return [v if isinstance(v, Expression) else Expression(v) for v in values]
 
 
@@ -319,5 +320,5 @@ def default_context(system):
 
 def build_block(block: LawBlock, implementation: str):
     """``block`` as a LeafSystem (``"python"``) or as C++ symbolic systems (``"symbolic"``)."""
-    assert implementation in IMPLEMENTATIONS, implementation
+    require(implementation in IMPLEMENTATIONS, implementation)
     return build_python(block) if implementation == "python" else build_symbolic(block)

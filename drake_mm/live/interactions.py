@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import bisect
 
+from drake_mm.common.checks import require
 from drake_mm.live.controls import (
     BUTTONS,
     LOOP_BUTTONS,
@@ -43,8 +44,8 @@ class Interactions:
     interactive = False
 
     def __init__(self, initial: dict, problem: str):
-        assert set(initial) == set(SLIDERS), sorted(initial)
-        assert problem in PROBLEM_BUTTONS, problem
+        require(set(initial) == set(SLIDERS), sorted(initial))
+        require(problem in PROBLEM_BUTTONS, problem)
         self.initial = {name: float(initial[name]) for name in SLIDERS}
         self.initial_problem = problem
         self.events: list[ScriptEvent] = []

@@ -26,6 +26,7 @@ from pydrake.geometry import Role
 from drake_mm.analysis.metrics import clearance_from_shapes
 from drake_mm.robot.obstacles import obstacle_pose, obstacle_shape
 from drake_mm.schema import Obstacle
+from drake_mm.common.checks import require
 
 #: Obstacles a live run can have dropped at once.
 POOL_SIZE = 8
@@ -85,7 +86,7 @@ class ObstaclePool:
         self._box_front = self._front(station.kinematics)
         inspector = self._scene_graph.model_inspector()
         ids = list(robot.obstacle_ids)
-        assert len(ids) == first + POOL_SIZE, (len(ids), first)
+        require(len(ids) == first + POOL_SIZE, (len(ids), first))
         self._first = first
         visual = {inspector.GetName(g): g for g in inspector.GetGeometries(
             inspector.GetFrameId(ids[0]), Role.kIllustration)}

@@ -37,6 +37,7 @@ from drake_mm.control.laws.paths import (
 )
 from drake_mm.control.systems.references import default_search_windows
 from drake_mm.live.controls import PROBLEM_BUTTONS, SLIDERS, ScriptEvent
+from drake_mm.common.checks import require
 
 #: The problems in the order of the state's problem index.
 PROBLEM_ORDER = tuple(PROBLEM_BUTTONS)          # ("point", "trajectory", "path")
@@ -78,7 +79,7 @@ class LiveReference(LeafSystem):
     def __init__(self, interactions, period: float, *, trajectory=None, path=None,
                  v_P: float = 0.2, k1: float = 5.0, windows=None, on_refused=None):
         super().__init__()
-        assert period > 0, period
+        require(period > 0, period)
         self._source = interactions
         self._traj, self._path = trajectory, path
         self._v_P, self._k1 = float(v_P), float(k1)
@@ -219,5 +220,5 @@ def initial_sliders(scenario, kinematics) -> dict:
         target = np.asarray(kinematics.h_and_J(np.asarray(scenario.initial_q))[0])
     out = dict(zip(_TARGETS, (float(v) for v in target)))
     out.update({name: 0.0 for name in _OFFSETS})
-    assert set(out) == set(SLIDERS)
+    require(set(out) == set(SLIDERS), 'set(out) == set(SLIDERS)')
     return out

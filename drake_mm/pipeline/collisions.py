@@ -36,6 +36,7 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
 
 from drake_mm.schema import GuardConfig
+from drake_mm.common.checks import require
 
 
 #: Exit status of a command in which the robot touched an obstacle in a run.
@@ -107,8 +108,8 @@ class CollisionMonitor(LeafSystem):
 
     def __init__(self, robot_geometries, obstacle_ids, guards: GuardConfig):
         super().__init__()
-        assert guards.on_collision in ("stop", "continue"), guards.on_collision
-        assert guards.collision_check_period > 0, guards
+        require(guards.on_collision in ("stop", "continue"), guards.on_collision)
+        require(guards.collision_check_period > 0, guards)
         self._stop = guards.on_collision == "stop"
         self._tolerance = float(guards.collision_tolerance)
         self._pairs = [(gid, body, oid, i) for gid, body in robot_geometries

@@ -19,6 +19,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_mm.common.errors import Divergence
 from drake_mm.schema import GuardConfig
+from drake_mm.common.checks import require
 
 
 def plant_state_problem(x, layout, guards: GuardConfig, t: float):
@@ -64,7 +65,7 @@ class Watchdog(LeafSystem):
     def __init__(self, indices, nq_plant: int, nv_plant: int, guards: GuardConfig,
                  period: float):
         super().__init__()
-        assert guards.check_period > 0, guards
+        require(guards.check_period > 0, guards)
         self._guards = guards
         q, qd = indices.q_index, indices.qd_index
         self._layout = (int(q[0]), int(q[1]), int(q[2]), nq_plant + int(qd[0]),

@@ -22,6 +22,7 @@ what the compensator asked before its saturation).
 from __future__ import annotations
 
 import numpy as np
+from drake_mm.common.checks import require
 
 
 def channel_names(na: int) -> list[str]:
@@ -41,8 +42,8 @@ class LimitEvents:
 
     def __init__(self, limits, channels, period: float):
         self.limits = np.asarray(limits, dtype=float)
-        assert self.limits.ndim == 1 and np.all(self.limits > 0), limits
-        assert len(channels) == self.limits.size, (channels, limits)
+        require(self.limits.ndim == 1 and np.all(self.limits > 0), limits)
+        require(len(channels) == self.limits.size, (channels, limits))
         self.channels = list(channels)
         self.period = float(period)
         self.samples = 0

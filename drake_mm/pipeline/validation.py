@@ -90,11 +90,11 @@ FLOOR_Z = 0.0
 
 
 #: Conservative real-time factors (simulated s per wall s) of a run at the paper's
-#: 1 ms plant step, by ``implementation`` (ours: measured 7.0-10.6 with C++ blocks,
-#: 3.1 with Python blocks on a 2-core x86_64 machine; about half of that here).
+#: 1 ms plant step, by ``implementation`` (ours: about half of what
+#: benchmarks/closed_loop.py prints on a 2-core x86_64 machine, so that estimates err long).
 ASSUMED_RTF = {"symbolic": 4.0, "python": 1.5}
 #: Integration schemes that cost about one plant-rate evaluation per step; the others
-#: are counted :data:`MULTI_STAGE_COST` times as expensive (ours: measured 1.5-3.5 x).
+#: are counted :data:`MULTI_STAGE_COST` times as expensive (ours).
 SINGLE_STAGE_SCHEMES = ("explicit_euler", "semi_explicit_euler")
 MULTI_STAGE_COST = 3.0
 #: Implicit integration schemes (stable on any decaying mode).
@@ -106,11 +106,11 @@ UNSUPPORTED_SCHEMES = ("cenic",)
 WARN_WALL_S = 3600.0
 #: ... and past which it is refused unless forced (ours: 24 h).
 MAX_WALL_S = 86400.0
-#: Memory of a run apart from its log (bytes; ours: measured 187-225 MB peak resident
-#: for a paper run with figures).
+#: Memory of a run apart from its log (bytes; ours: above the peak resident size of a
+#: paper run with figures).
 BASE_RUN_BYTES = 300e6
-#: Peak memory of a run per byte of its log (ours: measured 1.8-1.9: the logger's
-#: storage grows by doubling, and the log is copied when it is collected and drawn).
+#: Peak memory of a run per byte of its log (ours: the logger's storage grows by
+#: doubling, and the log is copied when it is collected and drawn).
 LOG_MEMORY_FACTOR = 3.0
 #: Disk space kept free beyond the logs, per run (bytes; ours: figures, diagrams,
 #: scenario.yaml and summary.json take 1-3 MB).

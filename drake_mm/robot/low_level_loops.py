@@ -48,8 +48,8 @@ from drake_mm.robot.sensors import (
 
 #: Arms of up to this many joints get the gravity torque inside the loops' law (ours):
 #: their symbolic gravity forces are a few hundred terms, cheaper to evaluate than a
-#: second plant (the 3-joint arm: 2 us against 8 us a plant step in the loop); the
-#: 7-joint arm's are ~12 000 characters (31 us against 10 us): it keeps the block.
+#: second plant; a 7-joint arm's are ~12 000 characters, dearer than the plant, so it
+#: keeps the separate gravity block (benchmarks/framework_costs.py measures both).
 GRAVITY_IN_LAW_MAX_JOINTS = 3
 
 

@@ -33,6 +33,7 @@ from drake_mm.robot.model import add_mobile_manipulator, finalize_indices
 from drake_mm.robot.obstacles import register_obstacles
 from drake_mm.robot.sensors import make_odometry_and_encoders
 from drake_mm.schema import RobotConfig
+from drake_mm.common.checks import require
 
 
 @dataclasses.dataclass
@@ -99,7 +100,7 @@ def robot_plant_config(config: RobotConfig) -> MultibodyPlantConfig:
 
     Drake's default, sampled output ports, makes the plant's step an unrestricted update:
     a copy of the whole diagram's state and the invalidation of every cache at every
-    step (the bare plant: 27 against 20 us a step, ``benchmarks/robot_alone.py``).  The
+    step (``benchmarks/robot_alone.py`` measures the difference on the bare plant).  The
     loop's sampled blocks read the state just after the plant's step instead
     (:mod:`drake_mm.common.timing`).
     """
@@ -128,7 +129,7 @@ def make_robot(config: RobotConfig | None = None, obstacles=(), *,
     """
     config = config or RobotConfig()
     # The values are checked once per run, with the scenario (RobotConfig.validate).
-    assert config.time_step > 0 and 0 < config.lateral_grip <= 1.5, config
+    require(config.time_step > 0 and 0 < config.lateral_grip <= 1.5, config)
     if kinematics is None:
         kinematics = MobileManipulatorKinematics(config.model_url, **config.model_options())
     elif kinematics.key != model_key(config.model_url, config.model_options()):

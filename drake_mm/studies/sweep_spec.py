@@ -305,7 +305,7 @@ def _walk(scenario, path: str):
         if k == len(tokens) - 1:
             return parent, tok, typ
         obj = parent[tok] if isinstance(tok, int) else getattr(parent, tok)
-    raise AssertionError("unreachable")
+    raise RuntimeError("unreachable: the loop returns at the last token")
 
 
 def get_field(scenario, path: str):

@@ -79,9 +79,8 @@ every 0.014-0.022 m) suits control periods up to ~0.5 s. For :class:`SplinePath`
 (roughly arc length) the window is in metres: e.g. ``window_fwd = 3 |h_dot|_max dt``
 but below the closest-approach arc distance between branches.
 
-Cost (CPython 3.11, numpy 2, one local search with 33 samples, no re-centring):
-about 90 us on :class:`PaperPath` (8 evaluations of ``g``), 190 us on a
-:class:`SplinePath` of 30 waypoints; the global search with 2001 samples ~0.16 ms.
+Cost: a local search evaluates the path at its ``n_samples`` points; the global
+search at 2001, which is why it is kept for the first sample.
 """
 
 from __future__ import annotations

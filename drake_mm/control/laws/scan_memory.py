@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from drake_mm.common.checks import require
 
 __all__ = ["scan_points_body", "ScanMemory"]
 
@@ -60,7 +61,7 @@ class ScanMemory:
     """
 
     def __init__(self, cell: float, memory: float, radius: float, near: float = 0.0):
-        assert cell > 0 and memory >= 0 and radius > 0 and near >= 0, (cell, memory, radius)
+        require(cell > 0 and memory >= 0 and radius > 0 and near >= 0, (cell, memory, radius))
         self.cell, self.memory, self.radius = float(cell), float(memory), float(radius)
         self.near = float(near)
         self.points = np.zeros((0, 2))

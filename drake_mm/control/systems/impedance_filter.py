@@ -41,13 +41,14 @@ from drake_mm.control.laws.impedance import (
     repulsion,
 )
 from drake_mm.schema import ObstacleAvoidanceParams
+from drake_mm.common.checks import require
 
 
 def _assert_valid(params: ObstacleAvoidanceParams) -> None:
     """The parameters are checked by ``ObstacleAvoidanceParams.validate``; this only asserts."""
     p = params
     values = np.array([p.r, p.k_uobs, p.k_wobs, p.I, p.B, p.K], dtype=float)
-    assert np.all(np.isfinite(values) & (values > 0.0)), params
+    require(np.all(np.isfinite(values) & (values > 0.0)), params)
 
 
 def impedance_filter_block(params: ObstacleAvoidanceParams) -> LawBlock:

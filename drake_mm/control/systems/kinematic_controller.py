@@ -47,6 +47,7 @@ from drake_mm.control.laws.kinematic_control import (
 )
 from drake_mm.robot.model import platform_qdot
 from drake_mm.schema import KinematicControllerParams
+from drake_mm.common.checks import require
 
 #: Step (s) of the forward difference of eq. (8) along the ideal motion.
 RATE_STEP = 1e-6
@@ -88,9 +89,9 @@ class KinematicController(LeafSystem):
         na = kinematics.na
         for name, size in (("K", 3), ("L_K", 3), ("D", 2 + na), ("L_D", 2 + na),
                            ("W", 2 + na), ("k_v", na), ("theta_d", na), ("limits", 2 + na)):
-            assert np.shape(getattr(params, name)) == (size,), \
-                f"controller.{name} = {getattr(params, name)}: needs {size} values"
-        assert params.period > 0, f"controller.period = {params.period}: must be > 0"
+            require(np.shape(getattr(params, name)) == (size,),
+                    f"controller.{name} = {getattr(params, name)}: needs {size} values")
+        require(params.period > 0, f"controller.period = {params.period}: must be > 0")
         self._kin = kinematics
         self._nv = 2 + na
         self._T = float(params.period)

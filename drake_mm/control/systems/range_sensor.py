@@ -35,6 +35,7 @@ from drake_mm.common.errors import check_finite
 from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.range_scan import platform_reading, scan_angles, scan_ranges
 from drake_mm.schema import RangeSensorParams
+from drake_mm.common.checks import require
 
 __all__ = ["incidence_angle", "obstacle_prisms", "default_scanner_mount", "scanner_mount",
            "platform_footprint_box", "RangeSensor"]
@@ -147,8 +148,8 @@ class RangeSensor(LeafSystem):
                  obstacle_ids=(), platform_frame_id=None, prisms=None, mount=None,
                  footprint=None, appear_times=None, nq: int = 6):
         super().__init__()
-        assert params.max_range > 0 and params.period > 0, params
-        assert params.model in ("scanner", "all_round"), params
+        require(params.max_range > 0 and params.period > 0, params)
+        require(params.model in ("scanner", "all_round"), params)
         self._model = params.model
         self._platform = list(platform_geometry_ids)
         self._obstacles = list(obstacle_ids)
@@ -156,10 +157,12 @@ class RangeSensor(LeafSystem):
                         else np.asarray(appear_times, dtype=float))
         self._range = float(params.max_range)
         if self._model == "scanner":
-            assert platform_frame_id is not None and prisms is not None and mount is not None
-            assert footprint is not None and len(footprint) == 4
+            require(platform_frame_id is not None and prisms is not None and mount is not None,
+                    'platform_frame_id is not None and prisms is not None and mount is not None')
+            require(footprint is not None and len(footprint) == 4,
+                    'footprint is not None and len(footprint) == 4')
             self._footprint = tuple(float(v) for v in footprint)
-            assert len(prisms) == len(self._obstacles)
+            require(len(prisms) == len(self._obstacles), 'len(prisms) == len(self._obstacles)')
             self._frame = platform_frame_id
             self._prisms = list(prisms)
             self._version = None            # the scene graph's, at the last scan

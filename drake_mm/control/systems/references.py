@@ -20,6 +20,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from drake_mm.common.checks import require
 from drake_mm.common.errors import NonFiniteSignal, check_finite
 from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.paths import (
@@ -102,7 +103,7 @@ def make_trajectory_reference(trajectory, implementation: str = "symbolic"):
 
     from drake_mm.control.laws.trajectories import PiecewisePolynomialTrajectory
 
-    assert implementation in ("symbolic", "python"), implementation
+    require(implementation in ("symbolic", "python"), implementation)
     if implementation == "python":
         return TrajectoryReference(trajectory)
     m = trajectory.dim
@@ -116,7 +117,7 @@ def make_trajectory_reference(trajectory, implementation: str = "symbolic"):
                      for e in trajectory.expressions(t)]
         except (TypeError, ValueError, RuntimeError):
             return TrajectoryReference(trajectory)
-        assert len(exprs) == 3 * m, (len(exprs), m)
+        require(len(exprs) == 3 * m, (len(exprs), m))
         dummy = Variable("reference_dummy_state")
         source = SymbolicVectorSystem(time=t, state=[dummy], dynamics=[Expression(0.0)],
                                       output=exprs)
@@ -190,24 +191,24 @@ class PathReference(LeafSystem):
                  n_samples: int = 33, max_extensions: int = DEFAULT_MAX_EXTENSIONS,
                  stop_distance: float = DEFAULT_STOP_DISTANCE):
         super().__init__()
-        assert isinstance(path, Path), f"path = {path!r}: must be a Path"
-        assert np.isfinite(v_P) and v_P > 0, f"v_P = {v_P}: must be > 0"
-        assert np.isfinite(k1) and k1 >= 0, f"k1 = {k1}: must be >= 0"
-        assert np.isfinite(period) and period > 0, f"period = {period}: must be > 0"
+        require(isinstance(path, Path), f"path = {path!r}: must be a Path")
+        require(np.isfinite(v_P) and v_P > 0, f"v_P = {v_P}: must be > 0")
+        require(np.isfinite(k1) and k1 >= 0, f"k1 = {k1}: must be >= 0")
+        require(np.isfinite(period) and period > 0, f"period = {period}: must be > 0")
         self._path = path
         self._v_P = float(v_P)
         self._k1 = float(k1)
-        assert np.isfinite(stop_distance) and stop_distance >= 0, \
-            f"stop_distance = {stop_distance}: must be >= 0"
+        require(np.isfinite(stop_distance) and stop_distance >= 0,
+                f"stop_distance = {stop_distance}: must be >= 0")
         self._stop = float(stop_distance)
         back, fwd = default_search_windows(path, v_P, period)
         self._back = float(window_back if window_back is not None else back)
         self._fwd = float(window_fwd if window_fwd is not None else fwd)
-        assert self._back >= 0 and self._fwd >= 0 and self._back + self._fwd > 0, \
-            (self._back, self._fwd)
+        require(self._back >= 0 and self._fwd >= 0 and self._back + self._fwd > 0,
+                (self._back, self._fwd))
         self._n = int(n_samples)
         self._max_extensions = int(max_extensions)
-        assert self._n >= 3 and self._max_extensions >= 0, (n_samples, max_extensions)
+        require(self._n >= 3 and self._max_extensions >= 0, (n_samples, max_extensions))
         m = path.dim
         self._h = self.DeclareVectorInputPort("h", m)
         # [s, initialized]

@@ -69,6 +69,7 @@ from drake_mm.control.laws.scan_memory import (
     world_to_body,
 )
 from drake_mm.schema import SafetyParams
+from drake_mm.common.checks import require
 
 __all__ = ["Blocked", "RECOVERY_BLEND", "SafetyQP", "SafetyFilter", "make_safety_layer", "obstacle_outlines",
            "sample_offset", "STATUS"]
@@ -121,7 +122,7 @@ class SafetyQP:
         bounds = (-self.limits, self.limits) if bounds is None else bounds
         self.box.evaluator().set_bounds(bounds[0], bounds[1])
         m = len(b)
-        assert m <= self.max_rows, (m, self.max_rows)
+        require(m <= self.max_rows, (m, self.max_rows))
         A_full = np.zeros((self.max_rows, self.nv))
         lb = np.full(self.max_rows, -np.inf)
         A_full[:m], lb[:m] = A, b
@@ -190,14 +191,15 @@ class SafetyFilter(LeafSystem):
         self._v_c = self.DeclareVectorInputPort("v_c", nv)
         self._v_c_dot = self.DeclareVectorInputPort("v_c_dot", nv)
         self._q = self.DeclareVectorInputPort("q", 3 + na)
-        assert footprint is not None
+        require(footprint is not None, 'footprint is not None')
         self._footprint = tuple(float(x) for x in footprint)
         # The footprint's farthest corner from the reference point (m): omega times it
         # is the fastest a footprint point moves by the turn.
         cx, cy, hx, hy = self._footprint
         self._corner = math.hypot(abs(cx) + hx, abs(cy) + hy)
         if self._source == "scan":
-            assert angles is not None and mount is not None
+            require(angles is not None and mount is not None,
+                    'angles is not None and mount is not None')
             self._angles = np.asarray(angles, dtype=float)
             self._mount = np.asarray(mount, dtype=float)
             # Points near the platform are kept however old (the reference point's
@@ -209,7 +211,8 @@ class SafetyFilter(LeafSystem):
         else:
             # The platform against the obstacles' outlines (exact, all round); every other
             # collision geometry of the robot by the scene graph's closest points.
-            assert outlines is not None and len(outlines) == len(obstacle_ids)
+            require(outlines is not None and len(outlines) == len(obstacle_ids),
+                    'outlines is not None and len(outlines) == len(obstacle_ids)')
             self._outlines = [np.asarray(o, dtype=float).reshape(-1, 2) for o in outlines]
             self._robot_geometries = [g for g in robot_geometries
                                       if g[1] != kinematics.indices.platform_body.name()]
