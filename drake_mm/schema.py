@@ -238,7 +238,7 @@ class KinematicControllerParams:
     joint_limit_gain : 1/s, the gain of that term (ours).
     tool_axis : [x, y, z] a tool axis in the end-effector frame: adds the orientation task
         "this axis points along ``tool_axis_target``" to h (h = [h_pos, h_or], m = 5;
-        ``drake_mm.control.laws.kinematic_control.ToolAxisTask``); [] (default): the
+        ``drake_mm.control.laws.orientation.ToolAxisTask``); [] (default): the
         position task alone (m = 3).
     tool_axis_target : [x, y, z] the world direction the tool axis points along (default
         down).

@@ -10,7 +10,7 @@ from pydrake.math import RotationMatrix
 
 from pydrake.math import RollPitchYaw
 
-from drake_mm.control.laws.kinematic_control import FullOrientationTask, ToolAxisTask
+from drake_mm.control.laws.orientation import FullOrientationTask, ToolAxisTask
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.scenario import ScenarioError, load_scenario

@@ -712,7 +712,7 @@ def _check_tool_axis(sc, kin) -> None:
     if ctrl.orientation_rpy:
         from pydrake.math import RollPitchYaw, RotationMatrix
 
-        from drake_mm.control.laws.kinematic_control import FullOrientationTask
+        from drake_mm.control.laws.orientation import FullOrientationTask
 
         task = FullOrientationTask(RotationMatrix(RollPitchYaw(ctrl.orientation_rpy)).matrix())
         angle = task.angle(kin.rotation(np.asarray(sc.initial_q, dtype=float)))
@@ -723,7 +723,7 @@ def _check_tool_axis(sc, kin) -> None:
                 "error is defined below 170 deg: start the arm closer")
     if not ctrl.tool_axis:
         return
-    from drake_mm.control.laws.kinematic_control import ToolAxisTask
+    from drake_mm.control.laws.orientation import ToolAxisTask
 
     task = ToolAxisTask(ctrl.tool_axis, ctrl.tool_axis_target)
     cos = task.alignment(kin.rotation(np.asarray(sc.initial_q, dtype=float)))

@@ -37,17 +37,13 @@ import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_mm.common.checks import require
 from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
 from drake_mm.common.timing import SAMPLE_OFFSET
-from drake_mm.control.laws.kinematic_control import (
-    FullOrientationTask,
-    KinematicControlLaw,
-    SecondaryTask,
-    ToolAxisTask,
-)
+from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
+from drake_mm.control.laws.orientation import FullOrientationTask, ToolAxisTask
 from drake_mm.robot.model import platform_qdot
 from drake_mm.schema import KinematicControllerParams
-from drake_mm.common.checks import require
 
 #: Step (s) of the forward difference of eq. (8) along the ideal motion.
 RATE_STEP = 1e-6
