@@ -94,6 +94,9 @@ class Artifact:
         ``numbers(out_folder) -> data``: the numbers of the tables (JSON-able).
     tables : tuple of Table
         The blocks written from those numbers.
+    exit_statuses : tuple of int
+        The commands' exit statuses that mean they did their job (0; 5 also where a
+        run is shown blocked by the safety layer, as the narrow gap is).
     """
 
     name: str
@@ -103,6 +106,7 @@ class Artifact:
     copies: tuple = ()
     numbers: Callable[[Path], object] | None = None
     tables: tuple = field(default=())
+    exit_statuses: tuple = (0,)
 
 
 # --- the stamp ---------------------------------------------------------------------
@@ -607,7 +611,8 @@ ARTIFACTS = (
              + _figures("path_following_obstacles/", [
                  f"path_following_obstacles_{w}" for w in ("obstacle", "safety",
                                                            "stroboscopic")])
-             + _figures("narrow_gap/", ["narrow_gap_safety"])),
+             + _figures("narrow_gap/", ["narrow_gap_safety"]),
+             exit_statuses=(0, 5)),
     Artifact("sensor-models", "the obstacle run under both sensor models "
              "(docs/sensor_models.png)",
              ((PYTHON, "experiments/sensor_models.py", "--out", OUT, DURATION),), 30.0,
@@ -770,7 +775,7 @@ def make_artifact(artifact: Artifact, out_root: Path, docs_root: Path, *,
             if stdout is not None:
                 stdout.close()
         log(f"    exit {res.returncode} in {time.perf_counter() - start:.1f} s")
-        if res.returncode != 0:
+        if res.returncode not in artifact.exit_statuses:
             raise DocsError(f"{artifact.name}: `{_shown(argv)}` exited with status "
                             f"{res.returncode}")
     missing = [src for src, _ in artifact.copies if not (out / src).is_file()]

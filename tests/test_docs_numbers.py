@@ -264,3 +264,24 @@ def test_settling_table_of_a_small_json_by_hand():
         "|---|---|---|---|---|---|---|---|---|---|---|\n"
         "| trajectory_tracking | 1.200 | 1.000 | 2.000 | 0.990 | 1.000 | 1.010 "
         "| 1.25 % (θ̂5) | 0 | 1.35 mm | 0.182 mm |\n")
+
+
+def test_an_artifact_accepts_only_its_stated_exit_statuses(tmp_path):
+    """A command that exits 5 (a run blocked by the safety layer, as the narrow gap's):
+    refused by default, accepted by an artifact that states it; the narrow gap's
+    artifact states it."""
+    docs_root = tmp_path / "tree"
+    (docs_root / "docs").mkdir(parents=True)
+    script = ("import sys; from pathlib import Path; from PIL import Image; "
+              "Image.new('RGB', (4, 3)).save(Path(sys.argv[1]) / 'f.png'); sys.exit(5)")
+    argv = ((D.PYTHON, "-c", script, D.OUT),)
+    copies = (("f.png", "docs/fake.png"),)
+    with pytest.raises(D.DocsError, match="exited with status 5"):
+        D.make_artifact(D.Artifact("fake", "a test", argv, 0.0, copies=copies),
+                        tmp_path / "out", docs_root, log=lambda _: None)
+    assert not (docs_root / "docs" / "fake.png").exists()
+    record = D.make_artifact(D.Artifact("fake", "a test", argv, 0.0, copies=copies,
+                                        exit_statuses=(0, 5)),
+                             tmp_path / "out", docs_root, log=lambda _: None)
+    assert record["files"] == ["docs/fake.png"]
+    assert {a.name: a.exit_statuses for a in D.ARTIFACTS}["obstacle-runs"] == (0, 5)

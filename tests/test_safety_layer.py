@@ -148,10 +148,11 @@ def test_scan_memory_merges_cells_and_forgets():
     assert len(memory.points) == 2
     memory.add([(1.02, 0.02)], t=1.0)                             # same cell: the newest
     np.testing.assert_allclose(sorted(memory.seen), [0.0, 1.0])
-    memory.forget(2.5, 0.0, 0.0)                                  # (2, 0) is 2.5 s old
+    far = memory.forget(2.5, 0.0, 0.0)                            # (2, 0) is 2.5 s old
     np.testing.assert_allclose(memory.points, [(1.02, 0.02)])
-    memory.forget(2.5, 5.0, 0.0)                                  # 3.98 m away
-    assert len(memory.points) == 0
+    np.testing.assert_allclose(far, [math.sqrt(1.02**2 + 0.02**2)])   # kept ones' distances
+    far = memory.forget(2.5, 5.0, 0.0)                            # 3.98 m away
+    assert len(memory.points) == 0 and far.shape == (0,)
     near = ScanMemory(cell=0.1, memory=2.0, radius=3.0, near=0.5)
     near.add([(0.3, 0.0), (1.0, 0.0)], t=0.0)
     near.forget(10.0, 0.0, 0.0)           # both old; (0.3, 0) within 0.5 m: kept

@@ -82,11 +82,13 @@ class ScanMemory:
         _, first = np.unique(keys, axis=0, return_index=True)
         self.points, self.seen = points[first], seen[first]
 
-    def forget(self, t: float, x: float, y: float) -> None:
+    def forget(self, t: float, x: float, y: float) -> np.ndarray:
         """Drop the cells beyond ``radius`` of (x, y), and those older than ``memory`` at
-        time ``t`` beyond ``near`` of it."""
+        time ``t`` beyond ``near`` of it; return the distances of the cells kept from
+        (x, y), in the order of :attr:`points`."""
         if not len(self.seen):
-            return
+            return np.zeros(0)
         far = np.hypot(self.points[:, 0] - x, self.points[:, 1] - y)
         keep = (far <= self.radius) & ((t - self.seen <= self.memory) | (far <= self.near))
         self.points, self.seen = self.points[keep], self.seen[keep]
+        return far[keep]

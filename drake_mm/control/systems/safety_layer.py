@@ -240,8 +240,11 @@ class SafetyFilter(LeafSystem):
         self._anchor = slice(11 + nv, 14 + nv)
         self._steer = slice(14 + nv, 18 + nv)
         self._stall = slice(18 + nv, 19 + nv)
-        #: The obstacle points of the last sample in the platform's frame (all the
-        #: memory holds, or the outlines), for the look-ahead.
+        #: The obstacle points of the last sample (all the memory holds, or the
+        #: outlines): in the world, their distances from the platform's origin (None:
+        #: not computed), the pose; in the platform's frame once asked for
+        #: (:meth:`points_B`, for the look-ahead).
+        self._points_W, self._far, self._pose = np.zeros((0, 2)), None, (0.0, 0.0, 0.0)
         self._points_B = np.zeros((0, 2))
         # The largest change of v_s in one sample while the layer acts (inf: free).
         self._dv = period * np.concatenate([[params.acceleration[0], params.acceleration[1]],
@@ -285,11 +288,34 @@ class SafetyFilter(LeafSystem):
             self._memory.add(body_to_world(
                 scan_points_body(scan[3:], self._angles, self._mount), x, y, psi), t_scan)
         if not len(self._memory.seen):
-            self._points_B = self._no_rows[3]
+            self._set_points(self._no_rows[3], None, q)
             return self._no_rows[3], t_scan
-        self._memory.forget(t, x, y)
-        self._points_B = world_to_body(self._memory.points, x, y, psi)
-        return self._points_B, t_scan
+        far = self._memory.forget(t, x, y)
+        self._set_points(self._memory.points, far, q)
+        if not len(far) or float(np.min(far)) > self._corner + self._p.influence_distance:
+            # Every point is beyond d_i of the footprint (the footprint lies within
+            # ``corner`` of the platform's origin): no damper rows.
+            return self._no_rows[3], t_scan
+        return self.points_B(), t_scan
+
+    def _set_points(self, points_W, far, q) -> None:
+        """Keep the obstacle points of this sample (world frame) for :meth:`points_B`:
+        ``far`` their distances from the platform's origin (None: not known)."""
+        self._points_W, self._far, self._pose = points_W, far, (q[0], q[1], q[2])
+        self._points_B = None
+
+    def points_B(self, reach: float = math.inf) -> np.ndarray:
+        """This sample's obstacle points in the platform's frame, (n, 2): all of them, or
+        a subset holding every one within ``reach`` of the platform's origin."""
+        if self._points_B is not None:
+            return self._points_B
+        pts, far = self._points_W, self._far
+        if math.isfinite(reach) and far is not None:
+            # (a margin over ``reach``: the caller's own test on the platform-frame
+            # points decides)
+            return world_to_body(pts[far <= reach + 1e-6], *self._pose)
+        self._points_B = world_to_body(pts, *self._pose)
+        return self._points_B
 
     def platform_rows(self, points_B):
         """``(A, b, d, kept)``: the damper rows (S3) of the obstacle points ``points_B``
@@ -315,8 +341,8 @@ class SafetyFilter(LeafSystem):
             return A, b, d, body_to_world(points_B[kept], q[0], q[1], q[2]), t_scan
         there = [o for o, t_appear in zip(self._outlines, self._appear) if t >= t_appear]
         outline_W = np.vstack(there) if there else self._no_rows[3]
-        self._points_B = world_to_body(outline_W, q[0], q[1], q[2])
-        A0, _, d0, kept = self.platform_rows(self._points_B)
+        self._set_points(outline_W, None, q)
+        A0, _, d0, kept = self.platform_rows(self.points_B())
         query = self._query.Eval(context)
         rows, dists, points = list(A0), list(d0), list(outline_W[kept])
         for gid, t_appear in zip(self._obstacles, self._appear):
@@ -410,7 +436,7 @@ class SafetyFilter(LeafSystem):
         self.counts = {"closed_form": 0, "qp": 0}
         self.steered = 0
         self.recoveries = 0
-        self._points_B = self._no_rows[3]
+        self._set_points(self._no_rows[3], None, np.zeros(3))
         if self._source == "scan":
             self._memory.clear()
         self._sample(context, discrete_state, self._x0.copy())
@@ -427,11 +453,11 @@ class SafetyFilter(LeafSystem):
         for name, value in (("v_c", v_c), ("q", q)):
             if not math.isfinite(value @ value):
                 check_finite(self.get_name(), name, value, t)
-        v_c_dot = self._v_c_dot.Eval(context)
         p = self._p
         if x[4]:                                        # blocked: at rest, then the end
             discrete_state.get_mutable_vector(self._correction).SetFromVector(-v_c)
-            discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(-v_c_dot)
+            discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(
+                -self._v_c_dot.Eval(context))
             if t - x[8] >= p.stop_time - 1e-12:
                 raise Blocked(self._message(), self.blocked)
             return
@@ -493,7 +519,8 @@ class SafetyFilter(LeafSystem):
         discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
         # A corrected channel is held over the sample: its rate is 0, not eq. (8)'s.
         discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(
-            np.where(correction != 0.0, -v_c_dot, 0.0))
+            np.where(correction != 0.0, -self._v_c_dot.Eval(context), 0.0)
+            if correction.any() else np.zeros_like(correction))
         discrete_state.get_mutable_vector(self._internal).SetFromVector(x)
 
     def look_ahead(self, v_c, q, t, steer):
@@ -513,7 +540,7 @@ class SafetyFilter(LeafSystem):
             u_c = float(v_c[0])
             horizon = max(p.lookahead_time, p.lookahead_distance / max(abs(u_c), 1e-3))
             reach = self._corner + p.lookahead_clearance + abs(u_c) * horizon
-            pts = self._points_B
+            pts = self.points_B(reach)
             if len(pts):
                 pts = pts[np.einsum("ij,ij->i", pts, pts) <= reach * reach]
             if len(pts):
