@@ -449,6 +449,33 @@ def fault_table(data: dict) -> str:
     return markdown(data["rows"], data["cases"])
 
 
+# --- the error budget -------------------------------------------------------------
+
+#: The error budget's rows, in order: (key in budget.json, the row's label).
+BUDGET_ROWS = (("ideal", "(a) ideal velocity tracking (eq. 8, solve_ivp)"),
+               ("sampled", "(b) + 200 Hz sampled controller"),
+               ("none", "(c) + plant and velocity loops, no compensation"),
+               ("fixed", "(d) + fixed compensation (30 % wrong χ̂)"),
+               ("adaptive", "(e) + adaptive compensation"))
+
+
+def budget_numbers(out: Path) -> dict:
+    """``budget.json`` of ``drake-mm error-budget``: per problem and row, the RMS of the
+    error over the second half and the final error (m)."""
+    return json.loads((out / "budget.json").read_text())
+
+
+def budget_table(data: dict) -> str:
+    """The error budget's table (docs/control_quality.md): RMS over the second half,
+    tracking's ‖h̃‖ and path following's ρ."""
+    lines = ["| | tracking ‖h̃‖, RMS 2nd half | path ρ, RMS 2nd half |", "|---|---|---|"]
+    for key, label in BUDGET_ROWS:
+        cells = [_mm(data[problem][key]["rms_second_half_m"])
+                 for problem in ("trajectory_tracking", "path_following")]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 # --- identify ---------------------------------------------------------------------
 
 _CHI = re.compile(r"^chi = \[([^\]]*)\]", re.M)
@@ -601,7 +628,9 @@ ARTIFACTS = (
              tables=(Table("docs/reliability.md", "fault-table", fault_table),)),
     Artifact("error-budget", "the error budget's figure (docs/error_budget.png)",
              (_run("error-budget", "--out", OUT, DURATION),), 120.0,
-             copies=(("error_budget.png", "docs/error_budget.png"),)),
+             copies=(("error_budget.png", "docs/error_budget.png"),),
+             numbers=budget_numbers,
+             tables=(Table("docs/control_quality.md", "error-budget", budget_table),)),
     Artifact("obstacle-runs", "the slalom, the path with obstacles and the narrow gap "
              "(docs/obstacle_slalom_*, path_following_obstacles_*, narrow_gap_safety.png)",
              (_run("run", "obstacle_slalom", "path_following_obstacles",
