@@ -626,7 +626,8 @@ ARTIFACTS = (
              (_run("fault-table", "--out", OUT, "-q", DURATION),), 420.0,
              numbers=fault_numbers,
              tables=(Table("docs/reliability.md", "fault-table", fault_table),)),
-    Artifact("error-budget", "the error budget's figure (docs/error_budget.png)",
+    Artifact("error-budget", "the error budget's table and figure (docs/control_quality.md, "
+             "docs/error_budget.png)",
              (_run("error-budget", "--out", OUT, DURATION),), 120.0,
              copies=(("error_budget.png", "docs/error_budget.png"),),
              numbers=budget_numbers,
