@@ -5,7 +5,8 @@
 Runs ``obstacle_avoidance`` with ``sensor.model: scanner`` (the default: a forward
 180 deg laser scan) and ``all_round`` (the platform's distance to the obstacle seen
 all round), then draws ``sensor_models.png`` in the output folder: the top view of
-both runs, the sensed d and alpha, and omega_obs.  It prints, per model, the samples
+both runs, the sensed d and alpha, and omega_obs (the all-round run's safety layer
+reads the obstacles' outlines, ``safety.source: scene_graph``: it has no scan).  It prints, per model, the samples
 inside the interaction zone (d < r) and those among them with |alpha| > pi/2, where
 eqs. (10)-(11) change the sign of the "repulsion".
 """
@@ -36,6 +37,10 @@ def main(argv=None) -> int:
     def sensor(model):
         def change(sc):
             sc.sensor.model = model
+            if model == "all_round":
+                # The safety layer's scan memory needs the scanner's rays; with the
+                # all-round sensor it reads the obstacles' outlines instead.
+                sc.safety.source = "scene_graph"
         return change
 
     runs = run_variants(base, {m: (f"obstacle_avoidance_{m}", sensor(m)) for m in MODELS},
