@@ -2,7 +2,11 @@
 --force, the old files are moved aside, never deleted or mixed); a sample count
 beyond MAX_RUNS is refused at once."""
 
+import contextlib
 import json
+import socket
+import threading
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -71,19 +75,16 @@ def test_a_huge_sample_count_is_refused_at_once(tmp_path):
         expand_sweep(load_sweep(f), tmp_path)
 
 
-def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
-    import socket
-    import threading
-    import time
-
-    from drake_mm.studies.sweep.cluster import probe_scheduler
-
+@contextlib.contextmanager
+def _silent_server():
+    """A TCP port that accepts every connection and never says a word: yields its
+    ``tcp://`` address and the list of connections it accepted."""
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen(4)
     accepted, stop = [], threading.Event()
 
-    def accept():                       # accepts every connection, never says a word
+    def accept():
         server.settimeout(0.1)
         while not stop.is_set():
             try:
@@ -93,15 +94,21 @@ def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
 
     thread = threading.Thread(target=accept, daemon=True)
     thread.start()
-    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
-    start = time.monotonic()
     try:
-        with pytest.raises(SweepError, match=r"no Dask scheduler answered there within 1 s"):
-            probe_scheduler(address, timeout=1.0)
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}", accepted
     finally:
         stop.set()
         thread.join()
         server.close()
+
+
+def test_a_scheduler_port_that_never_answers_is_an_error_in_bounded_time():
+    from drake_mm.studies.sweep.cluster import probe_scheduler
+
+    start = time.monotonic()
+    with _silent_server() as (address, accepted):
+        with pytest.raises(SweepError, match=r"no Dask scheduler answered there within 1 s"):
+            probe_scheduler(address, timeout=1.0)
     assert accepted and time.monotonic() - start < 30.0      # bounded, not for ever
 
 
@@ -109,39 +116,16 @@ def test_a_scheduler_that_never_answers_leaves_no_sweep_folder(tmp_path, monkeyp
                                                                 capsys):
     """``drake-mm sweep --scheduler`` to a port that accepts and never answers: exit 2
     with one line, and the new ``--out`` is not left behind (no sweep.json, no runs/)."""
-    import socket
-    import threading
-
     import drake_mm.studies.sweep.cluster as cluster
     from drake_mm.cli import main
 
     monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT", 1.0)
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(4)
-    stop = threading.Event()
-    accepted = []
-
-    def accept():                       # accepts every connection, never says a word
-        server.settimeout(0.1)
-        while not stop.is_set():
-            try:
-                accepted.append(server.accept()[0])
-            except OSError:
-                pass
-
-    thread = threading.Thread(target=accept, daemon=True)
-    thread.start()
     f = tmp_path / "s.yaml"
     f.write_text("base: trajectory_tracking\n")
     out = tmp_path / "out"
-    try:
+    with _silent_server() as (address, accepted):
         status = main(["sweep", str(f), "--out", str(out), "--duration", "0.2",
-                       "--scheduler", f"tcp://127.0.0.1:{server.getsockname()[1]}"])
-    finally:
-        stop.set()
-        thread.join()
-        server.close()
+                       "--scheduler", address])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and accepted
     assert len(err) == 1 and "no Dask scheduler answered there within 1 s" in err[0]

@@ -70,6 +70,18 @@ def _start(*args, held=None):
                             preexec_fn=default_signals)
 
 
+def _stopped_by_sigterm(proc, run_dir):
+    """``(stdout, summary)`` of a run stopped by SIGTERM before its simulation: exit 1,
+    no traceback, the stop said on stderr, a summary saying it is incomplete."""
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stdout + stderr
+    assert "Traceback" not in stderr
+    assert "interrupted by SIGTERM: the remaining runs are not started" in stderr
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is False and summary["signal"] == "SIGTERM"
+    return stdout, summary
+
+
 def _digests(folder):
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.iterdir()) if p.is_file()}
@@ -359,13 +371,8 @@ def test_a_signal_during_the_build_writes_a_summary_saying_so(tmp_path):
                   held=("run", "prepare_run", "BUILDING", tmp_path / "never"))
     _wait_for(proc, "BUILDING")
     proc.send_signal(signal.SIGTERM)
-    stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 1, stdout + stderr
-    assert "Traceback" not in stderr
-    assert "interrupted by SIGTERM: the remaining runs are not started" in stderr
     run_dir = out / "tracking"
-    summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["complete"] is False and summary["signal"] == "SIGTERM"
+    _, summary = _stopped_by_sigterm(proc, run_dir)
     assert summary["stopped_because"] == ("interrupted by SIGTERM while building the "
                                           "diagram, before the simulation started")
     assert summary["simulated_s"] == 0.0
@@ -385,15 +392,10 @@ def test_a_signal_as_the_run_takes_its_folder_writes_a_summary_saying_so(tmp_pat
     _wait_for(proc, "TAKING")
     proc.send_signal(signal.SIGTERM)  # pending before GO exists: handled while held
     go.touch()
-    stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 1, stdout + stderr
-    assert "Traceback" not in stderr
-    assert "interrupted by SIGTERM: the remaining runs are not started" in stderr
+    run_dir = out / "tracking"
+    stdout, summary = _stopped_by_sigterm(proc, run_dir)
     assert "[1/1] tracking" in stdout
     assert "INCOMPLETE: interrupted by SIGTERM while starting the run" in stdout
-    run_dir = out / "tracking"
-    summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["complete"] is False and summary["signal"] == "SIGTERM"
     assert summary["stopped_because"] == ("interrupted by SIGTERM while starting the "
                                           "run, before the simulation started")
     assert "duration: 0.5" in (run_dir / "scenario.yaml").read_text()

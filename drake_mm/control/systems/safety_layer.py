@@ -244,8 +244,7 @@ class SafetyFilter(LeafSystem):
         #: outlines): in the world, their distances from the platform's origin (None:
         #: not computed), the pose; in the platform's frame once asked for
         #: (:meth:`points_B`, for the look-ahead).
-        self._points_W, self._far, self._pose = np.zeros((0, 2)), None, (0.0, 0.0, 0.0)
-        self._points_B = np.zeros((0, 2))
+        self._set_points(np.zeros((0, 2)), None, np.zeros(3))
         # The largest change of v_s in one sample while the layer acts (inf: free).
         self._dv = period * np.concatenate([[params.acceleration[0], params.acceleration[1]],
                                             np.full(na, np.inf)])
