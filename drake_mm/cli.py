@@ -127,7 +127,9 @@ def _locked_runs(out: Path, runs, wait: bool):
 def _checked_batch(files, out, duration, force):
     """Every bad input of a batch, before anything runs: the checked runs, or None after
     printing the one-line error (exit status 2)."""
-    from drake_mm.pipeline.validation import OutputError, ScenarioError, check_batch
+    from drake_mm.common.errors import OutputError
+    from drake_mm.pipeline.batch_checks import check_batch
+    from drake_mm.pipeline.scenario import ScenarioError
 
     try:
         return check_batch(files, out, duration=duration, force=force)
@@ -238,8 +240,8 @@ def _robot_notes(scenario) -> str:
 def _run_checked(runs, out, html, figures, *, quiet) -> int:
     """Run checked runs one after the other (their folders locked); the exit status."""
     from drake_mm.common.atomic import json_text, write_text
+    from drake_mm.common.errors import OutputError
     from drake_mm.pipeline.run import run_scenario
-    from drake_mm.pipeline.validation import OutputError
 
     status = 0
     start = time.perf_counter()
@@ -387,7 +389,8 @@ def main(argv=None) -> int:
 
 def _study(args) -> int:
     """error-budget, fault-table or sweep, its ``--out`` checked first."""
-    from drake_mm.pipeline.validation import OutputError, check_output_dir
+    from drake_mm.common.errors import OutputError
+    from drake_mm.pipeline.batch_checks import check_output_dir
 
     try:  # a file, an unwritable folder: refused before anything runs
         check_output_dir(args.out)

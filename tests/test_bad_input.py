@@ -22,20 +22,15 @@ import pytest
 
 from drake_mm import cli
 from drake_mm.common.atomic import atomic_write
+from drake_mm.common.errors import OutputError
 from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline import batch_checks, budget
 from drake_mm.pipeline import run as run_module
 from drake_mm.pipeline import scenario as scenario_module
-from drake_mm.pipeline import validation
+from drake_mm.pipeline.batch_checks import check_output_dir, load_checked
+from drake_mm.pipeline.budget import MAX_WALL_S, check_run_time, estimate_run
 from drake_mm.pipeline.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
-from drake_mm.pipeline.validation import (
-    MAX_WALL_S,
-    OutputError,
-    check_output_dir,
-    check_run_time,
-    check_scenario,
-    estimate_run,
-    load_checked,
-)
+from drake_mm.pipeline.validation import check_scenario
 from drake_mm.schema import Scenario
 
 TRAJECTORY = EXPERIMENTS_DIR / "trajectory_tracking.yaml"
@@ -329,7 +324,7 @@ def test_estimate_of_path_following_adds_rho_and_s():
 
 
 def test_a_log_larger_than_the_memory_is_refused(monkeypatch):
-    monkeypatch.setattr(validation, "available_memory_bytes", lambda: 1e9)
+    monkeypatch.setattr(budget, "available_memory_bytes", lambda: 1e9)
     sc = load_scenario(TRAJECTORY)
     sc.log_period = 0.001
     check_scenario(sc)  # 60001 samples x 76 x 8 = 36.5 MB of log: 410 MB, fits in 1 GB
@@ -345,7 +340,7 @@ def test_a_log_larger_than_the_memory_is_refused(monkeypatch):
 
 
 def test_available_memory_is_read_from_the_machine():
-    avail = validation.available_memory_bytes()
+    avail = budget.available_memory_bytes()
     with open("/proc/meminfo") as f:
         fields = dict(line.split(":", 1) for line in f)
     mem_available = float(fields["MemAvailable"].split()[0]) * 1024
@@ -473,7 +468,7 @@ def test_out_that_cannot_be_written(tmp_path, monkeypatch):
     else:  # root writes anywhere: the refusal of the operating system, simulated
         def denied(path, *args, **kwargs):
             raise PermissionError(errno.EACCES, "Permission denied", str(path))
-        monkeypatch.setattr(validation, "open", denied, raising=False)
+        monkeypatch.setattr(batch_checks, "open", denied, raising=False)
     try:
         status, _, err = cli_main("run", TRAJECTORY, "--out", out)
     finally:
@@ -497,7 +492,7 @@ def test_not_enough_disk_for_the_logs(tmp_path, monkeypatch):
     import collections
 
     usage = collections.namedtuple("usage", "total used free")
-    monkeypatch.setattr(validation.shutil, "disk_usage", lambda p: usage(1e9, 1e9 - 1e6, 1e6))
+    monkeypatch.setattr(batch_checks.shutil, "disk_usage", lambda p: usage(1e9, 1e9 - 1e6, 1e6))
     status, _, err = cli_main("run", TRAJECTORY, "--out", tmp_path / "out")
     # 1201 samples x 76 x 8 = 730208 bytes of log + 20 MB for the rest = 20.7 MB.
     assert status == 2

@@ -25,7 +25,7 @@ def _count(monkeypatch, module, name):
 def test_a_run_parses_the_model_once_and_checks_the_scenario_once(monkeypatch):
     sc = load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml")
     sc.name = "counted"   # a scenario this process has not checked yet
-    validation._KINEMATICS.pop(sc.robot.model_url, None)
+    kinematics_module.KINEMATICS_BY_URL.pop(sc.robot.model_url, None)
     parses_kin = _count(monkeypatch, kinematics_module, "add_mobile_manipulator")
     parses_plant = _count(monkeypatch, subsystem, "add_mobile_manipulator")
     checks = _count(monkeypatch, validation, "_check_reach")

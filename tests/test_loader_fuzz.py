@@ -30,8 +30,9 @@ from hypothesis import strategies as st
 
 from drake_mm import cli
 from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline.batch_checks import load_checked
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
-from drake_mm.pipeline.validation import check_scenario, load_checked
+from drake_mm.pipeline.validation import check_scenario
 from drake_mm.schema import Scenario
 
 EXAMPLES = 300

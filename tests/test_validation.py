@@ -12,11 +12,11 @@ from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.validation import (
     ScenarioError,
-    arm_height_range,
     check_scenario,
     kinematics_for,
     platform_footprint,
 )
+from drake_mm.robot.facts import arm_height_range
 from drake_mm.schema import Obstacle, Scenario
 
 EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files

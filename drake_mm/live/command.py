@@ -111,6 +111,7 @@ def main(scenario_file, args, print_summary=None) -> int:
     """Run ``drake-mm live``; the exit status.  ``print_summary(summary)`` prints the
     run's result line (the command line's)."""
     from drake_mm.common.atomic import FolderBusy
+    from drake_mm.common.errors import OutputError
     from drake_mm.live.controls import ScriptError, load_script
     from drake_mm.live.driver import LiveRun
     from drake_mm.live.interactions import (
@@ -119,15 +120,10 @@ def main(scenario_file, args, print_summary=None) -> int:
         ScriptedInteractions,
     )
     from drake_mm.live.reference import initial_sliders, live_reference_for
+    from drake_mm.pipeline.batch_checks import check_output_dir, load_checked
     from drake_mm.pipeline.collisions import batch_exit_status
     from drake_mm.pipeline.run import run_scenario, stop_signals
-    from drake_mm.pipeline.validation import (
-        OutputError,
-        ScenarioError,
-        check_output_dir,
-        kinematics_for,
-        load_checked,
-    )
+    from drake_mm.pipeline.validation import ScenarioError, kinematics_for
 
     if not _check_args(args):
         return 2

@@ -37,12 +37,12 @@ import numpy as np
 from drake_mm.experiments import EXPERIMENTS_DIR, PAPER_EXPERIMENTS
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 from drake_mm.pipeline.validation import (
-    arm_height_range,
     check_scenario,
     fill_model_defaults,
     kinematics_for,
     start_near_reference,
 )
+from drake_mm.robot.facts import arm_height_range
 
 __all__ = ["InitRobotResult", "init_robot"]
 

@@ -67,13 +67,13 @@ from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.analysis.metrics import compute_metrics, platform_clearance
 from drake_mm.common import atomic
 from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_reason
+from drake_mm.common.errors import OutputError
 from drake_mm.pipeline.collisions import CollisionMonitor, robot_collision_geometries
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite, fastest_channel
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names
 from drake_mm.pipeline.robot_notes import model_summary
 from drake_mm.pipeline.scenario import dump_scenario
 from drake_mm.pipeline.station import Station, build_station
-from drake_mm.pipeline.validation import OutputError
 from drake_mm.robot.subsystem import robot_velocity_limits
 from drake_mm.schema import Scenario
 

@@ -15,7 +15,7 @@ then adds what needs the model or more than one field:
 - reachability: every desired end-effector height (the target, the trajectory sampled
   every 0.1 s over [0, duration], the path sampled over its parameter) inside the
   height range of the arm, computed from the model over its joint limits
-  (:func:`arm_height_range`);
+  (:func:`drake_mm.robot.facts.arm_height_range`);
 - the start: the end effector no farther from the reference's h_d(0) than
   ``guards.max_error`` (the controller would stop the run at its first sample);
 - the adaptation's leakage (eq. 30) no faster than the integrator's steps can follow;
@@ -28,57 +28,45 @@ then adds what needs the model or more than one field:
   ``accuracy`` > 0, ``target_realtime_rate`` >= 0;
 - what the machine can do: every periodic event (``log_period``, ``controller.period``,
   ``sensor.period``, ``guards.check_period``, ``faults.noise.period``) no shorter than
-  the plant step, and the memory the run would need (:func:`estimate_run`: the log's
-  size from :mod:`drake_mm.analysis.log_schema`) within what the machine has available.
+  the plant step, and the memory the run would need
+  (:func:`drake_mm.pipeline.budget.estimate_run`: the log's size from
+  :mod:`drake_mm.analysis.log_schema`) within what the machine has available.
 
 Every error is a :class:`ScenarioError` (a ValueError) whose message names the field
 (``controller.K``, ``reference.target``, ``obstacles[0].position``, ``initial_q[4]``),
 the bad value and what is allowed.  The kinematics and the facts derived from the
 model (height range, footprint) are built once per ``model_url`` and cached.
 
-Before a batch of runs, :func:`check_batch` is the one place the command line checks
-its input: each file read and loaded (:func:`drake_mm.pipeline.scenario.load_scenario`),
-checked, its run length estimated at a stated speed (:func:`check_run_time`: a warning
-past :data:`WARN_WALL_S`, refused past :data:`MAX_WALL_S` unless forced), the names
-distinct, and the output folder usable (:func:`check_output_dir`).
+What a run costs the machine is estimated in :mod:`drake_mm.pipeline.budget`; the checks
+of a batch of runs before it runs (the files, the names, the output folder) are
+:mod:`drake_mm.pipeline.batch_checks`; the facts computed from the model alone (the
+height range, the URDF's inertias) :mod:`drake_mm.robot.facts`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import errno
 import math
-import os
 import re
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-from drake_mm.robot.kinematics import KINEMATICS_BY_URL, shared_kinematics
-
-from drake_mm.analysis.log_schema import SIGNALS
-from drake_mm.common.errors import OutputError
 from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
-from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
+from drake_mm.pipeline.budget import _check_event_periods, _check_memory, _fmt, estimate_run
+from drake_mm.pipeline.scenario import ScenarioError, dump_scenario
+from drake_mm.robot.facts import arm_height_range, is_shipped_model, model_inertials
+from drake_mm.robot.kinematics import shared_kinematics
 
 __all__ = [
     "ScenarioError",
-    "OutputError",
     "check_scenario",
     "kinematics_for",
     "fill_model_defaults",
-    "arm_height_range",
+    "start_near_reference",
     "platform_footprint",
+    "null_space_kept",
+    "null_space_avoidance_warning",
     "TRAJECTORY_SAMPLE_PERIOD",
-    "RunEstimate",
-    "estimate_run",
-    "available_memory_bytes",
-    "check_run_time",
-    "check_output_dir",
-    "CheckedRun",
-    "load_checked",
-    "check_batch",
 ]
 
 #: Time step (s) at which a trajectory reference is sampled for the reach check.
@@ -89,57 +77,18 @@ REACH_TOLERANCE = 1e-6
 FLOOR_Z = 0.0
 
 
-#: Conservative real-time factors (simulated s per wall s) of a run at the paper's
-#: 1 ms plant step, by ``implementation`` (ours: about half of what
-#: benchmarks/closed_loop.py prints on a 2-core x86_64 machine, so that estimates err long).
-ASSUMED_RTF = {"symbolic": 4.0, "python": 1.5}
-#: Integration schemes that cost about one plant-rate evaluation per step; the others
-#: are counted :data:`MULTI_STAGE_COST` times as expensive (ours).
-SINGLE_STAGE_SCHEMES = ("explicit_euler", "semi_explicit_euler")
-MULTI_STAGE_COST = 3.0
 #: Implicit integration schemes (stable on any decaying mode).
 IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
 #: Integration schemes that cannot run this diagram ("cenic" needs a subsystem named
 #: "plant").
 UNSUPPORTED_SCHEMES = ("cenic",)
-#: Estimated wall time (s) past which a run is announced with a warning (ours: 1 h) ...
-WARN_WALL_S = 3600.0
-#: ... and past which it is refused unless forced (ours: 24 h).
-MAX_WALL_S = 86400.0
-#: Memory of a run apart from its log (bytes; ours: above the peak resident size of a
-#: paper run with figures).
-BASE_RUN_BYTES = 300e6
-#: Peak memory of a run per byte of its log (ours: the logger's storage grows by
-#: doubling, and the log is copied when it is collected and drawn).
-LOG_MEMORY_FACTOR = 3.0
-#: Disk space kept free beyond the logs, per run (bytes; ours: figures, diagrams,
-#: scenario.yaml and summary.json take 1-3 MB).
-OUTPUT_MARGIN_BYTES = 20e6
 #: A run's name is a folder name.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
 
 # ----------------------------------------------------------------------------
-# formatting
-# ----------------------------------------------------------------------------
-def _fmt(value) -> str:
-    """Compact text of a number or a (nested) list: [3, -2, 1.5]."""
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return repr(value)
-    return f"{x:.6g}"
-
-
-# ----------------------------------------------------------------------------
 # facts from the model (cached per model_url)
 # ----------------------------------------------------------------------------
-_KINEMATICS = KINEMATICS_BY_URL  # one cache per process, shared with the metrics, figures
-_HEIGHT_RANGE: dict = {}
-
-
 def kinematics_for(model_url):
     """The shared :class:`MobileManipulatorKinematics` of ``model_url`` (a URL, or a
     :class:`~drake_mm.schema.RobotConfig` with its model options; built once per
@@ -159,74 +108,6 @@ def kinematics_for(model_url):
         raise ScenarioError(
             f"robot.model_url = {url!r}: cannot load the robot model ({err})"
         ) from err
-
-
-def _arm_limits(kin):
-    lo, hi = kin.joint_limits()
-    lo = np.where(np.isfinite(lo), lo, -math.pi)
-    hi = np.where(np.isfinite(hi), hi, math.pi)
-    return lo, hi
-
-
-def arm_height_range(kin) -> tuple[float, float]:
-    """(z_min, z_max) of the end effector over the arm's joint limits, from the model.
-
-    The platform stands on the floor, so h_z depends only on the arm angles.  Leading
-    arm joints whose axis is vertical (a yaw joint at the arm's base) do not change
-    any height and are held at 0 (or the nearest limit).  The others are sampled on a
-    grid over their limits (about 3000 points; h from the plant) and the best grid
-    points are refined with bounded L-BFGS-B using the z row of J.
-    Cached on the model's key (URL and options).
-    """
-    key = kin.key
-    if key in _HEIGHT_RANGE:
-        return _HEIGHT_RANGE[key]
-    plant = kin.plant
-    lo, hi = _arm_limits(kin)
-    q0 = np.zeros(kin.nq)
-    q0[3:] = np.clip(0.0, lo, hi)
-
-    # Which leading joints turn about the vertical (the base yaw is vertical too).
-    vertical = set(kin.leading_vertical_joints())
-    free = [k for k in range(kin.na) if k not in vertical]
-
-    if not free:
-        z = float(kin.h(q0)[2])
-        _HEIGHT_RANGE[key] = (z, z)
-        return z, z
-
-    n = int(min(61, max(3, round(3000 ** (1.0 / len(free))))))
-    axes = [np.linspace(lo[k], hi[k], n) for k in free]
-    grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
-    q = q0.copy()
-    zs = np.empty(len(grid))
-    for i, th in enumerate(grid):
-        q[3 + np.asarray(free)] = th
-        zs[i] = kin.h(q)[2]
-
-    from scipy.optimize import minimize
-
-    idx = 3 + np.asarray(free)
-    cols = 2 + np.asarray(free)  # J is w.r.t. v = [u, omega, theta_dot...]
-    bounds = list(zip(lo[free], hi[free]))
-
-    def refine(sign):
-        def f(x):
-            qq = q0.copy()
-            qq[idx] = x
-            h, J = kin.h_and_J(qq)
-            return sign * h[2], sign * J[2, cols]
-
-        best = sign * (zs.min() if sign > 0 else zs.max())
-        for i in np.argsort(sign * zs)[:3]:
-            res = minimize(f, grid[i], jac=True, method="L-BFGS-B", bounds=bounds,
-                           options=dict(ftol=1e-15, gtol=1e-12))
-            best = min(best, float(res.fun))
-        return sign * best
-
-    z_range = (refine(+1.0), refine(-1.0))
-    _HEIGHT_RANGE[key] = z_range
-    return z_range
 
 
 def platform_footprint(kin):
@@ -346,198 +227,6 @@ def _check_simulator(sc) -> None:
                             "as possible)")
 
 
-def _event_periods(sc):
-    """(field, period) of every periodic event of a run."""
-    periods = [("log_period", sc.log_period), ("controller.period", sc.controller.period),
-               ("sensor.period", sc.sensor.period),
-               ("guards.check_period", sc.guards.check_period)]
-    noise = sc.faults.noise
-    if len(noise.q_sigma) or len(noise.v_sigma):
-        periods.append(("faults.noise.period", noise.period))
-    return periods
-
-
-def _check_event_periods(sc, est) -> None:
-    step = sc.robot.time_step
-    for where, period in _event_periods(sc):
-        if period < step * (1 - 1e-9):
-            cost = ""
-            if where == "log_period":
-                cost = (f"; the log would hold {est.samples:.3g} samples, "
-                        f"{_bytes(est.log_bytes)}")
-            raise ScenarioError(
-                f"{where} = {_fmt(period)} s: shorter than the plant step robot.time_step "
-                f"= {_fmt(step)} s (the state changes once per step, and each event "
-                f"forces the simulator to stop{cost}); allowed: >= robot.time_step")
-
-
-# ----------------------------------------------------------------------------
-# what a run costs the machine
-# ----------------------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class RunEstimate:
-    """What a run will take, estimated from the scenario before it runs.
-
-    Attributes
-    ----------
-    samples : logged samples (duration / log_period + 1).
-    values_per_sample : numbers per sample in ``log.npz`` (every array of
-        :mod:`drake_mm.analysis.log_schema`, arm_points and t included).
-    log_bytes : size of ``log.npz`` (8 bytes per number).
-    memory_bytes : peak memory of the run: :data:`BASE_RUN_BYTES` +
-        :data:`LOG_MEMORY_FACTOR` x ``log_bytes``.
-    steps : simulator steps (duration / the shorter of the plant step and the
-        integrator's largest step).
-    wall_s : wall time at :data:`ASSUMED_RTF` (scaled by the step and the integration
-        scheme; at least duration / target_realtime_rate when that is set).
-    """
-
-    samples: float
-    values_per_sample: int
-    log_bytes: float
-    memory_bytes: float
-    steps: float
-    wall_s: float
-
-    def describe(self) -> str:
-        """One line: samples, log size, memory, wall time."""
-        return (f"{self.samples:.3g} samples of {self.values_per_sample} values "
-                f"(log.npz {_bytes(self.log_bytes)}), peak memory about "
-                f"{_bytes(self.memory_bytes)}, about {_duration(self.wall_s)} wall")
-
-
-def _shape_size(shape: str, na: int) -> tuple[bool, int]:
-    """(per sample?, numbers) of a log_schema shape text like '(N, 3+na)', '(2+na,)'."""
-    dims = [d.strip() for d in shape.strip("()").split(",") if d.strip()]
-    per_sample = bool(dims) and dims[0] == "N"
-    size = 1
-    for d in dims[1:] if per_sample else dims:
-        size *= sum(na if term.strip() == "na" else int(term) for term in d.split("+"))
-    return per_sample, size
-
-
-def estimate_run(scenario, na: int | None = None) -> RunEstimate:
-    """The :class:`RunEstimate` of ``scenario`` (``na``: arm joints; default from
-    ``initial_q``).  Only arithmetic: no model is built."""
-    sc = scenario
-    na = len(sc.initial_q) - 3 if na is None else na
-    problem = sc.reference.problem
-    values = 0
-    for sig in SIGNALS:
-        if sig.source is not None and not sig.logged_in(problem):
-            continue
-        per_sample, size = _shape_size(sig.shape, na)
-        values += size if per_sample else 0
-    samples = math.floor(sc.duration / sc.log_period) + 1 if sc.log_period > 0 else math.inf
-    log_bytes = 8.0 * values * samples
-    step = min(sc.robot.time_step, sc.simulator.max_step_size)
-    steps = sc.duration / step
-    rtf = ASSUMED_RTF.get(sc.implementation, min(ASSUMED_RTF.values()))
-    scheme = 1.0 if sc.simulator.integration_scheme in SINGLE_STAGE_SCHEMES         else MULTI_STAGE_COST
-    wall = sc.duration / rtf * max(1.0, 1e-3 / step) * scheme
-    if sc.simulator.target_realtime_rate > 0:
-        wall = max(wall, sc.duration / sc.simulator.target_realtime_rate)
-    return RunEstimate(samples=float(samples), values_per_sample=values, log_bytes=log_bytes,
-                       memory_bytes=BASE_RUN_BYTES + LOG_MEMORY_FACTOR * log_bytes,
-                       steps=steps, wall_s=wall)
-
-
-def available_memory_bytes() -> float | None:
-    """Memory this process can still use (bytes), or None if the machine does not say.
-
-    The smallest of the kernel's MemAvailable (``/proc/meminfo``) and the room left
-    under a cgroup (container) memory limit; ``os.sysconf`` where there is no /proc.
-    """
-    candidates = []
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    candidates.append(float(line.split()[1]) * 1024)
-                    break
-    except (OSError, ValueError, IndexError):
-        pass
-    for limit_file, usage_file in (("/sys/fs/cgroup/memory.max",
-                                    "/sys/fs/cgroup/memory.current"),
-                                   ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
-                                    "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
-        try:
-            limit = Path(limit_file).read_text().strip()
-            usage = float(Path(usage_file).read_text().strip())
-        except (OSError, ValueError):
-            continue
-        if limit != "max" and float(limit) < 2 ** 60:
-            candidates.append(max(0.0, float(limit) - usage))
-    if not candidates:
-        try:
-            candidates.append(float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")))
-        except (ValueError, OSError, AttributeError):
-            return None
-    return min(candidates)
-
-
-def _check_memory(sc, est) -> None:
-    available = available_memory_bytes()
-    if available is None or est.memory_bytes <= available:
-        return
-    raise ScenarioError(
-        f"log_period = {_fmt(sc.log_period)} s, duration = {_fmt(sc.duration)} s: the run "
-        f"would need about {_bytes(est.memory_bytes)} of memory ({est.samples:.3g} logged "
-        f"samples of {est.values_per_sample} values, log.npz {_bytes(est.log_bytes)}), "
-        f"more than the {_bytes(available)} this machine has available; use a longer "
-        "log_period or a shorter duration", field="log_period")
-
-
-def check_run_time(scenario, estimate: RunEstimate | None = None, *,
-                   force: bool = False) -> str | None:
-    """Refuse a run that would take longer than :data:`MAX_WALL_S` at the assumed
-    speed, unless ``force``; return a warning for one longer than :data:`WARN_WALL_S`.
-
-    Returns
-    -------
-    The warning text, or None.
-
-    Raises
-    ------
-    ScenarioError
-        Naming ``duration`` (or the step that makes the run slow) and the estimate.
-    """
-    est = estimate if estimate is not None else estimate_run(scenario)
-    if est.wall_s <= WARN_WALL_S:
-        return None
-    sc = scenario
-    what = (f"duration = {_fmt(sc.duration)} s: the run would take about "
-            f"{_duration(est.wall_s)} of wall time ({est.steps:.3g} simulator steps of "
-            f"{_fmt(min(sc.robot.time_step, sc.simulator.max_step_size))} s at an assumed "
-            f"real-time factor of {_fmt(ASSUMED_RTF.get(sc.implementation, 1.5))} for "
-            f"implementation {sc.implementation!r} at a 1 ms step")
-    if sc.simulator.target_realtime_rate > 0:
-        what += f", simulator.target_realtime_rate = {_fmt(sc.simulator.target_realtime_rate)}"
-    what += ")"
-    if est.wall_s > MAX_WALL_S and not force:
-        raise ScenarioError(f"{what}; refused past {_duration(MAX_WALL_S)} (--force runs it "
-                            "anyway)", field="duration")
-    return what
-
-
-def _bytes(n: float) -> str:
-    if not math.isfinite(n):
-        return "unbounded"
-    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
-        if n >= size:
-            return f"{n / size:.3g} {unit}"
-    return f"{n:.0f} bytes"
-
-
-def _duration(s: float) -> str:
-    if not math.isfinite(s):
-        return "forever"
-    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
-        if s >= size:
-            return f"{s / size:.3g} {unit}"
-    return f"{s:.3g} s"
-
-
 def _check_chi_true(sc) -> None:
     names = ("theta_1 (time constant of the u loop)", "theta_2 (time constant of the "
              "omega loop)")
@@ -579,12 +268,6 @@ def start_near_reference(sc, kin):
     target = h_d0 + START_OFFSET * np.array([0.0, -1.0, 0.0])     # right of heading +x
     return [float(target[0] - arm[0]), float(target[1] - arm[1]), 0.0] + \
         [float(x) for x in theta]
-
-
-def is_shipped_model(url: str) -> bool:
-    """A model of this package (``package://drake_mm/...``): its scenarios' values are
-    the paper's and ours, written out; a user's model gets the values it implies."""
-    return url.startswith("package://drake_mm/")
 
 
 def fill_model_defaults(sc, kin) -> dict:
@@ -897,25 +580,6 @@ def _check_links_above_floor(sc, kin) -> None:
                 "<origin> that places it, or the arm pose)")
 
 
-def model_inertials(root):
-    """``(link, mass, I)`` of every ``<link><inertial>`` of a URDF (its parsed XML
-    root): the mass and the 3 x 3 rotational inertia as written (Drake's parser
-    re-expresses a negative mass as a positive one with a warning, so the file itself
-    is read)."""
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        m = inertial.find("mass")
-        i = inertial.find("inertia")
-        mass = float(m.get("value", "nan")) if m is not None else math.nan
-        g = {k: float(i.get(k, "0")) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")} \
-            if i is not None else dict.fromkeys(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), 0.0)
-        inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
-                            [g["ixz"], g["iyz"], g["izz"]]])
-        yield link.get("name"), mass, inertia
-
-
 def _urdf_text(sc):
     """The text of the scenario's URDF model file, or None (another format, or a file
     the parser will report itself)."""
@@ -1147,27 +811,6 @@ def check_scenario(scenario, kinematics=None) -> None:
             pass
 
 
-# ----------------------------------------------------------------------------
-# before a batch of runs: files, names, the output folder
-# ----------------------------------------------------------------------------
-@dataclasses.dataclass
-class CheckedRun:
-    """A scenario file read, loaded and checked, ready to run.
-
-    Attributes
-    ----------
-    source : the file.
-    scenario : the loaded scenario (with the duration override applied).
-    estimate : its :class:`RunEstimate`.
-    warning : the long-run warning of :func:`check_run_time`, or None.
-    """
-
-    source: Path
-    scenario: object
-    estimate: RunEstimate
-    warning: str | None = None
-
-
 #: Below this fraction of a unit omega_obs kept by eq. (8)'s null-space projector, the
 #: paper's avoidance (eqs. 10-12) is reported as ineffective (ours).
 NULL_SPACE_KEPT_MIN = 0.1
@@ -1208,137 +851,3 @@ def null_space_avoidance_warning(scenario, kinematics) -> str | None:
             f"of eqs. (10)-(12) ineffective: at the start pose the projector keeps "
             f"{100 * kept_u:.0f} % of u_obs and {100 * kept_w:.0f} % of omega_obs "
             f"({guard}); W = [1, 1, 1, ...] lets the platform go round")
-
-
-def load_checked(path, *, duration: float | None = None, force: bool = False) -> CheckedRun:
-    """Read, load and check one scenario file (``duration`` overrides its duration).
-
-    Raises
-    ------
-    ScenarioError
-        Located in the file, naming the field (see :func:`load_scenario`,
-        :func:`check_scenario`, :func:`check_run_time`).
-    """
-    path = Path(path)
-    try:
-        sc = load_scenario(path)
-        if duration is not None:
-            if not (isinstance(duration, (int, float)) and math.isfinite(duration)
-                    and duration > 0):
-                raise ScenarioError(f"--duration = {duration!r}: must be finite and > 0",
-                                    field="duration")
-            sc.duration = float(duration)
-        check_scenario(sc)
-        est = estimate_run(sc, kinematics_for(sc.robot).na)
-        warning = check_run_time(sc, est, force=force)
-        avoidance = null_space_avoidance_warning(sc, kinematics_for(sc.robot))
-        if avoidance:
-            warning = avoidance if warning is None else f"{warning}; {avoidance}"
-    except ScenarioError as err:
-        raise (err if err.source else err.with_source(path)) from None
-    return CheckedRun(source=path, scenario=sc, estimate=est, warning=warning)
-
-
-def _nearest_existing(path: Path) -> Path:
-    path = Path(os.path.abspath(path))
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
-def check_output_dir(out, runs=()) -> Path:
-    """Make sure the output folder ``out`` can take the runs, before anything runs.
-
-    ``out`` is created if needed (with its parents); refused, naming the path: a file
-    where a folder is needed (``out`` itself, a parent, or ``out/NAME`` of a run), a
-    folder that cannot be created or written (a probe file is created and removed), and
-    a disk with less free space than the runs' logs need (:class:`RunEstimate`
-    ``.log_bytes`` + :data:`OUTPUT_MARGIN_BYTES` per run).
-
-    Parameters
-    ----------
-    out : the output folder.
-    runs : :class:`CheckedRun` s (for the run folders and the space they need).
-
-    Returns
-    -------
-    The folder, as a Path.
-
-    Raises
-    ------
-    OutputError
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"--out {out}: is a file, not a folder (give a folder to write "
-                          "the runs in)")
-    base = _nearest_existing(out)
-    if not base.is_dir():
-        raise OutputError(f"--out {out}: {base} is a file, so no folder can be made there")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise OutputError(f"--out {out}: cannot create the folder "
-                          f"({_os_reason(err)})") from None
-    probe = out / f".drake_mm_write_test_{os.getpid()}"
-    try:
-        with open(probe, "wb") as f:
-            f.write(b"x")
-    except OSError as err:
-        raise OutputError(f"--out {out}: cannot write in this folder "
-                          f"({_os_reason(err)})") from None
-    finally:
-        try:
-            probe.unlink()
-        except OSError:
-            pass
-    for run in runs:
-        run_dir = out / run.scenario.name
-        if run_dir.exists() and not run_dir.is_dir():
-            raise OutputError(f"{run_dir}: is a file, but run {run.scenario.name!r} of "
-                              f"{run.source} writes its outputs in a folder of that name")
-    need = sum(r.estimate.log_bytes + OUTPUT_MARGIN_BYTES for r in runs)
-    if runs:
-        try:
-            free = shutil.disk_usage(out).free
-        except OSError:
-            free = None
-        if free is not None and need > free:
-            raise OutputError(f"--out {out}: the runs need about {_bytes(need)} of disk "
-                              f"(logs and figures), only {_bytes(free)} is free there")
-    return out
-
-
-def _os_reason(err) -> str:
-    if isinstance(err, OSError) and err.errno is not None:
-        return f"{os.strerror(err.errno)} [{errno.errorcode.get(err.errno, err.errno)}]"
-    return str(err)
-
-
-def check_batch(files, out, *, duration: float | None = None,
-                force: bool = False) -> list[CheckedRun]:
-    """Everything the command line checks before a batch of runs, in one place.
-
-    Each file through :func:`load_checked`; the run names distinct (each run writes
-    ``OUT/NAME``); the output folder ``out`` through :func:`check_output_dir` (None:
-    not checked, nothing created).
-
-    Raises
-    ------
-    ScenarioError
-        A file that cannot be read, loaded or run, or two runs with one name.
-    OutputError
-        An output folder that cannot take the runs.
-    """
-    runs = [load_checked(f, duration=duration, force=force) for f in files]
-    by_name = {}
-    for run in runs:
-        other = by_name.setdefault(run.scenario.name, run)
-        if other is not run:
-            raise ScenarioError(
-                f"name = {run.scenario.name!r}: also the name of {other.source}; each run "
-                f"writes OUT/NAME, so the second would overwrite the first (give each "
-                "scenario its own name)", field="name", source=run.source)
-    if out is not None:
-        check_output_dir(out, runs)
-    return runs

@@ -13,10 +13,12 @@ __all__ = ["warm_up"]
 
 def warm_up() -> None:
     """Import the run's modules and build the default model's kinematics and reach
-    (cached per model URL in :mod:`drake_mm.pipeline.validation`)."""
+    (cached per model URL in :mod:`drake_mm.robot.kinematics` and
+    :mod:`drake_mm.robot.facts`)."""
     import drake_mm.pipeline.run
     import drake_mm.studies.sweep.worker  # noqa: F401 - the run process's own entry point
-    from drake_mm.pipeline.validation import arm_height_range, kinematics_for
+    from drake_mm.pipeline.validation import kinematics_for
+    from drake_mm.robot.facts import arm_height_range
     from drake_mm.schema import DEFAULT_MODEL_URL
 
     arm_height_range(kinematics_for(DEFAULT_MODEL_URL))

@@ -1,0 +1,169 @@
+"""Facts about a mobile manipulator computed from its robot model alone.
+
+Pure helpers of the model (a :class:`~drake_mm.robot.kinematics.MobileManipulatorKinematics`,
+a URDF's parsed XML, a model URL), with nothing from a scenario: the end effector's height
+range over the arm's joint limits (:func:`arm_height_range`, cached per model), the masses
+and inertias a URDF writes (:func:`model_inertials`), and whether a model URL is one of
+this package's (:func:`is_shipped_model`).  The scenario checks of
+:mod:`drake_mm.pipeline.validation` use them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "arm_height_range",
+    "model_inertials",
+    "is_shipped_model",
+]
+
+#: (z_min, z_max) of :func:`arm_height_range`, by the model's key (URL and options).
+_HEIGHT_RANGE: dict = {}
+
+
+def _arm_limits(kin):
+    """The arm's joint limits ``(lo, hi)`` of the model, an unbounded side taken as -pi / pi.
+
+    Parameters
+    ----------
+    kin : MobileManipulatorKinematics
+        The robot's kinematics.
+
+    Returns
+    -------
+    lo, hi : numpy.ndarray
+        One value per arm joint (rad).
+    """
+    lo, hi = kin.joint_limits()
+    lo = np.where(np.isfinite(lo), lo, -math.pi)
+    hi = np.where(np.isfinite(hi), hi, math.pi)
+    return lo, hi
+
+
+def arm_height_range(kin) -> tuple[float, float]:
+    """(z_min, z_max) of the end effector over the arm's joint limits, from the model.
+
+    The platform stands on the floor, so h_z depends only on the arm angles.  Leading
+    arm joints whose axis is vertical (a yaw joint at the arm's base) do not change
+    any height and are held at 0 (or the nearest limit).  The others are sampled on a
+    grid over their limits (about 3000 points; h from the plant) and the best grid
+    points are refined with bounded L-BFGS-B using the z row of J.
+    Cached on the model's key (URL and options).
+
+    Parameters
+    ----------
+    kin : MobileManipulatorKinematics
+        The robot's kinematics (its ``key`` names the cache entry).
+
+    Returns
+    -------
+    tuple of float
+        ``(z_min, z_max)``, m.
+    """
+    key = kin.key
+    if key in _HEIGHT_RANGE:
+        return _HEIGHT_RANGE[key]
+    plant = kin.plant
+    lo, hi = _arm_limits(kin)
+    q0 = np.zeros(kin.nq)
+    q0[3:] = np.clip(0.0, lo, hi)
+
+    # Which leading joints turn about the vertical (the base yaw is vertical too).
+    vertical = set(kin.leading_vertical_joints())
+    free = [k for k in range(kin.na) if k not in vertical]
+
+    if not free:
+        z = float(kin.h(q0)[2])
+        _HEIGHT_RANGE[key] = (z, z)
+        return z, z
+
+    n = int(min(61, max(3, round(3000 ** (1.0 / len(free))))))
+    axes = [np.linspace(lo[k], hi[k], n) for k in free]
+    grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    q = q0.copy()
+    zs = np.empty(len(grid))
+    for i, th in enumerate(grid):
+        q[3 + np.asarray(free)] = th
+        zs[i] = kin.h(q)[2]
+
+    from scipy.optimize import minimize
+
+    idx = 3 + np.asarray(free)
+    cols = 2 + np.asarray(free)  # J is w.r.t. v = [u, omega, theta_dot...]
+    bounds = list(zip(lo[free], hi[free]))
+
+    def refine(sign):
+        def f(x):
+            qq = q0.copy()
+            qq[idx] = x
+            h, J = kin.h_and_J(qq)
+            return sign * h[2], sign * J[2, cols]
+
+        best = sign * (zs.min() if sign > 0 else zs.max())
+        for i in np.argsort(sign * zs)[:3]:
+            res = minimize(f, grid[i], jac=True, method="L-BFGS-B", bounds=bounds,
+                           options=dict(ftol=1e-15, gtol=1e-12))
+            best = min(best, float(res.fun))
+        return sign * best
+
+    z_range = (refine(+1.0), refine(-1.0))
+    _HEIGHT_RANGE[key] = z_range
+    return z_range
+
+
+def is_shipped_model(url: str) -> bool:
+    """A model of this package (``package://drake_mm/...``): its scenarios' values are
+    the paper's and ours, written out; a user's model gets the values it implies.
+
+    Parameters
+    ----------
+    url : str
+        The model's URL (``robot.model_url``).
+
+    Returns
+    -------
+    bool
+    """
+    return url.startswith("package://drake_mm/")
+
+
+def model_inertials(root):
+    """``(link, mass, I)`` of every ``<link><inertial>`` of a URDF (its parsed XML
+    root): the mass and the 3 x 3 rotational inertia as written (Drake's parser
+    re-expresses a negative mass as a positive one with a warning, so the file itself
+    is read).
+
+    Parameters
+    ----------
+    root : xml.etree.ElementTree.Element
+        The URDF's parsed root element.
+
+    Yields
+    ------
+    link : str
+        The link's name.
+    mass : float
+        kg; NaN where the ``<inertial>`` has no ``<mass>``.
+    I : numpy.ndarray
+        3 x 3, kg m^2; zeros where it has no ``<inertia>``.
+
+    Raises
+    ------
+    ValueError
+        A value that is not a number.
+    """
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        m = inertial.find("mass")
+        i = inertial.find("inertia")
+        mass = float(m.get("value", "nan")) if m is not None else math.nan
+        g = {k: float(i.get(k, "0")) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")} \
+            if i is not None else dict.fromkeys(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), 0.0)
+        inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
+                            [g["ixz"], g["iyz"], g["izz"]]])
+        yield link.get("name"), mass, inertia
