@@ -7,7 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from drake_mm.common.law_blocks import default_context
+from drake_mm.common.law_blocks import (
+    block_state,
+    block_state_rate,
+    default_context,
+    set_block_state,
+)
 from drake_mm.control.laws.compensation import (
     anti_windup,
     intersect_boxes,
@@ -42,9 +47,9 @@ def block(impl, chi, inputs, *, limits=LIMITS, physical=False, b=None, **kw):
     ctx = default_context(comp)
     for name, value in inputs.items():
         comp.GetInputPort(name).FixValue(ctx, value)
-    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(chi)
+    set_block_state(comp, ctx, chi)
     return (comp.GetOutputPort("v_ref").Eval(ctx), comp.GetOutputPort("v_ref_demand").Eval(ctx),
-            comp.EvalTimeDerivatives(ctx).CopyToVector())
+            block_state_rate(comp, ctx))
 
 
 # -- the laws, by hand ---------------------------------------------------------------------
@@ -271,7 +276,7 @@ def test_the_estimate_is_the_state_clipped_to_the_box(impl):
     for name, n in (("v_c", 5), ("v_c_dot", 5), ("v", 5), ("q", 6)):
         comp.GetInputPort(name).FixValue(ctx, np.zeros(n))
     state = np.array([0.95, 0.5, -0.001, 1.0, 0.01, 0.25])    # theta_1, _3, _6 outside
-    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(state)
+    set_block_state(comp, ctx, state)
     np.testing.assert_allclose(comp.GetOutputPort("chi_hat").Eval(ctx),
                                [0.9, 0.5, 0.0005, 1.0, 0.01, 0.3], rtol=1e-12)
 
@@ -358,12 +363,12 @@ def test_composite_block_by_hand(impl):
                                                         tau=0.2))
     comp = make_dynamic_compensator(p, CHI, 3, impl, limits=LIMITS)
     ctx = default_context(comp)
-    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(),
+    np.testing.assert_array_equal(block_state(comp, ctx),
                                   np.concatenate([CHI, np.zeros(6)]))   # filters at rest
     for name, value in inputs.items():
         comp.GetInputPort(name).FixValue(ctx, value)
-    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.concatenate([CHI, Z]))
-    x_dot = comp.EvalTimeDerivatives(ctx).CopyToVector()
+    set_block_state(comp, ctx, np.concatenate([CHI, Z]))
+    x_dot = block_state_rate(comp, ctx)
     np.testing.assert_allclose(x_dot[:6], eq30 + term, rtol=1e-12)
     np.testing.assert_allclose(x_dot[6:], (np.array([0.3, -0.1, 0.01, -0.03, u, w]) - Z)
                                / 0.2, rtol=1e-12)
@@ -387,8 +392,8 @@ def test_composite_term_is_not_frozen_and_filters_what_the_robot_received(impl):
     ctx = default_context(comp)
     for name, value in inputs.items():
         comp.GetInputPort(name).FixValue(ctx, value)
-    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.concatenate([CHI, Z]))
-    x_dot = comp.EvalTimeDerivatives(ctx).CopyToVector()
+    set_block_state(comp, ctx, np.concatenate([CHI, Z]))
+    x_dot = block_state_rate(comp, ctx)
     term = -np.array([1.5 * 15.027328, 2.0 * 8.36002, -0.04 * 15.027328, 0.2 * 15.027328,
                       0.03 * 8.36002, 0.1 * 8.36002]) / 2
     np.testing.assert_allclose(x_dot[:6], np.array([0.0, -0.00015, 0.0, 0.0, -0.00001,

@@ -15,8 +15,12 @@ from drake_mm.common.law_blocks import (
     IMPLEMENTATIONS,
     LawBlock,
     Output,
+    Stage,
+    block_state,
+    block_state_rate,
     build_block,
     default_context,
+    set_block_state,
     set_initial_state,
 )
 
@@ -252,3 +256,72 @@ def test_malformed_blocks_are_refused():
                           outputs={"y": Output(2, lambda x, u: u, ("u",))})
     with pytest.raises(ValueError, match="bad.y"):
         build_block(wrong_size, "symbolic")
+
+
+def staged_block():
+    """s = [x0 + u0, 2 u1];  r = s0 s1 (reads s);  x' = [-r, x0 - s1];  y = r + u1;  x."""
+    return LawBlock(
+        name="tiny_staged",
+        inputs={"u": 2, "w": 1},
+        stages={"s": Stage(2, lambda x, u: [x[0] + u[0], 2 * u[1]], ("u",)),
+                "r": Stage(1, lambda x, s: [s[0] * s[1]], ("s",))},
+        outputs={"y": Output(1, lambda x, u, r: [r[0] + u[1]], ("u", "r")),
+                 "x": Output(2, lambda x: x)},
+        initial_state=X0,
+        dynamics=lambda x, u, w, s, r: np.array([-r[0], x[0] - s[1]]))
+
+
+def test_staged_outputs_and_derivatives_by_hand(impl):
+    s = build_block(staged_block(), impl)
+    assert ports(s) == ([("u", 2), ("w", 1)], [("y", 1), ("x", 2)])
+    ctx = default_context(s)
+    np.testing.assert_array_equal(block_state(s, ctx), X0)
+    fix(s, ctx, u=[0.5, 0.25], w=[4.0])
+    # x = [1, -2]: s = [1.5, 0.5], r = 0.75: x' = [-0.75, 1 - 0.5], y = 0.75 + 0.25.
+    np.testing.assert_allclose(block_state_rate(s, ctx), [-0.75, 0.5], rtol=1e-15)
+    np.testing.assert_allclose(s.GetOutputPort("y").Eval(ctx), [1.0], rtol=1e-15)
+    np.testing.assert_array_equal(s.GetOutputPort("x").Eval(ctx), X0)
+    # x = [3, 7]: s = [3.5, 0.5], r = 1.75: x' = [-1.75, 2.5], y = 2.
+    set_block_state(s, ctx, [3.0, 7.0])
+    np.testing.assert_allclose(block_state_rate(s, ctx), [-1.75, 2.5], rtol=1e-15)
+    np.testing.assert_allclose(s.GetOutputPort("y").Eval(ctx), [2.0], rtol=1e-15)
+    np.testing.assert_array_equal(s.GetOutputPort("x").Eval(ctx), [3.0, 7.0])
+    # The stages' dummy states (symbolic) never move.
+    np.testing.assert_array_equal(s.EvalTimeDerivatives(ctx).CopyToVector()[2:], 0.0)
+    # Direct feedthrough: y from u (through the stages), nothing from w, x from nothing.
+    u, w = s.GetInputPort("u").get_index(), s.GetInputPort("w").get_index()
+    y, x = s.GetOutputPort("y").get_index(), s.GetOutputPort("x").get_index()
+    assert s.HasDirectFeedthrough(u, y) and not s.HasDirectFeedthrough(w, y)
+    assert not s.HasDirectFeedthrough(u, x)
+
+
+def test_staged_block_simulated_like_scipy(impl):
+    # u = [0.5, 0.25]: x0' = -(x0 + 0.5) 0.5, x1' = x0 - 0.5 from x(0) = [1, -2].
+    b = DiagramBuilder()
+    s = b.AddSystem(build_block(staged_block(), impl))
+    for name, value in (("u", [0.5, 0.25]), ("w", [4.0])):
+        src = b.AddNamedSystem(f"{name}_source", ConstantVectorSource(value))
+        b.Connect(src.get_output_port(), s.GetInputPort(name))
+    root = b.Build()
+    ctx = root.CreateDefaultContext()
+    set_initial_state(s, ctx)
+    sim = Simulator(root, ctx)
+    sim.get_mutable_integrator().set_target_accuracy(1e-10)
+    sim.AdvanceTo(1.5)
+    ref = solve_ivp(lambda t, x: [-(x[0] + 0.5) * 0.5, x[0] - 0.5], (0, 1.5), X0,
+                    rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(block_state(s, ctx), ref.y[:, -1], atol=1e-7)
+
+
+def test_malformed_stages_are_refused():
+    with pytest.raises(ValueError):      # a stage reading a later stage
+        LawBlock(name="bad", inputs={"u": 1}, outputs={}, initial_state=[0.0],
+                 dynamics=lambda x, u, a, b: x,
+                 stages={"a": Stage(1, lambda x, b: b, ("b",)),
+                         "b": Stage(1, lambda x, u: u, ("u",))})
+    with pytest.raises(ValueError):      # stages without a state
+        LawBlock(name="bad", inputs={"u": 1}, outputs={},
+                 stages={"a": Stage(1, lambda x, u: u, ("u",))})
+    with pytest.raises(ValueError):      # a stage named like an input
+        LawBlock(name="bad", inputs={"u": 1}, outputs={}, initial_state=[0.0],
+                 dynamics=lambda x, u: x, stages={"u": Stage(1, lambda x: x)})

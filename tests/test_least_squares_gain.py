@@ -7,7 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_mm.common.law_blocks import default_context
+from drake_mm.common.law_blocks import (
+    block_state,
+    block_state_rate,
+    default_context,
+    set_block_state,
+)
 from drake_mm.control.laws.compensation import (
     PlatformCompensationLaw,
     gain_entries,
@@ -146,12 +151,12 @@ def test_least_squares_block_by_hand(impl):
     comp = _ls_block(impl)
     ctx = default_context(comp)
     p0 = np.array([0.5, 0, 0, 0.5, 0, 0.5, 0.5, 0, 0, 0.5, 0, 0.5])
-    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(),
+    np.testing.assert_array_equal(block_state(comp, ctx),
                                   np.concatenate([CHI, np.zeros(6), p0]))
     for name, value in inputs.items():
         comp.GetInputPort(name).FixValue(ctx, value)
-    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.concatenate([CHI, Z, p0]))
-    x_dot = comp.EvalTimeDerivatives(ctx).CopyToVector()
+    set_block_state(comp, ctx, np.concatenate([CHI, Z, p0]))
+    x_dot = block_state_rate(comp, ctx)
     np.testing.assert_allclose(x_dot[:6], eq30 + term, rtol=1e-12)
     Pu_y, Pw_y = np.array([0.25, -0.02, 0.1]), np.array([-0.5, 0.015, 0.05])
     upper = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -160,8 +165,8 @@ def test_least_squares_block_by_hand(impl):
     np.testing.assert_allclose(x_dot[12:], gain_rate, rtol=1e-12)
     mixed = p0.copy()
     mixed[1] = 0.1
-    comp.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.concatenate([CHI, Z, mixed]))
-    x_dot = comp.EvalTimeDerivatives(ctx).CopyToVector()
+    set_block_state(comp, ctx, np.concatenate([CHI, Z, mixed]))
+    x_dot = block_state_rate(comp, ctx)
     tau = 2 * (eq30 + term)
     expected = 0.5 * tau
     expected[0] += 0.1 * tau[2]

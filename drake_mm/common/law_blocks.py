@@ -69,6 +69,30 @@ class Output:
 
 
 @dataclasses.dataclass
+class Stage:
+    """An intermediate signal of a stateful block, ``s = fn(x, **reads)``.
+
+    Computed once per evaluation and read, by its name, by the dynamics, by the outputs
+    that name it in their ``reads`` and by later stages.  A stage is what a compiler's
+    common subexpression is: in the symbolic implementation it is a C++ system of its
+    own whose output the next systems read, so that a law whose terms share large
+    subexpressions (a clipped estimate, a regressor, a projected rate) does not
+    evaluate them once per occurrence in every expression tree.
+
+    Attributes
+    ----------
+    size : number of entries.
+    fn : ``fn(x, **u)`` returning ``size`` values; ``u`` holds the inputs and earlier
+        stages named in ``reads``.
+    reads : names of inputs or of earlier stages.
+    """
+
+    size: int
+    fn: Callable
+    reads: tuple = ()
+
+
+@dataclasses.dataclass
 class LawBlock:
     """A block's ports and laws, from which both implementations are built.
 
@@ -84,6 +108,8 @@ class LawBlock:
         when an input it reads is NaN or inf.
     infinite_allowed : inputs where +-inf is a legal value (e.g. "no obstacle seen"):
         only NaN raises there.
+    stages : stage name -> :class:`Stage`, in evaluation order (stateful blocks only);
+        ``dynamics`` then receives every stage as a keyword argument too.
     """
 
     name: str
@@ -93,17 +119,39 @@ class LawBlock:
     dynamics: Callable | None = None
     check_inputs: bool = True
     infinite_allowed: tuple = ()
+    stages: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         self.initial_state = np.asarray(self.initial_state, dtype=float).reshape(-1)
         require((self.dynamics is None) == (self.initial_state.size == 0), self.name)
+        require(not self.stages or self.dynamics is not None,
+                f"{self.name}: stages need a stateful block")
+        known = set(self.inputs)
+        require(not self.stages or "x" not in known, f"{self.name}: an input named x")
+        for name, stage in self.stages.items():
+            require(name not in known and name != "x", f"{self.name}: stage name {name!r}")
+            require(set(stage.reads) <= known, (self.name, name, stage.reads))
+            known.add(name)
         for out in self.outputs.values():
-            require(set(out.reads) <= set(self.inputs), (self.name, out.reads))
+            require(set(out.reads) <= known, (self.name, out.reads))
         require(set(self.infinite_allowed) <= set(self.inputs), self.infinite_allowed)
 
     @property
     def num_states(self) -> int:
         return int(self.initial_state.size)
+
+    def needs(self, names) -> tuple[list, list]:
+        """The inputs and the stages (each in declaration order) that signals ``names``
+        (inputs or stages) need, stages' own reads included."""
+        wanted, todo = set(), list(names)
+        while todo:
+            name = todo.pop()
+            if name not in wanted:
+                wanted.add(name)
+                if name in self.stages:
+                    todo.extend(self.stages[name].reads)
+        return ([n for n in self.inputs if n in wanted],
+                [n for n in self.stages if n in wanted])
 
 
 class PythonLawSystem(LeafSystem):
@@ -118,7 +166,7 @@ class PythonLawSystem(LeafSystem):
         if n:
             self.DeclareContinuousState(BasicVector(block.initial_state), 0, 0, n)
         for name, out in block.outputs.items():
-            deps = {self._in[r].ticket() for r in out.reads}
+            deps = {self._in[r].ticket() for r in block.needs(out.reads)[0]}
             if n:
                 deps.add(self.all_state_ticket())
             if not deps:
@@ -143,10 +191,22 @@ class PythonLawSystem(LeafSystem):
             return np.zeros(0)
         return context.get_continuous_state_vector().CopyToVector()
 
+    def _signals(self, context, x, names) -> dict:
+        """The inputs and stages ``names`` (with what they need) at ``context``."""
+        inputs, stages = self.block.needs(names)
+        values = self._eval(context, inputs)
+        for name in stages:
+            stage = self.block.stages[name]
+            values[name] = np.asarray(stage.fn(x, **{r: values[r] for r in stage.reads}),
+                                      dtype=float).reshape(-1)
+        return values
+
     def _make_calc(self, out: Output):
         def calc(context, output: BasicVector):
-            u = self._eval(context, out.reads)
-            output.SetFromVector(np.asarray(out.fn(self._state(context), **u), dtype=float))
+            x = self._state(context)
+            u = self._signals(context, x, out.reads)
+            output.SetFromVector(np.asarray(out.fn(x, **{r: u[r] for r in out.reads}),
+                                            dtype=float))
         return calc
 
 
@@ -159,8 +219,9 @@ class StatefulPythonLawSystem(PythonLawSystem):
     """
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        u = self._eval(context, self.block.inputs)
-        x_dot = self.block.dynamics(self._state(context), **u)
+        x = self._state(context)
+        u = self._signals(context, x, [*self.block.inputs, *self.block.stages])
+        x_dot = self.block.dynamics(x, **u)
         derivatives.get_mutable_vector().SetFromVector(np.asarray(x_dot, dtype=float))
 
 
@@ -190,7 +251,7 @@ def build_python(block: LawBlock) -> PythonLawSystem:
 
 
 def _used(names, u, expressions) -> list:
-    """The inputs among ``names`` whose variables appear in ``expressions``."""
+    """The signals among ``names`` whose variables (``u[name]``) appear in ``expressions``."""
     free = set()
     for e in expressions:
         free |= {v.get_id() for v in e.GetVariables()}
@@ -216,47 +277,53 @@ def _affine_system(x, u, dynamics, outputs):
     return AffineSystem(M_f[:, :n], M_f[:, n:], f0, M_y[:, :n], M_y[:, n:], y0)
 
 
+_STATE = "x"  # the signal name of a staged block's state, read by its stage systems
+_STATE_PORT = object()  # the law's output of that state (never an output's name)
+
+
 def build_symbolic(block: LawBlock):
     """The C++ implementation of ``block``: SymbolicVectorSystems of its expressions.
 
     A stateful block is one ``SymbolicVectorSystem`` (named ``<name>_law``) holding the
-    state and every output.  A stateless block has one per group of outputs
-    (:attr:`Output.group`; by default one per output port, named after it), so that an
-    output is evaluated only when it (or its group) is read.  A system's input stacks
-    only the inputs its expressions use (an unused input would make Drake evaluate it,
-    and see a feedthrough that is not there).  Returns a Diagram named ``block.name``
-    with the block's ports.
+    state and every output; with :attr:`LawBlock.stages`, the law holds the state and
+    the outputs that read only the state, each stage is a system of its own (named
+    ``<name>_<stage>``) reading the law's state, the inputs and the earlier stages it
+    uses, and the other outputs are one system (``<name>_outputs``).  A stateless block
+    has one per group of outputs (:attr:`Output.group`; by default one per output port,
+    named after it), so that an output is evaluated only when it (or its group) is read.
+    A system's input stacks only the signals its expressions use (an unused input would
+    make Drake evaluate it, and see a feedthrough that is not there).  Returns a Diagram
+    named ``block.name`` with the block's ports.
     """
     from pydrake.systems.primitives import Demultiplexer, PassThrough
 
-    u = {name: MakeVectorVariable(n, name) for name, n in block.inputs.items()}
+    variables = {name: MakeVectorVariable(n, name) for name, n in block.inputs.items()}
+    u = dict(variables)
     builder = DiagramBuilder()
-    exported = set()
+    sources = {}  # an internal signal (the state, a stage) -> the port that gives it
     ports = {}  # output name -> the port that gives it
+    wires = []  # (signal name, input port that reads it), connected once all exist
 
     def feed(system, names):
-        """Connect the inputs ``names`` (stacked in this order) to ``system``'s input."""
-        sizes = [block.inputs[n] for n in names]
+        """Wire the signals ``names`` (stacked in this order) to ``system``'s input."""
+        sizes = [len(variables[n]) for n in names]
         if len(names) == 1:
-            ports = [system.get_input_port()]
+            targets = [system.get_input_port()]
         else:
             mux = builder.AddNamedSystem(f"{system.get_name()}_inputs", Multiplexer(sizes))
             builder.Connect(mux.get_output_port(), system.get_input_port())
-            ports = [mux.get_input_port(k) for k in range(len(names))]
-        for name, port in zip(names, ports):
-            if name in exported:
-                builder.ConnectInput(name, port)
-            else:
-                builder.ExportInput(port, name)
-                exported.add(name)
+            targets = [mux.get_input_port(k) for k in range(len(names))]
+        wires.extend(zip(names, targets))
 
-    def add(system_name, x, dynamics, outputs):
-        """One system for ``outputs`` (name -> expressions); exports them.  An affine law
-        becomes an AffineSystem (its matrices read off the expressions), any other a
+    def add(system_name, x, dynamics, outputs, candidates) -> dict:
+        """One system for ``outputs`` (name -> expressions) reading the signals among
+        ``candidates`` they use; returns its port per output.  An affine law becomes an
+        AffineSystem (its matrices read off the expressions), any other a
         SymbolicVectorSystem."""
         flat = [e for exprs in outputs.values() for e in exprs]
-        names = _used(list(block.inputs), u, dynamics + flat)
-        stacked = np.concatenate([u[n] for n in names]) if names else np.zeros(0, object)
+        names = _used(candidates, variables, dynamics + flat)
+        stacked = (np.concatenate([variables[n] for n in names]) if names
+                   else np.zeros(0, object))
         system = _affine_system(x, stacked, dynamics, flat)
         if system is None:
             if not len(x):  # see the module docstring
@@ -268,47 +335,107 @@ def build_symbolic(block: LawBlock):
         if names:  # a SymbolicVectorSystem without input has no input port
             feed(system, names)
         if len(outputs) == 1:
-            ports[next(iter(outputs))] = system.get_output_port()
-            return
+            return {next(iter(outputs)): system.get_output_port()}
         demux = builder.AddNamedSystem(f"{system_name}_outputs",
                                        Demultiplexer([len(e) for e in outputs.values()]))
         builder.Connect(system.get_output_port(), demux.get_input_port())
-        for k, name in enumerate(outputs):
-            ports[name] = demux.get_output_port(k)
+        return {name: demux.get_output_port(k) for k, name in enumerate(outputs)}
 
     def expressions(name, out, x):
-        return _expressions(_trace(out.fn, x, **{r: u[r] for r in out.reads}), out.size,
-                            f"{block.name}.{name}")
+        return _expressions(_trace(out.fn, x, **{r: variables[r] for r in out.reads}),
+                            out.size, f"{block.name}.{name}")
 
-    if block.num_states:
+    if block.num_states and not block.stages:
         n = block.num_states
         x = MakeVectorVariable(n, "x")
         dynamics = _expressions(_trace(block.dynamics, x, **u), n, f"{block.name} dynamics")
-        add(f"{block.name}_law", x, dynamics,
-            {name: expressions(name, out, x) for name, out in block.outputs.items()})
+        ports.update(add(f"{block.name}_law", x, dynamics,
+                         {name: expressions(name, out, x)
+                          for name, out in block.outputs.items()}, list(block.inputs)))
+    elif block.num_states:
+        n = block.num_states
+        x = MakeVectorVariable(n, "x")
+        variables.update({name: MakeVectorVariable(stage.size, name)
+                          for name, stage in block.stages.items()})
+        signals = [*block.inputs, *block.stages]
+        dynamics = _expressions(_trace(block.dynamics, x, **{k: variables[k] for k in signals}),
+                                n, f"{block.name} dynamics")
+        own = {name: out for name, out in block.outputs.items() if not out.reads}
+        law = add(f"{block.name}_law", x, dynamics,
+                  {_STATE_PORT: [Expression(v) for v in x],
+                   **{name: expressions(name, out, x) for name, out in own.items()}},
+                  signals)
+        sources[_STATE] = law.pop(_STATE_PORT)
+        ports.update(law)
+        variables[_STATE] = x
+        earlier = [_STATE, *block.inputs]
+        for name, stage in block.stages.items():
+            values = _expressions(
+                _trace(stage.fn, x, **{r: variables[r] for r in stage.reads}), stage.size,
+                f"{block.name}.{name}")
+            sources[name] = add(f"{block.name}_{name}", np.zeros(0, object), [],
+                                {name: values}, earlier)[name]
+            earlier.append(name)
+        rest = {name: expressions(name, out, x) for name, out in block.outputs.items()
+                if name not in own}
+        if rest:
+            ports.update(add(f"{block.name}_outputs", np.zeros(0, object), [], rest, earlier))
     else:
         groups = {}
         for name, out in block.outputs.items():
             groups.setdefault(out.group or name, {})[name] = expressions(name, out, np.zeros(0))
         for group, outputs in groups.items():
-            add(group, np.zeros(0, object), [], outputs)
+            ports.update(add(group, np.zeros(0, object), [], outputs, list(block.inputs)))
+    for name, port in wires:
+        if name in sources:
+            builder.Connect(sources[name], port)
+    for name in block.inputs:  # in the block's port order
+        targets = [port for signal, port in wires if signal == name]
+        if not targets:  # an input no law reads is still a port of the block
+            sink = builder.AddNamedSystem(f"{name}_unused", PassThrough(block.inputs[name]))
+            targets = [sink.get_input_port()]
+        builder.ExportInput(targets[0], name)
+        for port in targets[1:]:
+            builder.ConnectInput(name, port)
     for name in block.outputs:  # in the block's port order
         builder.ExportOutput(ports[name], name)
-    for name in block.inputs:  # an input no law reads is still a port of the block
-        if name not in exported:
-            sink = builder.AddNamedSystem(f"{name}_unused", PassThrough(block.inputs[name]))
-            builder.ExportInput(sink.get_input_port(), name)
     diagram = builder.Build()
     diagram.set_name(block.name)
     diagram.block = block
     return diagram
 
 
+def state_system(system):
+    """The system holding the continuous state of a block built by :func:`build_block`:
+    the LeafSystem itself, or the symbolic implementation's ``<name>_law`` (its other
+    systems hold only constant dummy states, module docstring)."""
+    if isinstance(system, PythonLawSystem):
+        return system
+    return system.GetSubsystemByName(f"{system.block.name}_law")
+
+
+def block_state(system, root_context) -> np.ndarray:
+    """The block's state (``block.initial_state``'s size) in ``root_context``."""
+    return (state_system(system).GetMyContextFromRoot(root_context)
+            .get_continuous_state_vector().CopyToVector())
+
+
+def block_state_rate(system, root_context) -> np.ndarray:
+    """The block's state rate ``dynamics(x, ...)`` in ``root_context``."""
+    held = state_system(system)
+    return held.EvalTimeDerivatives(held.GetMyContextFromRoot(root_context)).CopyToVector()
+
+
+def set_block_state(system, root_context, x) -> None:
+    """Set the block's state (``block.initial_state``'s size) in ``root_context``."""
+    state_system(system).GetMyMutableContextFromRoot(root_context).SetContinuousState(
+        np.asarray(x, dtype=float))
+
+
 def set_initial_state(system, root_context) -> None:
     """Put the block's ``initial_state`` into its part of ``root_context``."""
     if system.block.num_states:
-        system.GetMyMutableContextFromRoot(root_context).SetContinuousState(
-            system.block.initial_state)
+        set_block_state(system, root_context, system.block.initial_state)
 
 
 def default_context(system):

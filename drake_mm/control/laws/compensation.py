@@ -1049,22 +1049,48 @@ class PlatformCompensationLaw:
 
         With the least-squares gain, ``p`` are its states (:func:`gain_matrix`): the
         gain ``P`` takes the place of ``gamma^-1`` and a box is projected onto in its
-        metric (:func:`gain_projected`)."""
+        metric (:func:`gain_projected`).  It is :meth:`projected` of :meth:`rate`."""
         chi_hat = self.estimate(x)
+        gain = None if self.least_squares is None else _gain_matrix(_signal(p))
+        return self.projected(self.rate(Phi, v_tilde, chi_hat, v_demand, extra, gain),
+                              chi_hat, x, gain)
+
+    def rate(self, Phi, v_tilde, chi_hat, v_demand=None, extra=None, gain=None):
+        """The update law before the box (:meth:`chi_hat_dot`) at the estimate
+        ``chi_hat``; ``gain`` is None or the least-squares gain ``P`` (6 x 6): it is
+        :meth:`weighted` of :meth:`unweighted_rate`."""
+        return self.weighted(self.unweighted_rate(Phi, v_tilde, chi_hat, v_demand, extra),
+                             gain)
+
+    def unweighted_rate(self, Phi, v_tilde, chi_hat, v_demand=None, extra=None):
+        """:meth:`rate` before the least-squares gain is applied (the whole rate with the
+        constant gain ``gamma^-1``)."""
         if self.dead_zone is not None:
             v_tilde = _dead_zone(_signal(v_tilde), self.dead_zone)           # ours
-        gain = None if self.least_squares is None else _gain_matrix(_signal(p))
-        scale = self.gamma if gain is None else np.ones(N_CHI_PLATFORM)
+        scale = self.gamma if self.least_squares is None else np.ones(N_CHI_PLATFORM)
         f = _chi_hat_dot(Phi, self.H, v_tilde, scale, self.Gamma, chi_hat)  # eq. 30
         if self.limits is not None and v_demand is not None:
             f = _anti_windup(_signal(f), _signal(v_demand), self.limits)
         if extra is not None:
             f = f + extra
-        if gain is not None:
-            f = gain @ f
-        if self.box is not None:
-            chi_hat = _signal(chi_hat)
-            f = (_projected(f, chi_hat, *self.box) if gain is None
-                 else _gain_projected(_signal(f), gain, chi_hat, *self.box))
-            f = f + (chi_hat - _signal(x)) / RETURN_TIME
         return f
+
+    @staticmethod
+    def weighted(f, gain=None):
+        """``gain @ f`` with the least-squares gain, ``f`` without it (``gain`` None)."""
+        return f if gain is None else gain @ f
+
+    def projected(self, f, chi_hat, x, gain=None):
+        """The rate ``f`` (:meth:`rate`) projected onto the box at the estimate
+        ``chi_hat = estimate(x)``, plus the return of a state ``x`` past a face
+        (:meth:`chi_hat_dot`); ``f`` itself without a box."""
+        if self.box is None:
+            return f
+        chi_hat = _signal(chi_hat)
+        f = (_projected(f, chi_hat, *self.box) if gain is None
+             else _gain_projected(_signal(f), gain, chi_hat, *self.box))
+        return f + (chi_hat - _signal(x)) / RETURN_TIME
+
+    def gain(self, p):
+        """The least-squares gain ``P`` (6 x 6) from its states (:func:`gain_matrix`)."""
+        return _gain_matrix(_signal(p))

@@ -20,8 +20,12 @@ Additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
   least-squares gain ``P(t)`` takes the place of ``gamma^-1``.
 
 The block is described once (:func:`dynamic_compensator_block`, calling the laws of
-:mod:`drake_mm.control.laws.compensation`) and built as a LeafSystem or as a C++
-SymbolicVectorSystem from the same functions (:mod:`drake_mm.common.law_blocks`).
+:mod:`drake_mm.control.laws.compensation`) and built as a LeafSystem or as C++
+SymbolicVectorSystems from the same functions (:mod:`drake_mm.common.law_blocks`).
+With composite adaptation the terms its rates share (the estimate, the regressor, the
+demand Phi chi_hat, the rate before and after the least-squares gain) are stages
+(:class:`~drake_mm.common.law_blocks.Stage`), each evaluated once per evaluation of the
+block instead of once per occurrence in the projected rate's expressions.
 :func:`robot_terms` gives the robot's ``limits`` and ``b`` from its model.
 
 Input ports
@@ -55,7 +59,7 @@ a face, which the state then returns from: ``compensation.RETURN_TIME``).
 
 import numpy as np
 
-from drake_mm.common.law_blocks import LawBlock, Output, build_block
+from drake_mm.common.law_blocks import LawBlock, Output, Stage, build_block
 from drake_mm.control.laws.compensation import (
     N_CHI_PLATFORM,
     N_PREDICTION_FILTERS,
@@ -160,6 +164,8 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
                                law.filter_dot(z, v, sent), law.gain_dot(p, z, v)])
 
     reads = ("v_c", "v_c_dot", "v")
+    if composite and params.mode == "adaptive":
+        return _staged_block(law, nv, na, _initial_state(law, chi_hat0, composite))
     return LawBlock(
         name="dynamic_compensator",
         inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
@@ -167,6 +173,65 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
                  "chi_hat": Output(N_CHI_PLATFORM, lambda x: law.estimate(x[:n_chi])),
                  "v_ref_demand": Output(nv, demand, reads)},
         initial_state=_initial_state(law, chi_hat0, composite), dynamics=dynamics)
+
+
+def _staged_block(law, nv, na, initial_state) -> LawBlock:
+    """The adaptive compensator with composite adaptation, its shared terms as stages.
+
+    The same laws as :func:`dynamic_compensator_block`'s ``dynamics`` and outputs,
+    evaluated in the same order; the estimate, the regressor, the demand and the
+    unprojected rate are each computed once (:class:`~drake_mm.common.law_blocks.Stage`)
+    instead of once per occurrence in the projected rate's expression trees.
+    """
+    n_chi = N_CHI_PLATFORM
+    n_z = n_chi + N_PREDICTION_FILTERS
+    n_phi = 2 * n_chi
+
+    def regressor(x, v_c, v_c_dot, v):                                   # eqs. 26, 28
+        Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
+        return np.concatenate([Phi.reshape(-1), v_tilde])
+
+    def Phi_of(regressor):
+        return regressor[:n_phi].reshape(2, n_chi)
+
+    def gain(x):
+        return None if law.least_squares is None else law.gain(x[n_z:])
+
+    def unweighted(x, v, chi, regressor, v_demand):
+        extra = law.prediction_term(x[n_chi:n_z], v, chi)              # composite (ours)
+        return law.unweighted_rate(Phi_of(regressor), regressor[n_phi:], chi, v_demand,
+                                   extra)                               # eq. 30 (+ ours)
+
+    def sent(v_c, v_demand):
+        return law.saturate(np.concatenate([v_demand, v_c[2:]]))     # the limits (ours)
+
+    def dynamics(x, v_c, v, chi, v_demand, rate, **_):  # the other signals: unread
+        z = x[n_chi:n_z]
+        parts = [law.projected(rate, chi, x[:n_chi], gain(x)),
+                 law.filter_dot(z, v, sent(v_c, v_demand))]
+        if law.least_squares is not None:                           # least squares (ours)
+            parts.append(law.gain_dot(x[n_z:], z, v))
+        return np.concatenate(parts)
+
+    return LawBlock(
+        name="dynamic_compensator",
+        inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
+        stages={
+            "chi": Stage(n_chi, lambda x: law.estimate(x[:n_chi])),
+            "regressor": Stage(n_phi + 2, regressor, ("v_c", "v_c_dot", "v")),
+            "v_demand": Stage(2, lambda x, regressor, chi: law.v_ref_platform(
+                Phi_of(regressor), chi), ("regressor", "chi")),                # eq. 29
+            "unweighted_rate": Stage(n_chi, unweighted, ("v", "chi", "regressor", "v_demand")),
+            "rate": Stage(n_chi, lambda x, unweighted_rate: law.weighted(unweighted_rate,
+                                                                         gain(x)),
+                          ("unweighted_rate",)),
+        },
+        outputs={"v_ref": Output(nv, lambda x, v_c, v_demand: sent(v_c, v_demand),
+                                 ("v_c", "v_demand")),
+                 "chi_hat": Output(N_CHI_PLATFORM, lambda x: law.estimate(x[:n_chi])),
+                 "v_ref_demand": Output(nv, lambda x, v_c, v_demand: np.concatenate(
+                     [v_demand, v_c[2:]]), ("v_c", "v_demand"))},
+        initial_state=initial_state, dynamics=dynamics)
 
 
 def _initial_state(law, chi_hat0, composite):
