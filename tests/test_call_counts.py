@@ -34,9 +34,8 @@ def test_each_block_once_per_sample(name):
     counts = _counts(name)
     ctrl = counts["KinematicController"]
     assert ctrl["_Update"] == SAMPLES + 1                   # + the initialization sample
-    # six held outputs: v_c and v_c_dot read by the compensator once after each sample,
-    # h_tilde, w and the two counts by the logger once per log sample
-    assert ctrl["calc"] <= 2 * SAMPLES + 4 * LOGS + 6
+    # its six held outputs are its state groups: reading them runs no Python
+    assert set(ctrl) == {"_Update"}, ctrl
     sensor = counts["RangeSensor"]
     assert sensor == {"_CalcAlpha": SCANS, "_CalcD": SCANS, "_Update": SCANS}
     assert "impedance_filter" not in counts              # C++ in the default implementation

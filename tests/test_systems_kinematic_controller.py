@@ -55,8 +55,7 @@ def step(sys, ctx):
     (CalcForcedDiscreteVariableUpdate does not run it: the block declares only a
     periodic event, so the Drake API for one periodic sample is used.)
     """
-    new = sys.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
-    ctx.SetDiscreteState(new)
+    ctx.SetDiscreteState(sys.EvalUniquePeriodicDiscreteUpdate(ctx))
 
 
 def one_sample(sys, q, h_d, v_hd, v_obs=(0.0, 0.0)):

@@ -56,8 +56,7 @@ def test_exact_rate_is_the_derivative_of_eq8_along_the_ideal_motion(kinematics, 
     for name, value in (("q", q), ("h_d", h_d), ("v_hd", v_hd), ("v_obs", v_obs),
                         ("a_hd", a_hd)):
         ctrl.GetInputPort(name).FixValue(ctx, np.asarray(value, float))
-    ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0)
-                         .CopyToVector())
+    ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx))
     args = [np.asarray(x, float) for x in (q, h_d, v_hd, a_hd, v_obs)]
     want = expected_rate(*args)
     got = ctrl.GetOutputPort("v_c_dot").Eval(ctx)
@@ -67,8 +66,7 @@ def test_exact_rate_is_the_derivative_of_eq8_along_the_ideal_motion(kinematics, 
     # between samples moves v_c but gives no 1 / period spike in the rate
     h_d2 = args[1] + [0.05, 0.0, 0.0]
     ctrl.GetInputPort("h_d").FixValue(ctx, h_d2)
-    ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0)
-                         .CopyToVector())
+    ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx))
     got2 = ctrl.GetOutputPort("v_c_dot").Eval(ctx)
     np.testing.assert_allclose(got2, expected_rate(args[0], h_d2, *args[2:]), atol=1e-7)
     jump = (eq8(args[0], h_d2, args[2], args[4]) - eq8(*args[:3], args[4])) / 0.01

@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from drake_mm.common.checks import require
 from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
@@ -74,6 +74,9 @@ class KinematicController(LeafSystem):
         limits (keeping its direction).
     damped_count : (1,) number of samples at which the damped least-squares inverse
         replaced J+ (w below ``w_threshold``).
+
+    Each output is a discrete state group of its own, declared as a state output port:
+    reading one runs no Python (only the sample does).
     """
 
     def __init__(self, kinematics, params: KinematicControllerParams,
@@ -117,30 +120,19 @@ class KinematicController(LeafSystem):
         self._inputs = (self._q, self._h_d, self._v_hd, self._v_obs)
         self._zero3 = np.zeros(3)
         nv = self._nv
-        # State layout: v_c | v_c_dot | h_tilde | w | scaling_count | damped_count | started
-        self._sl = {
-            "v_c": slice(0, nv), "v_c_dot": slice(nv, 2 * nv),
-            "h_tilde": slice(2 * nv, 2 * nv + 3), "w": slice(2 * nv + 3, 2 * nv + 4),
-            "scaling_count": slice(2 * nv + 4, 2 * nv + 5),
-            "damped_count": slice(2 * nv + 5, 2 * nv + 6),
-        }
-        self._started = 2 * nv + 6
-        self._t_init = 2 * nv + 7          # time of the initialization sample (or -1)
-        self._state = self.DeclareDiscreteState(
-            np.concatenate([np.zeros(2 * nv + 7), [-1.0]]))
+        # One discrete state group per output (the port is the group itself: reading it
+        # runs no Python), and one of bookkeeping: [started, t_init], t_init the time of
+        # the initialization sample (or -1).
+        sizes = {"v_c": nv, "v_c_dot": nv, "h_tilde": 3, "w": 1, "scaling_count": 1,
+                 "damped_count": 1}
+        self._groups = {name: self.DeclareDiscreteState(n) for name, n in sizes.items()}
+        self._meta = self.DeclareDiscreteState(np.array([0.0, -1.0]))
         # Sampled just after the plant's step (drake_mm.common.timing).
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, SAMPLE_OFFSET, self._Update)
         # The first sample is taken at initialization, so t = 0 already holds a command.
         self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
-        deps = {self.discrete_state_ticket(self._state)}
-        for name, sl in self._sl.items():
-            self.DeclareVectorOutputPort(
-                name, sl.stop - sl.start, self._make_calc(sl), prerequisites_of_calc=deps)
-
-    def _make_calc(self, sl):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._state).get_value()[sl])
-        return calc
+        for name, index in self._groups.items():
+            self.DeclareStateOutputPort(name, index)
 
     def compute(self, q, h_d, v_hd, v_obs):
         """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped).
@@ -204,20 +196,15 @@ class KinematicController(LeafSystem):
 
     def _Initialize(self, context, discrete_state):
         self._Update(context, discrete_state)
-        vector = discrete_state.get_mutable_vector(self._state)
-        x = vector.get_value().copy()
-        x[self._t_init] = context.get_time()
-        vector.SetFromVector(x)
+        discrete_state.get_mutable_vector(self._meta).SetFromVector([1.0, context.get_time()])
 
     def _Update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).get_value()
+        started, t_init = context.get_discrete_state(self._meta).get_value()
         t = context.get_time()
-        if t - x[self._t_init] <= 2.0 * SAMPLE_OFFSET:
+        if t - t_init <= 2.0 * SAMPLE_OFFSET:
             # The periodic sample at the initialization instant (SAMPLE_OFFSET after it):
             # the command of the initialization sample is kept; taken once, counted once.
-            x = x.copy()
-            x[self._t_init] = -1.0
-            discrete_state.get_mutable_vector(self._state).SetFromVector(x)
+            discrete_state.get_mutable_vector(self._meta).SetFromVector([started, -1.0])
             return
         values = [port.Eval(context) for port in self._inputs]
         for port, value in zip(self._inputs, values):
@@ -238,12 +225,14 @@ class KinematicController(LeafSystem):
         if e > self._max_error:
             raise Divergence(f"{self.get_name()}: |h_tilde| = {e:.3f} m > guards.max_error = "
                              f"{self._max_error} m at t = {t:.3f} s")
-        sl = self._sl
+        groups = self._groups
         if not self._exact_rate:  # (the exact rate came with v_c)
-            v_c_dot = ((v_c - x[sl["v_c"]]) / self._T if x[self._started]
-                       else np.zeros(self._nv))
-        counts = x[sl["scaling_count"].start:self._started]  # scaling_count, damped_count
-        # The state layout of __init__: v_c | v_c_dot | h_tilde | w | the counts | started
-        # | t_init.
-        discrete_state.get_mutable_vector(self._state).SetFromVector(np.concatenate((
-            v_c, v_c_dot, h_tilde, (w, counts[0] + scaled, counts[1] + damped, 1.0, -1.0))))
+            v_c_dot = ((v_c - context.get_discrete_state(groups["v_c"]).get_value())
+                       / self._T if started else np.zeros(self._nv))
+        for name, value in (("v_c", v_c), ("v_c_dot", v_c_dot), ("h_tilde", h_tilde),
+                            ("w", (w,))):
+            discrete_state.get_mutable_vector(groups[name]).SetFromVector(value)
+        for name, step in (("scaling_count", scaled), ("damped_count", damped)):
+            count = context.get_discrete_state(groups[name]).get_value()[0]
+            discrete_state.get_mutable_vector(groups[name]).SetFromVector((count + step,))
+        discrete_state.get_mutable_vector(self._meta).SetFromVector([1.0, -1.0])
