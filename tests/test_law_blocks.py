@@ -259,16 +259,18 @@ def test_malformed_blocks_are_refused():
 
 
 def staged_block():
-    """s = [x0 + u0, 2 u1];  r = s0 s1 (reads s);  x' = [-r, x0 - s1];  y = r + u1;  x."""
+    """c = x1 / 2 (the state alone);  s = [x0 + u0, 2 u1];  r = s0 s1 (reads s);
+    x' = [-r, x0 - s1 + c];  y = r + u1 (in r's system);  x."""
     return LawBlock(
         name="tiny_staged",
         inputs={"u": 2, "w": 1},
-        stages={"s": Stage(2, lambda x, u: [x[0] + u[0], 2 * u[1]], ("u",)),
+        stages={"c": Stage(1, lambda x: [0.5 * x[1]]),
+                "s": Stage(2, lambda x, u: [x[0] + u[0], 2 * u[1]], ("u",)),
                 "r": Stage(1, lambda x, s: [s[0] * s[1]], ("s",))},
         outputs={"y": Output(1, lambda x, u, r: [r[0] + u[1]], ("u", "r")),
                  "x": Output(2, lambda x: x)},
         initial_state=X0,
-        dynamics=lambda x, u, w, s, r: np.array([-r[0], x[0] - s[1]]))
+        dynamics=lambda x, u, w, c, s, r: np.array([-r[0], x[0] - s[1] + c[0]]))
 
 
 def test_staged_outputs_and_derivatives_by_hand(impl):
@@ -277,13 +279,14 @@ def test_staged_outputs_and_derivatives_by_hand(impl):
     ctx = default_context(s)
     np.testing.assert_array_equal(block_state(s, ctx), X0)
     fix(s, ctx, u=[0.5, 0.25], w=[4.0])
-    # x = [1, -2]: s = [1.5, 0.5], r = 0.75: x' = [-0.75, 1 - 0.5], y = 0.75 + 0.25.
-    np.testing.assert_allclose(block_state_rate(s, ctx), [-0.75, 0.5], rtol=1e-15)
+    # x = [1, -2]: c = -1, s = [1.5, 0.5], r = 0.75: x' = [-0.75, 1 - 0.5 - 1],
+    # y = 0.75 + 0.25.
+    np.testing.assert_allclose(block_state_rate(s, ctx), [-0.75, -0.5], rtol=1e-15)
     np.testing.assert_allclose(s.GetOutputPort("y").Eval(ctx), [1.0], rtol=1e-15)
     np.testing.assert_array_equal(s.GetOutputPort("x").Eval(ctx), X0)
-    # x = [3, 7]: s = [3.5, 0.5], r = 1.75: x' = [-1.75, 2.5], y = 2.
+    # x = [3, 7]: c = 3.5, s = [3.5, 0.5], r = 1.75: x' = [-1.75, 3 - 0.5 + 3.5], y = 2.
     set_block_state(s, ctx, [3.0, 7.0])
-    np.testing.assert_allclose(block_state_rate(s, ctx), [-1.75, 2.5], rtol=1e-15)
+    np.testing.assert_allclose(block_state_rate(s, ctx), [-1.75, 6.0], rtol=1e-15)
     np.testing.assert_allclose(s.GetOutputPort("y").Eval(ctx), [2.0], rtol=1e-15)
     np.testing.assert_array_equal(s.GetOutputPort("x").Eval(ctx), [3.0, 7.0])
     # The stages' dummy states (symbolic) never move.
@@ -296,7 +299,7 @@ def test_staged_outputs_and_derivatives_by_hand(impl):
 
 
 def test_staged_block_simulated_like_scipy(impl):
-    # u = [0.5, 0.25]: x0' = -(x0 + 0.5) 0.5, x1' = x0 - 0.5 from x(0) = [1, -2].
+    # u = [0.5, 0.25]: x0' = -(x0 + 0.5) 0.5, x1' = x0 - 0.5 + x1 / 2 from x(0) = [1, -2].
     b = DiagramBuilder()
     s = b.AddSystem(build_block(staged_block(), impl))
     for name, value in (("u", [0.5, 0.25]), ("w", [4.0])):
@@ -308,7 +311,7 @@ def test_staged_block_simulated_like_scipy(impl):
     sim = Simulator(root, ctx)
     sim.get_mutable_integrator().set_target_accuracy(1e-10)
     sim.AdvanceTo(1.5)
-    ref = solve_ivp(lambda t, x: [-(x[0] + 0.5) * 0.5, x[0] - 0.5], (0, 1.5), X0,
+    ref = solve_ivp(lambda t, x: [-(x[0] + 0.5) * 0.5, x[0] - 0.5 + 0.5 * x[1]], (0, 1.5), X0,
                     rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(block_state(s, ctx), ref.y[:, -1], atol=1e-7)
 

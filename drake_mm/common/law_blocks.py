@@ -286,9 +286,10 @@ def build_symbolic(block: LawBlock):
 
     A stateful block is one ``SymbolicVectorSystem`` (named ``<name>_law``) holding the
     state and every output; with :attr:`LawBlock.stages`, the law holds the state and
-    the outputs that read only the state, each stage is a system of its own (named
-    ``<name>_<stage>``) reading the law's state, the inputs and the earlier stages it
-    uses, and the other outputs are one system (``<name>_outputs``).  A stateless block
+    gives the stages and outputs that read only the state, each other stage is a system
+    of its own (named ``<name>_<stage>``) reading the law's state, the inputs and the
+    earlier stages it uses and giving the outputs whose last stage it is, and the
+    outputs that read no such stage are one system (``<name>_outputs``).  A stateless block
     has one per group of outputs (:attr:`Output.group`; by default one per output port,
     named after it), so that an output is evaluated only when it (or its group) is read.
     A system's input stacks only the signals its expressions use (an unused input would
@@ -341,9 +342,12 @@ def build_symbolic(block: LawBlock):
         builder.Connect(system.get_output_port(), demux.get_input_port())
         return {name: demux.get_output_port(k) for k, name in enumerate(outputs)}
 
-    def expressions(name, out, x):
-        return _expressions(_trace(out.fn, x, **{r: variables[r] for r in out.reads}),
-                            out.size, f"{block.name}.{name}")
+    def expressions(name, out, x, given=None):
+        """``out``'s expressions; ``given``: signals whose expressions replace their
+        variables (a stage computed in the same system)."""
+        values = {r: variables[r] for r in out.reads}
+        values.update({r: v for r, v in (given or {}).items() if r in values})
+        return _expressions(_trace(out.fn, x, **values), out.size, f"{block.name}.{name}")
 
     if block.num_states and not block.stages:
         n = block.num_states
@@ -361,23 +365,41 @@ def build_symbolic(block: LawBlock):
         dynamics = _expressions(_trace(block.dynamics, x, **{k: variables[k] for k in signals}),
                                 n, f"{block.name} dynamics")
         own = {name: out for name, out in block.outputs.items() if not out.reads}
+        # Stages of the state alone are outputs of the law (no feedthrough), each other
+        # stage a system of its own, which also gives the outputs whose last stage it is.
+        of_state = [name for name, stage in block.stages.items() if not stage.reads]
+        later = [name for name in block.stages if name not in of_state]
+        rest = {name: out for name, out in block.outputs.items() if name not in own}
+        last = {name: max((later.index(r) for r in out.reads if r in later), default=None)
+                for name, out in rest.items()}
+
+        def stage_values(name):
+            stage = block.stages[name]
+            return _expressions(_trace(stage.fn, x, **{r: variables[r] for r in stage.reads}),
+                                stage.size, f"{block.name}.{name}")
+
         law = add(f"{block.name}_law", x, dynamics,
                   {_STATE_PORT: [Expression(v) for v in x],
+                   **{name: stage_values(name) for name in of_state},
                    **{name: expressions(name, out, x) for name, out in own.items()}},
                   signals)
         sources[_STATE] = law.pop(_STATE_PORT)
+        for name in of_state:
+            sources[name] = law.pop(name)
         ports.update(law)
         variables[_STATE] = x
-        earlier = [_STATE, *block.inputs]
-        for name, stage in block.stages.items():
-            values = _expressions(
-                _trace(stage.fn, x, **{r: variables[r] for r in stage.reads}), stage.size,
-                f"{block.name}.{name}")
-            sources[name] = add(f"{block.name}_{name}", np.zeros(0, object), [],
-                                {name: values}, earlier)[name]
+        earlier = [_STATE, *block.inputs, *of_state]
+        for k, name in enumerate(later):
+            values = stage_values(name)
+            given = add(f"{block.name}_{name}", np.zeros(0, object), [],
+                        {name: values,
+                         **{out: expressions(out, rest[out], x, {name: np.array(values)})
+                            for out in rest if last[out] == k}}, earlier)
+            sources[name] = given.pop(name)
+            ports.update(given)
             earlier.append(name)
-        rest = {name: expressions(name, out, x) for name, out in block.outputs.items()
-                if name not in own}
+        rest = {name: expressions(name, out, x) for name, out in rest.items()
+                if last[name] is None}
         if rest:
             ports.update(add(f"{block.name}_outputs", np.zeros(0, object), [], rest, earlier))
     else:

@@ -179,17 +179,18 @@ def _staged_block(law, nv, na, initial_state) -> LawBlock:
     """The adaptive compensator with composite adaptation, its shared terms as stages.
 
     The same laws as :func:`dynamic_compensator_block`'s ``dynamics`` and outputs,
-    evaluated in the same order; the estimate, the regressor, the demand and the
-    unprojected rate are each computed once (:class:`~drake_mm.common.law_blocks.Stage`)
-    instead of once per occurrence in the projected rate's expression trees.
+    evaluated in the same order; the estimate, the regressor with v_tilde and the demand
+    Phi chi_hat, and the rate before and after the least-squares gain are each computed
+    once (:class:`~drake_mm.common.law_blocks.Stage`) instead of once per occurrence in
+    the projected rate's expression trees.
     """
     n_chi = N_CHI_PLATFORM
     n_z = n_chi + N_PREDICTION_FILTERS
     n_phi = 2 * n_chi
 
-    def regressor(x, v_c, v_c_dot, v):                                   # eqs. 26, 28
+    def regressor(x, v_c, v_c_dot, v, chi):                 # eqs. 26, 28, 29: Phi, v~, demand
         Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
-        return np.concatenate([Phi.reshape(-1), v_tilde])
+        return np.concatenate([Phi.reshape(-1), v_tilde, law.v_ref_platform(Phi, chi)])
 
     def Phi_of(regressor):
         return regressor[:n_phi].reshape(2, n_chi)
@@ -197,18 +198,21 @@ def _staged_block(law, nv, na, initial_state) -> LawBlock:
     def gain(x):
         return None if law.least_squares is None else law.gain(x[n_z:])
 
-    def unweighted(x, v, chi, regressor, v_demand):
+    def v_demand_of(regressor):
+        return regressor[n_phi + 2:]
+
+    def unweighted(x, v, chi, regressor):
         extra = law.prediction_term(x[n_chi:n_z], v, chi)              # composite (ours)
-        return law.unweighted_rate(Phi_of(regressor), regressor[n_phi:], chi, v_demand,
-                                   extra)                               # eq. 30 (+ ours)
+        return law.unweighted_rate(Phi_of(regressor), regressor[n_phi:n_phi + 2], chi,
+                                   v_demand_of(regressor), extra)       # eq. 30 (+ ours)
 
     def sent(v_c, v_demand):
         return law.saturate(np.concatenate([v_demand, v_c[2:]]))     # the limits (ours)
 
-    def dynamics(x, v_c, v, chi, v_demand, rate, **_):  # the other signals: unread
+    def dynamics(x, v_c, v, chi, regressor, rate, **_):  # the other signals: unread
         z = x[n_chi:n_z]
         parts = [law.projected(rate, chi, x[:n_chi], gain(x)),
-                 law.filter_dot(z, v, sent(v_c, v_demand))]
+                 law.filter_dot(z, v, sent(v_c, v_demand_of(regressor)))]
         if law.least_squares is not None:                           # least squares (ours)
             parts.append(law.gain_dot(x[n_z:], z, v))
         return np.concatenate(parts)
@@ -218,19 +222,17 @@ def _staged_block(law, nv, na, initial_state) -> LawBlock:
         inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
         stages={
             "chi": Stage(n_chi, lambda x: law.estimate(x[:n_chi])),
-            "regressor": Stage(n_phi + 2, regressor, ("v_c", "v_c_dot", "v")),
-            "v_demand": Stage(2, lambda x, regressor, chi: law.v_ref_platform(
-                Phi_of(regressor), chi), ("regressor", "chi")),                # eq. 29
-            "unweighted_rate": Stage(n_chi, unweighted, ("v", "chi", "regressor", "v_demand")),
+            "regressor": Stage(n_phi + 4, regressor, ("v_c", "v_c_dot", "v", "chi")),
+            "unweighted_rate": Stage(n_chi, unweighted, ("v", "chi", "regressor")),
             "rate": Stage(n_chi, lambda x, unweighted_rate: law.weighted(unweighted_rate,
                                                                          gain(x)),
                           ("unweighted_rate",)),
         },
-        outputs={"v_ref": Output(nv, lambda x, v_c, v_demand: sent(v_c, v_demand),
-                                 ("v_c", "v_demand")),
+        outputs={"v_ref": Output(nv, lambda x, v_c, regressor: sent(
+                     v_c, v_demand_of(regressor)), ("v_c", "regressor")),
                  "chi_hat": Output(N_CHI_PLATFORM, lambda x: law.estimate(x[:n_chi])),
-                 "v_ref_demand": Output(nv, lambda x, v_c, v_demand: np.concatenate(
-                     [v_demand, v_c[2:]]), ("v_c", "v_demand"))},
+                 "v_ref_demand": Output(nv, lambda x, v_c, regressor: np.concatenate(
+                     [v_demand_of(regressor), v_c[2:]]), ("v_c", "regressor"))},
         initial_state=initial_state, dynamics=dynamics)
 
 
