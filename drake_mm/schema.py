@@ -18,7 +18,6 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from drake_mm.common.checks import require_positive
 from drake_mm.control.laws.compensation import intersect_boxes, physical_parameter_box
-from drake_mm.control.laws.kinematic_control import DEFAULT_DAMPING, DEFAULT_W_THRESHOLD
 
 #: Package URL of the shipped robot model.
 DEFAULT_MODEL_URL = "package://drake_mm/urdf/mobile_manipulator.urdf"
@@ -206,6 +205,17 @@ class RobotConfig:
 
 #: How the kinematic controller gives v_c_dot (KinematicControllerParams.v_c_dot).
 V_C_DOT_MODES = ("exact", "difference")
+
+
+#: Manipulability (eq. 9) below which the kinematic controller's damped least-squares
+#: inverse replaces eq. (7) (ours; KinematicControllerParams.w_threshold): far below the
+#: manipulability of the configurations the robot normally works in (of order 1e-2 .. 1
+#: for sub-metre arms), so in regular operation the exact eq. (7) is used.
+DEFAULT_W_THRESHOLD = 1e-4
+
+#: Damping factor (same units as the entries of J) of that damped least-squares
+#: fallback (ours; KinematicControllerParams.damping).
+DEFAULT_DAMPING = 0.05
 
 
 @dataclasses.dataclass

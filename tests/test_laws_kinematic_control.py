@@ -25,6 +25,7 @@ from drake_mm.control.laws.kinematic_control import (
     secondary_task,
     weighted_pseudo_inverse,
 )
+from drake_mm.schema import DEFAULT_DAMPING, DEFAULT_W_THRESHOLD
 
 # geometry of the test robot
 A_OFF, L2, L3, Z0 = 0.2, 0.3, 0.35, 0.4
@@ -35,6 +36,8 @@ LK_PAPER = 0.15
 D_PAPER = np.array([0.14, 0.2, 0.02, 0.02, 0.02])
 LD_PAPER = np.array([0.7, 1.0, 0.1, 0.1, 0.1])
 LIMITS = np.array([1.0, 2.0, 1.5, 1.5, 1.5])
+# the singularity safeguard as a scenario has it by default
+SAFEGUARD = dict(w_threshold=DEFAULT_W_THRESHOLD, damping=DEFAULT_DAMPING)
 
 Q_REGULAR = (0.0, 0.0, 0.0, 0.0, 0.6065, -1.2346)  # x, y, psi, th1, th2, th3
 Q_SINGULAR = (0.0, 0.0, 0.0, 0.0, np.pi / 2, 0.0)  # arm straight up
@@ -102,7 +105,8 @@ def test_eq8_against_hand_evaluation(q, h_tilde, v_hd):
     prim = np.array([v_hd[i] + LK_PAPER * np.tanh(K_PAPER * h_tilde[i] / LK_PAPER) for i in range(3)])
     sec = np.array([LD_PAPER[i] * np.tanh(D_PAPER[i] * v0[i] / LD_PAPER[i]) for i in range(5)])
     expected = Jp @ prim + (np.eye(5) - Jp @ J) @ sec
-    res = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W)
+    res = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W,
+                                **SAFEGUARD)
     np.testing.assert_allclose(res.v_c, expected, atol=1e-12)
     assert res.damped is False
     assert res.w == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)))
@@ -120,7 +124,8 @@ def test_eq8_scalar_numbers_at_zero_pose():
         J, [[1, 0, 0, 0, 0], [0, A_OFF + r, r, 0, 0], [0, 0, 0, L2 + L3, L3]], atol=1e-15
     )
     h_tilde = np.array([0.0, 0.1, 0.0])
-    res = kinematic_control_law(J, h_tilde, np.zeros(3), np.zeros(5), 1.0, 10.0, 1.0, 1.0, 1.0)
+    res = kinematic_control_law(J, h_tilde, np.zeros(3), np.zeros(5), 1.0, 10.0, 1.0, 1.0, 1.0,
+                                **SAFEGUARD)
     # primary = 10 tanh(0.01) in y; minimal-norm split over omega, th1dot:
     e = 10.0 * np.tanh(0.01)
     den = (A_OFF + r) ** 2 + r**2
@@ -143,8 +148,10 @@ def test_null_space_projection_and_right_inverse():
         np.testing.assert_allclose(J @ Jp, np.eye(3), atol=1e-10)  # J J+ = I
         # secondary task only changes the joint motion, not the task velocity
         h_tilde = rng.normal(size=3)
-        a = kinematic_control_law(J, h_tilde, np.zeros(3), np.zeros(5), K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W)
-        b = kinematic_control_law(J, h_tilde, np.zeros(3), 10 * v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W)
+        a = kinematic_control_law(J, h_tilde, np.zeros(3), np.zeros(5), K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W,
+                                  **SAFEGUARD)
+        b = kinematic_control_law(J, h_tilde, np.zeros(3), 10 * v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W,
+                                  **SAFEGUARD)
         np.testing.assert_allclose(J @ a.v_c, J @ b.v_c, atol=1e-10)
 
 
@@ -188,7 +195,8 @@ def _hand_eq8(J, h_tilde, v_hd, v0, W):
 def test_law_object_with_limits_is_eq8_then_scaled():
     """KinematicControlLaw(..., limits) as the loop builds it: eq. (8), then v_c / ratio."""
     W = np.array([1.0, 2.0, 0.5, 3.0, 1.5])
-    law = KinematicControlLaw([K_PAPER] * 3, [LK_PAPER] * 3, D_PAPER, LD_PAPER, W, limits=LIMITS)
+    law = KinematicControlLaw([K_PAPER] * 3, [LK_PAPER] * 3, D_PAPER, LD_PAPER, W, limits=LIMITS,
+                              **SAFEGUARD)
     rng = np.random.default_rng(7)
     n_scaled = 0
     for _ in range(100):
@@ -215,9 +223,10 @@ def test_law_object_without_limits_is_the_checked_function():
     J = jac(*Q_REGULAR)
     W = np.array([1.0, 2.0, 0.5, 3.0, 1.5])
     h_tilde, v_hd, v0 = np.array([0.3, -0.1, 0.2]), np.array([0.1, 0.0, 0.05]), np.ones(5)
-    law = KinematicControlLaw(K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W, sizes=(3, 5))
+    law = KinematicControlLaw(K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W, sizes=(3, 5), **SAFEGUARD)
     a = law(J, h_tilde, v_hd, v0)
-    b = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W)
+    b = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, W,
+                              **SAFEGUARD)
     np.testing.assert_allclose(a.v_c, _hand_eq8(J, h_tilde, v_hd, v0, W), atol=1e-12)
     np.testing.assert_array_equal(a.v_c, b.v_c)
     assert a.scaled is False and b.scaled is False
@@ -228,7 +237,7 @@ def test_law_object_damped_at_singularity_matches_damped_formula():
     J = jac(*Q_SINGULAR)
     lam = 0.05
     law = KinematicControlLaw([K_PAPER] * 3, [LK_PAPER] * 3, D_PAPER, LD_PAPER, np.ones(5),
-                              damping=lam)
+                              w_threshold=DEFAULT_W_THRESHOLD, damping=lam)
     h_tilde, v_hd, v0 = np.array([0.1, 0.0, -0.5]), np.array([0.0, 0.0, -0.2]), np.zeros(5)
     res = law(J, h_tilde, v_hd, v0)
     assert res.damped is True and res.w < 1e-12
@@ -246,7 +255,8 @@ def test_law_object_damped_at_singularity_matches_damped_formula():
 )
 def test_scale_to_limits_paper_gains(q, h_tilde, v_hd, v0):
     J = jac(*q)
-    res = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, np.ones(5))
+    res = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, np.ones(5),
+                                **SAFEGUARD)
     assert np.all(np.isfinite(res.v_c))
     v_s, scaled = scale_to_limits(res.v_c, LIMITS)
     assert np.all(np.isfinite(v_s))
@@ -278,7 +288,8 @@ def test_singular_configuration_uses_damped_and_stays_bounded():
     v_hd = np.array([0.0, 0.0, -0.2])
     v0 = np.array([0.0, 0.0, 1.0, -1.0, 1.0])
     lam = 0.05
-    res = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, np.ones(5), damping=lam)
+    res = kinematic_control_law(J, h_tilde, v_hd, v0, K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, np.ones(5),
+                                w_threshold=DEFAULT_W_THRESHOLD, damping=lam)
     assert res.damped is True
     assert np.all(np.isfinite(res.v_c))
     # W = I: ||J+_damped|| <= 1/(2 lam), ||I - J+ J|| <= 1
@@ -290,7 +301,8 @@ def test_singular_configuration_uses_damped_and_stays_bounded():
 def test_regular_configuration_not_damped():
     J = jac(*Q_REGULAR)
     assert manipulability(J) > 1e-2
-    res = kinematic_control_law(J, [0.1, 0.1, 0.1], np.zeros(3), np.zeros(5), K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, np.ones(5))
+    res = kinematic_control_law(J, [0.1, 0.1, 0.1], np.zeros(3), np.zeros(5), K_PAPER, LK_PAPER, D_PAPER, LD_PAPER, np.ones(5),
+                                **SAFEGUARD)
     assert res.damped is False
 
 
@@ -312,7 +324,7 @@ def test_regular_configuration_not_damped():
 def test_bad_arguments_raise(kwargs, name):
     args = dict(
         J=jac(*Q_REGULAR), h_tilde=np.zeros(3), v_hd=np.zeros(3), v0=np.zeros(5),
-        K=K_PAPER, L_K=LK_PAPER, D=D_PAPER, L_D=LD_PAPER, W=np.ones(5),
+        K=K_PAPER, L_K=LK_PAPER, D=D_PAPER, L_D=LD_PAPER, W=np.ones(5), **SAFEGUARD,
     )
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
@@ -345,7 +357,8 @@ def test_bad_arguments_other_functions():
     (dict(K=0.12), "K and D must be 1-D"),
 ])
 def test_law_object_checks_its_gains_once(kwargs, name):
-    args = dict(K=[K_PAPER] * 3, L_K=LK_PAPER, D=D_PAPER, L_D=LD_PAPER, W=1.0, limits=LIMITS)
+    args = dict(K=[K_PAPER] * 3, L_K=LK_PAPER, D=D_PAPER, L_D=LD_PAPER, W=1.0, limits=LIMITS,
+                **SAFEGUARD)
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
         KinematicControlLaw(**args)

@@ -45,8 +45,6 @@ from drake_mm.common.checks import positive_diagonal as _diagonal
 
 __all__ = [
     "N_PLATFORM",
-    "DEFAULT_W_THRESHOLD",
-    "DEFAULT_DAMPING",
     "KinematicControlResult",
     "KinematicControlLaw",
     "SecondaryTask",
@@ -62,16 +60,6 @@ __all__ = [
 
 #: Number of platform velocities ``[u, omega]`` at the front of ``v``.
 N_PLATFORM = 2
-
-#: Default manipulability below which the damped pseudo-inverse replaces eq. (7).
-#: It is far below the manipulability of the configurations the robot normally works
-#: in (of order 1e-2 .. 1 for sub-metre arms), so in regular operation the exact
-#: eq. (7) is used.
-DEFAULT_W_THRESHOLD = 1e-4
-
-#: Default damping factor (same units as the entries of ``J``) of the damped
-#: least-squares fallback.
-DEFAULT_DAMPING = 0.05
 
 
 # ----------------------------------------------------------------------------
@@ -466,14 +454,16 @@ class KinematicControlLaw:
         Diagonal of the positive weighting matrix of eq. (7).
     limits : array_like, shape (n,) or scalar, optional
         Strictly positive command limits; None (default): no scaling.
-    w_threshold : float, optional
+    w_threshold : float
         Manipulability below which the damped pseudo-inverse
-        (:func:`damped_weighted_pseudo_inverse`) is used instead of eq. (7).  The
-        default, 1e-4, is far below the manipulability of normal working
-        configurations, so the safeguard is off in regular operation and only
-        prevents a division by (almost) zero at singularities.  0 disables it.
-    damping : float, optional
-        Damping factor of the fallback (default 0.05), > 0.
+        (:func:`damped_weighted_pseudo_inverse`) is used instead of eq. (7), >= 0; 0
+        disables the fallback.  A scenario's value
+        (``drake_mm.schema.KinematicControllerParams.w_threshold``) is far below the
+        manipulability of normal working configurations, so the safeguard is off in
+        regular operation and only prevents a division by (almost) zero at
+        singularities.
+    damping : float
+        Damping factor of the fallback (same units as the entries of ``J``), > 0.
     sizes : (int, int), optional
         ``(m, n)``; by default the lengths of ``K`` and ``D`` (which must then be
         1-D).  Needed only to broadcast scalar ``K`` or ``D``.
@@ -484,8 +474,8 @@ class KinematicControlLaw:
         Naming the parameter, for wrong sizes or non-positive values.
     """
 
-    def __init__(self, K, L_K, D, L_D, W, limits=None, w_threshold=DEFAULT_W_THRESHOLD,
-                 damping=DEFAULT_DAMPING, sizes=None):
+    def __init__(self, K, L_K, D, L_D, W, limits=None, *, w_threshold, damping,
+                 sizes=None):
         if sizes is None:
             if np.ndim(K) != 1 or np.ndim(D) != 1:
                 raise ValueError(f"K and D must be 1-D diagonals unless sizes is given, "
@@ -569,8 +559,9 @@ def kinematic_control_law(
     D,
     L_D,
     W,
-    w_threshold=DEFAULT_W_THRESHOLD,
-    damping=DEFAULT_DAMPING,
+    *,
+    w_threshold,
+    damping,
 ):
     """Eq. (8) once, all arguments checked: ``KinematicControlLaw(...)(J, h_tilde, v_hd, v0)``.
 
