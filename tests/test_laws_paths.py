@@ -575,8 +575,8 @@ def test_the_search_residual_is_half_the_derivative_of_the_squared_distance(make
         h = rng.uniform(-2, 2, 3)
         e = 1e-6
         half_f = [0.5 * float(np.sum((path.point(x) - h) ** 2)) for x in (s - e, s + e)]
-        assert path._residual(s, h) == pytest.approx((half_f[1] - half_f[0]) / (2 * e),
-                                                     rel=1e-6, abs=1e-8)
+        assert path.residual(s, h) == pytest.approx((half_f[1] - half_f[0]) / (2 * e),
+                                                    rel=1e-6, abs=1e-8)
 
 
 def test_the_searchs_squared_distances_written_out_equal_the_points():
@@ -585,10 +585,10 @@ def test_the_searchs_squared_distances_written_out_equal_the_points():
     path = PaperPath(a=0.3, b=-0.5, period_factor=5.0, z=1.0)
     ss = np.linspace(path.s_min, path.s_max, 101)
     h = np.array([0.7, -0.2, 0.4])
-    np.testing.assert_allclose(path._squared_distances(ss, h),
-                               Path._squared_distances(path, ss, h), rtol=1e-14)
+    np.testing.assert_allclose(path.squared_distances(ss, h),
+                               Path.squared_distances(path, ss, h), rtol=1e-14)
     # by hand at s = 0: P = [0, 0, 1]
-    assert path._squared_distances(np.array([0.0]), h)[0] == pytest.approx(
+    assert path.squared_distances(np.array([0.0]), h)[0] == pytest.approx(
         0.49 + 0.04 + 0.36, rel=1e-15)
 
 

@@ -264,7 +264,7 @@ def test_the_block_runs_the_law_objects(controller):
         SecondaryTask,
     )
 
-    assert isinstance(controller._law, KinematicControlLaw)
-    assert isinstance(controller._secondary, SecondaryTask)
-    np.testing.assert_array_equal(controller._law.limits, LIMITS)
-    np.testing.assert_array_equal(controller._secondary.theta_d, THETA_D)
+    assert isinstance(controller.law, KinematicControlLaw)
+    assert isinstance(controller.secondary_task, SecondaryTask)
+    np.testing.assert_array_equal(controller.law.limits, LIMITS)
+    np.testing.assert_array_equal(controller.secondary_task.theta_d, THETA_D)

@@ -172,9 +172,9 @@ def test_path_reference_default_windows():
     # d = max(20 period v_P / |P'(0)|, 0.02 * 68) with |P'(0)| = hypot(0.15, pi/17) = 0.238:
     # max(0.084, 1.36) = 1.36 back, 2 d = 2.72 ahead
     ref = PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD)
-    assert (ref._back, ref._fwd) == pytest.approx((1.36, 2.72), abs=1e-12)
+    assert ref.search_windows == pytest.approx((1.36, 2.72), abs=1e-12)
     ref = PathReference(PaperPath(), V_P, K1, PERIOD, window_back=1.0, window_fwd=2.0)
-    assert (ref._back, ref._fwd) == (1.0, 2.0)  # the station's windows for the paper curve
+    assert ref.search_windows == (1.0, 2.0)  # the station's windows for the paper curve
 
 
 def test_path_reference_local_search_does_not_jump_far():

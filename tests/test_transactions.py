@@ -442,7 +442,7 @@ def test_summaries_and_sweep_records_are_standard_json(tmp_path, capsys):
                      key=scenario_key(text), values={})
     row = {"index": 0, "run_id": "run0000", "status": "complete",
            "min_clearance_m": math.inf, "rms": math.nan}
-    batch._store(tmp_path / "runs" / "run0000", req, row, {"files": {}}, True)
+    batch.store_run(tmp_path / "runs" / "run0000", req, row, {"files": {}}, True)
     record = _strict_loads((tmp_path / "runs" / "run0000" / results.RECORD).read_text())
     assert record["row"]["min_clearance_m"] == "inf" and record["row"]["rms"] is None
 

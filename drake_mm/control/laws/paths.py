@@ -171,7 +171,9 @@ class Path(ABC):
 
     Subclasses implement :meth:`_eval` (``P``, ``dP/ds`` and ``d2P/ds2`` at an
     in-range float ``s``; the closest-point search uses ``P`` and ``dP/ds``) and the
-    vectorised :meth:`points` (the dense sampling of the search).
+    vectorised :meth:`points` (the dense sampling of the search); they may override
+    :meth:`residual` and :meth:`squared_distances`, what the search evaluates, with
+    ``P`` written out (:class:`PaperPath` does).
 
     Attributes
     ----------
@@ -222,15 +224,40 @@ class Path(ABC):
         p, d, _ = self._eval(s)
         return p, d
 
-    def _residual(self, s, h) -> float:
-        """``g(s) = (P(s) - h) . P'(s)`` at an in-range float ``s`` (no checks): half the
-        derivative of ``|P(s) - h|^2``, what the closest-point search evaluates besides
-        :meth:`_squared_distances`."""
+    # -- what the closest-point search evaluates (in-range s, no checks) -----------
+    def residual(self, s, h) -> float:
+        """``g(s) = (P(s) - h) . P'(s)``, half the derivative of ``|P(s) - h|^2``.
+
+        Parameters
+        ----------
+        s : float
+            Path parameter in ``[s_min, s_max]`` (not checked).
+        h : ndarray, shape (m,)
+            The point whose closest point is searched for (not checked).
+
+        Returns
+        -------
+        float
+            ``g(s)``; the closest-point search finds its root next to the best of
+            :meth:`squared_distances`'s samples.
+        """
         p, d = self._point_and_tangent(s)
         return float((p - h) @ d)
 
-    def _squared_distances(self, s, h) -> np.ndarray:
-        """``|P(s_k) - h|^2`` at an array of in-range parameters (the search's samples)."""
+    def squared_distances(self, s, h) -> np.ndarray:
+        """``|P(s_k) - h|^2`` at an array of parameters (the search's samples).
+
+        Parameters
+        ----------
+        s : ndarray, shape (N,)
+            Path parameters in ``[s_min, s_max]`` (not checked).
+        h : ndarray, shape (m,)
+            The point whose closest point is searched for (not checked).
+
+        Returns
+        -------
+        ndarray, shape (N,)
+        """
         return np.sum((self.points(s) - h) ** 2, axis=1)
 
     # -- helpers ---------------------------------------------------------------
@@ -339,14 +366,14 @@ class PaperPath(Path):
         return (np.array([self.a * s, self.b * sn, self.z]), np.array([self.a, bw * cs, 0.0]),
                 np.array([0.0, -bw * self._w * sn, 0.0]))
 
-    def _residual(self, s, h) -> float:
-        # g(s) of Path._residual with the P and P' of _eval written out (scalar math)
+    def residual(self, s, h) -> float:
+        # g(s) of Path.residual with the P and P' of _eval written out (scalar math)
         w_s = self._w * s
         return (self.a * (self.a * s - h[0])
                 + self.b * self._w * math.cos(w_s) * (self.b * math.sin(w_s) - h[1]))
 
-    def _squared_distances(self, s, h) -> np.ndarray:
-        # Path._squared_distances with the P of _eval written out (no (N, 3) array)
+    def squared_distances(self, s, h) -> np.ndarray:
+        # Path.squared_distances with the P of _eval written out (no (N, 3) array)
         return ((self.a * s - h[0]) ** 2 + (self.b * np.sin(self._w * s) - h[1]) ** 2
                 + (self.z - h[2]) ** 2)
 
@@ -371,10 +398,10 @@ def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samp
     """Dense sampling of f(s) = |P(s) - h|^2 on [lo, hi], then the root of g = f'/2
     next to the best sample (SciPy's brentq on a bracket where g goes - to +)."""
     ss = lo + (hi - lo) * _unit_grid(n_samples)  # np.linspace(lo, hi, n_samples)
-    f_k = path._squared_distances(ss, h)
+    f_k = path.squared_distances(ss, h)
     k = int(np.argmin(f_k))
     s_k = float(ss[k])
-    g_k = path._residual(s_k, h)  # g = f'/2
+    g_k = path.residual(s_k, h)  # g = f'/2
     if k == 0 and g_k >= 0.0:
         return lo  # f increasing away from the window's start: minimum at lo
     if k == n_samples - 1 and g_k <= 0.0:
@@ -385,14 +412,14 @@ def _closest_on_interval(path: Path, h: np.ndarray, lo: float, hi: float, n_samp
     # (behind), yet is not lower at that neighbour: the minimum lies in between.
     other = float(ss[k + 1] if g_k < 0.0 else ss[k - 1])
     a, b = (s_k, other) if g_k < 0.0 else (other, s_k)
-    g_a = g_k if g_k < 0.0 else path._residual(a, h)
-    g_b = path._residual(b, h) if g_k < 0.0 else g_k
+    g_a = g_k if g_k < 0.0 else path.residual(a, h)
+    g_b = path.residual(b, h) if g_k < 0.0 else g_k
     if not (g_a < 0.0 < g_b):
         # f is not unimodal between the samples (more than one extremum there): the
         # best sample is the answer
         return min(max(s_k, path.s_min), path.s_max)
     tol = 1e-13 * max(1.0, hi - lo, abs(lo), abs(hi))
-    s = brentq(path._residual, a, b, args=(h,), xtol=tol, rtol=4 * np.finfo(float).eps)
+    s = brentq(path.residual, a, b, args=(h,), xtol=tol, rtol=4 * np.finfo(float).eps)
     if not float(np.sum((path.point(s) - h) ** 2)) <= f_k[k]:
         s = s_k  # never worse than the best sample
     return min(max(s, path.s_min), path.s_max)

@@ -134,6 +134,28 @@ class KinematicController(LeafSystem):
         for name, index in self._groups.items():
             self.DeclareStateOutputPort(name, index)
 
+    @property
+    def law(self) -> KinematicControlLaw:
+        """The eq. (7)-(9) law with the limit scaling that every sample calls.
+
+        Returns
+        -------
+        KinematicControlLaw
+            Built once from the parameters (with the orientation rows' gains, if any).
+        """
+        return self._law
+
+    @property
+    def secondary_task(self) -> SecondaryTask:
+        """The eq. (12) secondary task that every sample calls.
+
+        Returns
+        -------
+        SecondaryTask
+            Built once from the parameters and the model's joint limits.
+        """
+        return self._secondary
+
     def compute(self, q, h_d, v_hd, v_obs):
         """One control cycle (no Drake context): returns (v_c, h_tilde, w, scaled, damped).
 

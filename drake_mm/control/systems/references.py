@@ -227,6 +227,18 @@ class PathReference(LeafSystem):
         self.DeclareVectorOutputPort("s", 1, self._CalcS, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("rho", 1, self._CalcRho, prerequisites_of_calc=deps)
 
+    @property
+    def search_windows(self) -> tuple[float, float]:
+        """The local search's window around the last closest point.
+
+        Returns
+        -------
+        (float, float)
+            ``(window_back, window_fwd)`` in units of s: the given ones, or the defaults
+            of :func:`default_search_windows`.
+        """
+        return self._back, self._fwd
+
     def _CalcReference(self, context, value):
         h = self._h.Eval(context)
         if not np.isfinite(h).all():

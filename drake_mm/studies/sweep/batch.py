@@ -3,8 +3,9 @@
 This module holds :func:`run_batch` (the engine under ``drake-mm sweep`` and
 ``drake-mm run --jobs``: it skips the runs already finished, sends the others to the
 cluster, at most as many in flight as the cluster has threads, and stores each
-finished run in ``RUNS_DIR/RUN_ID/`` in one rename), :class:`BatchResult` (what it
-returns) and :func:`requests_from_scenarios` (run requests for given scenarios).
+finished run in ``RUNS_DIR/RUN_ID/`` in one rename, :func:`store_run`),
+:class:`BatchResult` (what it returns) and :func:`requests_from_scenarios` (run requests
+for given scenarios).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from drake_mm.studies.sweep.signals import SweepInterrupted, interrupt_reason
 from drake_mm.studies.sweep.worker import WORKER_DEATH_RETRIES, execute_isolated
 from drake_mm.studies.sweep_spec import RunRequest, SweepError, scenario_key
 
-__all__ = ["BatchResult", "requests_from_scenarios", "run_batch"]
+__all__ = ["BatchResult", "requests_from_scenarios", "run_batch", "store_run"]
 
 
 @dataclasses.dataclass
@@ -212,7 +213,7 @@ def _submit_all(client, todo, runs_dir, rows, summaries, prog, runner, figures, 
                 if fut.status == "finished":
                     result = fut.result()
                     row = row_from_result(req, result, 1 + (deaths or 0))
-                    _store(runs_dir / req.run_id, req, row, result, resume)
+                    store_run(runs_dir / req.run_id, req, row, result, resume)
                     if result["outcome"] == "ran":
                         summaries[req.run_id] = result["summary"]
                 else:
@@ -226,7 +227,7 @@ def _submit_all(client, todo, runs_dir, rows, summaries, prog, runner, figures, 
                     else:
                         row = failed_row(req, "error", f"{type(err).__name__}: {err}",
                                           1 + (deaths or 0))
-                    _store(runs_dir / req.run_id, req, row, None, resume)
+                    store_run(runs_dir / req.run_id, req, row, None, resume)
                 fut.release()
                 rows[req.index] = row
                 prog.update(row)
@@ -244,11 +245,28 @@ def _submit_all(client, todo, runs_dir, rows, summaries, prog, runner, figures, 
     return None
 
 
-def _store(run_dir: Path, req: RunRequest, row: dict, result, resume: bool) -> None:
-    """Write a finished run's folder: its scenario.yaml, its files (from the worker),
-    then its record; staged beside the folder and put in place of the old run in one
-    rename (:class:`~drake_mm.common.atomic.StagedFolder`): an interrupted store
-    leaves the old run as it was."""
+def store_run(run_dir: Path, req: RunRequest, row: dict, result, resume: bool) -> None:
+    """Write a finished run's folder: its scenario.yaml, its files, then its record.
+
+    The folder is staged beside ``run_dir`` and put in place of the old run in one
+    rename (:class:`~drake_mm.common.atomic.StagedFolder`): an interrupted store leaves
+    the old run as it was.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The run's folder, ``RUNS_DIR / RUN_ID``.
+    req : :class:`~drake_mm.studies.sweep_spec.RunRequest`
+        The run's request (its scenario text and key).
+    row : dict
+        The run's results.csv row.
+    result : dict or None
+        What the worker returned (``files``: name -> bytes, ``traceback``), or None
+        for a run whose task failed on the cluster (its scenario.yaml and record only).
+    resume : bool
+        Write the record (``results.RECORD``: the key, the row and any traceback, as
+        standard JSON) that lets a later batch skip this run.
+    """
     from drake_mm.pipeline.run import is_run_output
 
     stage = StagedFolder(run_dir, owned=lambda name: name == RECORD
