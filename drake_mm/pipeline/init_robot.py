@@ -3,9 +3,9 @@
 :func:`init_robot` loads the user's model with its ``robot`` options, takes each of the
 paper's shipped scenario files (``drake_mm/experiments/NAME.yaml``: the paper's gains
 and ours), puts the user's robot in it, lets the model imply every per-joint and
-per-robot value (:func:`drake_mm.pipeline.validation.fill_model_defaults`: theta_d, the
-per-joint gains, weights and limits, the firmware limits, chi_true), and adapts what the
-paper chose for its own robot's size (ours):
+per-robot value (:func:`drake_mm.pipeline.model_defaults.fill_model_defaults`: theta_d,
+the per-joint gains, weights and limits, the firmware limits, chi_true), and adapts what
+the paper chose for its own robot's size (ours):
 
 - the heights: the paper's h_d heights (0.55 m, 0.47 m) were set for its arm, whose end
   effector is at 0.49 m at theta_d; here each is the user's arm's height at theta_d plus
@@ -13,7 +13,7 @@ paper chose for its own robot's size (ours):
 - the start: point stabilisation from the paper's platform pose with the arm at zero (the
   arm straight, joint limits permitting); the others with the arm at theta_d and the
   platform placed so that h starts 0.1 m to the right of h_d(0), as the shipped files do
-  (:func:`~drake_mm.pipeline.validation.start_near_reference`, what any scenario on a
+  (:func:`~drake_mm.pipeline.model_defaults.start_near_reference`, what any scenario on a
   user's robot gets);
 - theta_1d = pi in point stabilisation (the paper's) when the first vertical joint's
   limits allow it, else the optimum's value;
@@ -35,13 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.experiments import EXPERIMENTS_DIR, PAPER_EXPERIMENTS
+from drake_mm.pipeline.model_defaults import fill_model_defaults, start_near_reference
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
-from drake_mm.pipeline.validation import (
-    check_scenario,
-    fill_model_defaults,
-    kinematics_for,
-    start_near_reference,
-)
+from drake_mm.pipeline.validation import check_scenario, kinematics_for
 from drake_mm.robot.facts import arm_height_range
 
 __all__ = ["InitRobotResult", "init_robot"]

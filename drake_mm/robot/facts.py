@@ -5,7 +5,8 @@ a URDF's parsed XML, a model URL), with nothing from a scenario: the end effecto
 range over the arm's joint limits (:func:`arm_height_range`, cached per model), the masses
 and inertias a URDF writes (:func:`model_inertials`), and whether a model URL is one of
 this package's (:func:`is_shipped_model`).  The scenario checks of
-:mod:`drake_mm.pipeline.validation` use them.
+:mod:`drake_mm.pipeline.validation` and the defaults a scenario takes from its model
+(:mod:`drake_mm.pipeline.model_defaults`) use them.
 """
 
 from __future__ import annotations
