@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from robot_alone import bare_plant_once, run_once  # benchmarks/robot_alone.py, beside this script
 
-from drake_mm.analysis.profiling import SystemProfiler
+from drake_mm.analysis.profiling import CLASSES, SystemProfiler
 from drake_mm.control.laws.compensation import (
     chi_hat_derivative,
     compensation_law,
@@ -43,6 +43,8 @@ from drake_mm.control.laws.compensation import (
 )
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline.collisions import CollisionMonitor
+from drake_mm.pipeline.guards import Watchdog
 from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.curves import make_trajectory
@@ -222,7 +224,7 @@ def main(argv=None):
         print(f"{label:42s} {simulated:6.0f} {wall:8.3f} {row['real_time_factor']:6.1f} "
               f"{row['ratio_to_bare']:6.2f} {to_robot:6.2f}", flush=True)
         if make is not None and not args.no_profile:
-            with SystemProfiler() as prof:
+            with SystemProfiler(CLASSES + (CollisionMonitor, Watchdog)) as prof:
                 closed_loop(make())
             row["python_systems"] = prof.table()
             for name, st in row["python_systems"].items():

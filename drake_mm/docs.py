@@ -476,6 +476,36 @@ def budget_table(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+# --- the closed loop's cost ----------------------------------------------------------
+
+
+def closed_loop_numbers(out: Path) -> dict:
+    """``closed_loop.json`` of ``benchmarks/closed_loop.py``: per case the wall time, the
+    real-time factor, the ratios to the bare plant and to the robot alone, the Python
+    blocks' calls; the C++ blocks' costs."""
+    return json.loads((out / "closed_loop.json").read_text())
+
+
+def closed_loop_table(data: dict) -> str:
+    """The closed loop's cost per case (docs/performance.md), with the Python blocks'
+    callbacks of each paper scenario and the C++ blocks' costs per call."""
+    lines = ["| case | simulated s | wall s | real-time factor | × bare plant | × robot alone "
+             "| Python callbacks (calls in the run) |", "|---|---:|---:|---:|---:|---:|---|"]
+    for case in data["cases"]:
+        python = "; ".join(
+            f"{name}: " + ", ".join(f"{cb} {n}" for cb, n in st["callbacks"].items())
+            for name, st in case.get("python_systems", {}).items()) or "–"
+        lines.append(f"| {case['case']} | {case['simulated_s']:g} | {case['wall_s']:.2f} | "
+                     f"{case['real_time_factor']:.1f} | {case['ratio_to_bare']:.2f} | "
+                     f"{case['ratio_to_robot']:.2f} | {python} |")
+    lines += ["", "| C++ block (per call, outside the Simulator) | output µs | "
+              "derivatives µs |", "|---|---:|---:|"]
+    for label, st in (data.get("cpp_blocks") or {}).items():
+        der = "–" if st["derivatives_us"] is None else f"{st['derivatives_us']:g}"
+        lines.append(f"| {label} | {st['output_us']:g} | {der} |")
+    return "\n".join(lines) + "\n"
+
+
 # --- identify ---------------------------------------------------------------------
 
 _CHI = re.compile(r"^chi = \[([^\]]*)\]", re.M)
@@ -685,6 +715,12 @@ ARTIFACTS = (
                    "--no-progress-bar", DURATION),), 420.0,
              copies=(("sweep_compensator_gamma.png",
                       "docs/sweep_compensator_tuning_5.png"),)),
+    Artifact("closed-loop", "the closed loop's cost against the bare plant, per case "
+             "(docs/performance.md), benchmarks/closed_loop.py",
+             ((PYTHON, "benchmarks/closed_loop.py", "--repeats", "3", "--json",
+               f"{OUT}/closed_loop.json", DURATION),), 780.0,
+             numbers=closed_loop_numbers,
+             tables=(Table("docs/performance.md", "closed-loop", closed_loop_table),)),
     Artifact("layout-study", "the obstacle layout study, 210 runs of 60 s "
              "(docs/avoidance_clearance.png, avoidance_failures.png)",
              (_run("sweep", "experiments/sweeps/obstacle_layouts.yaml", "--out", OUT,

@@ -36,6 +36,9 @@ def test_each_block_once_per_sample(name):
     assert ctrl["_Update"] == SAMPLES + 1                   # + the initialization sample
     # its six held outputs are its state groups: reading them runs no Python
     assert set(ctrl) == {"_Update"}, ctrl
+    safety = counts["SafetyFilter"]
+    assert safety["_Update"] == SAMPLES                     # its sample, after the controller's
+    assert safety["_CalcStatus"] <= LOGS + 2, safety        # read by the logger
     sensor = counts["RangeSensor"]
     assert sensor == {"_CalcAlpha": SCANS, "_CalcD": SCANS, "_Update": SCANS}
     assert "impedance_filter" not in counts              # C++ in the default implementation

@@ -1,7 +1,9 @@
 """Counting and timing the Python LeafSystems' callbacks inside a simulation.
 
-``with SystemProfiler() as prof: ...build and simulate...`` wraps the calc, update
-and derivative methods of drake_mm's LeafSystem classes (the wrapping must be in
+``with SystemProfiler() as prof: ...build and simulate...`` wraps the calc, update,
+check (periodic publish) and derivative methods of drake_mm's LeafSystem classes
+(:data:`CLASSES`; the run's monitors, which live above this layer, can be passed in
+as ``SystemProfiler(CLASSES + (...))``) (the wrapping must be in
 place when the systems are built: ports keep the bound methods they were declared
 with), then ``prof.table()`` gives, per system, the number of calls and the wall
 time spent inside them.  Hand-written LeafSystems are labelled by their class; the
@@ -18,12 +20,13 @@ from drake_mm.common.law_blocks import PythonLawSystem
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.range_sensor import RangeSensor
 from drake_mm.control.systems.references import PathReference, TrajectoryReference
+from drake_mm.control.systems.safety_layer import SafetyFilter
 
 #: The hand-written LeafSystems, and the one class of every law block's Python
 #: implementation (the dynamic compensator, the impedance filter, the robot's
 #: low-level loops and odometry/encoders when built with implementation="python").
 CLASSES = (KinematicController, RangeSensor, TrajectoryReference,
-           PathReference, PythonLawSystem)
+           PathReference, SafetyFilter, PythonLawSystem)
 
 #: Methods that return a calc callback at construction (the callback is what is timed).
 FACTORIES = ("_make_calc",)
@@ -34,7 +37,8 @@ def _callbacks(cls):
     for name, fn in vars(cls).items():
         if not callable(fn):
             continue
-        if name.startswith(("_Calc", "_Update")) or name == "DoCalcTimeDerivatives":
+        if name.startswith(("_Calc", "_Update", "_Check", "_Reset")) \
+                or name == "DoCalcTimeDerivatives":
             yield name, fn, False
         elif name in FACTORIES:
             yield name, fn, True
