@@ -299,7 +299,6 @@ def build_symbolic(block: LawBlock):
     from pydrake.systems.primitives import Demultiplexer, PassThrough
 
     variables = {name: MakeVectorVariable(n, name) for name, n in block.inputs.items()}
-    u = dict(variables)
     builder = DiagramBuilder()
     sources = {}  # an internal signal (the state, a stage) -> the port that gives it
     ports = {}  # output name -> the port that gives it
@@ -349,14 +348,7 @@ def build_symbolic(block: LawBlock):
         values.update({r: v for r, v in (given or {}).items() if r in values})
         return _expressions(_trace(out.fn, x, **values), out.size, f"{block.name}.{name}")
 
-    if block.num_states and not block.stages:
-        n = block.num_states
-        x = MakeVectorVariable(n, "x")
-        dynamics = _expressions(_trace(block.dynamics, x, **u), n, f"{block.name} dynamics")
-        ports.update(add(f"{block.name}_law", x, dynamics,
-                         {name: expressions(name, out, x)
-                          for name, out in block.outputs.items()}, list(block.inputs)))
-    elif block.num_states:
+    if block.num_states:
         n = block.num_states
         x = MakeVectorVariable(n, "x")
         variables.update({name: MakeVectorVariable(stage.size, name)
@@ -364,6 +356,11 @@ def build_symbolic(block: LawBlock):
         signals = [*block.inputs, *block.stages]
         dynamics = _expressions(_trace(block.dynamics, x, **{k: variables[k] for k in signals}),
                                 n, f"{block.name} dynamics")
+    if block.num_states and not block.stages:
+        ports.update(add(f"{block.name}_law", x, dynamics,
+                         {name: expressions(name, out, x)
+                          for name, out in block.outputs.items()}, signals))
+    elif block.num_states:
         own = {name: out for name, out in block.outputs.items() if not out.reads}
         # Stages of the state alone are outputs of the law (no feedthrough), each other
         # stage a system of its own, which also gives the outputs whose last stage it is.

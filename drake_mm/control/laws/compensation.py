@@ -1051,7 +1051,7 @@ class PlatformCompensationLaw:
         gain ``P`` takes the place of ``gamma^-1`` and a box is projected onto in its
         metric (:func:`gain_projected`).  It is :meth:`projected` of :meth:`rate`."""
         chi_hat = self.estimate(x)
-        gain = None if self.least_squares is None else _gain_matrix(_signal(p))
+        gain = None if self.least_squares is None else self.gain(p)
         return self.projected(self.rate(Phi, v_tilde, chi_hat, v_demand, extra, gain),
                               chi_hat, x, gain)
 

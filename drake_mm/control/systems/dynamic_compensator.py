@@ -128,12 +128,14 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
         dead_zone=params.dead_zone,
         least_squares=(params.composite.forgetting
                        if composite and params.composite.gain == "least_squares" else None))
+    if composite and params.mode == "adaptive":
+        return _staged_block(law, nv, na, _initial_state(law, chi_hat0, composite))
     n_chi = N_CHI_PLATFORM
-    n_z = n_chi + N_PREDICTION_FILTERS     # the filters' states end there, then the gain's
 
     # The state x[:6] is chi_hat but for a discrete step past a face of the box: the
     # estimate is it clipped to the box (law.estimate; x[:6] itself without a box).
-    # With composite adaptation x[6:] are the prediction-error filters.
+    # With composite adaptation (constant here: "fixed" or "none") x[6:] are the
+    # prediction-error filters.
     def demand(x, v_c, v_c_dot, v):
         if params.mode == "none":
             return v_c
@@ -150,22 +152,10 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
         chi = x[:n_chi]
         Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
         v_demand = law.v_ref_platform(Phi, law.estimate(chi))
-        if not composite:
-            # eq. 30, frozen on the saturated channels, projected (both ours)
-            return law.chi_hat_dot(Phi, v_tilde, chi, v_demand)
-        z = x[n_chi:n_z]
-        sent = law.saturate(np.concatenate([v_demand, v_c[2:]]))     # what the robot gets
-        extra = law.prediction_term(z, v, law.estimate(chi))         # composite (ours)
-        if law.least_squares is None:
-            return np.concatenate([law.chi_hat_dot(Phi, v_tilde, chi, v_demand, extra),
-                                   law.filter_dot(z, v, sent)])
-        p = x[n_z:]                                                  # least squares (ours)
-        return np.concatenate([law.chi_hat_dot(Phi, v_tilde, chi, v_demand, extra, p),
-                               law.filter_dot(z, v, sent), law.gain_dot(p, z, v)])
+        # eq. 30, frozen on the saturated channels, projected (both ours)
+        return law.chi_hat_dot(Phi, v_tilde, chi, v_demand)
 
     reads = ("v_c", "v_c_dot", "v")
-    if composite and params.mode == "adaptive":
-        return _staged_block(law, nv, na, _initial_state(law, chi_hat0, composite))
     return LawBlock(
         name="dynamic_compensator",
         inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
@@ -187,6 +177,9 @@ def _staged_block(law, nv, na, initial_state) -> LawBlock:
     n_chi = N_CHI_PLATFORM
     n_z = n_chi + N_PREDICTION_FILTERS
     n_phi = 2 * n_chi
+
+    def estimate(x):
+        return law.estimate(x[:n_chi])
 
     def regressor(x, v_c, v_c_dot, v, chi):                 # eqs. 26, 28, 29: Phi, v~, demand
         Phi, v_tilde = law.regressor(v_c, v_c_dot, v)
@@ -221,7 +214,7 @@ def _staged_block(law, nv, na, initial_state) -> LawBlock:
         name="dynamic_compensator",
         inputs={"v_c": nv, "v_c_dot": nv, "v": nv, "q": 3 + na},
         stages={
-            "chi": Stage(n_chi, lambda x: law.estimate(x[:n_chi])),
+            "chi": Stage(n_chi, estimate),
             "regressor": Stage(n_phi + 4, regressor, ("v_c", "v_c_dot", "v", "chi")),
             "unweighted_rate": Stage(n_chi, unweighted, ("v", "chi", "regressor")),
             "rate": Stage(n_chi, lambda x, unweighted_rate: law.weighted(unweighted_rate,
@@ -230,7 +223,7 @@ def _staged_block(law, nv, na, initial_state) -> LawBlock:
         },
         outputs={"v_ref": Output(nv, lambda x, v_c, regressor: sent(
                      v_c, v_demand_of(regressor)), ("v_c", "regressor")),
-                 "chi_hat": Output(N_CHI_PLATFORM, lambda x: law.estimate(x[:n_chi])),
+                 "chi_hat": Output(N_CHI_PLATFORM, estimate),
                  "v_ref_demand": Output(nv, lambda x, v_c, regressor: np.concatenate(
                      [v_demand_of(regressor), v_c[2:]]), ("v_c", "regressor"))},
         initial_state=initial_state, dynamics=dynamics)
