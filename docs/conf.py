@@ -5,6 +5,7 @@ Build: ``python -m sphinx -W -b html docs docs/_build/html`` (``tests/test_docs.
 builds it the same way, warnings as errors).  Nothing is fetched from the network.
 """
 
+import importlib
 import re
 
 import drake_mm
@@ -101,6 +102,42 @@ def _plain_text_notation(app, what, name, obj, options, lines):
             literal_indent = indent
 
 
+def _module_of(dotted: str):
+    """The longest leading part of ``dotted`` that is a module, and the rest."""
+    parts = dotted.split(".")
+    for i in range(len(parts) - 1, 0, -1):
+        try:
+            return importlib.import_module(".".join(parts[:i])), parts[i:]
+        except ImportError:
+            continue
+    return None, parts
+
+
+def _resolve_reexport(app, env, node, contnode):
+    """A reference to a name a package re-exports (``drake_mm.schema.Scenario``,
+    ``drake_mm.schema.Scenario.validate``), resolved to where the name is documented:
+    the module of the package that defines it (``drake_mm.schema.scenario.Scenario``)."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node["reftarget"]
+    if not target.startswith(project + "."):
+        return None
+    package, rest = _module_of(target)
+    if package is None or not hasattr(package, "__path__") \
+            or rest[0] not in getattr(package, "__all__", ()):
+        return None
+    domain = env.get_domain("py")
+    suffix = "." + ".".join(rest)
+    found = [name for name in domain.objects
+             if name.startswith(package.__name__ + ".") and name.endswith(suffix)
+             and name.count(".") == target.count(".") + 1]
+    if len(found) != 1:
+        return None
+    return domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], found[0],
+                               node, contnode)
+
+
 def setup(app):
     # After napoleon (priority 500) has turned the NumPy sections into reST.
     app.connect("autodoc-process-docstring", _plain_text_notation, priority=600)
+    app.connect("missing-reference", _resolve_reexport)

@@ -54,8 +54,8 @@ def test_docs_build_without_warnings(tmp_path):
     page = (html / "_api" / "drake_mm.control.laws.compensation.html").read_text()
     assert "PlatformCompensationLaw" in page
     assert "Eqs. (26)-(30) for the platform" in page   # the class's docstring
-    schema = (html / "_api" / "drake_mm.schema.html").read_text()
-    assert 'id="drake_mm.schema.Scenario"' in schema
+    schema = (html / "_api" / "drake_mm.schema.scenario.html").read_text()
+    assert 'id="drake_mm.schema.scenario.Scenario"' in schema
 
 
 def test_readme_is_short():

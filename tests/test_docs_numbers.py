@@ -13,6 +13,7 @@ worked out by hand; ``--help`` and the docs agree with the one exit-status table
 import datetime
 import json
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -199,7 +200,7 @@ def test_an_artifact_is_run_stamped_and_written(tmp_path):
     assert record["data"] == {"a": 1.25} and record["files"] == ["docs/fake.png", "README.md"]
     stamp = json.loads((docs_root / "docs" / "numbers" / "fake.json").read_text())["stamp"]
     assert set(D.STAMP_KEYS) <= set(stamp) and stamp["reused"] is False
-    assert stamp["commands"] == [f"python -c {D.shlex.quote(script)} {tmp_path / 'out' / 'fake'}"]
+    assert stamp["commands"] == [f"python -c {shlex.quote(script)} {tmp_path / 'out' / 'fake'}"]
     readme = (docs_root / "README.md").read_text()
     assert readme == ("# x\n<!-- fake:begin -->\n<!-- generated from docs/numbers/fake.json ("
                       f"{D.stamp_text(stamp)}): edit the source, not this block -->\n"
@@ -244,7 +245,7 @@ def test_the_command_line(tmp_path):
 def test_the_artifact_table_is_the_registry():
     record = _record("artifact-list")
     assert record["data"] == D.registry_numbers(None), \
-        "drake_mm/docs.py's ARTIFACTS changed: run python -m drake_mm.docs --only artifact-list"
+        "drake_mm/docs/registry.py's ARTIFACTS changed: run python -m drake_mm.docs --only artifact-list"
     assert _block("docs/regenerating.md", "artifact-list") == D.registry_table(record["data"])
 
 

@@ -2,7 +2,7 @@
 # four low obstacles (below the arm) on alternating sides; the platform weaves between
 # them through the null space while the end-effector keeps to the line.  Controller and
 # compensator as in trajectory_tracking.yaml; the obstacle avoidance and the sensor are
-# the project's defaults (schema.py).
+# the project's defaults (drake_mm/schema/obstacles.py).
 name: obstacle_slalom
 description: "Slalom: a straight line with four low obstacles on alternating sides"
 duration: 60.0                        # ours

@@ -1,7 +1,7 @@
 # Path following with obstacles (ours, not in the paper): the paper's path with two low
 # obstacles on the inside of its bends, where the platform would otherwise pass.
 # Controller and compensator as in path_following.yaml; the obstacle avoidance and the
-# sensor are the project's defaults (schema.py).
+# sensor are the project's defaults (drake_mm/schema/obstacles.py).
 name: path_following_obstacles
 description: "Path following along the paper's path with two low obstacles inside its bends"
 duration: 60.0                        # ours
