@@ -15,6 +15,7 @@ import json
 
 import numpy as np
 import pytest
+from collision_cases import line_text   # tests/collision_cases.py
 
 from drake_mm import cli
 from drake_mm.analysis.metrics import platform_clearance
@@ -23,7 +24,6 @@ from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.robot.kinematics import shared_kinematics
 from drake_mm.schema import GuardConfig, Obstacle
 
-H0 = [0.43026693, 0.0, 0.48932733]      # h(q0) at the start pose below
 FRONT = 0.508 / 2                        # the box's front face ahead of the reference point
 HALF_WIDTH = 0.497 / 2
 R_CYL, X_CYL = 0.1, 1.0
@@ -32,29 +32,8 @@ Y_BESIDE = 0.3985
 CLEARANCE_BESIDE = Y_BESIDE - R_CYL - HALF_WIDTH   # 0.050 m
 
 
-#: Two more obstacles far from the line (the monitor's pairwise query of several pairs)
-FAR = """
-  - {shape: box, position: [3.0, 3.0], size: [0.3, 0.3], height: 0.25, appear_time: 1000.0}
-  - {shape: cylinder, position: [-2.0, 2.5], radius: 0.2, height: 0.25, appear_time: 1000.0}
-"""
-
-
 def _scenario_text(name, y_obstacle, on_collision, far=False):
-    line = [[H0[0] + 0.5 * k, 0.0, H0[2]] for k in range(3)]
-    return f"""
-name: {name}
-duration: 5.0
-initial_q: [0.0, 0.0, 0.0, 0.0, 0.6065, -1.2346]
-reference:
-  problem: trajectory_tracking
-  curve: waypoints
-  waypoints: {json.dumps(line)}
-  waypoint_times: [0.0, 2.5, 5.0]
-obstacles:
-  - {{shape: cylinder, position: [{X_CYL}, {y_obstacle}], radius: {R_CYL}, height: 0.25,
-      appear_time: 1000.0}}{FAR.rstrip() if far else ""}
-guards: {{on_collision: {on_collision}}}
-"""
+    return line_text(name, y_obstacle, on_collision, far)
 
 
 RUNS = {"into_stop": (0.0, "stop"), "into_continue": (0.0, "continue"),

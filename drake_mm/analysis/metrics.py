@@ -5,8 +5,10 @@ The clearance
 The *clearance* of a run is the smallest geometric distance between the platform's
 collision geometry (from the robot model) and an obstacle over the run: at every
 logged pose q = [x, y, psi, ...] the platform's collision shapes are placed at
-(x, y, psi) and Drake's scene graph computes the signed distance of each to each
-obstacle (negative: they overlap, by that depth).  :func:`platform_clearance` gives
+(x, y, psi) and the signed distance of each to each obstacle is computed (negative:
+they overlap, by that depth): in closed form where all are vertical boxes and
+cylinders (:mod:`drake_mm.robot.prisms`: the platform's box and every obstacle of a
+scenario), by Drake's scene graph otherwise.  :func:`platform_clearance` gives
 it per sample; ``summary.json`` holds its minimum as ``min_clearance_m`` and the
 obstacle figure draws the series.  In a run, ``min_clearance_m`` also takes in the
 collision monitor's checks of the same signed distance between the logged samples
@@ -31,6 +33,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_mm.robot.obstacles import obstacle_pose, obstacle_shape
+from drake_mm.robot.prisms import prism, prism_distances
 
 
 def platform_clearance(q, platform_shapes, obstacles) -> np.ndarray:
@@ -79,6 +82,16 @@ def clearance_from_shapes(q, platform_shapes, obstacle_shapes) -> np.ndarray:
     if not platform_shapes:
         raise ValueError("platform_shapes is empty: the platform has no collision "
                          "geometry to measure the clearance from")
+    mine = [prism(shape, X) for shape, X in platform_shapes]
+    theirs = [prism(shape, X) for shape, X in obstacle_shapes]
+    if all(p is not None and p.kind == "box" for p in mine) and None not in theirs:
+        # vertical prisms: in closed form (drake_mm.robot.prisms), NaN where not finite
+        finite = np.all(np.isfinite(q[:, :3]), axis=1)
+        out = np.full(q.shape[0], np.nan)
+        x, y, psi = q[finite, 0], q[finite, 1], q[finite, 2]
+        out[finite] = np.min([prism_distances(p, x, y, psi, 0.0, theirs).min(axis=1)
+                              for p in mine], axis=0)
+        return out
     scene = SceneGraph()
     source = scene.RegisterSource("clearance")
     frame = scene.RegisterFrame(source, GeometryFrame("platform"))

@@ -85,8 +85,10 @@ class LiveRun:
     def prepare(self):
         """The run's diagram: the scenario with the obstacle pool, the live reference,
         Meshcat (with a page); returns the :class:`~drake_mm.pipeline.run.RunDiagram`."""
+        # The page moves obstacles and resets the state: the collision checks run at
+        # every sample on the run's own scene graph (pipeline.collisions, per step).
         self.run = prepare_run(with_obstacle_pool(self.scenario), meshcat=self.meshcat,
-                               reference=self.reference)
+                               reference=self.reference, collision_checks="per_step")
         self.pool = ObstaclePool(self.run.station, len(self.scenario.obstacles))
         if self.meshcat is not None:
             self.scene = LiveScene(self.meshcat, self.run, self.reference)

@@ -67,8 +67,16 @@ from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.analysis.metrics import compute_metrics, platform_clearance
 from drake_mm.common import atomic
 from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_reason
+from drake_mm.common.checks import require
 from drake_mm.common.errors import OutputError
-from drake_mm.pipeline.collisions import CollisionMonitor, robot_collision_geometries
+from drake_mm.pipeline.collisions import (
+    Collision,
+    CollisionMonitor,
+    add_sample_buffer,
+    pair_prisms,
+    platform_height,
+    robot_collision_geometries,
+)
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite, fastest_channel
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names
 from drake_mm.pipeline.robot_notes import model_summary
@@ -337,12 +345,16 @@ class RunDiagram:
         return self.station.scenario
 
 
-def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
+def add_run_systems(station: Station, *, meshcat=None,
+                    collision_checks: str = "batched") -> RunDiagram:
     """Wrap the station in the run's diagram: the logger of its logged signals (one
     Multiplexer and one logger at ``scenario.log_period``), the watchdog on the plant's
-    state, the collision monitor on the scene graph's query (with obstacles), the
-    loggers of v_ref (every plant step) and v_c (every controller sample) for their
-    limit events and, if given, a Meshcat visualizer."""
+    state, the collision monitor on the scene graph's query (with obstacles; its
+    samples ``"batched"`` a controller period at a time, or ``"per_step"``: see
+    :mod:`drake_mm.pipeline.collisions`), the loggers of v_ref (every plant step) and
+    v_c (every controller sample) for their limit events and, if given, a Meshcat
+    visualizer."""
+    require(collision_checks in ("batched", "per_step"), collision_checks)
     scenario = station.scenario
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
@@ -366,12 +378,16 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
                              plant.num_velocities(), scenario.guards,
                              scenario.guards.check_period))
     builder.Connect(st.GetOutputPort("plant_state"), watchdog.GetInputPort("plant_state"))
-    collision_monitor = None
+    collision_monitor = buffer = None
     if scenario.obstacles:
-        collision_monitor = builder.AddNamedSystem("collision_monitor", CollisionMonitor(
-            robot_collision_geometries(plant, station.robot.indices.model_instance),
-            station.robot.obstacle_ids, scenario.guards))
+        collision_monitor, batched = _collision_monitor(station, builder, collision_checks)
         builder.Connect(st.GetOutputPort("query"), collision_monitor.GetInputPort("query"))
+        builder.Connect(st.GetOutputPort("plant_state"),
+                        collision_monitor.GetInputPort("plant_state"))
+        if batched:
+            buffer = add_sample_buffer(builder, st.GetOutputPort("plant_state"),
+                                       scenario.guards.collision_check_period,
+                                       collision_monitor.batch + 1)
     # v_ref and v_c sampled for their limit events (C++ sinks, drained by simulate);
     # for v_ref its demand, before the compensator's saturation at the same limits.
     limit_loggers = {}
@@ -392,15 +408,43 @@ def add_run_systems(station: Station, *, meshcat=None) -> RunDiagram:
             MeshcatVisualizerParams(publish_period=max(scenario.log_period, 0.04)))
     diagram = builder.Build()
     diagram.set_name(f"run_{scenario.name}")
+    if buffer is not None:
+        collision_monitor.attach(plant, *buffer)
     return RunDiagram(station=station, diagram=diagram, logger=logger,
                       log_columns=log_columns, collision_monitor=collision_monitor,
                       limit_loggers=limit_loggers)
 
 
-def prepare_run(scenario: Scenario, *, meshcat=None, reference=None) -> RunDiagram:
+def _collision_monitor(station: Station, builder, collision_checks: str):
+    """The run's CollisionMonitor, added to ``builder``, and whether it is batched:
+    asked for, and every robot-obstacle pair a pair of vertical prisms on a platform
+    whose pose is x, y, psi = q[:3] (else a check at every sample)."""
+    scenario, robot = station.scenario, station.robot
+    plant, body = robot.plant, robot.indices.platform_body
+    geometries = robot_collision_geometries(plant, robot.indices.model_instance)
+    z = platform_height(plant, body)
+    prisms = pair_prisms(robot.scene_graph.model_inspector(), geometries,
+                         robot.obstacle_ids, plant.GetBodyFrameIdOrThrow(body.index()))
+    if z is None:
+        prisms = [None] * len(prisms)
+    batch = 0
+    if collision_checks == "batched" and all(p is not None for p in prisms):
+        batch = max(1, round(scenario.controller.period
+                             / scenario.guards.collision_check_period))
+    monitor = builder.AddNamedSystem("collision_monitor", CollisionMonitor(
+        geometries, robot.obstacle_ids, scenario.guards,
+        num_states=plant.num_multibody_states(), prisms=prisms,
+        platform_z=0.0 if z is None else z, batch=batch))
+    return monitor, batch > 0
+
+
+def prepare_run(scenario: Scenario, *, meshcat=None, reference=None,
+                collision_checks: str = "batched") -> RunDiagram:
     """The scenario's station (checked, built once) with the run's systems around it;
-    ``reference`` as for :func:`~drake_mm.pipeline.station.build_station`."""
-    return add_run_systems(build_station(scenario, reference=reference), meshcat=meshcat)
+    ``reference`` as for :func:`~drake_mm.pipeline.station.build_station`,
+    ``collision_checks`` as for :func:`add_run_systems`."""
+    return add_run_systems(build_station(scenario, reference=reference), meshcat=meshcat,
+                           collision_checks=collision_checks)
 
 
 def collect_log(run: RunDiagram, context) -> dict:
@@ -490,19 +534,30 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, adva
                 run.limit_events[name].add(log.sample_times(), log.data().T)
             log.Clear()
 
+    monitor = run.collision_monitor
+    batched = monitor is not None and monitor.batch > 0
+
+    def advance_to(t_end):
+        if batched:   # the collision checks of the samples on the way (C++ buffer)
+            monitor.advance_to(simulator, t_end)
+        else:
+            simulator.AdvanceTo(t_end)
+
     shown = _RunProgress(scenario.name, scenario.duration, progress)
     try:
         simulator.Initialize()  # the first samples are taken here: it may stop the run too
+        if batched:
+            monitor.catch_up(context)
         if advance is not None:
             advance(simulator, events, shown, drain_limit_loggers)
         while advance is None and t < scenario.duration - 1e-12:
             t = min(t + chunk, scenario.duration)
             while events and events[0][0] <= t:
                 t_event, apply, what = events.pop(0)
-                simulator.AdvanceTo(t_event)
+                advance_to(t_event)
                 apply(context)
                 shown.note(t_event, what)
-            simulator.AdvanceTo(t)
+            advance_to(t)
             drain_limit_loggers()
             shown.update(t)
         if on_end is not None:
@@ -519,8 +574,22 @@ def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, adva
                 error += f" (first non-finite signal: {source})"
     finally:
         shown.close()
+    if batched and error is not None:   # the samples up to where it stopped
+        _catch_up_quietly(monitor, context)
     drain_limit_loggers()
     return context, time.perf_counter() - start, error
+
+
+def _catch_up_quietly(monitor, context) -> None:
+    """The collision checks of the samples a stopped simulation took since its last
+    batch (their contacts recorded; a contact found here does not replace the reason
+    it stopped, and a state that cannot be checked, e.g. not finite, ends them)."""
+    try:
+        monitor.catch_up(context)
+    except Collision:
+        pass
+    except Exception:   # noqa: BLE001 - the run already stopped for its own reason
+        pass
 
 
 def _clearance_with_checks(metrics: dict, monitor) -> None:

@@ -1,0 +1,70 @@
+"""Benchmark: what the collision monitor costs, batched (as shipped) against a Python
+check at every sample (per step) and against almost no checks.
+
+One scenario (default the paper's obstacle run), simulated in one process for the same
+time in each variant, the repetitions interleaved, each wall time the median:
+
+* ``batched``: as shipped (:mod:`drake_mm.pipeline.collisions`: the samples checked a
+  controller period at a time from a C++ buffer, the distances in closed form);
+* ``per step``: a Python publish event at every sample (as in live runs);
+* ``almost none``: one check per run (``guards.collision_check_period`` = the
+  duration, per step): the loop without the monitor's work.
+
+Prints the wall time per simulated millisecond of each and the monitor's share;
+writes them as JSON.
+
+    python benchmarks/collision_checks.py [--scenario obstacle_avoidance] [--duration 20]
+        [--repeats 3] [--json benchmarks/collision_checks_results.json]
+"""
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+from closed_loop import load  # benchmarks/closed_loop.py, beside this script
+
+from drake_mm.pipeline.run import prepare_run, simulate
+
+
+def _wall(scenario, checks):
+    run = prepare_run(scenario, collision_checks=checks)
+    _, wall, error = simulate(run, progress=False)
+    if error:
+        raise RuntimeError(f"{scenario.name}: {error}")
+    return wall
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="obstacle_avoidance")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", default=None, help="write the results here")
+    args = parser.parse_args(argv)
+    variants = ("batched", "per step", "almost none")
+    walls = {name: [] for name in variants}
+    for rep in range(args.repeats):
+        for name in variants:
+            sc = load(args.scenario, args.duration)
+            if name == "almost none":
+                sc.guards.collision_check_period = args.duration
+            checks = "batched" if name == "batched" else "per_step"
+            walls[name].append(_wall(sc, checks))
+        print(f"repetition {rep + 1}/{args.repeats} done", file=sys.stderr, flush=True)
+    per_ms = {n: 1e3 * statistics.median(w) / args.duration for n, w in walls.items()}
+    base = per_ms["almost none"]
+    print(f"{args.scenario}, {args.duration:g} s simulated, median of {args.repeats}")
+    for name, us in per_ms.items():
+        print(f"{name:12s} {us:7.1f} us per simulated ms  (monitor {us - base:+6.1f}, "
+              f"{100 * (us - base) / us:5.1f} % of the loop)")
+    result = {"scenario": args.scenario, "duration_s": args.duration,
+              "repeats": args.repeats, "walls_s": walls, "us_per_ms": per_ms}
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    main()
