@@ -8,10 +8,8 @@ import numpy as np
 import pytest
 
 from drake_mm.common.law_blocks import default_context
-from drake_mm.control.laws.compensation import (
-    PlatformCompensationLaw,
-    projected_chi_hat_dot,
-)
+from drake_mm.control.laws.adaptation_bounds import projected_chi_hat_dot
+from drake_mm.control.laws.compensation import PlatformCompensationLaw
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario

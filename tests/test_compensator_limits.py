@@ -13,13 +13,13 @@ from drake_mm.common.law_blocks import (
     default_context,
     set_block_state,
 )
-from drake_mm.control.laws.compensation import (
+from drake_mm.control.laws.adaptation_bounds import (
     anti_windup,
     intersect_boxes,
-    physical_parameter_box,
     projected_chi_hat_dot,
     saturate,
 )
+from drake_mm.control.laws.platform_model import physical_parameter_box
 from drake_mm.control.systems.dynamic_compensator import (
     make_dynamic_compensator,
     platform_com_offset,
@@ -266,7 +266,7 @@ def test_b_of_the_default_robot_by_hand():
 
 
 def test_the_estimate_is_the_state_clipped_to_the_box(impl):
-    from drake_mm.control.laws.compensation import clip_to_box
+    from drake_mm.control.laws.adaptation_bounds import clip_to_box
 
     np.testing.assert_array_equal(clip_to_box([0.0, 0.5, 3.0], [0.1, 0.1, -np.inf],
                                               [0.9, 0.9, np.inf]), [0.1, 0.5, 3.0])
@@ -290,8 +290,8 @@ def test_prediction_error_term_by_hand():
     0.045, 0.6, 0.25] - Z) / 0.2; Y_f = [[(0.3 - 0.2)/0.2, 0, -0.04, 0.2, 0, 0], [0, (0.15 -
     0.1)/0.2, 0, 0, 0.03, 0.1]]; with CHI0: e = [0.15 - 0.00006 + 0.12 - 0.5, 0.06 +
     0.00045 + 0.09 - 0.2] = [-0.23006, -0.04955]."""
-    from drake_mm.control.laws.compensation import (
-        PlatformCompensationLaw,
+    from drake_mm.control.laws.compensation import PlatformCompensationLaw
+    from drake_mm.control.laws.composite_adaptation import (
         filtered_model_regressor,
         prediction_error,
         prediction_filter_derivative,
@@ -320,7 +320,7 @@ def test_prediction_error_is_zero_at_the_true_chi_on_the_model():
     Y_f (chi_hat - chi) at another chi_hat."""
     from scipy.integrate import solve_ivp
 
-    from drake_mm.control.laws.compensation import (
+    from drake_mm.control.laws.composite_adaptation import (
         filtered_model_regressor,
         prediction_error,
         prediction_filter_derivative,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from drake_mm.analysis.metrics import _chi_hat_settling
-from drake_mm.control.laws.compensation import dead_zone
+from drake_mm.control.laws.adaptation_bounds import dead_zone
 from drake_mm.schema import CompensatorParams
 from test_compensator_limits import CHI, _within_the_limits_case, block, impl  # noqa: F401
 

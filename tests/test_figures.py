@@ -230,7 +230,7 @@ def _overlaps(fig):
 def drawn_figures(monkeypatch):
     """Every figure make_figures saves, drawn: name -> (overlapping text pairs, axis
     labels)."""
-    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.figures import canvas
 
     seen = {}
 
@@ -240,14 +240,14 @@ def drawn_figures(monkeypatch):
         fig.clear()
         return path
 
-    monkeypatch.setattr(figures_module, "_save", checked_save)
+    monkeypatch.setattr(canvas, "save", checked_save)
     return seen
 
 
 def test_the_overlap_check_catches_the_3d_label_on_a_tick_label(tmp_path, monkeypatch):
     # The 3-D "x [m]" label of the 60 s run, with no pad, sits on the middle tick
     # label: the check must see it (the figure moves it out).
-    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.figures import canvas
 
     found = {}
 
@@ -259,7 +259,7 @@ def test_the_overlap_check_catches_the_3d_label_on_a_tick_label(tmp_path, monkey
         fig.clear()
         return path
 
-    monkeypatch.setattr(figures_module, "_save", default_pad)
+    monkeypatch.setattr(canvas, "save", default_pad)
     make_figures(synthetic_log(n=300, t_end=60.0), tmp_path, "pad", dpi=60)
     assert found["moved out"] == []
     assert any("x [m]" in pair for pair in found["default"])
@@ -339,7 +339,7 @@ def test_platform_clearance_against_hand_geometry():
 
 
 def test_summary_and_obstacle_figure_show_the_same_clearance(tmp_path, monkeypatch):
-    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.figures import canvas
     from drake_mm.analysis.metrics import compute_metrics
     from drake_mm.schema import Obstacle, Scenario
 
@@ -360,7 +360,7 @@ def test_summary_and_obstacle_figure_show_the_same_clearance(tmp_path, monkeypat
         fig.clear()
         return path
 
-    monkeypatch.setattr(figures_module, "_save", keep_lines)
+    monkeypatch.setattr(canvas, "save", keep_lines)
     make_figures(log, tmp_path, "clear", obstacles=[o.drawing() for o in sc.obstacles],
                  dpi=40)
     (curve,) = [y for label, y in drawn.items() if label.startswith("clearance")]
@@ -381,7 +381,7 @@ def test_bad_clearance_is_refused(tmp_path):
 
 
 def test_chi_hat_panels_draw_the_bound_faces_the_estimate_came_near(tmp_path, monkeypatch):
-    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.figures import canvas
 
     log = synthetic_log(n=300, t_end=30.0)
     chi = log["chi_hat"]
@@ -400,7 +400,7 @@ def test_chi_hat_panels_draw_the_bound_faces_the_estimate_came_near(tmp_path, mo
         fig.clear()
         return path
 
-    monkeypatch.setattr(figures_module, "_save", record)
+    monkeypatch.setattr(canvas, "save", record)
     make_figures(log, tmp_path, "b", dpi=40, chi_bounds=(lower, upper))
     assert faces[0] == [pytest.approx(upper[0])]
     assert all(faces[j] == [] for j in range(1, 6))
@@ -411,7 +411,7 @@ def test_chi_hat_panels_draw_the_bound_faces_the_estimate_came_near(tmp_path, mo
 
 
 def test_chi_hat_panels_draw_the_identified_chi_inside_their_range(tmp_path, monkeypatch):
-    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.figures import canvas
 
     log = synthetic_log(n=300, t_end=30.0)
     chi = log["chi_hat"]
@@ -428,7 +428,7 @@ def test_chi_hat_panels_draw_the_identified_chi_inside_their_range(tmp_path, mon
         fig.clear()
         return path
 
-    monkeypatch.setattr(figures_module, "_save", record)
+    monkeypatch.setattr(canvas, "save", record)
     make_figures(log, tmp_path, "c", dpi=40, chi_true=chi_true)
     for j in range(6):
         dotted, (lo, hi) = seen[j]
@@ -470,7 +470,7 @@ STROBOSCOPIC_CASES = {   # name -> (log, make_figures keywords)
 def kept_figures(monkeypatch):
     """Every figure make_figures makes, drawn and kept (not written): file name -> the
     Figure."""
-    import drake_mm.analysis.figures as figures_module
+    from drake_mm.analysis.figures import canvas
 
     kept = {}
 
@@ -479,7 +479,7 @@ def kept_figures(monkeypatch):
         kept[path.name] = fig
         return path
 
-    monkeypatch.setattr(figures_module, "_save", keep)
+    monkeypatch.setattr(canvas, "save", keep)
     return kept
 
 
@@ -568,7 +568,7 @@ def _projected_box(ax):
 
 @pytest.mark.parametrize("case", sorted(STROBOSCOPIC_CASES))
 def test_the_3d_panel_has_a_sensible_aspect(tmp_path, kept_figures, case):
-    from drake_mm.analysis.figures import MIN_FLOOR_RATIO, MIN_HEIGHT_RATIO
+    from drake_mm.analysis.figures.stroboscopic import MIN_FLOOR_RATIO, MIN_HEIGHT_RATIO
 
     make_log, kwargs = STROBOSCOPIC_CASES[case]
     make_figures(make_log(), tmp_path, case, dpi=60, **kwargs)

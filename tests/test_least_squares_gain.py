@@ -13,13 +13,13 @@ from drake_mm.common.law_blocks import (
     default_context,
     set_block_state,
 )
-from drake_mm.control.laws.compensation import (
-    PlatformCompensationLaw,
+from drake_mm.control.laws.adaptation_bounds import projected_chi_hat_dot
+from drake_mm.control.laws.compensation import PlatformCompensationLaw
+from drake_mm.control.laws.least_squares_gain import (
     gain_entries,
     gain_matrix,
     gain_projected,
     least_squares_gain_derivative,
-    projected_chi_hat_dot,
 )
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
 from drake_mm.schema import AdaptationBound, CompensatorParams, CompositeAdaptation

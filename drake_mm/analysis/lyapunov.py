@@ -1,7 +1,8 @@
 """Theorem 2 checked on a run: V(ṽ, χ̃) of eq. (34) against the bound of eqs. (41)-(43).
 
 From a run's log, with the simulated robot's identified χ (``scenario.chi_true``) and
-the platform model's ``M = diag(θ1, θ2)`` (eq. 3 with χ, :mod:`drake_mm.control.laws.compensation`)::
+the platform model's ``M = diag(θ1, θ2)`` (eq. 3 with χ,
+:mod:`drake_mm.control.laws.platform_model`)::
 
     ṽ = v_c - v (platform channels),   χ̃ = χ̂ - χ,
     V = 1/2 ṽᵀ H M ṽ + 1/2 χ̃ᵀ γ χ̃                                   (34)

@@ -1,1 +1,1 @@
-"""Pieces every layer may use: argument checks, errors, plane geometry."""
+"""Pieces every layer may use: argument checks, errors, plane geometry, array helpers."""

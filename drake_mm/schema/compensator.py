@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 
 from drake_mm.common.checks import require_positive
-from drake_mm.control.laws.compensation import intersect_boxes, physical_parameter_box
+from drake_mm.control.laws.adaptation_bounds import intersect_boxes
+from drake_mm.control.laws.platform_model import physical_parameter_box
 
 #: Modes of the dynamic compensator.
 MODES = ("adaptive", "fixed", "none")
@@ -28,7 +29,7 @@ class AdaptationBound:
         ``|chi_hat_i - chi_hat_i(0)| <= relative * |chi_hat_i(0)|`` by the projection
         of eq. (30) (``chi_hat_dot_i = 0`` while chi_hat_i is on a face of the box and
         eq. 30 points out of it; eq. 30 inside;
-        :func:`drake_mm.control.laws.compensation.projected_chi_hat_dot`).
+        :func:`drake_mm.control.laws.adaptation_bounds.projected_chi_hat_dot`).
     relative : the box's half-width as a fraction of |chi_hat(0)| (ours: 1, i.e.
         chi_hat_i between 0 and twice its initial value).
     parameters : which parameters are bounded, numbered as the paper's theta_1 ..
@@ -37,7 +38,7 @@ class AdaptationBound:
         theta_6 > 0, theta_3 and theta_5 with the sign of b (the platform's centre of
         mass ahead of the wheel axle, from the robot's model), every magnitude within
         ``[|chi_hat_i(0)| / factor, factor |chi_hat_i(0)|]``, by the same projection
-        (:func:`drake_mm.control.laws.compensation.physical_parameter_box`).  With
+        (:func:`drake_mm.control.laws.platform_model.physical_parameter_box`).  With
         ``mode: projection`` too, chi_hat is projected onto the intersection.
     factor : > 1, the physical set's factor (ours: 4, so that the fault table's 70 %
         under-estimate, chi_hat_i(0) = 0.3 chi_i, still has chi in the set).
@@ -93,7 +94,7 @@ class CompositeAdaptation:
     ``chi_hat' = gamma^-1 (Phi^T H v_tilde - Gamma chi_hat - Y_f^T K_e e)`` with ``e``
     the error with which eq. (3)'s model, filtered by ``1 / (tau p + 1)``, predicts the
     references the robot received
-    (:mod:`drake_mm.control.laws.compensation`'s docstring).
+    (:mod:`drake_mm.control.laws.composite_adaptation`'s docstring).
 
     Attributes
     ----------
@@ -103,7 +104,7 @@ class CompositeAdaptation:
     gain : ``"constant"`` (``gamma^-1``, as eq. 30) or ``"least_squares"``: the gain
         ``P(t)``, ``P(0) = gamma^-1``, that decays with the information in the data
         (Slotine & Li 1991, sec. 8.8), so the estimate settles
-        (:mod:`drake_mm.control.laws.compensation`'s docstring).
+        (:mod:`drake_mm.control.laws.least_squares_gain`'s docstring).
     forgetting : 1/s, >= 0, the least-squares gain's bounded-gain forgetting (0: none,
         the gain only decays).
     """

@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from drake_mm.common.arrays import choose
+
 __all__ = [
     "repulsion",
     "obstacle_force",
@@ -55,16 +57,6 @@ def _signal(name, value, size):
     return a
 
 
-def _choose(condition, if_true, if_false):
-    """``if_true if condition else if_false``: for a float condition, and for a symbolic
-    ``Formula`` (``pydrake.symbolic.if_then_else``; only the branch taken is evaluated)."""
-    if isinstance(condition, (bool, np.bool_)):
-        return if_true if condition else if_false
-    from pydrake.symbolic import if_then_else
-
-    return if_then_else(condition, if_true, if_false)
-
-
 def repulsion(d, alpha, r, k_uobs, k_wobs):
     """The repulsion ``[f_u, f_w]`` of eqs. (10), (11), no checks (the block's law).
 
@@ -76,9 +68,9 @@ def repulsion(d, alpha, r, k_uobs, k_wobs):
     # "Outside" as d >= r: a NaN d is not outside, so it reaches f (and is seen downstream).
     outside = d >= r
     g = (r - d) * (0.5 * math.pi - abs(alpha))  # not used outside the zone (d = inf: -inf)
-    sign_alpha = _choose(alpha >= 0.0, 1.0, -1.0)  # sign(0) = +1
-    return np.array([_choose(outside, 0.0, k_uobs * g),
-                     _choose(outside, 0.0, k_wobs * sign_alpha * g)])  # eqs. (10), (11)
+    sign_alpha = choose(alpha >= 0.0, 1.0, -1.0)  # sign(0) = +1
+    return np.array([choose(outside, 0.0, k_uobs * g),
+                     choose(outside, 0.0, k_wobs * sign_alpha * g)])  # eqs. (10), (11)
 
 
 def obstacle_force(d, alpha, r, k_uobs, k_wobs):

@@ -6,7 +6,8 @@ chi_hat_dot = gamma^-1 Phi^T H v_tilde - gamma^-1 Gamma chi_hat; chi_hat is the
 block's continuous state.  As in the paper's experiments only the platform is
 compensated: the arm channels of v_ref are v_c itself.
 
-Additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring):
+Additions of ours (:mod:`drake_mm.control.laws.compensation`'s docstring names the
+modules of the laws):
 
 - given the robot's firmware limits (``limits``) and ``compensator.anti_windup`` (the
   default), v_ref saturates at them and the adaptation is frozen on a saturated
@@ -47,24 +48,22 @@ State
 -----
 Continuous chi_hat (6,), constant in the "fixed" and "none" modes; with
 ``compensator.composite.enabled`` (ours) followed by the six prediction-error filters
-(:func:`~drake_mm.control.laws.compensation.prediction_filter_derivative`, zero at the
-start: the robot at rest), and with ``composite.gain: least_squares`` by the gain's 12
-states (:func:`~drake_mm.control.laws.compensation.gain_matrix`, ``gamma^-1`` at the
-start).  The update law is
-projected onto :meth:`~drake_mm.schema.AdaptationBound.projection_box` (the physical
+(:func:`~drake_mm.control.laws.composite_adaptation.prediction_filter_derivative`,
+zero at the start: the robot at rest), and with ``composite.gain: least_squares`` by
+the gain's 12 states (:func:`~drake_mm.control.laws.least_squares_gain.gain_matrix`,
+``gamma^-1`` at the start).  The update law is projected onto :meth:`~drake_mm.schema.AdaptationBound.projection_box` (the physical
 set, and with ``bound.mode: projection`` the box around chi_hat(0) too); the output
 chi_hat is the state clipped to that box (equal to it but for an integration step past
-a face, which the state then returns from: ``compensation.RETURN_TIME``).
+a face, which the state then returns from:
+:data:`~drake_mm.control.laws.adaptation_bounds.RETURN_TIME`).
 """
 
 import numpy as np
 
 from drake_mm.common.law_blocks import LawBlock, Output, Stage, build_block
-from drake_mm.control.laws.compensation import (
-    N_CHI_PLATFORM,
-    N_PREDICTION_FILTERS,
-    PlatformCompensationLaw,
-)
+from drake_mm.control.laws.compensation import PlatformCompensationLaw
+from drake_mm.control.laws.composite_adaptation import N_PREDICTION_FILTERS
+from drake_mm.control.laws.platform_model import N_CHI_PLATFORM
 from drake_mm.robot.subsystem import robot_velocity_limits
 from drake_mm.schema import MODES, CompensatorParams
 from drake_mm.common.checks import require
