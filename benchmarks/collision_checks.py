@@ -14,7 +14,7 @@ Prints the wall time per simulated millisecond of each and the monitor's share;
 writes them as JSON.
 
     python benchmarks/collision_checks.py [--scenario obstacle_avoidance] [--duration 20]
-        [--repeats 3] [--json benchmarks/collision_checks_results.json]
+        [--repeats 3] [--ten-obstacles] [--json benchmarks/collision_checks_results.json]
 """
 
 import argparse
@@ -23,7 +23,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from closed_loop import load  # benchmarks/closed_loop.py, beside this script
+from closed_loop import load, ten_obstacles  # benchmarks/closed_loop.py, beside this
 
 from drake_mm.pipeline.run import prepare_run, simulate
 
@@ -41,6 +41,8 @@ def main(argv=None):
     parser.add_argument("--scenario", default="obstacle_avoidance")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--ten-obstacles", action="store_true",
+                        help="nine obstacles more beside the path (closed_loop's case c)")
     parser.add_argument("--json", default=None, help="write the results here")
     args = parser.parse_args(argv)
     variants = ("batched", "per step", "almost none")
@@ -48,6 +50,8 @@ def main(argv=None):
     for rep in range(args.repeats):
         for name in variants:
             sc = load(args.scenario, args.duration)
+            if args.ten_obstacles:
+                sc = ten_obstacles(sc)
             if name == "almost none":
                 sc.guards.collision_check_period = args.duration
             checks = "batched" if name == "batched" else "per_step"
@@ -55,11 +59,13 @@ def main(argv=None):
         print(f"repetition {rep + 1}/{args.repeats} done", file=sys.stderr, flush=True)
     per_ms = {n: 1e3 * statistics.median(w) / args.duration for n, w in walls.items()}
     base = per_ms["almost none"]
-    print(f"{args.scenario}, {args.duration:g} s simulated, median of {args.repeats}")
+    extra = ", ten obstacles" if args.ten_obstacles else ""
+    print(f"{args.scenario}{extra}, {args.duration:g} s simulated, median of {args.repeats}")
     for name, us in per_ms.items():
         print(f"{name:12s} {us:7.1f} us per simulated ms  (monitor {us - base:+6.1f}, "
               f"{100 * (us - base) / us:5.1f} % of the loop)")
-    result = {"scenario": args.scenario, "duration_s": args.duration,
+    result = {"scenario": args.scenario, "ten_obstacles": args.ten_obstacles,
+              "duration_s": args.duration,
               "repeats": args.repeats, "walls_s": walls, "us_per_ms": per_ms}
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")

@@ -136,3 +136,21 @@ def test_many_poses_and_obstacles_at_once():
     for i in range(7):
         for j, other in enumerate(others):
             assert together[i, j] == _distance(q[i], other)
+
+
+@settings(max_examples=100, deadline=None)
+@given(q=poses, size=st.tuples(st.floats(0.05, 0.8), st.floats(0.05, 0.8)),
+       radius=st.floats(0.03, 0.4), yaw=st.floats(-3.2, 3.2))
+def test_lower_bounds_are_below_the_distances(q, size, radius, yaw):
+    """The circles round the prisms: below the distance, and equal to it by hand for a
+    cylinder straight ahead of the box's corner diagonal."""
+    from drake_mm.robot.prisms import lower_bounds, stack
+    others = stack([Prism("box", size[0] / 2, size[1] / 2, 0.6, -0.3, yaw, 0.0, 0.25),
+                    Prism("cylinder", radius, radius, -0.5, 0.7, 0.0, 0.0, 0.25)])
+    exact = prism_distances(BOX, [q[0]], [q[1]], [q[2]], 0.0, others)
+    bound = lower_bounds(BOX, [q[0]], [q[1]], [q[2]], others)
+    assert np.all(bound <= exact + 1e-12)
+    r_box = math.hypot(0.254, 0.2485)
+    expected = math.hypot(-0.5 - (q[0] + math.cos(q[2]) * 0.02 + math.sin(q[2]) * 0.01),
+                          0.7 - (q[1] + math.sin(q[2]) * 0.02 - math.cos(q[2]) * 0.01))
+    assert bound[0, 1] == pytest.approx(expected - r_box - radius)

@@ -54,7 +54,7 @@ from pydrake.math import RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import AffineSystem, DiscreteTimeDelay, Multiplexer
 
-from drake_mm.robot.prisms import prism, prism_distances, stack
+from drake_mm.robot.prisms import lower_bounds, prism, prism_distances, stack
 from drake_mm.schema import GuardConfig
 from drake_mm.common.checks import require
 
@@ -151,15 +151,16 @@ def pair_prisms(inspector, robot_geometries, obstacle_ids, platform_frame) -> li
 
 
 def _groups(prisms) -> list:
-    """The pairs' prisms grouped by the robot's: [(its prism, its pairs' indices, the
-    obstacles' prisms stacked)]."""
+    """The pairs' prisms grouped by the robot's and the obstacles' kind: [(its prism,
+    the obstacles' kind, the pairs' indices, the obstacles' prisms stacked)]."""
     groups = {}
     for k, pair in enumerate(prisms):
         if pair is not None:
-            group = groups.setdefault(id(pair[0]), (pair[0], [], []))
+            group = groups.setdefault((id(pair[0]), pair[1].kind), (pair[0], [], []))
             group[1].append(k)
             group[2].append(pair[1])
-    return [(mine, columns, stack(theirs)) for mine, columns, theirs in groups.values()]
+    return [(mine, kind, columns, stack(theirs))
+            for (_, kind), (mine, columns, theirs) in groups.items()]
 
 
 def add_sample_buffer(builder, plant_state_port, period: float, size: int):
@@ -243,17 +244,24 @@ class CollisionMonitor(LeafSystem):
     def _Reset(self, context):
         self._reset()
 
-    def distances(self, poses, prisms=None) -> np.ndarray:
+    def distances(self, poses, prisms=None, floor=None) -> np.ndarray:
         """The signed distances of the prism pairs at platform poses [x, y, psi] (shape
         (n, 3)), shape (n, pairs): NaN for pairs without prisms (``prisms``: the pairs'
-        prisms, default the monitor's)."""
+        prisms, default the monitor's).  With a ``floor``, the pairs of the robot's box
+        and obstacle boxes whose :func:`~drake_mm.robot.prisms.lower_bounds` all exceed
+        it get those bounds instead (nothing below the floor changes)."""
         poses = np.atleast_2d(np.asarray(poses, dtype=float))
         prisms = self._prisms if prisms is None else prisms
         out = np.full((len(poses), len(prisms)), np.nan)
         groups = self._groups if prisms is self._prisms else _groups(prisms)
-        for mine, columns, theirs in groups:
-            out[:, columns] = prism_distances(mine, poses[:, 0], poses[:, 1], poses[:, 2],
-                                              self._z, theirs)
+        x, y, psi = poses[:, 0], poses[:, 1], poses[:, 2]
+        for mine, kind, columns, theirs in groups:
+            if floor is not None and kind == "box":   # the dearer closed form
+                bounds = lower_bounds(mine, x, y, psi, theirs)
+                if np.all(bounds > floor):
+                    out[:, columns] = bounds
+                    continue
+            out[:, columns] = prism_distances(mine, x, y, psi, self._z, theirs)
         return out
 
     def _record(self, t: float, distances) -> None:
@@ -357,7 +365,10 @@ class CollisionMonitor(LeafSystem):
         if not len(rows):
             return
         self._done = int(rows[-1, 0])
-        distances = self.distances(rows[:, 1:4])
+        # Pairs bounded beyond both the smallest distance so far and the tolerance (and
+        # NEAR, when stopping) change no contact, minimum or batch length.
+        floor = max(self.min_distance, self._tolerance + (NEAR if self._stop else 0.0))
+        distances = self.distances(rows[:, 1:4], floor=floor)
         self._last = float(np.min(distances[-1]))
         self._record_all([int(k) * self._period for k in rows[:, 0]], distances)
 

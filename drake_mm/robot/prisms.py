@@ -125,6 +125,7 @@ class Stack:
     cylinder: np.ndarray    # bool
     any_cylinder: bool
     all_cylinders: bool
+    radius: np.ndarray      # of the circle round each in the plane
 
 
 def stack(others) -> Stack:
@@ -132,8 +133,20 @@ def stack(others) -> Stack:
     f = np.array([[o.a, o.b, o.x, o.y, math.cos(o.yaw), math.sin(o.yaw), o.z_lo, o.z_hi]
                   for o in others], dtype=float).reshape(-1, 8).T.reshape(8, 1, -1)
     cylinder = np.array([[o.kind == "cylinder" for o in others]], dtype=bool)
+    radius = np.where(cylinder, f[0], np.hypot(f[0], f[1]))
     return Stack(*f, cylinder=cylinder, any_cylinder=bool(cylinder.any()),
-                 all_cylinders=bool(cylinder.all()))
+                 all_cylinders=bool(cylinder.all()), radius=radius)
+
+
+def lower_bounds(box: Prism, x, y, yaw, others: Stack) -> np.ndarray:
+    """Lower bounds of :func:`prism_distances`, cheaper: the distances between the
+    prisms' circumscribed circles in the plane (a prism lies within its circle, and two
+    prisms are at least as far apart as their shadows on the floor), shape (n, O)."""
+    x, y, yaw = (np.reshape(np.asarray(v, dtype=float), (-1, 1)) for v in (x, y, yaw))
+    c, s = np.cos(yaw), np.sin(yaw)
+    bx, by = x + (c * box.x - s * box.y), y + (s * box.x + c * box.y)
+    return np.hypot(bx - others.x, by - others.y) - (math.hypot(box.a, box.b)
+                                                      + others.radius)
 
 
 def prism_distances(box: Prism, x, y, yaw, z: float, others) -> np.ndarray:
