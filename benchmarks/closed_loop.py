@@ -44,10 +44,10 @@ from drake_mm.control.laws.compensation import (
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.collisions import CollisionMonitor
-from drake_mm.pipeline.guards import Watchdog
-from drake_mm.pipeline.run import prepare_run, simulate
-from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.curves import make_trajectory
+from drake_mm.pipeline.guards import Watchdog
+from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import prepare_run, simulate
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Obstacle
 

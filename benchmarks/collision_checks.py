@@ -25,7 +25,7 @@ from pathlib import Path
 
 from closed_loop import load, ten_obstacles  # benchmarks/closed_loop.py, beside this
 
-from drake_mm.pipeline.run import prepare_run, simulate
+from drake_mm.pipeline.simulation import prepare_run, simulate
 
 
 def _wall(scenario, checks):

@@ -90,8 +90,9 @@ from drake_mm.control.laws.kinematic_control import KinematicControlLaw, Seconda
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.experiments import experiment_path
 from drake_mm.pipeline.curves import make_trajectory
-from drake_mm.pipeline.run import collect_log, prepare_run, simulate, versions
+from drake_mm.pipeline.run import versions
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 from drake_mm.robot.low_level_loops import low_level_generalized_forces
 from drake_mm.robot.model import models_dir, platform_qdot, transformation_matrix
 from drake_mm.robot.subsystem import compute_low_level_gains, robot_velocity_limits

@@ -20,8 +20,8 @@ import time
 from pathlib import Path
 
 from drake_mm.experiments import experiment_path
-from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import prepare_run, simulate
 
 #: The paper's obstacle run (the target's case), an obstacle-free one, and the slalom
 #: (four obstacles beside a straight line: the look-ahead and the dampers at work).

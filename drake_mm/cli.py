@@ -92,9 +92,10 @@ def _run_files(files, out: Path, html: bool, figures: bool, duration=None, *,
     after the other.
 
     Stop signals (SIGINT, SIGTERM, SIGHUP) stop the run under way like Ctrl-C (see
-    :func:`drake_mm.pipeline.run.stop_signals`); the remaining runs are not started.
+    :func:`drake_mm.pipeline.stop_signals.stop_signals`); the remaining runs are not
+    started.
     """
-    from drake_mm.pipeline.run import StopSignal, stop_signals
+    from drake_mm.pipeline.stop_signals import StopSignal, stop_signals
 
     with stop_signals():
         try:

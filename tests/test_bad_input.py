@@ -27,6 +27,7 @@ from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline import batch_checks, budget
 from drake_mm.pipeline import run as run_module
 from drake_mm.pipeline import scenario as scenario_module
+from drake_mm.pipeline import simulation
 from drake_mm.pipeline.batch_checks import check_output_dir, load_checked
 from drake_mm.pipeline.budget import MAX_WALL_S, check_run_time, estimate_run
 from drake_mm.pipeline.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
@@ -307,10 +308,10 @@ def test_estimate_counts_the_log_of_a_real_run():
     sc = load_scenario(TRAJECTORY)
     sc.duration, sc.log_period = 2.0, 0.01
     est = estimate_run(sc, 3)
-    prepared = run_module.prepare_run(sc)
-    context, _, error = run_module.simulate(prepared, progress=False)
+    prepared = simulation.prepare_run(sc)
+    context, _, error = simulation.simulate(prepared, progress=False)
     assert error is None
-    log = run_module.collect_log(prepared, context)
+    log = simulation.collect_log(prepared, context)
     n = len(log["t"])
     assert n == 201 == est.samples  # 2 / 0.01 + 1
     per_sample = sum(a.nbytes for a in log.values() if a.shape[:1] == (n,))

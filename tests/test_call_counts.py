@@ -11,8 +11,8 @@ import pytest
 
 from drake_mm.analysis.profiling import SystemProfiler
 from drake_mm.experiments import EXPERIMENTS_DIR
-from drake_mm.pipeline.run import prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import prepare_run, simulate
 
 SAMPLES, SCANS, LOGS = 200, 51, 21
 

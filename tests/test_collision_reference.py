@@ -18,7 +18,7 @@ import pytest
 
 from drake_mm.analysis.profiling import SystemProfiler
 from drake_mm.pipeline.collisions import CollisionMonitor
-from drake_mm.pipeline.run import prepare_run, run_events, simulate
+from drake_mm.pipeline.simulation import prepare_run, run_events, simulate
 from drake_mm.schema import GuardConfig
 
 HERE = Path(__file__).resolve().parent

@@ -14,8 +14,8 @@ import pytest
 
 from drake_mm.analysis.diagrams import readable, write_diagram
 from drake_mm.experiments import experiment_path
-from drake_mm.pipeline.run import prepare_run
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import prepare_run
 
 needs_dot = pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz dot not found")
 

@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_mm.pipeline.faults import add_noise, seed_noise
-from drake_mm.pipeline.run import collect_log, prepare_run, simulate
+from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 from drake_mm.pipeline.station import build_station
 from drake_mm.studies.fault_table import fault_scenario, table_metrics
 

@@ -58,9 +58,9 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
     res = _run(f"""
         import numpy as np
         from drake_mm.pipeline.scenario import load_scenario
-        from drake_mm.pipeline import run
+        from drake_mm.pipeline import simulation
         sc = load_scenario("{EXPERIMENTS / 'trajectory_tracking.yaml'}"); sc.duration = 1
-        prepared = run.prepare_run(sc)
+        prepared = simulation.prepare_run(sc)
         st = prepared.station
         orig = st.set_initial_state
         def poisoned(context):
@@ -69,7 +69,7 @@ def test_nan_reaching_the_plant_stops_the_run_without_an_abort(tmp_path):
             sub = comp.GetMyMutableContextFromRoot(context)
             sub.SetContinuousState(np.full(sub.num_continuous_states(), np.nan))
         st.set_initial_state = poisoned
-        ctx, wall, err = run.simulate(prepared, progress=False)
+        ctx, wall, err = simulation.simulate(prepared, progress=False)
         print("ERROR:", err)
     """)
     assert res.returncode == 0, res.stderr[-2000:]
@@ -151,7 +151,8 @@ def test_a_write_that_hangs_still_lets_the_signals_end_the_process(tmp_path, dur
     script = f"""
         import sys, time
         import drake_mm.pipeline.run as run
-        run.DEFER_LIMIT_S = 2.0
+        import drake_mm.pipeline.stop_signals as stop_signals
+        stop_signals.DEFER_LIMIT_S = 2.0
         def slow(*args, **kwargs):
             if {target!r} == "np.savez":
                 args[0].write(b"partial")
@@ -193,7 +194,7 @@ def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):
     import threading
     import time
 
-    from drake_mm.pipeline import run
+    from drake_mm.pipeline import run, stop_signals
     from drake_mm.pipeline.scenario import load_scenario
     from drake_mm.pipeline.station import Station
 
@@ -211,8 +212,8 @@ def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):
             os.kill(os.getpid(), signal.SIGHUP)
         threading.Thread(target=hang_up, daemon=True).start()
     monkeypatch.setattr(Station, "set_initial_state", set_initial_state)
-    with run.stop_signals():
-        assert signal.getsignal(signal.SIGHUP) is run._on_stop_signal  # or SIGHUP kills
+    with stop_signals.stop_signals():  # SIGHUP's default would end the test's process
+        assert signal.getsignal(signal.SIGHUP) is stop_signals.on_stop_signal
         summary = run.run_scenario(sc, tmp_path, figures=False, progress=False)
     assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
     assert summary["complete"] is False and summary["signal"] == "SIGHUP"
@@ -222,13 +223,13 @@ def test_sighup_stops_a_run_in_this_process(tmp_path, monkeypatch):
 
 
 def test_an_ignored_signal_stays_ignored():
-    from drake_mm.pipeline import run
+    from drake_mm.pipeline import stop_signals
 
     before = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # like nohup
     try:
-        with run.stop_signals():
+        with stop_signals.stop_signals():
             assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
-            assert signal.getsignal(signal.SIGTERM) is run._on_stop_signal
+            assert signal.getsignal(signal.SIGTERM) is stop_signals.on_stop_signal
         assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     finally:
         signal.signal(signal.SIGHUP, before)
@@ -239,7 +240,7 @@ def test_a_run_from_a_worker_thread_installs_nothing(tmp_path):
     and the run completes."""
     import threading
 
-    from drake_mm.pipeline import run
+    from drake_mm.pipeline import run, stop_signals
     from drake_mm.pipeline.scenario import load_scenario
 
     sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
@@ -248,7 +249,7 @@ def test_a_run_from_a_worker_thread_installs_nothing(tmp_path):
 
     def work():
         try:
-            with run.stop_signals():
+            with stop_signals.stop_signals():
                 handlers.append(signal.getsignal(signal.SIGTERM))
                 results.append(run.run_scenario(sc, tmp_path, figures=False,
                                                 progress=False))
@@ -262,8 +263,8 @@ def test_a_run_from_a_worker_thread_installs_nothing(tmp_path):
 
 
 def test_watchdog_stops_a_run_beyond_its_bounds():
-    from drake_mm.pipeline.run import prepare_run, simulate
     from drake_mm.pipeline.scenario import load_scenario
+    from drake_mm.pipeline.simulation import prepare_run, simulate
 
     sc = load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")
     sc.duration = 5.0

@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 
 from drake_mm.experiments import EXPERIMENTS_DIR
-from drake_mm.pipeline.run import collect_log, prepare_run, simulate
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 from drake_mm.pipeline.station import BLOCKS, SAFETY_BLOCK
 
 EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files

@@ -11,8 +11,8 @@ import pytest
 from drake_mm import cli
 from drake_mm.pipeline.collisions import EXIT_COLLISION
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names, describe_events
-from drake_mm.pipeline.run import collect_log, prepare_run, run_events, simulate
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import collect_log, prepare_run, run_events, simulate
 
 
 def test_counts_by_hand():

@@ -426,7 +426,7 @@ def test_locked_joints_stay_at_their_values_during_a_run(urdf, tmp_path):
     finger 0.015 + 0.02 m from the gripper's axis."""
     from pydrake.math import RollPitchYaw, RotationMatrix
 
-    from drake_mm.pipeline.run import prepare_run, simulate
+    from drake_mm.pipeline.simulation import prepare_run, simulate
 
     sc = Scenario(duration=3.0, robot=RobotConfig(
         model_url=str(urdf), **OPTIONS,
@@ -477,7 +477,7 @@ def test_a_diverging_run_names_the_fastest_channel(written, tmp_path):
         "lg.stable_arm_gains = lambda design, blocks, h: design\n"
         "lg.check_loop_stability = lambda *a, **k: 0.0\n"
         "from drake_mm.pipeline.scenario import load_scenario\n"
-        "from drake_mm.pipeline.run import prepare_run, simulate\n"
+        "from drake_mm.pipeline.simulation import prepare_run, simulate\n"
         "sc = load_scenario(sys.argv[1]); sc.duration = 1.0\n"
         "print(simulate(prepare_run(sc), progress=False)[2])\n")
     done = subprocess.run([sys.executable, "-c", code,

@@ -22,8 +22,8 @@ from drake_mm.control.laws.scan_memory import ScanMemory, scan_points_body, worl
 from drake_mm.control.systems.safety_layer import RECOVERY_BLEND, SafetyQP
 from drake_mm.experiments import experiment_path as scenario_path
 from drake_mm.pipeline.collisions import EXIT_BLOCKED, batch_exit_status
-from drake_mm.pipeline.run import collect_log, prepare_run, run_events, simulate
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.pipeline.simulation import collect_log, prepare_run, run_events, simulate
 from drake_mm.schema import Obstacle
 
 FOOTPRINT = (0.0, 0.0, 0.254, 0.25)      # cx, cy, half length, half width (m)

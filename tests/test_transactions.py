@@ -39,8 +39,9 @@ def _scenario(tmp_path, duration, name="tracking"):
 _HELD_RUN = """
     import os, sys, time
     import drake_mm.pipeline.run as run
+    import drake_mm.pipeline.simulation as simulation
     module, name, mark, go = sys.argv[1:5]
-    target = {"run": run, "np": run.np, "progress": run._RunProgress}[module]
+    target = {"run": run, "np": run.np, "progress": simulation.RunProgress}[module]
     original = getattr(target, name)
     def held(*args, **kwargs):
         print(mark, file=sys.stderr, flush=True)

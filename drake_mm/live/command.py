@@ -122,7 +122,8 @@ def main(scenario_file, args, print_summary=None) -> int:
     from drake_mm.live.reference import initial_sliders, live_reference_for
     from drake_mm.pipeline.batch_checks import check_output_dir, load_checked
     from drake_mm.pipeline.collisions import batch_exit_status
-    from drake_mm.pipeline.run import run_scenario, stop_signals
+    from drake_mm.pipeline.run import run_scenario
+    from drake_mm.pipeline.stop_signals import stop_signals
     from drake_mm.pipeline.validation import ScenarioError, kinematics_for
 
     if not _check_args(args):

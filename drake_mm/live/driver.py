@@ -38,7 +38,8 @@ from drake_mm.common import atomic
 from drake_mm.live.controls import ScriptEvent, script_text
 from drake_mm.live.obstacles import ObstaclePool, forget_scans, with_obstacle_pool
 from drake_mm.live.scene import LiveScene
-from drake_mm.pipeline.run import StopSignal, consume_stop_signal, prepare_run
+from drake_mm.pipeline.simulation import prepare_run
+from drake_mm.pipeline.stop_signals import StopSignal, consume_stop_signal
 
 #: Simulated seconds between two readings of the loop's buttons.
 STEP = 0.02
@@ -84,7 +85,8 @@ class LiveRun:
     # -- the run's diagram ------------------------------------------------------------
     def prepare(self):
         """The run's diagram: the scenario with the obstacle pool, the live reference,
-        Meshcat (with a page); returns the :class:`~drake_mm.pipeline.run.RunDiagram`."""
+        Meshcat (with a page); returns the
+        :class:`~drake_mm.pipeline.simulation.RunDiagram`."""
         # The page moves obstacles and resets the state: the collision checks run at
         # every sample on the run's own scene graph (pipeline.collisions, per step).
         self.run = prepare_run(with_obstacle_pool(self.scenario), meshcat=self.meshcat,

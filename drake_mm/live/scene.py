@@ -34,7 +34,7 @@ class LiveScene:
     Parameters
     ----------
     meshcat : the run's Meshcat.
-    run : the :class:`~drake_mm.pipeline.run.RunDiagram`.
+    run : the :class:`~drake_mm.pipeline.simulation.RunDiagram`.
     reference : the run's :class:`~drake_mm.live.reference.LiveReference`.
     period : s of wall time between two updates (at most).
     """

@@ -1,9 +1,9 @@
 """Contacts of the robot with obstacles during a run: detected, recorded, reported.
 
 A :class:`CollisionMonitor` (added around the station by
-:func:`drake_mm.pipeline.run.add_run_systems`, next to the watchdog) computes, at every
-sample ``k * guards.collision_check_period`` (ours: 1 ms, the default plant step), the
-signed distance between every collision geometry of the robot (each body of its model
+:func:`drake_mm.pipeline.simulation.add_run_systems`, next to the watchdog) computes, at
+every sample ``k * guards.collision_check_period`` (ours: 1 ms, the default plant step),
+the signed distance between every collision geometry of the robot (each body of its model
 instance that has one; in the shipped model only the platform's box — the arm's links
 carry visual geometry only) and every obstacle
 (:func:`drake_mm.robot.obstacles.register_obstacles`, ``obstacle_i``).  *Contact* is a
@@ -41,7 +41,7 @@ penetration); with ``continue`` the run goes on and every episode is recorded.  
 way ``summary.json`` lists them under ``collisions``.
 
 The episodes are kept by the monitor object (one run per built diagram, as
-:func:`drake_mm.pipeline.run.prepare_run` makes it), cleared when the simulator is
+:func:`drake_mm.pipeline.simulation.prepare_run` makes it), cleared when the simulator is
 initialised.
 """
 

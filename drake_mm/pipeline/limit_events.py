@@ -12,11 +12,12 @@ Two commands of a run are checked against limits, sample by sample:
   controller's period (it is held between its samples).
 
 Each is logged by a C++ ``VectorLogSink`` at that period
-(:func:`drake_mm.pipeline.run.add_run_systems`); :func:`drake_mm.pipeline.run.simulate`
-hands the samples to a :class:`LimitEvents` after every stretch of simulated time and
-clears the sink, so the memory does not grow with the run's length.  Nothing is
-clamped by this: it only reports what the robot would have been asked (or, for v_ref,
-what the compensator asked before its saturation).
+(:func:`drake_mm.pipeline.simulation.add_run_systems`);
+:func:`drake_mm.pipeline.simulation.simulate` hands the samples to a :class:`LimitEvents`
+after every stretch of simulated time and clears the sink, so the memory does not grow
+with the run's length.  Nothing is clamped by this: it only reports what the robot
+would have been asked (or, for v_ref, what the compensator asked before its
+saturation).
 """
 
 from __future__ import annotations

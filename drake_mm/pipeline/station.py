@@ -16,7 +16,7 @@ compensator: off, v_c goes straight to the compensator as in Fig. 4.
 :func:`build_station` returns the bare loop as one Diagram (like ``manipulation``'s
 ``MakeHardwareStation``) whose output ports are the logged signals of
 :mod:`drake_mm.analysis.log_schema` by name, plus ``plant_state`` and ``query``.  A
-run (:mod:`drake_mm.pipeline.run`) adds the logger, the watchdog and Meshcat around
+run (:mod:`drake_mm.pipeline.simulation`) adds the logger, the watchdog and Meshcat around
 it, so the picture of the station (``diagram.svg``) is the diagram that runs.
 """
 

@@ -15,9 +15,9 @@ The same scenario is run five ways, each adding one thing to the previous one:
 (e) ``adaptive compensation``: ``mode = adaptive`` (eqs. 27-30), the scenario as given.
 
 Rows (a) and (b) call the loop's own :class:`KinematicController.compute` and
-reference functions; rows (c)-(e) are ordinary runs (:func:`drake_mm.pipeline.run.simulate`).
-The error is RMS ‖h̃‖ over the second half for trajectory tracking and RMS ρ over the
-second half for path following.
+reference functions; rows (c)-(e) are ordinary runs
+(:func:`drake_mm.pipeline.simulation.simulate`).  The error is RMS ‖h̃‖ over the second
+half for trajectory tracking and RMS ρ over the second half for path following.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from drake_mm.control.laws.paths import (
 )
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.pipeline.curves import make_path, make_trajectory
-from drake_mm.pipeline.run import collect_log, prepare_run, simulate
+from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 from drake_mm.pipeline.validation import kinematics_for
 
 #: The rows of the budget, in order.

@@ -20,7 +20,7 @@ sys.path.insert(0, str(HERE.parent))
 
 from collision_cases import CASES, scenario  # noqa: E402  tests/collision_cases.py
 
-from drake_mm.pipeline.run import prepare_run, run_events, simulate  # noqa: E402
+from drake_mm.pipeline.simulation import prepare_run, run_events, simulate  # noqa: E402
 
 
 def outcome(sc) -> dict:

@@ -64,7 +64,7 @@ class ExpansionProgress:
               file=self._stream if self._stream is not None else sys.stderr, flush=True)
 
 
-# Apart from run._RunProgress (one run's simulated s): this counts a batch's runs.
+# Apart from simulation.RunProgress (one run's simulated s): this counts a batch's runs.
 class Progress:
     """Runs done / failed / ETA: a tqdm bar on a terminal, else one plain line per run.
 

@@ -26,7 +26,8 @@ def interrupt_reason(err) -> str:
     return "Ctrl-C" if isinstance(err, KeyboardInterrupt) else (str(err) or "signal")
 
 
-# Apart from run.stop_signals (holds signals over a run's write): sweep stores are staged.
+# Apart from pipeline.stop_signals (holds signals over a run's write): sweep stores are
+# staged.
 @contextlib.contextmanager
 def signals_interrupt():
     """SIGTERM and SIGHUP raise :class:`SweepInterrupted` in the main thread while
