@@ -75,9 +75,11 @@ def test_the_full_diagram_is_narrower_and_its_edges_cross_far_less(run_diagram, 
     files = write_diagram(run_diagram, tmp_path / "diagram_full", max_depth=2, quiet=True)
     width, crossings = _layout(files["dot"].read_text(), tmp_path, "made")
     raw_width, raw_crossings = _layout(raw, tmp_path, "raw")
-    # Measured: Drake's picture 2 834 pt wide with 287 crossings; this one 2 197 pt, 31.
-    assert width < 0.85 * raw_width and width < 2400
-    assert crossings < 0.2 * raw_crossings and crossings <= 45
+    # Measured: Drake's picture 3 141 pt wide with 284 crossings; this one 2 421 pt, 62.
+    # (The collision monitor's sample buffer, a diagram of three blocks fed by the
+    # station's plant_state, doubled the crossings: 2 197 pt and 31 before it.)
+    assert width < 0.85 * raw_width and width < 2500
+    assert crossings < 0.25 * raw_crossings and crossings <= 70
 
 
 def test_the_bus_names_the_block_behind_each_port_and_keeps_every_connection(run_diagram):
@@ -89,7 +91,9 @@ def test_the_bus_names_the_block_behind_each_port_and_keeps_every_connection(run
     made_edges = {edge.match(x).group(1) for x in made.splitlines() if " -> " in x}
     assert raw_edges == made_edges
     hidden = [x for x in made.splitlines() if "style=invis" in x]
-    assert hidden and all(re.search(r"-> s\d+out:\d+:w", x) for x in hidden)
+    # (an output bus's feeding edges, or an input bus's fed ones: the collision
+    # monitor's sample buffer is a diagram with an input)
+    assert hidden and all(re.search(r"-> s\d+out:\d+:w|^s\d+in:\d+:e ->", x) for x in hidden)
     # The station's output bus: each port names its source block.
     for port, block in [("q", "mobile_manipulator"), ("v_c", "kinematic_controller"),
                         ("v_ref", "dynamic_compensator"), ("v_obs", "impedance_filter"),

@@ -51,7 +51,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.math import RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, DiscreteTimeDelay, Multiplexer
 
 from drake_mm.robot.prisms import lower_bounds, prism, prism_distances, stack
@@ -165,19 +165,22 @@ def _groups(prisms) -> list:
 
 def add_sample_buffer(builder, plant_state_port, period: float, size: int):
     """A C++ buffer of the plant's state at the last ``size + 1`` samples
-    ``k * period``: a counter (an AffineSystem x <- x + 1 at each sample, holding the
-    number of samples taken) and a DiscreteTimeDelay of [k, plant state] (its state,
+    ``k * period``, added to ``builder`` as one diagram ``collision_samples`` fed by
+    ``plant_state_port``: a counter (an AffineSystem x <- x + 1 at each sample, holding
+    the number of samples taken) and a DiscreteTimeDelay of [k, plant state] (its state,
     oldest first, the newest the sample ``counter - 1``).  Returns (counter, delay)."""
     n = plant_state_port.size()
-    counter = builder.AddNamedSystem("collision_sample_counter", AffineSystem(
+    inner = DiagramBuilder()
+    counter = inner.AddNamedSystem("sample_counter", AffineSystem(
         A=[[1.0]], B=np.zeros((1, 0)), f0=[1.0], C=[[1.0]], D=np.zeros((1, 0)),
         y0=[0.0], time_period=period))
-    mux = builder.AddNamedSystem("collision_sample", Multiplexer([1, n]))
-    builder.Connect(counter.get_output_port(), mux.get_input_port(0))
-    builder.Connect(plant_state_port, mux.get_input_port(1))
-    delay = builder.AddNamedSystem("collision_samples",
-                                   DiscreteTimeDelay(period, size, 1 + n))
-    builder.Connect(mux.get_output_port(), delay.get_input_port())
+    mux = inner.AddNamedSystem("sample", Multiplexer([1, n]))
+    inner.Connect(counter.get_output_port(), mux.get_input_port(0))
+    inner.ExportInput(mux.get_input_port(1), "plant_state")
+    delay = inner.AddNamedSystem("samples", DiscreteTimeDelay(period, size, 1 + n))
+    inner.Connect(mux.get_output_port(), delay.get_input_port())
+    buffer = builder.AddNamedSystem("collision_samples", inner.Build())
+    builder.Connect(plant_state_port, buffer.get_input_port())
     return counter, delay
 
 
@@ -195,7 +198,7 @@ class CollisionMonitor(LeafSystem):
         event at every sample instead (*per step*).  Batched, :meth:`attach` must be
         called on the built diagram.
 
-    Input ports
+    Input ports (per step; a batched monitor reads the sample buffer instead)
     -----------
     query : the scene graph's QueryObject.
     plant_state : the plant's state [q, v] (q[:3] = x, y, psi of the platform).

@@ -106,10 +106,11 @@ def add_run_systems(station: Station, *, meshcat=None,
     collision_monitor = buffer = None
     if scenario.obstacles:
         collision_monitor, batched = _collision_monitor(station, builder, collision_checks)
-        builder.Connect(st.GetOutputPort("query"), collision_monitor.GetInputPort("query"))
-        builder.Connect(st.GetOutputPort("plant_state"),
-                        collision_monitor.GetInputPort("plant_state"))
-        if batched:
+        if not batched:   # batched, it reads the sample buffer instead
+            builder.Connect(st.GetOutputPort("query"), collision_monitor.GetInputPort("query"))
+            builder.Connect(st.GetOutputPort("plant_state"),
+                            collision_monitor.GetInputPort("plant_state"))
+        else:
             buffer = add_sample_buffer(builder, st.GetOutputPort("plant_state"),
                                        scenario.guards.collision_check_period,
                                        collision_monitor.batch + 1)
