@@ -12,6 +12,7 @@ from drake_mm.control.laws.lookahead import (
     arc_poses,
     arm_compensation,
     choose_arc,
+    reference_miss,
 )
 
 FOOTPRINT = (0.0, 0.0, 0.3, 0.25)       # a 0.6 m x 0.5 m box round the reference point
@@ -109,3 +110,56 @@ def test_arm_compensation_is_scaled_into_the_arm_limits():
     # within the limits already: unchanged
     np.testing.assert_allclose(arm_compensation(J, [-0.2, 0.0], [0.0] * 3, [1.5] * 3),
                                [0.2, 0.0, 0.0], rtol=1e-3)
+
+
+def test_reference_miss_by_hand():
+    # The platform ends 1 m ahead turned 90 deg left: an end effector held 0.5 m ahead of
+    # it ends at (1, 0.5); held 0.5 m to its left, at (0.5, 0)
+    end = np.array([[1.0, 0.0, math.pi / 2]])
+    assert reference_miss(end, (0.5, 0.0), (1.0, 0.5))[0] == pytest.approx(0.0, abs=1e-12)
+    assert reference_miss(end, (0.0, 0.5), (0.5, 0.3))[0] == pytest.approx(0.3)
+    assert reference_miss(np.zeros((1, 3)), (0.5, 0.0), (0.5, -0.4))[0] == pytest.approx(0.4)
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_reference_picks_the_side(side):
+    # A post dead ahead (0.9, 0): the arcs round it at 0.2 m/s are symmetric, so eq. (8)'s
+    # arc's end cannot tell the sides apart.  With the reference at the end effector's
+    # place at the end of the arc omega = side 0.5 (one of the 25 turn rates: 2 rad over
+    # the 4 s, 0.8 m long), that arc is chosen: its end, by (L1),
+    #   x = 0.8 sin(2) / 2 = 0.363719,  y = side 0.8 (1 - cos 2) / 2 = side 0.566459,
+    # and the end effector held 0.4 m ahead of the platform ends 0.4 (cos 2, side sin 2)
+    # further on: (0.197257, side 0.930178).  Eq. (8)'s straight arc would run into the
+    # post (test_an_obstacle_ahead_is_steered_round_at_speed); the chosen one keeps 0.08.
+    post = [(0.9, 0.0)]
+    target = (0.363719 + 0.4 * math.cos(2.0), side * (0.566459 + 0.4 * math.sin(2.0)))
+    u, w, how = choose_arc(post, FOOTPRINT, 0.2, 0.0, reference=((0.4, 0.0), target), **KW)
+    assert (u, how) == (pytest.approx(0.2), "steered")
+    assert w == pytest.approx(side * 0.5)
+    poses = arc_poses([u], [w], 4.0 * np.arange(1, 9) / 8)
+    assert arc_clearance(post, FOOTPRINT, poses)[0] >= 0.08
+    np.testing.assert_allclose(poses[0, -1], [0.363719, side * 0.566459, side * 2.0],
+                               atol=1e-6)
+    # eq. (8)'s own arc free: the reference changes nothing
+    assert choose_arc([(0.9, 2.0)], FOOTPRINT, 0.2, 0.0, reference=((0.4, 0.0), target),
+                      **KW) == (0.2, 0.0, "free")
+
+
+def test_reference_ahead_of_the_scenarios():
+    from drake_mm.experiments import experiment_path
+    from drake_mm.pipeline.scenario import load_scenario
+    from drake_mm.pipeline.station import reference_ahead
+
+    # trajectory tracking: h_d(t + tau) of [0.15 t, sin(pi t / 17)]: at 1 + 7.5 s,
+    # (1.275, sin(pi / 2) = 1)
+    sc = load_scenario(experiment_path("obstacle_avoidance"))
+    ahead = reference_ahead(sc)
+    np.testing.assert_allclose(ahead(1.0, 7.5, np.zeros(3)), [1.275, 1.0], atol=1e-12)
+    # path following, P(s) = [0.15 s, sin(pi s / 17), 0.47]: the end effector on the
+    # crest s = 8.5, where |P'| = 0.15: 1 s at v_P = 0.2 m/s is ds = 0.2 / 0.15
+    sc = load_scenario(experiment_path("path_following"))
+    assert sc.reference.v_P == 0.2
+    ahead = reference_ahead(sc)
+    s = 8.5 + 0.2 / 0.15
+    np.testing.assert_allclose(ahead(30.0, 1.0, np.array([1.275, 1.0, 0.47])),
+                               [0.15 * s, math.sin(math.pi * s / 17.0)], atol=1e-6)

@@ -45,6 +45,7 @@ from drake_mm.control.systems.safety_layer import (
     sample_offset,
 )
 from drake_mm.pipeline.collisions import robot_collision_geometries
+from drake_mm.control.laws.paths import closest_point_global
 from drake_mm.pipeline.curves import make_path, make_trajectory
 from drake_mm.pipeline.faults import add_noise, payload_events, seed_noise
 from drake_mm.pipeline.validation import check_scenario, kinematics_for
@@ -114,6 +115,26 @@ def make_reference(scenario: Scenario, period: float):
     return PathReference(make_path(ref), ref.v_P, ref.k1, period, **windows)  # sec. 3.3
 
 
+def reference_ahead(scenario: Scenario):
+    """(ours) The safety layer's look-ahead view of the scenario's reference:
+    ``f(t, tau, h) -> (2,)``, the ground point of h_d ``tau`` s after ``t``
+    (trajectories: h_d(t + tau) exactly; paths: the point v_P tau further along the path
+    than the one closest to the end effector h, the speed it follows a path at with no
+    error)."""
+    ref = scenario.reference
+    if ref.problem in ("point_stabilization", "trajectory_tracking"):
+        trajectory = make_trajectory(ref)
+        return lambda t, tau, h: np.asarray(trajectory.value(t + tau), dtype=float)[:2]
+    path = make_path(ref)
+
+    def ahead(t, tau, h):
+        s = closest_point_global(path, np.asarray(h, dtype=float)[:path.dim])
+        # arc length ~ v_P tau: P'(s) is not of unit length in general
+        speed = max(float(np.linalg.norm(path.tangent(s))), 1e-9)
+        return np.asarray(path.point(s + ref.v_P * tau / speed), dtype=float)[:2]
+    return ahead
+
+
 def build_station(scenario: Scenario, *, reference=None) -> Station:
     """Build the diagram of Fig. 4 for ``scenario`` (checked first, once per scenario).
 
@@ -139,6 +160,9 @@ def build_station(scenario: Scenario, *, reference=None) -> Station:
     na = robot.na
     robot_sys = builder.AddSystem(robot.diagram)
     ctrl_p = scenario.controller
+    # (ours) the reference's future for the safety layer's look-ahead: the scenario's
+    # own reference only (a live run's is not known ahead)
+    ahead = reference_ahead(scenario) if reference is None else None
     reference = builder.AddNamedSystem("reference", make_reference(scenario, ctrl_p.period)
                                        if reference is None else reference)
     controller = builder.AddNamedSystem(
@@ -155,7 +179,9 @@ def build_station(scenario: Scenario, *, reference=None) -> Station:
     impedance = builder.AddSystem(make_impedance_filter(scenario.obstacle_avoidance, impl))
     safety = safety_filter = None
     if scenario.safety.enabled:                                   # ours, after eq. (8)
-        safety, safety_filter = make_safety_layer_for(scenario, robot, kinematics, sensor)
+        safety, safety_filter = make_safety_layer_for(
+            scenario, robot, kinematics, sensor,
+            reference_ahead=ahead)
         safety = builder.AddSystem(safety)
     chi_hat0 = scenario.compensator.initial_chi_hat(scenario.chi_true)
     # The firmware limits of v_ref (its saturation) and the centre of mass's offset b
@@ -221,7 +247,8 @@ def build_station(scenario: Scenario, *, reference=None) -> Station:
                    events=events, noise_sources=noise_sources, safety_filter=safety_filter)
 
 
-def make_safety_layer_for(scenario: Scenario, robot, kinematics, sensor):
+def make_safety_layer_for(scenario: Scenario, robot, kinematics, sensor, *,
+                          reference_ahead=None):
     """The safety layer (ours) of ``scenario``: ``(diagram, filter)`` of
     :func:`~drake_mm.control.systems.safety_layer.make_safety_layer`, its obstacle points
     from the range sensor's scans ("scan") or from the scene graph ("scene_graph")."""
@@ -243,4 +270,4 @@ def make_safety_layer_for(scenario: Scenario, robot, kinematics, sensor):
             appear_times=[o.appear_time for o in scenario.obstacles])
     return make_safety_layer(params, kinematics, ctrl.W, ctrl.limits, ctrl.period,
                              offset=sample_offset(ctrl.period, scenario.robot.time_step),
-                             **kw)
+                             reference_ahead=reference_ahead, **kw)

@@ -198,6 +198,11 @@ class SafetyParams:
     lookahead_turn : rad/s, the candidates' largest turn rate.
     lookahead_period : s between two evaluations of the arcs (the choice holds in
         between; the scan comes at its own period anyway).
+    lookahead_reference : on by default (ours): where the look-ahead steers, its arcs
+        are scored by how far the end effector, carried with the arm held, ends from
+        the reference's h_d at the horizon's end (trajectories: h_d(t + T); paths: the
+        point v_P T on from the one closest to h), not from the end of eq. (8)'s arc;
+        off, or with a reference of its own (a live run), eq. (8)'s arc's end.
     stall_time : s; the robot is also declared blocked when the layer has held the task
         back (end-effector velocity lost > ``blocked_task_loss``) this long without a
         break, however the platform moves (steered along a wall that never leads on).
@@ -232,6 +237,7 @@ class SafetyParams:
     lookahead_slack: float = 0.01
     lookahead_turn: float = 1.0
     lookahead_period: float = 0.02
+    lookahead_reference: bool = True
     stall_time: float = 10.0
 
     def validate(self, where: str = "safety") -> None:

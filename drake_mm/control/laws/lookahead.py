@@ -29,7 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["arc_poses", "arc_clearance", "candidates", "choose_arc", "arm_compensation"]
+__all__ = ["arc_poses", "arc_clearance", "candidates", "choose_arc", "reference_miss",
+           "arm_compensation"]
 
 
 def arc_poses(u, omega, times) -> np.ndarray:
@@ -97,7 +98,8 @@ def candidates(u_c: float, omega_c: float, u_max: float, omega_max: float,
 
 def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: float,
                clearance: float, slack: float, u_max: float, omega_max: float,
-               lateral_weight: float = 0.25, steps: int = 8, release: float = 0.0):
+               lateral_weight: float = 0.25, steps: int = 8, release: float = 0.0,
+               reference=None):
     """The platform command of the look-ahead.
 
     Parameters
@@ -114,6 +116,12 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
     steps : poses per arc.
     release : m; eq. (8)'s arc counts as free only with this much more clearance (the
         look-ahead steered at the last evaluation: no flip-flop at the bound).
+    reference : None, or ``(ee_B, target_B)`` (ours): the end effector's ground point
+        now and the reference's h_d at the end of the horizon, both (2,) in the
+        platform's frame (m).  Then the score of an arc is how far the end effector,
+        carried by the platform with the arm held as it is now, ends from that target
+        (eq. 8's own arc, held over the horizon, goes straight where the reference
+        bends, and does not tell on which side of an obstacle the reference lies).
 
     Returns
     -------
@@ -143,14 +151,29 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
         ok = arc_clearance(p, footprint, poses) >= bound
         if not np.any(ok):
             continue
-        end = poses[:, -1, :2] - nominal[0, -1, :2]
-        along = end_c * end[:, 0] + end_s * end[:, 1]
-        across = -end_s * end[:, 0] + end_c * end[:, 1]
+        if reference is None:
+            end = poses[:, -1, :2] - nominal[0, -1, :2]
+            along = end_c * end[:, 0] + end_s * end[:, 1]
+            across = -end_s * end[:, 0] + end_c * end[:, 1]
+            miss = np.abs(along) + lateral_weight * np.abs(across)
+        else:
+            miss = reference_miss(poses[:, -1, :], *reference)
         # Ties (a symmetric layout) go to the smaller change of omega: no flip-flop.
-        score = np.abs(along) + lateral_weight * np.abs(across) + 1e-3 * np.abs(w - omega_c)
+        score = miss + 1e-3 * np.abs(w - omega_c)
         k = int(np.argmin(np.where(ok, score, np.inf)))
         return float(speed), float(w[k]), "steered"
     return u_c, omega_c, "none"
+
+
+def reference_miss(end_poses, ee_B, target_B) -> np.ndarray:
+    """(ours) How far (m) the end effector ends from ``target_B`` when the platform ends
+    at each of ``end_poses`` (c, 3) (platform frame at time 0) carrying the arm as it
+    is now: its ground point ``ee_B`` moved rigidly with the platform."""
+    e = np.asarray(ee_B, dtype=float)
+    c, s = np.cos(end_poses[:, 2]), np.sin(end_poses[:, 2])
+    x = end_poses[:, 0] + c * e[0] - s * e[1]
+    y = end_poses[:, 1] + s * e[0] + c * e[1]
+    return np.hypot(x - target_B[0], y - target_B[1])
 
 
 def arm_compensation(J, dv_platform, v_arm=None, limits=None) -> np.ndarray:

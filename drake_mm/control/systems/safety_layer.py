@@ -174,14 +174,18 @@ class SafetyFilter(LeafSystem):
     appear_times : per obstacle, s ("scene_graph").
     outlines : per obstacle, (n, 2) world points along its outline where it meets the
         platform's height ("scene_graph"; :func:`obstacle_outlines`).
+    reference_ahead : None, or ``f(t, tau, h) -> (2,)`` (ours): the reference's h_d
+        (its ground point, world) ``tau`` s after ``t``, the end effector at ``h``; with
+        ``safety.lookahead_reference`` the look-ahead scores its arcs against it.
     """
 
     def __init__(self, params: SafetyParams, kinematics, W, limits, period: float, *,
                  offset: float = 2.0 * SAMPLE_OFFSET, footprint=None, angles=None,
                  mount=None, robot_geometries=(), obstacle_ids=(), appear_times=None,
-                 outlines=None):
+                 outlines=None, reference_ahead=None):
         super().__init__()
         self._p = params
+        self._ahead = reference_ahead if params.lookahead_reference else None
         self._kin = kinematics
         na = kinematics.na
         self._nv = nv = 2 + na
@@ -543,12 +547,23 @@ class SafetyFilter(LeafSystem):
             if len(pts):
                 pts = pts[np.einsum("ij,ij->i", pts, pts) <= reach * reach]
             if len(pts):
+                reference = None
+                if self._ahead is not None:
+                    # (ours) the end effector now and the reference at the horizon's
+                    # end, in the platform's frame
+                    h = self._kin.h_and_J(q)[0]
+                    target = self._ahead(t, horizon, h)
+                    if target is not None:
+                        reference = (world_to_body(h[:2], q[0], q[1], q[2])[0],
+                                     world_to_body(np.asarray(target, dtype=float)[:2],
+                                                   q[0], q[1], q[2])[0])
                 u, w, how = choose_arc(
                     pts, self._footprint, u_c, float(v_c[1]), horizon=horizon,
                     clearance=p.lookahead_clearance, slack=p.lookahead_slack,
                     u_max=float(self._limits[0]),
                     omega_max=min(float(self._limits[1]), p.lookahead_turn),
-                    release=LOOKAHEAD_RELEASE if was_steered else 0.0)
+                    release=LOOKAHEAD_RELEASE if was_steered else 0.0,
+                    reference=reference)
                 if how == "steered":
                     steer[1:] = (1.0, u, w)
         if not steer[1]:
