@@ -12,6 +12,7 @@ from drake_mm.control.laws.lookahead import (
     arc_poses,
     arm_compensation,
     choose_arc,
+    reach_excess,
     reference_miss,
 )
 
@@ -121,6 +122,16 @@ def test_reference_miss_by_hand():
     assert reference_miss(np.zeros((1, 3)), (0.5, 0.0), (0.5, -0.4))[0] == pytest.approx(0.4)
 
 
+def test_reach_excess_by_hand():
+    # The end effector now 0.5 m from the platform's reference point (a 3-4-5 offset):
+    # a target 0.5 m from where the platform ends needs no further reach, one 1 m away
+    # 0.5 m more, one nearer none; the platform's heading plays no part
+    ends = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 2.0], [0.0, 0.0, 0.0], [1.8, 0.0, 0.0]])
+    np.testing.assert_allclose(reach_excess(ends, (0.3, 0.4), (1.5, 0.0)),
+                               [0.0, 0.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(reach_excess(ends[:1], (0.3, 0.4), (2.0, 0.0)), [0.5])
+
+
 @pytest.mark.parametrize("side", [1.0, -1.0])
 def test_the_reference_picks_the_side(side):
     # A post dead ahead (0.9, 0): the arcs round it at 0.2 m/s are symmetric, so eq. (8)'s
@@ -129,8 +140,9 @@ def test_the_reference_picks_the_side(side):
     # the 4 s, 0.8 m long), that arc is chosen: its end, by (L1),
     #   x = 0.8 sin(2) / 2 = 0.363719,  y = side 0.8 (1 - cos 2) / 2 = side 0.566459,
     # and the end effector held 0.4 m ahead of the platform ends 0.4 (cos 2, side sin 2)
-    # further on: (0.197257, side 0.930178).  Eq. (8)'s straight arc would run into the
-    # post (test_an_obstacle_ahead_is_steered_round_at_speed); the chosen one keeps 0.08.
+    # further on: (0.197257, side 0.930178), 0.4 m from the platform as now: both parts
+    # of its score are 0.  Eq. (8)'s straight arc would run into the post
+    # (test_an_obstacle_ahead_is_steered_round_at_speed); the chosen one keeps 0.08.
     post = [(0.9, 0.0)]
     target = (0.363719 + 0.4 * math.cos(2.0), side * (0.566459 + 0.4 * math.sin(2.0)))
     u, w, how = choose_arc(post, FOOTPRINT, 0.2, 0.0, reference=((0.4, 0.0), target), **KW)

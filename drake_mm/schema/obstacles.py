@@ -199,10 +199,13 @@ class SafetyParams:
     lookahead_period : s between two evaluations of the arcs (the choice holds in
         between; the scan comes at its own period anyway).
     lookahead_reference : on by default (ours): where the look-ahead steers, its arcs
-        are scored by how far the end effector, carried with the arm held, ends from
-        the reference's h_d at the horizon's end (trajectories: h_d(t + T); paths: the
-        point v_P T on from the one closest to h), not from the end of eq. (8)'s arc;
-        off, or with a reference of its own (a live run), eq. (8)'s arc's end.
+        are scored against the reference's h_d at the horizon's end (trajectories:
+        h_d(t + T); paths: the point v_P T on from the one closest to h), not against
+        the end of eq. (8)'s arc: how much farther it is from the platform at the arc's
+        end than the end effector is now, plus ``lookahead_held_weight`` times how far
+        the end effector, carried with the arm held, ends from it; off, or with a
+        reference of its own (a live run), eq. (8)'s arc's end.
+    lookahead_held_weight : 0.25 (ours), that weight.
     stall_time : s; the robot is also declared blocked when the layer has held the task
         back (end-effector velocity lost > ``blocked_task_loss``) this long without a
         break, however the platform moves (steered along a wall that never leads on).
@@ -238,6 +241,7 @@ class SafetyParams:
     lookahead_turn: float = 1.0
     lookahead_period: float = 0.02
     lookahead_reference: bool = True
+    lookahead_held_weight: float = 0.25
     stall_time: float = 10.0
 
     def validate(self, where: str = "safety") -> None:
@@ -253,7 +257,8 @@ class SafetyParams:
                                 "lookahead_clearance", "lookahead_turn",
                                 "lookahead_period", "stall_time"), where)
         require_positive(self, ("task_weight", "recovery_after", "recovery_time",
-                                "recovery_speed", "recovery_turn", "lookahead_slack"), where,
+                                "recovery_speed", "recovery_turn", "lookahead_slack",
+                                "lookahead_held_weight"), where,
                          allow_zero=True)
         if len(self.acceleration) != 2 or not all(
                 math.isfinite(float(a)) and float(a) > 0 for a in self.acceleration):

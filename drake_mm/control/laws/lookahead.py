@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["arc_poses", "arc_clearance", "candidates", "choose_arc", "reference_miss",
-           "arm_compensation"]
+           "reach_excess", "arm_compensation"]
 
 
 def arc_poses(u, omega, times) -> np.ndarray:
@@ -99,7 +99,7 @@ def candidates(u_c: float, omega_c: float, u_max: float, omega_max: float,
 def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: float,
                clearance: float, slack: float, u_max: float, omega_max: float,
                lateral_weight: float = 0.25, steps: int = 8, release: float = 0.0,
-               reference=None):
+               reference=None, held_weight: float = 0.25):
     """The platform command of the look-ahead.
 
     Parameters
@@ -118,10 +118,14 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
         look-ahead steered at the last evaluation: no flip-flop at the bound).
     reference : None, or ``(ee_B, target_B)`` (ours): the end effector's ground point
         now and the reference's h_d at the end of the horizon, both (2,) in the
-        platform's frame (m).  Then the score of an arc is how far the end effector,
-        carried by the platform with the arm held as it is now, ends from that target
-        (eq. 8's own arc, held over the horizon, goes straight where the reference
-        bends, and does not tell on which side of an obstacle the reference lies).
+        platform's frame (m).  Then the score of an arc is how much farther the target
+        is from the platform at the arc's end than the end effector is from it now
+        (:func:`reach_excess`: the arm would have to reach out further), plus
+        ``held_weight`` times how far the end effector, carried by the platform with
+        the arm held as it is now, ends from it (:func:`reference_miss`).  Eq. (8)'s own
+        arc, held over the horizon, goes straight where the reference bends, and does
+        not tell on which side of an obstacle the reference lies.
+    held_weight : the weight of :func:`reference_miss` in that score.
 
     Returns
     -------
@@ -157,7 +161,8 @@ def choose_arc(points_B, footprint, u_c: float, omega_c: float, *, horizon: floa
             across = -end_s * end[:, 0] + end_c * end[:, 1]
             miss = np.abs(along) + lateral_weight * np.abs(across)
         else:
-            miss = reference_miss(poses[:, -1, :], *reference)
+            miss = (reach_excess(poses[:, -1, :], *reference)
+                    + held_weight * reference_miss(poses[:, -1, :], *reference))
         # Ties (a symmetric layout) go to the smaller change of omega: no flip-flop.
         score = miss + 1e-3 * np.abs(w - omega_c)
         k = int(np.argmin(np.where(ok, score, np.inf)))
@@ -174,6 +179,15 @@ def reference_miss(end_poses, ee_B, target_B) -> np.ndarray:
     x = end_poses[:, 0] + c * e[0] - s * e[1]
     y = end_poses[:, 1] + s * e[0] + c * e[1]
     return np.hypot(x - target_B[0], y - target_B[1])
+
+
+def reach_excess(end_poses, ee_B, target_B) -> np.ndarray:
+    """(ours) How much farther (m, >= 0) ``target_B`` is from the platform's reference
+    point when it ends at each of ``end_poses`` (c, 3) than the end effector's ground
+    point ``ee_B`` is from it now: how much further the arm would have to reach."""
+    r0 = float(np.hypot(*np.asarray(ee_B, dtype=float)))
+    far = np.hypot(end_poses[:, 0] - target_B[0], end_poses[:, 1] - target_B[1])
+    return np.maximum(far - r0, 0.0)
 
 
 def arm_compensation(J, dv_platform, v_arm=None, limits=None) -> np.ndarray:

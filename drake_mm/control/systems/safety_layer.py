@@ -563,7 +563,7 @@ class SafetyFilter(LeafSystem):
                     u_max=float(self._limits[0]),
                     omega_max=min(float(self._limits[1]), p.lookahead_turn),
                     release=LOOKAHEAD_RELEASE if was_steered else 0.0,
-                    reference=reference)
+                    reference=reference, held_weight=p.lookahead_held_weight)
                 if how == "steered":
                     steer[1:] = (1.0, u, w)
         if not steer[1]:
