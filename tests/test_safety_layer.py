@@ -327,3 +327,40 @@ def test_inside_the_safety_distance_the_distances_are_held():
     v, how = filt.command(v_c, q, A, b, d)
     assert how == "held"
     np.testing.assert_allclose(v[:2], [0.15, 0.0], atol=1e-6)   # straight on, no turn
+
+
+def test_the_arm_takes_up_the_platform_correction():
+    """safety.arm_takes_up (ours): the wall of the test above holds the platform's turn
+    (omega 0.3 -> 0); the arm's yaw joint turns instead, so the end effector keeps the
+    velocity eq. (8) asked for.  Checked by a central difference of the forward
+    kinematics along the unicycle (x' = u, y' = 0, psi' = omega at psi = 0), not by J."""
+    from drake_mm.control.systems.safety_layer import SafetyFilter
+    from drake_mm.robot.kinematics import shared_kinematics
+    from drake_mm.schema import SafetyParams
+
+    kin = shared_kinematics()
+    wall = [(x, 0.25 + 0.049) for x in np.linspace(-0.25, 0.25, 11)]
+    A, b, d, _, _ = platform_damper_rows(wall, FOOTPRINT, 5, D_I, D_S, XI)
+    q = np.array([0.0, 0.0, 0.0, 0.0, 0.6065, -1.2346])
+    v_c = np.array([0.15, 0.3, 0.0, 0.0, 0.0])
+
+    def ee_velocity(v, dt=1e-6):
+        qdot = np.concatenate([[v[0], 0.0, v[1]], v[2:]])
+        return (kin.h_and_J(q + dt * qdot)[0] - kin.h_and_J(q - dt * qdot)[0]) / (2 * dt)
+
+    for takes_up in (False, True):
+        filt = SafetyFilter(SafetyParams(influence_distance=D_I, safety_distance=D_S,
+                                         approach_speed=XI, arm_takes_up=takes_up),
+                            kin, [1.0] * 5, LIMITS, 0.01, footprint=FOOTPRINT,
+                            angles=np.zeros(1), mount=np.zeros(3))
+        v, how = filt.command(v_c, q, A, b, d)
+        assert how == "held"
+        np.testing.assert_allclose(v[:2], [0.15, 0.0], atol=1e-6)   # the platform's
+        if takes_up:
+            # the yaw joint alone: the end effector 0.43 m ahead of the platform's
+            # reference point moves sideways at 0.3 x 0.43 m/s less; the arm gives it
+            np.testing.assert_allclose(ee_velocity(v), ee_velocity(v_c), atol=1e-3)
+            assert v[2] > 0.3 and abs(v[3]) < 1e-9 and abs(v[4]) < 1e-9
+        else:
+            np.testing.assert_allclose(v[2:], 0.0, atol=1e-9)         # arm unchanged
+            assert abs(ee_velocity(v)[1] - ee_velocity(v_c)[1]) > 0.1

@@ -206,6 +206,10 @@ class SafetyParams:
         the end effector, carried with the arm held, ends from it; off, or with a
         reference of its own (a live run), eq. (8)'s arc's end.
     lookahead_held_weight : 0.25 (ours), that weight.
+    arm_takes_up : on by default (ours): the arm's command is changed by
+        ``- J_a^+ J_p dv_p`` for the platform's change dv_p by the dampers (as far as
+        its limits allow, and only where every constraint still holds): the end
+        effector keeps its velocity where the layer slows or turns the platform.
     stall_time : s; the robot is also declared blocked when the layer has held the task
         back (end-effector velocity lost > ``blocked_task_loss``) this long without a
         break, however the platform moves (steered along a wall that never leads on).
@@ -242,6 +246,7 @@ class SafetyParams:
     lookahead_period: float = 0.02
     lookahead_reference: bool = True
     lookahead_held_weight: float = 0.25
+    arm_takes_up: bool = True
     stall_time: float = 10.0
 
     def validate(self, where: str = "safety") -> None:

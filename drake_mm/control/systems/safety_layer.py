@@ -228,6 +228,8 @@ class SafetyFilter(LeafSystem):
             max_rows = params.bins + max(1, len(self._robot_geometries)
                                          * len(self._obstacles))
         self._qp = SafetyQP(nv, max_rows, self._limits, params.solver)
+        #: The arm's change of the last command by ``safety.arm_takes_up`` (0: none).
+        self._taken_up = np.zeros(nv)
         self._no_rows = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros((0, 2)))
         # State groups: the corrections (served to the Adders with no Python), and the
         # internal state below.
@@ -381,6 +383,7 @@ class SafetyFilter(LeafSystem):
         ``previous``: the last v_s when the layer acted then: v_s then stays within
         ``safety.acceleration`` of it (no jump the velocity loops could not follow),
         unless the constraints need more (safety first)."""
+        self._taken_up = np.zeros(self._nv)
         if not len(d) and previous is None:
             return v_c, "inactive"
         lower, upper = bounds_of(self._limits)
@@ -419,8 +422,27 @@ class SafetyFilter(LeafSystem):
         for rows_b, box, name in tries:
             v, how = self._solve(v_c, A, rows_b, M, box)
             if v is not None:
-                return v, name or how
+                return self._arm_takes_up(v, v_c, q, A, rows_b, box), name or how
         return v, how
+
+    def _arm_takes_up(self, v, v_c, q, A, b, box):
+        """(ours, ``safety.arm_takes_up``) ``v`` with the arm's command changed by
+        ``- J_a^+ J_p (v_p - v_c,p)`` (as far as its limits allow): the end effector
+        keeps the velocity the platform's correction takes from it.  Kept only where
+        it satisfies every row and bound as ``v`` does (the platform's rows have no
+        arm part; the scene graph's rows of the arm's links may), else ``v``.  The
+        change is kept in ``_taken_up`` (the held-back rules leave it out)."""
+        dv_p = v[:2] - v_c[:2]
+        if not self._p.arm_takes_up or not np.any(dv_p):
+            return v
+        lower, upper = bounds_of(self._limits if box is None else box)
+        arm_v, arm_lim = v[2:], np.minimum(-lower[2:], upper[2:])
+        out = v.copy()
+        out[2:] = arm_v + arm_compensation(self._kin.h_and_J(q)[1], dv_p, arm_v, arm_lim)
+        if not feasible(out, A, b, self._limits if box is None else box):
+            return v
+        self._taken_up = out - v
+        return out
 
     def _solve(self, v_c, A, b, M, bounds=None):
         """(S2): the exact one-constraint projection where it is the solution, else the
@@ -496,9 +518,12 @@ class SafetyFilter(LeafSystem):
             x[2] += how != "inactive"
             x[3] = self.counts["qp"]
             # The end-effector velocity the layer takes from the task (0 where it
-            # passes v_c: no Jacobian then).
-            loss = 0.0 if np.array_equal(v_s, v_c) else float(
-                np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - v_s)))
+            # passes v_c: no Jacobian then), before the arm takes any of it up
+            # (safety.arm_takes_up): an arm reaching out cannot keep it for long, and
+            # the stall and deadlock rules must still see the platform held back.
+            held_v = v_s - self._taken_up
+            loss = 0.0 if np.array_equal(held_v, v_c) else float(
+                np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - held_v)))
             held_for = 0.0 if recovering else self._held(x, loss, q, t)
             if x[5] < p.max_recoveries and held_for >= p.recovery_after - 1e-12:
                 # A recovery (ours): turn away from the side of the nearest point.
