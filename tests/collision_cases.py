@@ -9,7 +9,8 @@ tests/test_collision_reference.py checks the monitor still reports exactly that)
 * ``slalom_*``: the slalom, its obstacles 0.28-0.31 m beside the line, with the safety
   layer off and W = I (the null-space avoidance alone), going on through every contact or stopping at the first.
 * ``obstacle_run``, ``slalom_safe``: the paper's obstacle run and the slalom as shipped
-  (no contact: the smallest distance is what is compared).
+  but for the look-ahead's reference score and the arm's take-up, which came after the
+  reference (no contact: the smallest distance is what is compared).
 """
 
 import json
@@ -71,6 +72,10 @@ def _slalom(on_collision: str, duration: float):
 def _packaged(name: str, duration: float):
     sc = load_scenario(PACKAGED / f"{name}.yaml")
     sc.duration = duration
+    # the safety layer's look-ahead as when the reference was made (both came later and
+    # change the slalom's path; the reference compares the monitor, not the layer)
+    sc.safety.lookahead_reference = False
+    sc.safety.arm_takes_up = False
     return sc
 
 
