@@ -236,7 +236,7 @@ ARTIFACTS = (
              "(docs/avoidance_clearance.png, avoidance_failures.png)",
              (_run("sweep", "experiments/sweeps/obstacle_layouts.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),
-              (PYTHON, "-m", "drake_mm.studies.avoidance_study", OUT)), 1500.0,
+              (PYTHON, "-m", "drake_mm.studies.avoidance_study", OUT)), 3600.0,
              copies=_figures("", ["avoidance_clearance", "avoidance_failures"])),
 )
 
