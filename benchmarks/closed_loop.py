@@ -67,11 +67,26 @@ def bare_plant(duration: float, scenario) -> float:
                            simulator_config=scenario.simulator)
 
 
-def closed_loop(scenario) -> float:
-    _, wall, error = simulate(prepare_run(scenario), progress=False)
+def closed_loop(scenario, collision_checks: str = "batched") -> float:
+    """Wall seconds of one run of ``scenario`` (``collision_checks`` as for
+    :func:`drake_mm.pipeline.simulation.prepare_run`)."""
+    _, wall, error = simulate(prepare_run(scenario, collision_checks=collision_checks),
+                              progress=False)
     if error:
         raise RuntimeError(f"{scenario.name}: {error}")
     return wall
+
+
+def interleaved_us_per_ms(names, wall_of, repeats: int, duration: float):
+    """Each of ``names`` run ``repeats`` times, interleaved (every name once, then again
+    ...), ``wall_of(name)`` giving one run's wall seconds for ``duration`` simulated s:
+    (the walls by name, the median wall per simulated millisecond in us by name)."""
+    walls = {name: [] for name in names}
+    for rep in range(repeats):
+        for name in names:
+            walls[name].append(wall_of(name))
+        print(f"repetition {rep + 1}/{repeats} done", file=sys.stderr, flush=True)
+    return walls, {n: 1e3 * statistics.median(w) / duration for n, w in walls.items()}
 
 
 def ten_obstacles(scenario):

@@ -19,21 +19,10 @@ writes them as JSON.
 
 import argparse
 import json
-import statistics
-import sys
 from pathlib import Path
 
-from closed_loop import load, ten_obstacles  # benchmarks/closed_loop.py, beside this
+from closed_loop import closed_loop, interleaved_us_per_ms, load, ten_obstacles  # beside
 
-from drake_mm.pipeline.simulation import prepare_run, simulate
-
-
-def _wall(scenario, checks):
-    run = prepare_run(scenario, collision_checks=checks)
-    _, wall, error = simulate(run, progress=False)
-    if error:
-        raise RuntimeError(f"{scenario.name}: {error}")
-    return wall
 
 
 def main(argv=None):
@@ -46,18 +35,16 @@ def main(argv=None):
     parser.add_argument("--json", default=None, help="write the results here")
     args = parser.parse_args(argv)
     variants = ("batched", "per step", "almost none")
-    walls = {name: [] for name in variants}
-    for rep in range(args.repeats):
-        for name in variants:
-            sc = load(args.scenario, args.duration)
-            if args.ten_obstacles:
-                sc = ten_obstacles(sc)
-            if name == "almost none":
-                sc.guards.collision_check_period = args.duration
-            checks = "batched" if name == "batched" else "per_step"
-            walls[name].append(_wall(sc, checks))
-        print(f"repetition {rep + 1}/{args.repeats} done", file=sys.stderr, flush=True)
-    per_ms = {n: 1e3 * statistics.median(w) / args.duration for n, w in walls.items()}
+
+    def wall_of(name):
+        sc = load(args.scenario, args.duration)
+        if args.ten_obstacles:
+            sc = ten_obstacles(sc)
+        if name == "almost none":
+            sc.guards.collision_check_period = args.duration
+        return closed_loop(sc, "batched" if name == "batched" else "per_step")
+
+    walls, per_ms = interleaved_us_per_ms(variants, wall_of, args.repeats, args.duration)
     base = per_ms["almost none"]
     extra = ", ten obstacles" if args.ten_obstacles else ""
     print(f"{args.scenario}{extra}, {args.duration:g} s simulated, median of {args.repeats}")

@@ -13,11 +13,9 @@ writes them as JSON.
 
 import argparse
 import json
-import statistics
-import sys
 from pathlib import Path
 
-from closed_loop import closed_loop, load  # benchmarks/closed_loop.py, beside this script
+from closed_loop import closed_loop, interleaved_us_per_ms, load  # benchmarks/closed_loop.py
 
 
 def _none(sc):
@@ -39,15 +37,13 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None, help="write the results here")
     args = parser.parse_args(argv)
-    walls = {name: [] for name in VARIANTS}
-    for rep in range(args.repeats):
-        for name, changes in VARIANTS.items():
-            sc = load(args.scenario, args.duration)
-            for change in changes:
-                change(sc)
-            walls[name].append(closed_loop(sc))
-        print(f"repetition {rep + 1}/{args.repeats} done", file=sys.stderr, flush=True)
-    per_ms = {n: 1e3 * statistics.median(w) / args.duration for n, w in walls.items()}
+    def wall_of(name):
+        sc = load(args.scenario, args.duration)
+        for change in VARIANTS[name]:
+            change(sc)
+        return closed_loop(sc)
+
+    walls, per_ms = interleaved_us_per_ms(VARIANTS, wall_of, args.repeats, args.duration)
     print(f"{args.scenario}, {args.duration:g} s simulated, median of {args.repeats}")
     for name, us in per_ms.items():
         print(f"{name:20s} {us:7.1f} us per simulated ms  "

@@ -350,8 +350,8 @@ class CollisionMonitor(LeafSystem):
         if not self._pairs or self.stopped:
             return
         plant, _, delay = self._attached
-        counter_context, delay_context, plant_context = self._contexts(root_context)
-        taken = int(counter_context.get_discrete_state_vector().GetAtIndex(0))
+        _, delay_context, plant_context = self._contexts(root_context)
+        taken = self._taken(root_context)
         rows = np.empty((0, 4))
         if taken - 1 > self._done:
             buffer = delay_context.get_discrete_state_vector().value().reshape(
