@@ -1,5 +1,6 @@
 """Distances between vertical prisms in closed form (drake_mm.robot.prisms), against
-Drake's scene graph (exact for two boxes), against a dense sampling of the outlines
+the corners-to-edges distance of two rectangles and Drake's scene graph (two boxes; the
+scene graph's own tolerance is a few nanometres there), against a dense sampling of the outlines
 (box against cylinder: the scene graph's GJK is off by up to millimetres there), and
 by hand."""
 
@@ -54,6 +55,27 @@ def _distance(q, other):
 poses = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-math.pi, math.pi))
 
 
+def _corners(cx, cy, a, b, yaw):
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [(cx + c * u - s * v, cy + s * u + c * v)
+            for u, v in ((a, b), (-a, b), (-a, -b), (a, -b))]
+
+
+def _point_to_segment(p, a, b):
+    ab = (b[0] - a[0], b[1] - a[1])
+    t = ((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / (ab[0] ** 2 + ab[1] ** 2)
+    t = min(1.0, max(0.0, t))
+    return math.hypot(p[0] - a[0] - t * ab[0], p[1] - a[1] - t * ab[1])
+
+
+def _rectangles_distance(A, B):
+    """Two disjoint convex polygons: the nearest pair is a corner of one against an
+    edge of the other."""
+    def one_way(P, Q):
+        return min(_point_to_segment(p, Q[i], Q[(i + 1) % 4]) for p in P for i in range(4))
+    return min(one_way(A, B), one_way(B, A))
+
+
 @settings(max_examples=150, deadline=None)
 @given(q=poses, size=st.tuples(st.floats(0.05, 0.8), st.floats(0.05, 0.8)),
        height=st.floats(0.02, 0.5), z=st.floats(-0.1, 0.4), yaw=st.floats(-3.2, 3.2))
@@ -63,9 +85,27 @@ def test_two_boxes_as_the_scene_graph(q, size, height, z, yaw):
     exact = _scene_graph_distance(q, shape, X)
     mine = _distance(q, prism(shape, X))
     if exact > 0.0:
-        assert mine == pytest.approx(exact, abs=1e-12)
+        assert mine == pytest.approx(exact, abs=1e-8)
     else:
         assert mine <= 1e-12            # overlapping: only the sign is used
+    # in plan, where the heights overlap: corners against edges, to rounding
+    c, s = math.cos(q[2]), math.sin(q[2])
+    x, y = X_PG.translation()[:2]
+    platform = _corners(q[0] + c * x - s * y, q[1] + s * x + c * y,
+                        PLATFORM.width() / 2, PLATFORM.depth() / 2, q[2])
+    obstacle = _corners(0.3, -0.2, size[0] / 2, size[1] / 2, yaw)
+    if exact > 1e-6 and z < PLATFORM.height() and z + height > 0.0:
+        assert mine == pytest.approx(_rectangles_distance(platform, obstacle), abs=1e-12)
+
+
+def test_nearly_parallel_boxes_by_hand():
+    """Turned by -6e-8 rad, the obstacle's corner rises by 0.25 * 6e-8 m: the scene
+    graph's answer (0.6914999883) is 3.2 nm off the exact 0.6915 - 1.49e-8."""
+    yaw = -5.960464477539063e-08
+    X = RigidTransform(RotationMatrix.MakeZRotation(yaw), [0.3, -0.2, 0.03125])
+    mine = _distance((0.0, 1.0, 0.0), prism(Box(0.5, 0.5, 0.0625), X))
+    corner_y = -0.2 + 0.25 * math.cos(yaw) - 0.25 * math.sin(yaw)
+    assert mine == pytest.approx((1.0 - 0.01 - 0.2485) - corner_y, abs=1e-15)
 
 
 def _outline_distance(q, centre, radius):
