@@ -258,8 +258,8 @@ def _run_checked(runs, out, html, figures, *, quiet) -> int:
             elif _robot_notes(sc):
                 print(f"{sc.name}{_robot_notes(sc)}", flush=True)
         try:
-            summary = run_scenario(sc, out, html=html, figures=figures, progress=not quiet,
-                                   announce=announce)
+            summary = run_scenario(r.resolved, out, html=html, figures=figures,
+                                   progress=not quiet, announce=announce)
         except OutputError as err:
             _error(f"error: {err} (the files written before are whole; the remaining "
                    "runs are not started)")

@@ -1,9 +1,11 @@
-"""Build once, read the model once, check once: counted on a real run's set-up."""
+"""Build once, read the model once, check once: counted on a real run's set-up
+(load -> resolve -> build)."""
 
 import drake_mm.pipeline.validation as validation
 import drake_mm.robot.kinematics as kinematics_module
 import drake_mm.robot.subsystem as subsystem
 from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import prepare_run
 
@@ -30,13 +32,37 @@ def test_a_run_parses_the_model_once_and_checks_the_scenario_once(monkeypatch):
     parses_plant = _count(monkeypatch, subsystem, "add_mobile_manipulator")
     checks = _count(monkeypatch, validation, "_check_reach")
     validates = _count(monkeypatch, type(sc), "validate")
-    validation.check_scenario(sc)          # what the CLI does before a run ...
-    run = prepare_run(sc)                  # ... and the run's own build
+    resolved = resolve(sc)                 # what the CLI does before a run ...
+    run = prepare_run(resolved)            # ... and the run's own build checks nothing
     assert len(parses_kin) == 1            # the kinematics: once per model URL
     assert len(parses_plant) == 1          # the simulated plant: once per run
     assert len(checks) == 1 and len(validates) == 1
     assert run.station.kinematics is validation.kinematics_for(sc.robot.model_url)
+    assert run.scenario is resolved.scenario and run.scenario is not sc
     # A second run of the same model in this process parses only its plant.
     sc.name = "counted_again"
-    prepare_run(sc)
+    prepare_run(sc)                        # a Scenario: resolved (checked) here
     assert len(parses_kin) == 1 and len(parses_plant) == 2 and len(checks) == 2
+
+
+def test_the_station_takes_only_a_resolved_scenario():
+    import pytest
+
+    from drake_mm.pipeline.station import build_station
+
+    with pytest.raises(TypeError, match="ResolvedScenario"):
+        build_station(load_scenario(EXPERIMENTS / "point_stabilization.yaml"))
+
+
+def test_resolving_leaves_the_given_scenario_as_it_was():
+    from drake_mm.pipeline.scenario import dump_scenario
+
+    from drake_mm.schema import KinematicControllerParams
+
+    sc = load_scenario(EXPERIMENTS / "cyton7" / "point_stabilization.yaml")
+    sc.controller.W = list(KinematicControllerParams().W)   # 5 entries: the 3-DOF arm's
+    before = dump_scenario(sc)
+    resolved = resolve(sc)
+    assert dump_scenario(sc) == before
+    assert resolve(resolved) is resolved
+    assert resolved.scenario.controller.W == [1.0] * (2 + 7)  # the model's 7 joints

@@ -10,6 +10,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_mm.pipeline.faults import add_noise, seed_noise
 from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
+from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.station import build_station
 from drake_mm.studies.fault_table import fault_scenario, table_metrics
 
@@ -28,7 +29,7 @@ def run(sc):
 
 def test_payload_changes_the_plant_mass_at_its_times():
     sc = make_scenario("payload +10 kg at 20-40 s", "adaptive", duration=45.0)
-    station = build_station(sc)
+    station = build_station(resolve(sc))
     body = station.robot.indices.platform_body
     plant = station.robot.plant
     assert [round(t, 6) for t, _, _ in station.events] == [20.0, 40.0]
@@ -61,7 +62,7 @@ def test_adaptive_beats_fixed_on_velocity_error(case):
 @pytest.mark.parametrize("fraction", [0.5, 0.7])
 def test_parameter_error_sets_the_initial_chi_hat(fraction):
     sc = make_scenario(f"{int(fraction * 100)} % parameter error", "fixed", duration=1.0)
-    station = build_station(sc)
+    station = build_station(resolve(sc))
     chi = np.asarray(sc.chi_true)
     signs = np.asarray(sc.compensator.error_signs)
     np.testing.assert_allclose(station.chi_hat0, chi * (1 + fraction * signs))

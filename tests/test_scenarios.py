@@ -8,6 +8,7 @@ import pytest
 
 from drake_mm.experiments import EXPERIMENTS_DIR
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
+from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.station import BLOCKS, SAFETY_BLOCK, build_station
 from drake_mm.schema import Scenario
 
@@ -53,7 +54,7 @@ def test_misspelt_key_is_an_error(tmp_path):
 
 
 def test_diagram_names_every_block_and_the_connections_of_fig4():
-    station = build_station(load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml"))
+    station = build_station(resolve(load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml")))
     dot = station.diagram.GetGraphvizString(max_depth=1)
     for name in ("mobile_manipulator", "reference", "kinematic_controller", "range_sensor",
                  "impedance_filter", "dynamic_compensator"):
@@ -116,7 +117,7 @@ def test_scenario_defaults_are_valid():
 def test_with_the_safety_layer_off_the_controller_feeds_the_compensator():
     sc = load_scenario(EXPERIMENTS / "obstacle_avoidance.yaml")
     sc.safety.enabled = False
-    station = build_station(sc)
+    station = build_station(resolve(sc))
     d = station.diagram
     names = {s.get_name() for s in d.GetSystems()}
     assert SAFETY_BLOCK not in names and names == set(BLOCKS)
@@ -130,7 +131,7 @@ def test_with_the_safety_layer_off_the_controller_feeds_the_compensator():
 def test_the_fig4_picture_drops_only_the_station_ports():
     from drake_mm.analysis.diagrams import without_exported_ports
 
-    station = build_station(load_scenario(EXPERIMENTS / "trajectory_tracking.yaml"))
+    station = build_station(resolve(load_scenario(EXPERIMENTS / "trajectory_tracking.yaml")))
     dot = station.diagram.GetGraphvizString(max_depth=1)
     pic = without_exported_ports(dot)
     assert "output ports" in dot and "output ports" not in pic

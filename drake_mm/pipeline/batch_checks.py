@@ -1,8 +1,8 @@
 """Everything the command line checks before a batch of runs, in one place.
 
 :func:`check_batch` takes each file through :func:`load_checked` (read and loaded by
-:func:`drake_mm.pipeline.scenario.load_scenario`, checked by
-:func:`drake_mm.pipeline.validation.check_scenario`, its run length estimated at a stated
+:func:`drake_mm.pipeline.scenario.load_scenario`, resolved once by
+:func:`drake_mm.pipeline.resolve.resolve`, its run length estimated at a stated
 speed by :func:`drake_mm.pipeline.budget.check_run_time`: a warning past
 :data:`~drake_mm.pipeline.budget.WARN_WALL_S`, refused past
 :data:`~drake_mm.pipeline.budget.MAX_WALL_S` unless forced), makes sure the run names are
@@ -23,13 +23,9 @@ import shutil
 from pathlib import Path
 
 from drake_mm.common.errors import OutputError
-from drake_mm.pipeline.budget import RunEstimate, _bytes, check_run_time, estimate_run
+from drake_mm.pipeline.budget import RunEstimate, _bytes, check_run_time
+from drake_mm.pipeline.resolve import ResolvedScenario, resolve
 from drake_mm.pipeline.scenario import ScenarioError, load_scenario
-from drake_mm.pipeline.validation import (
-    check_scenario,
-    kinematics_for,
-    null_space_avoidance_warning,
-)
 
 __all__ = [
     "CheckedRun",
@@ -49,30 +45,38 @@ OUTPUT_MARGIN_BYTES = 20e6
 # ----------------------------------------------------------------------------
 @dataclasses.dataclass
 class CheckedRun:
-    """A scenario file read, loaded and checked, ready to run.
+    """A scenario file read, loaded and resolved, ready to run.
 
     Attributes
     ----------
     source : the file.
-    scenario : the loaded scenario (with the duration override applied).
-    estimate : its :class:`RunEstimate`.
-    warning : the long-run warning of :func:`check_run_time`, or None.
+    resolved : the :class:`~drake_mm.pipeline.resolve.ResolvedScenario` (with the
+        duration override applied before it was resolved).
+    warning : the long-run and avoidance warnings, or None.
     """
 
     source: Path
-    scenario: object
-    estimate: RunEstimate
+    resolved: ResolvedScenario
     warning: str | None = None
+
+    @property
+    def scenario(self):
+        """The resolved scenario."""
+        return self.resolved.scenario
+
+    @property
+    def estimate(self) -> RunEstimate:
+        return self.resolved.estimate
 
 
 def load_checked(path, *, duration: float | None = None, force: bool = False) -> CheckedRun:
-    """Read, load and check one scenario file (``duration`` overrides its duration).
+    """Read, load and resolve one scenario file (``duration`` overrides its duration).
 
     Raises
     ------
     ScenarioError
         Located in the file, naming the field (see :func:`load_scenario`,
-        :func:`check_scenario`, :func:`check_run_time`).
+        :func:`~drake_mm.pipeline.resolve.resolve`, :func:`check_run_time`).
     """
     path = Path(path)
     try:
@@ -83,15 +87,14 @@ def load_checked(path, *, duration: float | None = None, force: bool = False) ->
                 raise ScenarioError(f"--duration = {duration!r}: must be finite and > 0",
                                     field="duration")
             sc.duration = float(duration)
-        check_scenario(sc)
-        est = estimate_run(sc, kinematics_for(sc.robot).na)
-        warning = check_run_time(sc, est, force=force)
-        avoidance = null_space_avoidance_warning(sc, kinematics_for(sc.robot))
-        if avoidance:
-            warning = avoidance if warning is None else f"{warning}; {avoidance}"
+        resolved = resolve(sc)
+        warning = check_run_time(resolved.scenario, resolved.estimate, force=force)
+        if resolved.avoidance_warning:
+            warning = (resolved.avoidance_warning if warning is None
+                       else f"{warning}; {resolved.avoidance_warning}")
     except ScenarioError as err:
         raise (err if err.source else err.with_source(path)) from None
-    return CheckedRun(source=path, scenario=sc, estimate=est, warning=warning)
+    return CheckedRun(source=path, resolved=resolved, warning=warning)
 
 
 def _nearest_existing(path: Path) -> Path:

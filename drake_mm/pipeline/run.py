@@ -55,6 +55,7 @@ from drake_mm.common import atomic
 from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_reason
 from drake_mm.common.errors import OutputError
 from drake_mm.pipeline.robot_notes import model_summary
+from drake_mm.pipeline.resolve import ResolvedScenario
 from drake_mm.pipeline.scenario import dump_scenario
 from drake_mm.pipeline.simulation import (
     clearance_with_checks,
@@ -173,9 +174,11 @@ def _write_summary(run_dir: Path, summary: dict, written: _Written) -> None:
     written.summary = True
 
 
-def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: bool = False,
+def run_scenario(scenario, out_dir, *, figures: bool = True, html: bool = False,
                  progress: bool = True, live=None, announce=None) -> dict:
-    """Run one scenario and write its outputs in ``out_dir / scenario.name``.
+    """Run one scenario (a :class:`~drake_mm.schema.Scenario`, resolved in the build,
+    or a :class:`~drake_mm.pipeline.resolve.ResolvedScenario`) and write its outputs in
+    ``out_dir / scenario.name``; ``scenario.yaml`` is the resolved scenario.
 
     The run holds the lock of its folder and writes in a staging folder, put in place
     of the old run in one rename once the last summary is written (see the module's
@@ -214,6 +217,9 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
     on is handled as one during the build: while the run takes its folder it is noted,
     and once the staging folder exists the run stops with a summary saying so.
     """
+    given = scenario
+    if isinstance(scenario, ResolvedScenario):
+        scenario = scenario.scenario
     run_dir = Path(out_dir) / scenario.name
     written = _Written()
     with FinalWrite() as final:
@@ -225,7 +231,7 @@ def run_scenario(scenario: Scenario, out_dir, *, figures: bool = True, html: boo
             stage = StagedFolder(run_dir,
                                  owned=lambda entry: is_run_output(entry, scenario.name))
             try:
-                summary = _write_run(scenario, stage.path, run_dir, final, written,
+                summary = _write_run(given, stage.path, run_dir, final, written,
                                      figures=figures, html=html, progress=progress,
                                      live=live)
                 if written.whole and (written.simulated or not _finished_run(run_dir)):
@@ -268,11 +274,13 @@ def _build_stopped_summary(scenario: Scenario, err: KeyboardInterrupt, doing: st
         "collisions": [], "versions": versions()}
 
 
-def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: FinalWrite,
+def _write_run(given, stage: Path, run_dir: Path, final: FinalWrite,
                written: _Written, *, figures: bool, html: bool, progress: bool,
                live=None) -> dict:
     """Build, simulate and write the run's files in ``stage`` (``run_dir`` is where
-    they will be, for the messages); returns the summary."""
+    they will be, for the messages); returns the summary.  ``given``: a Scenario or a
+    ResolvedScenario; from the build on, the resolved scenario is the run's."""
+    scenario = given.scenario if isinstance(given, ResolvedScenario) else given
     doing = "starting the run"
     try:
         final.started()  # a signal noted while the folder was taken stops the run here
@@ -282,7 +290,8 @@ def _write_run(scenario: Scenario, stage: Path, run_dir: Path, final: FinalWrite
             from drake_mm.analysis.recording import recording_meshcat
 
             meshcat = recording_meshcat(run_dir / "meshcat.html", announce=progress)
-        run = prepare_run(scenario, meshcat=meshcat) if live is None else live.prepare()
+        run = prepare_run(given, meshcat=meshcat) if live is None else live.prepare()
+        scenario = run.scenario
         doing = "writing scenario.yaml"
         atomic.write_text(stage / "scenario.yaml", dump_scenario(scenario))
         # The block diagram of Fig. 4 (the station), and the whole diagram as run.

@@ -32,10 +32,10 @@ from drake_mm.pipeline.collisions import (
 )
 from drake_mm.pipeline.guards import Watchdog, diagnose_nonfinite, fastest_channel
 from drake_mm.pipeline.limit_events import LimitEvents, channel_names
+from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.station import Station, build_station
 from drake_mm.pipeline.stop_signals import StopSignal
 from drake_mm.robot.subsystem import robot_velocity_limits
-from drake_mm.schema import Scenario
 
 
 @dataclasses.dataclass
@@ -164,13 +164,14 @@ def _collision_monitor(station: Station, builder, collision_checks: str):
     return monitor, batch > 0
 
 
-def prepare_run(scenario: Scenario, *, meshcat=None, reference=None,
+def prepare_run(scenario, *, meshcat=None, reference=None,
                 collision_checks: str = "batched") -> RunDiagram:
-    """The scenario's station (checked, built once) with the run's systems around it;
-    ``reference`` as for :func:`~drake_mm.pipeline.station.build_station`,
+    """The station of ``scenario`` (a :class:`~drake_mm.schema.Scenario`, resolved here,
+    or a :class:`~drake_mm.pipeline.resolve.ResolvedScenario`) with the run's systems
+    around it; ``reference`` as for :func:`~drake_mm.pipeline.station.build_station`,
     ``collision_checks`` as for :func:`add_run_systems`."""
-    return add_run_systems(build_station(scenario, reference=reference), meshcat=meshcat,
-                           collision_checks=collision_checks)
+    return add_run_systems(build_station(resolve(scenario), reference=reference),
+                           meshcat=meshcat, collision_checks=collision_checks)
 
 
 def collect_log(run: RunDiagram, context) -> dict:

@@ -48,7 +48,7 @@ from drake_mm.pipeline.collisions import robot_collision_geometries
 from drake_mm.control.laws.paths import closest_point_global
 from drake_mm.pipeline.curves import make_path, make_trajectory
 from drake_mm.pipeline.faults import add_noise, payload_events, seed_noise
-from drake_mm.pipeline.validation import check_scenario, kinematics_for
+from drake_mm.pipeline.resolve import ResolvedScenario
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Scenario
 
@@ -135,8 +135,9 @@ def reference_ahead(scenario: Scenario):
     return ahead
 
 
-def build_station(scenario: Scenario, *, reference=None) -> Station:
-    """Build the diagram of Fig. 4 for ``scenario`` (checked first, once per scenario).
+def build_station(resolved: ResolvedScenario, *, reference=None) -> Station:
+    """Build the diagram of Fig. 4 for a resolved scenario
+    (:func:`~drake_mm.pipeline.resolve.resolve`); nothing is checked here.
 
     ``reference``: a system to be the ``reference`` block instead of the scenario's
     (a live run's, :mod:`drake_mm.live.reference`): output ports ``h_d``, ``v_hd``,
@@ -151,8 +152,10 @@ def build_station(scenario: Scenario, *, reference=None) -> Station:
     by its log name (``q``, ``v``, ``h``, ``h_d``, ``v_c``, ``v_ref``, ``chi_hat`` …),
     and ``plant_state`` and ``query`` of the robot.
     """
-    check_scenario(scenario)
-    kinematics = kinematics_for(scenario.robot)
+    if not isinstance(resolved, ResolvedScenario):
+        raise TypeError(f"build_station takes a ResolvedScenario (resolve(scenario) "
+                        f"first), not {type(resolved).__name__}")
+    scenario, kinematics = resolved.scenario, resolved.kinematics
     impl = scenario.implementation
     builder = DiagramBuilder()
     robot = make_robot(scenario.robot, scenario.obstacles, implementation=impl,

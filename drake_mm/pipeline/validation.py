@@ -53,11 +53,12 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_mm.common.geometry2d import convex_hull, overlap, place, rectangle
+from drake_mm.common.geometry2d import overlap, place, rectangle
 from drake_mm.pipeline.budget import _check_event_periods, _check_memory, _fmt, estimate_run
 from drake_mm.pipeline.model_defaults import fill_model_defaults
-from drake_mm.pipeline.scenario import ScenarioError, dump_scenario
+from drake_mm.pipeline.scenario import ScenarioError
 from drake_mm.robot.facts import arm_height_range, model_inertials
+from drake_mm.robot.facts import platform_footprint as facts_footprint
 from drake_mm.robot.kinematics import shared_kinematics
 
 __all__ = [
@@ -112,47 +113,13 @@ def kinematics_for(model_url):
 
 
 def platform_footprint(kin):
-    """The platform's footprint on the floor in its own frame, from the model.
-
-    Returns ``(shapes, description)``: shapes is a list of ``("poly", (N, 2) array)``
-    (the convex hull in the plane of a box, a horizontal or tilted cylinder, a capsule,
-    an ellipsoid or a mesh) or ``("circle", centre, radius)`` (a vertical cylinder or a
-    sphere), one per collision shape of the platform in the model (``kin``: its
-    :class:`MobileManipulatorKinematics`); description is e.g. ``"0.508 x 0.497 m box"``.
-    A platform without collision geometry is an error.
-    """
-    from pydrake.geometry import Box, Cylinder, Sphere
-
-    from drake_mm.robot.kinematics import shape_outline
-
-    shapes, names = [], []
-    for shape, X_BG in kin.platform_collision_shapes():
-        R, p = X_BG.rotation().matrix(), X_BG.translation()
-        if isinstance(shape, Sphere):
-            shapes.append(("circle", p[:2].copy(), float(shape.radius())))
-            names.append(f"sphere of radius {_fmt(shape.radius())} m")
-        elif isinstance(shape, Cylinder) and abs(abs(R[2, 2]) - 1) < 1e-9:
-            shapes.append(("circle", p[:2].copy(), float(shape.radius())))
-            names.append(f"cylinder of radius {_fmt(shape.radius())} m")
-        else:
-            points = shape_outline(shape, X_BG)
-            if points is None:
-                continue
-            hull = convex_hull(points[:, :2])
-            shapes.append(("poly", hull))
-            if isinstance(shape, Box):
-                names.append(f"{_fmt(shape.width())} x {_fmt(shape.depth())} m box")
-            else:
-                extent = hull.max(axis=0) - hull.min(axis=0)
-                names.append(f"{type(shape).__name__.lower()} of "
-                             f"{_fmt(extent[0])} x {_fmt(extent[1])} m")
-    if not shapes:
-        raise ScenarioError(
-            f"robot.model_url = {kin.model_url!r}: the platform link "
-            f"{kin.indices.platform_body.name()!r} has no collision geometry (needed for "
-            "the footprint: the obstacle checks, the range sensor, the safety layer); give "
-            "it a <collision> shape")
-    return shapes, " + ".join(names)
+    """The platform's footprint of :func:`drake_mm.robot.facts.platform_footprint`; a
+    platform without collision geometry is a :class:`ScenarioError` naming
+    ``robot.model_url``."""
+    try:
+        return facts_footprint(kin)
+    except ValueError as err:
+        raise ScenarioError(f"robot.model_url = {kin.model_url!r}: {err}") from err
 
 
 def _check_robot_build(sc, kin) -> None:
@@ -615,18 +582,12 @@ def _check_obstacles(sc, kin) -> None:
                 "allowed: obstacles clear of the platform at t = 0")
 
 
-#: The YAML text of the scenarios already checked in this process (a check runs once
-#: per distinct scenario, however many callers ask: CLI, station, studies).
-_CHECKED: set = set()
-
-
 def check_scenario(scenario, kinematics=None) -> None:
-    """Check ``scenario`` against its robot model before anything is simulated.
+    """Fill in the model's values (:func:`~drake_mm.pipeline.model_defaults.fill_model_defaults`)
+    and check ``scenario`` against its robot model, in place.
 
-    Runs once per distinct scenario content: a scenario whose YAML text was already
-    checked in this process passes at once, once the model's values are filled in
-    (:func:`~drake_mm.pipeline.model_defaults.fill_model_defaults`; a changed value is a
-    new text).
+    A run resolves its scenario through :func:`drake_mm.pipeline.resolve.resolve`,
+    which calls this on a copy once; the blocks built from it check nothing again.
 
     Parameters
     ----------
@@ -639,10 +600,6 @@ def check_scenario(scenario, kinematics=None) -> None:
     ScenarioError
         Naming the field (dotted path), its value and what is allowed.
     """
-    try:
-        key = dump_scenario(scenario)
-    except Exception:  # noqa: BLE001 - a value yaml cannot write: check it, do not memoise
-        key = None
     _check_model_file(scenario)
     if kinematics is None:
         try:
@@ -653,11 +610,7 @@ def check_scenario(scenario, kinematics=None) -> None:
                                 f"cannot load the model: {first}") from err
     else:
         kin = kinematics
-    # The model's values are filled into this scenario even when its text was checked
-    # before (another object of the same text is left with the defaults otherwise).
     fill_model_defaults(scenario, kin)
-    if key is not None and key in _CHECKED:
-        return
     # The existing checks, with the number of arm joints of the model (not the one
     # implied by len(initial_q), which gives misleading size messages).
     try:
@@ -684,12 +637,6 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_leakage(scenario)
     _check_obstacles(scenario, kin)
     _check_robot_build(scenario, kin)
-    if key is not None:
-        _CHECKED.add(key)
-        try:
-            _CHECKED.add(dump_scenario(scenario))  # with the model's defaults filled in
-        except Exception:  # noqa: BLE001
-            pass
 
 
 #: Below this fraction of a unit omega_obs kept by eq. (8)'s null-space projector, the

@@ -4,7 +4,8 @@ Pure helpers of the model (a :class:`~drake_mm.robot.kinematics.MobileManipulato
 a URDF's parsed XML, a model URL), with nothing from a scenario: the end effector's height
 range over the arm's joint limits (:func:`arm_height_range`, cached per model), the masses
 and inertias a URDF writes (:func:`model_inertials`), and whether a model URL is one of
-this package's (:func:`is_shipped_model`).  The scenario checks of
+this package's (:func:`is_shipped_model`) and the platform's footprint on the floor
+(:func:`platform_footprint`).  The scenario checks of
 :mod:`drake_mm.pipeline.validation` and the defaults a scenario takes from its model
 (:mod:`drake_mm.pipeline.model_defaults`) use them.
 """
@@ -19,6 +20,7 @@ __all__ = [
     "arm_height_range",
     "model_inertials",
     "is_shipped_model",
+    "platform_footprint",
 ]
 
 #: (z_min, z_max) of :func:`arm_height_range`, by the model's key (URL and options).
@@ -168,3 +170,51 @@ def model_inertials(root):
         inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
                             [g["ixz"], g["iyz"], g["izz"]]])
         yield link.get("name"), mass, inertia
+
+
+def _num(x) -> str:
+    return f"{float(x):.6g}"
+
+
+def platform_footprint(kin):
+    """The platform's footprint on the floor in its own frame, from the model.
+
+    Returns ``(shapes, description)``: shapes is a list of ``("poly", (N, 2) array)``
+    (the convex hull in the plane of a box, a horizontal or tilted cylinder, a capsule,
+    an ellipsoid or a mesh) or ``("circle", centre, radius)`` (a vertical cylinder or a
+    sphere), one per collision shape of the platform in the model (``kin``: its
+    :class:`MobileManipulatorKinematics`); description is e.g. ``"0.508 x 0.497 m box"``.
+    A platform without collision geometry is a ValueError.
+    """
+    from pydrake.geometry import Box, Cylinder, Sphere
+
+    from drake_mm.common.geometry2d import convex_hull
+    from drake_mm.robot.kinematics import shape_outline
+
+    shapes, names = [], []
+    for shape, X_BG in kin.platform_collision_shapes():
+        R, p = X_BG.rotation().matrix(), X_BG.translation()
+        if isinstance(shape, Sphere):
+            shapes.append(("circle", p[:2].copy(), float(shape.radius())))
+            names.append(f"sphere of radius {_num(shape.radius())} m")
+        elif isinstance(shape, Cylinder) and abs(abs(R[2, 2]) - 1) < 1e-9:
+            shapes.append(("circle", p[:2].copy(), float(shape.radius())))
+            names.append(f"cylinder of radius {_num(shape.radius())} m")
+        else:
+            points = shape_outline(shape, X_BG)
+            if points is None:
+                continue
+            hull = convex_hull(points[:, :2])
+            shapes.append(("poly", hull))
+            if isinstance(shape, Box):
+                names.append(f"{_num(shape.width())} x {_num(shape.depth())} m box")
+            else:
+                extent = hull.max(axis=0) - hull.min(axis=0)
+                names.append(f"{type(shape).__name__.lower()} of "
+                             f"{_num(extent[0])} x {_num(extent[1])} m")
+    if not shapes:
+        raise ValueError(
+            f"the platform link {kin.indices.platform_body.name()!r} has no collision "
+            "geometry (needed for the footprint: the obstacle checks, the range sensor, "
+            "the safety layer); give it a <collision> shape")
+    return shapes, " + ".join(names)

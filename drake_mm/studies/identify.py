@@ -38,13 +38,12 @@ def robot_of_scenario(name_or_file):
 
     from drake_mm.experiments import experiment_path
     from drake_mm.pipeline.scenario import load_scenario
-    from drake_mm.pipeline.validation import check_scenario
+    from drake_mm.pipeline.resolve import resolve
 
     path = Path(name_or_file)
     if not path.exists() and not path.suffix:
         path = experiment_path(str(name_or_file))
-    scenario = load_scenario(path)
-    check_scenario(scenario)
+    scenario = resolve(load_scenario(path)).scenario
     return scenario.robot, np.asarray(scenario.controller.theta_d, dtype=float)
 
 
