@@ -42,7 +42,7 @@ from drake_mm.control.laws.compensation import (
     sigma_term,
 )
 from drake_mm.control.systems.kinematic_controller import KinematicController
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.collisions import CollisionMonitor
 from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.guards import Watchdog
@@ -51,7 +51,7 @@ from drake_mm.pipeline.simulation import prepare_run, simulate
 from drake_mm.robot.subsystem import make_robot
 from drake_mm.schema import Obstacle
 
-EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
+EXPERIMENTS = SCENARIOS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.analysis.figures import make_figures
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.run import run_scenario
 from drake_mm.pipeline.scenario import load_scenario
 

@@ -38,7 +38,7 @@ from drake_mm.common.law_blocks import set_initial_state
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator, robot_terms
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.control.systems.references import make_trajectory_reference
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.robot.subsystem import make_robot
@@ -100,7 +100,7 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
-    sc = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    sc = load_scenario(SCENARIOS_DIR / "trajectory_tracking.yaml")
     D = args.duration
     cases = {
         "bare plant": lambda: bare_plant_once(D, sc.robot, q0=sc.initial_q,

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.live.command import live_scenario
 from drake_mm.live.controls import Script, ScriptEvent
 from drake_mm.live.driver import LiveRun

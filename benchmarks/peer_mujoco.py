@@ -88,7 +88,7 @@ from drake_mm.analysis.metrics import compute_metrics
 from drake_mm.control.laws.compensation import PlatformCompensationLaw
 from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
 from drake_mm.control.systems.kinematic_controller import KinematicController
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.run import versions
 from drake_mm.pipeline.scenario import load_scenario

@@ -19,7 +19,7 @@ import statistics
 import time
 from pathlib import Path
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import prepare_run, simulate
 

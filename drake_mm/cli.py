@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 from drake_mm.common.exit_status import help_text as exit_status_help
-from drake_mm.experiments import (
-    EXPERIMENTS_DIR,
+from drake_mm.scenarios import (
+    SCENARIOS_DIR,
     PAPER_EXPERIMENTS,
     ROBOT_FOLDERS,
     experiment_path,
@@ -321,7 +321,7 @@ def main(argv=None) -> int:
                       help="identify the robot of this scenario (default: the shipped "
                            "3-DOF robot)")
     p_faults = sub.add_parser("fault-table", help="faults x compensator modes table "
-                              "(the packaged sweep drake_mm/experiments/sweeps/fault_table.yaml)",
+                              "(the packaged sweep drake_mm/scenarios/sweeps/fault_table.yaml)",
                               epilog=EXIT_STATUS_HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p_faults.add_argument("--out", default="out/fault_table")
@@ -441,7 +441,7 @@ def _command(args) -> int:
             print(f"drake-mm: error: {err}", file=sys.stderr)
             return 2
     else:
-        files = [EXPERIMENTS_DIR / f"{name}.yaml" for name in PAPER_EXPERIMENTS]
+        files = [SCENARIOS_DIR / f"{name}.yaml" for name in PAPER_EXPERIMENTS]
     if args.jobs is None:
         args.jobs = default_paper_jobs() if args.command == "run-paper" else 0
     if args.jobs < 0:

@@ -1,6 +1,6 @@
 """The platform blocked by a wall: chi_hat and v_ref with the paper's update law (eq. 30,
 sigma-modification) and with the projection of ours (``compensator.bound.mode:
-projection``).  Runs ``experiments/blocked_platform.yaml`` both ways and draws
+projection``).  Runs ``drake_mm/scenarios/blocked_platform.yaml`` both ways and draws
 ``docs/blocked_platform.png``.
 
     python experiments/blocked_platform.py [--out out] [--figure docs/blocked_platform.png]
@@ -15,9 +15,10 @@ import numpy as np
 
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.scenarios import SCENARIOS_DIR
 
 HERE = Path(__file__).resolve().parent
-SCENARIO = HERE / "blocked_platform.yaml"
+SCENARIO = SCENARIOS_DIR / "blocked_platform.yaml"
 LABELS = [r"$\hat\theta_1$", r"$\hat\theta_2$", r"$\hat\theta_3$", r"$\hat\theta_4$",
           r"$\hat\theta_5$", r"$\hat\theta_6$"]
 
@@ -85,7 +86,7 @@ def draw(results: dict, path: Path) -> None:
                        va="bottom", fontsize=8, color="gray")
             a.grid(alpha=0.3)
     fig.suptitle("Platform pushed against a wall from t ≈ 5.7 s "
-                 "(experiments/blocked_platform.yaml)")
+                 "(drake_mm/scenarios/blocked_platform.yaml)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

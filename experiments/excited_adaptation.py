@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
-SCENARIO = EXPERIMENTS_DIR / "excited_tracking.yaml"
+SCENARIO = SCENARIOS_DIR / "excited_tracking.yaml"
 LABELS = [r"$\hat\theta_1$", r"$\hat\theta_2$", r"$\hat\theta_3$", r"$\hat\theta_4$",
           r"$\hat\theta_5$", r"$\hat\theta_6$"]
 VARIANTS = {"paper": False, "composite": True}
@@ -72,7 +72,7 @@ def draw(results: dict, path: Path) -> None:
     axes[0].set_ylabel(r"$\hat\theta_i(t)\, /\, \theta_i$ (identified)")
     axes[0].legend(ncol=4, fontsize=8, loc="upper right")
     fig.suptitle("χ̂ under a persistently exciting reference "
-                 "(drake_mm/experiments/excited_tracking.yaml)")
+                 "(drake_mm/scenarios/excited_tracking.yaml)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

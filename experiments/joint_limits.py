@@ -1,4 +1,4 @@
-"""Joint limits kept in the null space: ``experiments/joint_limits.yaml`` run with
+"""Joint limits kept in the null space: ``drake_mm/scenarios/joint_limits.yaml`` run with
 today's eq. (12) (``controller.joint_limit_margin: 0``) and with the joint-limit term of
 ours (margin 0.4 rad), side by side in ``docs/joint_limits.png``.
 
@@ -13,10 +13,11 @@ import numpy as np
 
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.validation import kinematics_for
 
 HERE = Path(__file__).resolve().parent
-SCENARIO = HERE / "joint_limits.yaml"
+SCENARIO = SCENARIOS_DIR / "joint_limits.yaml"
 MARGIN = 0.4  # rad (ours)
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from drake_mm.analysis.figures import obstacle_patch
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.analysis.lyapunov import theorem2_check, theorem2_figure
-from drake_mm.experiments import PAPER_EXPERIMENTS
+from drake_mm.scenarios import PAPER_EXPERIMENTS
 from drake_mm.pipeline.scenario import load_scenario
 
 

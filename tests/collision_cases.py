@@ -19,7 +19,7 @@ from pathlib import Path
 
 from drake_mm.pipeline.scenario import load_scenario
 
-PACKAGED = Path(__file__).resolve().parents[1] / "drake_mm" / "experiments"
+PACKAGED = Path(__file__).resolve().parents[1] / "drake_mm" / "scenarios"
 H0 = [0.43026693, 0.0, 0.48932733]      # h(q0) at the line's start pose
 
 

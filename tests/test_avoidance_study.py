@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.studies.avoidance_study import judge
 from drake_mm.studies.layouts import ObstacleLayout, obstacle_layout

@@ -23,7 +23,7 @@ import pytest
 from drake_mm import cli
 from drake_mm.common.atomic import atomic_write
 from drake_mm.common.errors import OutputError
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline import batch_checks, budget
 from drake_mm.pipeline import run as run_module
 from drake_mm.pipeline import scenario as scenario_module
@@ -34,7 +34,7 @@ from drake_mm.pipeline.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_s
 from drake_mm.pipeline.validation import check_scenario
 from drake_mm.schema import Scenario
 
-TRAJECTORY = EXPERIMENTS_DIR / "trajectory_tracking.yaml"
+TRAJECTORY = SCENARIOS_DIR / "trajectory_tracking.yaml"
 VALUES_PER_SAMPLE = 76  # see the module docstring
 
 
@@ -320,7 +320,7 @@ def test_estimate_counts_the_log_of_a_real_run():
 
 
 def test_estimate_of_path_following_adds_rho_and_s():
-    sc = load_scenario(EXPERIMENTS_DIR / "path_following.yaml")
+    sc = load_scenario(SCENARIOS_DIR / "path_following.yaml")
     assert estimate_run(sc, 3).values_per_sample == VALUES_PER_SAMPLE + 2
 
 

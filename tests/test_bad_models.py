@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drake_mm.cli import main
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "drake_mm" / "models" / "urdf" / "mobile_manipulator.urdf"

@@ -1,4 +1,4 @@
-"""The platform blocked by a wall (experiments/blocked_platform.yaml): chi_hat under the
+"""The platform blocked by a wall (drake_mm/scenarios/blocked_platform.yaml): chi_hat under the
 paper's law (eq. 30) runs away; the projection of ours keeps it in its box; the
 projection's switching law by hand, in both implementations of the compensator."""
 
@@ -15,7 +15,7 @@ from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.schema import AdaptationBound, CompensatorParams
 
-SCENARIO = Path(__file__).resolve().parents[1] / "experiments" / "blocked_platform.yaml"
+SCENARIO = Path(__file__).resolve().parents[1] / "drake_mm" / "scenarios" / "blocked_platform.yaml"
 DURATION = 12.0
 WALL_X = 1.0 - 0.05            # the wall's near face
 FRONT = 0.508 / 2              # the platform box's front face ahead of q's x, y

@@ -4,12 +4,12 @@
 import drake_mm.pipeline.validation as validation
 import drake_mm.robot.kinematics as kinematics_module
 import drake_mm.robot.subsystem as subsystem
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import prepare_run
 
-EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
+EXPERIMENTS = SCENARIOS_DIR  # the packaged scenario files
 
 
 def _count(monkeypatch, module, name):

@@ -10,7 +10,7 @@ logger) may ask an output once more at its own instants.
 import pytest
 
 from drake_mm.analysis.profiling import SystemProfiler
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import prepare_run, simulate
 
@@ -18,7 +18,7 @@ SAMPLES, SCANS, LOGS = 200, 51, 21
 
 
 def _counts(name, implementation="symbolic"):
-    sc = load_scenario(EXPERIMENTS_DIR / f"{name}.yaml")
+    sc = load_scenario(SCENARIOS_DIR / f"{name}.yaml")
     sc.duration = 1.0
     sc.implementation = implementation
     assert sc.controller.period == 0.005 and sc.log_period == 0.05

@@ -191,7 +191,7 @@ def test_run_with_jobs_exits_4_on_a_collision_in_continue_mode(tmp_path):
     import sys
     from pathlib import Path
 
-    scenario = Path(__file__).resolve().parents[1] / "experiments" / "blocked_platform.yaml"
+    scenario = Path(__file__).resolve().parents[1] / "drake_mm" / "scenarios" / "blocked_platform.yaml"
     res = subprocess.run([sys.executable, "-m", "drake_mm", "run", str(scenario), "--jobs",
                           "1", "--duration", "8", "--no-figures", "-q", "--out",
                           str(tmp_path / "out")], capture_output=True, text=True, timeout=600)

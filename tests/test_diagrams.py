@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from drake_mm.analysis.diagrams import readable, write_diagram
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import prepare_run
 

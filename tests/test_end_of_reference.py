@@ -129,7 +129,7 @@ def test_paper_trajectory_and_point_accelerations():
 
 def test_a_path_run_to_its_end_keeps_the_commands_within_the_limits(tmp_path):
     # path of 12 units of s (x to 1.8 m): its end is reached at about 12 s of 20
-    from drake_mm.experiments import experiment_path
+    from drake_mm.scenarios import experiment_path
     from drake_mm.pipeline.scenario import load_scenario
     from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from drake_mm.cli import EXPERIMENTS_DIR, PAPER_EXPERIMENTS
+from drake_mm.cli import SCENARIOS_DIR, PAPER_EXPERIMENTS
 
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 
@@ -24,7 +24,7 @@ def paper_runs(tmp_path_factory):
     assert PAPER == list(PAPER_EXPERIMENTS)  # what run-paper runs
     halves = [PAPER[:2], PAPER[2:]]
     procs = [subprocess.Popen([sys.executable, "-m", "drake_mm", "run",
-                               *[str(EXPERIMENTS_DIR / f"{n}.yaml") for n in half],
+                               *[str(SCENARIOS_DIR / f"{n}.yaml") for n in half],
                                "--out", str(out)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for half in halves]
     for proc in procs:

@@ -9,7 +9,7 @@ sinh(K x(t) / L) = sinh(K x(0) / L) exp(-K t).
 import numpy as np
 import pytest
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.curves import make_trajectory
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.validation import kinematics_for

@@ -1,11 +1,11 @@
 """chi_hat in closed-loop runs: the physical set's sign invariants under sensor noise, and
-convergence under the persistently exciting reference (drake_mm/experiments/
+convergence under the persistently exciting reference (drake_mm/scenarios/
 excited_tracking.yaml)."""
 
 import numpy as np
 import pytest
 
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 
@@ -27,7 +27,7 @@ def test_signs_and_the_physical_set_hold_on_a_noisy_run(tmp_path):
     chi_hat in [chi_hat(0) / 4, 4 chi_hat(0)] (the physical set, factor 4; b > 0 for
     the shipped robot, so theta_3, theta_5 > 0 too), intersected with the file's box on
     theta_1, theta_2: at most 3 chi_hat(0) there."""
-    base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    base = load_scenario(SCENARIOS_DIR / "trajectory_tracking.yaml")
     np.testing.assert_allclose(base.compensator.initial_chi_hat(base.chi_true), CHI0)
     base.faults.noise.q_sigma = [0.002] * 6
     base.faults.noise.v_sigma = [0.01, 0.02, 0.01, 0.01, 0.01]
@@ -58,7 +58,7 @@ def test_excited_run_drives_the_well_excited_estimates_to_chi(tmp_path):
     omega_c are large) within 10 % of the identified chi from 30 % off, and still
     within the physical set; theta_3, theta_5 (which multiply omega omega_c and omega u_c,
     below the model's residual of eq. 3 here) only within the set."""
-    base = load_scenario(EXPERIMENTS_DIR / "excited_tracking.yaml")
+    base = load_scenario(SCENARIOS_DIR / "excited_tracking.yaml")
     assert not base.compensator.composite.enabled
     ((_, summary, log),) = run_variants(base, {"e": ("excited", lambda sc: None)}, tmp_path,
                                         duration=30.0, progress=False).values()
@@ -79,9 +79,9 @@ def test_a_short_excited_run_settles_with_the_paper_files_least_squares_gain(tmp
     over the last 10 % every estimate moves by at most 1 % of its magnitude (range over
     the samples of 18-20 s, computed here from the log), none changes sign, and theta_1,
     theta_2, theta_4, theta_6 end within 10 % of the identified chi from 30 % off."""
-    paper = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml").compensator
+    paper = load_scenario(SCENARIOS_DIR / "trajectory_tracking.yaml").compensator
     assert paper.composite.enabled and paper.composite.gain == "least_squares"
-    base = load_scenario(EXPERIMENTS_DIR / "excited_tracking.yaml")
+    base = load_scenario(SCENARIOS_DIR / "excited_tracking.yaml")
     base.compensator.gamma = list(paper.gamma)
     base.compensator.composite = paper.composite
     ((_, summary, log),) = run_variants(base, {"e": ("excited", lambda sc: None)}, tmp_path,

@@ -1,4 +1,4 @@
-"""The fast line (experiments/fast_line.yaml): the start at 0.8 m/s asks for more than the
+"""The fast line (drake_mm/scenarios/fast_line.yaml): the start at 0.8 m/s asks for more than the
 firmware's 1.2 m/s.  With the compensator's saturation and anti-windup (the default)
 v_ref stays within the firmware limits, and every plant step whose demand was beyond
 them is still a limit event of summary.json."""
@@ -11,7 +11,7 @@ import pytest
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 
-SCENARIO = Path(__file__).resolve().parents[1] / "experiments" / "fast_line.yaml"
+SCENARIO = Path(__file__).resolve().parents[1] / "drake_mm" / "scenarios" / "fast_line.yaml"
 DURATION = 8.0                      # the start at t = 5 s and 3 s of the line
 
 

@@ -16,7 +16,7 @@ from drake_mm.studies.fault_table import fault_scenario, table_metrics
 
 
 def make_scenario(case, mode, duration=None):
-    """The fault-table sweep's run of ``case`` (drake_mm/experiments/sweeps/fault_table.yaml)."""
+    """The fault-table sweep's run of ``case`` (drake_mm/scenarios/sweeps/fault_table.yaml)."""
     return fault_scenario(case, mode, duration=duration)
 
 

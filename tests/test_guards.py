@@ -17,10 +17,10 @@ from oracles import default_signals, wait_for_stderr
 from drake_mm.common.errors import NonFiniteSignal
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.references import TrajectoryReference
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.schema import KinematicControllerParams
 
-EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
+EXPERIMENTS = SCENARIOS_DIR  # the packaged scenario files
 
 
 def test_nan_input_of_the_controller_names_block_and_port(kinematics):

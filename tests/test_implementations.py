@@ -25,12 +25,12 @@ import multiprocessing
 import numpy as np
 import pytest
 
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 from drake_mm.pipeline.station import BLOCKS, SAFETY_BLOCK
 
-EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
+EXPERIMENTS = SCENARIOS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 SIGNALS = ("q", "v", "v_c", "v_ref", "chi_hat", "h", "v_obs")
 TOLERANCE = 1e-9

@@ -26,11 +26,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_DATA = {"drake_mm/models/package.xml", "drake_mm/models/urdf/mobile_manipulator.urdf",
-                "drake_mm/experiments/point_stabilization.yaml",
-                "drake_mm/experiments/trajectory_tracking.yaml",
-                "drake_mm/experiments/path_following.yaml",
-                "drake_mm/experiments/obstacle_avoidance.yaml",
-                "drake_mm/experiments/sweeps/fault_table.yaml"}
+                "drake_mm/scenarios/point_stabilization.yaml",
+                "drake_mm/scenarios/trajectory_tracking.yaml",
+                "drake_mm/scenarios/path_following.yaml",
+                "drake_mm/scenarios/obstacle_avoidance.yaml",
+                "drake_mm/scenarios/sweeps/fault_table.yaml"}
 
 
 def _run(cmd, **kwargs):
@@ -84,8 +84,8 @@ def test_the_installed_package_runs_a_packaged_scenario_from_anywhere(fresh_venv
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
-    script = ("import drake_mm, drake_mm.robot.model as m, drake_mm.experiments as e; "
-              "print(drake_mm.__file__); print(m.models_dir()); print(e.EXPERIMENTS_DIR); "
+    script = ("import drake_mm, drake_mm.robot.model as m, drake_mm.scenarios as e; "
+              "print(drake_mm.__file__); print(m.models_dir()); print(e.SCENARIOS_DIR); "
               "from drake_mm.robot.kinematics import MobileManipulatorKinematics; "
               "print(MobileManipulatorKinematics().platform_box())")
     where = _run([str(python), "-c", script], cwd=work, env=env).stdout.split("\n")

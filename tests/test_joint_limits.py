@@ -12,7 +12,7 @@ from drake_mm.control.laws.kinematic_control import (
     joint_limit_potential,
 )
 from drake_mm.control.systems.kinematic_controller import KinematicController
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import ScenarioError, load_scenario
 from drake_mm.pipeline.validation import check_scenario
 from drake_mm.schema import KinematicControllerParams
@@ -112,7 +112,7 @@ def test_scenario_checks_of_the_margin():
 
 @pytest.mark.slow
 def test_the_term_keeps_the_elbow_off_the_limit_it_hits_without(tmp_path):
-    """experiments/joint_limits.yaml, 25 s: with today's eq. (12) theta_3 reaches its
+    """drake_mm/scenarios/joint_limits.yaml, 25 s: with today's eq. (12) theta_3 reaches its
     limit -2.6 rad (at about 16 s); with the term (margin 0.4 rad) it stays more than
     0.2 rad from it."""
     import copy
@@ -120,8 +120,8 @@ def test_the_term_keeps_the_elbow_off_the_limit_it_hits_without(tmp_path):
 
     from drake_mm.pipeline.run import run_scenario
 
-    base = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
-                         / "joint_limits.yaml")
+    base = load_scenario(Path(__file__).resolve().parents[1] / "drake_mm"
+                         / "scenarios" / "joint_limits.yaml")
     closest = {}
     for margin in (0.0, 0.4):
         sc = copy.deepcopy(base)

@@ -1,6 +1,6 @@
 """Fuzzing the scenario loader: mutations of the paper's scenario files.
 
-Hypothesis (seeded) mutates the four files of ``drake_mm/experiments``: keys deleted or
+Hypothesis (seeded) mutates the four files of ``drake_mm/scenarios``: keys deleted or
 renamed, values replaced by ones of the wrong type, random numbers, NaN and inf, null;
 and the text itself truncated, spliced with random bytes, lines dropped or re-indented.
 Every mutation goes to the loader and the checks (in this process) and to the command
@@ -29,7 +29,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drake_mm import cli
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.batch_checks import load_checked
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 from drake_mm.pipeline.validation import check_scenario
@@ -37,7 +37,7 @@ from drake_mm.schema import Scenario
 
 EXAMPLES = 300
 MAX_RUNS = 10
-FILES = sorted(EXPERIMENTS_DIR.glob("*.yaml"))
+FILES = sorted(SCENARIOS_DIR.glob("*.yaml"))
 TEXTS = {p.stem: p.read_text() for p in FILES}
 DATA = {stem: yaml.safe_load(text) for stem, text in TEXTS.items()}
 

@@ -158,7 +158,7 @@ def test_the_reference_picks_the_side(side):
 
 
 def test_reference_ahead_of_the_scenarios():
-    from drake_mm.experiments import experiment_path
+    from drake_mm.scenarios import experiment_path
     from drake_mm.pipeline.scenario import load_scenario
     from drake_mm.pipeline.station import reference_ahead
 

@@ -17,7 +17,7 @@ import pytest
 
 from drake_mm.common.law_blocks import default_context
 from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.run import run_variants
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.schema import AdaptationBound, CompensatorParams
@@ -75,7 +75,7 @@ def _noisy(sc):
 @pytest.fixture(scope="module")
 def noisy_runs(tmp_path_factory):
     """5 s of trajectory tracking, bound off, with and without encoder noise on u, omega."""
-    base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    base = load_scenario(SCENARIOS_DIR / "trajectory_tracking.yaml")
     _eq30_alone(base)   # the drift is eq. (30)'s (the shipped files add composite adaptation)
     base.compensator.bound.mode = "off"
     base.compensator.bound.physical = False     # eq. (30) as it is
@@ -102,7 +102,7 @@ def test_the_paper_files_bound_keeps_v_ref_within_the_firmware_limits_under_nois
     """The fault table's sensor-noise case for 20 s: eq. (30) alone asks v_ref beyond the
     firmware limits from about 6.5 s (theta_1_hat, theta_2_hat at 5 x their true values);
     with the file's bound (theta_1, theta_2 in [-chi_hat(0), 3 chi_hat(0)]) never."""
-    base = load_scenario(EXPERIMENTS_DIR / "trajectory_tracking.yaml")
+    base = load_scenario(SCENARIOS_DIR / "trajectory_tracking.yaml")
     _eq30_alone(base)   # the drift is eq. (30)'s (the shipped files add composite adaptation)
     assert base.compensator.bound.mode == "projection"
     assert base.compensator.bound.parameters == [1, 2]

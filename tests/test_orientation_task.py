@@ -12,7 +12,7 @@ from pydrake.math import RollPitchYaw
 
 from drake_mm.control.laws.orientation import FullOrientationTask, ToolAxisTask
 from drake_mm.control.systems.kinematic_controller import KinematicController
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import ScenarioError, load_scenario
 from drake_mm.pipeline.validation import check_scenario, kinematics_for
 from drake_mm.robot.kinematics import MobileManipulatorKinematics

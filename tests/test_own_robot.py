@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm.experiments import (
-    EXPERIMENTS_DIR,
+from drake_mm.scenarios import (
+    SCENARIOS_DIR,
     PAPER_EXPERIMENTS,
     experiment_names,
     experiment_path,
@@ -213,7 +213,7 @@ def test_the_robots_experiments_are_packaged_beside_the_papers():
     names = experiment_names()
     for name in PAPER_EXPERIMENTS:
         assert name in names and f"cyton7/{name}" in names
-        assert experiment_path(f"cyton7/{name}").parent == EXPERIMENTS_DIR / "cyton7"
+        assert experiment_path(f"cyton7/{name}").parent == SCENARIOS_DIR / "cyton7"
     for bad in ("cyton7/../trajectory_tracking", "other/trajectory_tracking", "cyton7/"):
         with pytest.raises(FileNotFoundError):
             experiment_path(bad)
@@ -237,7 +237,7 @@ def test_identify_reproduces_the_chi_true_of_every_shipped_scenario():
     shipped robot gives the chi_true written in that robot's scenario files."""
     from drake_mm.studies.identify import identify_robot_chi, robot_of_scenario
 
-    for folder, prefix in ((EXPERIMENTS_DIR, ""), (EXPERIMENTS_DIR / "cyton7", "cyton7/")):
+    for folder, prefix in ((SCENARIOS_DIR, ""), (SCENARIOS_DIR / "cyton7", "cyton7/")):
         config, theta = robot_of_scenario(f"{prefix}trajectory_tracking")
         chi = identify_robot_chi(config, theta=theta).chi
         for path in sorted(folder.glob("*.yaml")):
@@ -260,9 +260,9 @@ def test_package_data_carries_the_second_robot():
     data = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"][
         "package-data"]
     needed = {"drake_mm": ["models/urdf/cyton7_mobile_manipulator.urdf"],
-              "drake_mm.experiments": [f"cyton7/{p.name}" for p in
-                                       (EXPERIMENTS_DIR / "cyton7").glob("*.yaml")]}
-    assert len(needed["drake_mm.experiments"]) >= 4
+              "drake_mm.scenarios": [f"cyton7/{p.name}" for p in
+                                       (SCENARIOS_DIR / "cyton7").glob("*.yaml")]}
+    assert len(needed["drake_mm.scenarios"]) >= 4
     for package, files in needed.items():
         for name in files:
             assert any(fnmatch.fnmatch(name, g) for g in data[package]), (package, name)

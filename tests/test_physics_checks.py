@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import ScenarioError, load_scenario
 from drake_mm.pipeline.validation import _check_physics, check_scenario
 

@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 
 RUN = [sys.executable, "-m", "drake_mm", "run", str(experiment_path("trajectory_tracking")),
        "--duration", "2", "--no-figures"]

@@ -20,7 +20,7 @@ from drake_mm.control.laws.safety import (
 )
 from drake_mm.control.laws.scan_memory import ScanMemory, scan_points_body, world_to_body
 from drake_mm.control.systems.safety_layer import RECOVERY_BLEND, SafetyQP
-from drake_mm.experiments import experiment_path as scenario_path
+from drake_mm.scenarios import experiment_path as scenario_path
 from drake_mm.pipeline.collisions import EXIT_BLOCKED, batch_exit_status
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.simulation import collect_log, prepare_run, run_events, simulate
@@ -227,8 +227,8 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
     the platform short of it; after two recoveries (backing up and turning) and 2 s
     more at rest the robot is stopped, the run reports ``blocked`` (exit status 5) and
     there is no contact."""
-    sc = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
-                       / "blocked_platform.yaml")
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "drake_mm"
+                       / "scenarios" / "blocked_platform.yaml")
     sc.obstacles[0].appear_time = 0.0                  # the scanner sees the wall
     sc.duration = 40.0
     run, log, error, events = _run(sc)
@@ -257,12 +257,12 @@ def test_a_wall_across_the_way_stops_the_robot_blocked():
 
 @pytest.mark.slow
 def test_a_gap_narrower_than_the_platform_ends_blocked_without_contact():
-    """experiments/narrow_gap.yaml: a 6 m wall across the line with a 0.45 m gap (the
+    """drake_mm/scenarios/narrow_gap.yaml: a 6 m wall across the line with a 0.45 m gap (the
     platform is 0.497 m wide).  The look-ahead finds no arc through the gap and steers
     along the wall; the task is held back from then on, and 10 s (safety.stall_time)
     later the robot is stopped, blocked, without contact."""
-    sc = load_scenario(Path(__file__).resolve().parents[1] / "experiments"
-                       / "narrow_gap.yaml")
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "drake_mm"
+                       / "scenarios" / "narrow_gap.yaml")
     run, log, error, events = _run(sc)
     blocked = events["blocked"]
     assert events["collisions"] == [] and run.collision_monitor.min_distance > 0.02

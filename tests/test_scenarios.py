@@ -6,13 +6,13 @@ import sys
 import numpy as np
 import pytest
 
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.station import BLOCKS, SAFETY_BLOCK, build_station
 from drake_mm.schema import Scenario
 
-EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
+EXPERIMENTS = SCENARIOS_DIR  # the packaged scenario files
 PAPER = ["point_stabilization", "trajectory_tracking", "path_following", "obstacle_avoidance"]
 
 
@@ -25,7 +25,9 @@ def test_every_scenario_file_loads_and_validates(path):
     assert sc.controller.K == [0.12, 0.12, 0.12]
     assert sc.controller.L_K == [0.15, 0.15, 0.15]
     assert sc.controller.D == [0.14, 0.2, 0.02, 0.02, 0.02]
-    assert sc.controller.L_D == [0.7, 1.0, 0.1, 0.1, 0.1]
+    # (the joint-limits run lets the arm's null-space rates up to 1 rad/s: its file says so)
+    assert sc.controller.L_D == ([0.7, 1.0, 1.0, 1.0, 1.0] if path.stem == "joint_limits"
+                                 else [0.7, 1.0, 0.1, 0.1, 0.1])
     assert sc.compensator.H == [33.4, 16.7]
     assert sc.compensator.initial_error == pytest.approx(0.3)
     assert sc.obstacle_avoidance.k_uobs == 0.5 and sc.obstacle_avoidance.k_wobs == 0.9

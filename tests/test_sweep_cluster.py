@@ -32,7 +32,7 @@ import psutil
 import pytest
 from oracles import default_signals
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.studies.sweep.batch import requests_from_scenarios, run_batch
 from drake_mm.studies.sweep.results import read_csv

@@ -11,7 +11,7 @@ import os
 import numpy as np
 import pytest
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import dump_scenario, load_scenario
 from drake_mm.studies.fault_table import markdown
 from drake_mm.analysis.metrics import true_error_metrics

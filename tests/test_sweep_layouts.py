@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from closed_form import h_closed_form
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.validation import check_scenario
 from drake_mm.studies.layouts import LayoutError, ObstacleLayout, obstacle_layout

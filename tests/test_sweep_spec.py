@@ -13,7 +13,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.schema import Obstacle
 from drake_mm.studies.sweep_spec import (
@@ -267,7 +267,7 @@ def test_the_repository_sweep_files_expand():
                          "obstacle_avoidance"]
     late = [r for r in runs if r.values["case"] == "obstacle appears late"]
     assert all(r.scenario.obstacles[0].appear_time == 4.0 for r in late)
-    ie = Path(__file__).resolve().parents[1] / "experiments" / "sweeps" / "initial_error.yaml"
+    ie = Path(__file__).resolve().parents[1] / "drake_mm" / "scenarios" / "sweeps" / "initial_error.yaml"
     spec = load_sweep(ie)
     runs = expand_sweep(spec, ie.parent, check=False)
     errors = sorted({r.values["compensator.initial_error"] for r in runs})
@@ -278,10 +278,10 @@ def test_the_repository_sweep_files_expand():
 
 
 def test_a_shipped_robots_experiment_is_a_base_by_name(tmp_path):
-    from drake_mm.experiments import EXPERIMENTS_DIR
+    from drake_mm.scenarios import SCENARIOS_DIR
     from drake_mm.studies.sweep_spec import resolve_base
 
     assert resolve_base("cyton7/trajectory_tracking", tmp_path) == \
-        EXPERIMENTS_DIR / "cyton7" / "trajectory_tracking.yaml"
+        SCENARIOS_DIR / "cyton7" / "trajectory_tracking.yaml"
     assert resolve_base("mine/trajectory_tracking.yaml", tmp_path) == \
         tmp_path / "mine" / "trajectory_tracking.yaml"

@@ -37,7 +37,7 @@ def test_no_sigma_modification_gives_no_bound():
 
 
 def test_V_stays_under_its_bound_on_a_30_s_run():
-    from drake_mm.experiments import experiment_path
+    from drake_mm.scenarios import experiment_path
     from drake_mm.pipeline.scenario import load_scenario
     from drake_mm.pipeline.simulation import collect_log, prepare_run, simulate
 

@@ -21,9 +21,9 @@ import pytest
 from oracles import default_signals, wait_for_stderr  # test-only: child processes
 
 from drake_mm.common import atomic
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 
-TRAJECTORY = EXPERIMENTS_DIR / "trajectory_tracking.yaml"
+TRAJECTORY = SCENARIOS_DIR / "trajectory_tracking.yaml"
 
 
 def _scenario(tmp_path, duration, name="tracking"):
@@ -254,7 +254,7 @@ def test_a_sweep_folder_in_use_is_refused(tmp_path):
     with atomic.folder_lock(out):
         res = subprocess.run(
             [sys.executable, "-m", "drake_mm", "sweep",
-             str(EXPERIMENTS_DIR / "sweeps" / "fault_table.yaml"), "--out", str(out)],
+             str(SCENARIOS_DIR / "sweeps" / "fault_table.yaml"), "--out", str(out)],
             capture_output=True, text=True, timeout=300)
     assert res.returncode == 2, res.stdout + res.stderr
     assert f"{out} is in use by process {os.getpid()}" in res.stderr

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.pipeline.scenario import load_scenario
 from drake_mm.pipeline.validation import (
     ScenarioError,
@@ -19,7 +19,7 @@ from drake_mm.pipeline.validation import (
 from drake_mm.robot.facts import arm_height_range
 from drake_mm.schema import Obstacle, Scenario
 
-EXPERIMENTS = EXPERIMENTS_DIR  # the packaged scenario files
+EXPERIMENTS = SCENARIOS_DIR  # the packaged scenario files
 
 
 def base() -> Scenario:
@@ -59,7 +59,7 @@ def test_paper_experiments_pass(path):
 
 
 def test_the_paper_experiment_files_are_there():
-    from drake_mm.experiments import PAPER_EXPERIMENTS
+    from drake_mm.scenarios import PAPER_EXPERIMENTS
 
     names = {p.stem for p in EXPERIMENTS.glob("*.yaml")}
     assert len(PAPER_EXPERIMENTS) == 4 and set(PAPER_EXPERIMENTS) <= names

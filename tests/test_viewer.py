@@ -24,7 +24,7 @@ from drake_mm.analysis.viewer import (
     framing_camera,
     static_html,
 )
-from drake_mm.experiments import experiment_path
+from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.run import run_scenario
 from drake_mm.pipeline.scenario import load_scenario
 

@@ -176,7 +176,7 @@ ARTIFACTS = (
     Artifact("obstacle-runs", "the slalom, the path with obstacles and the narrow gap "
              "(docs/obstacle_slalom_*, path_following_obstacles_*, narrow_gap_safety.png)",
              (_run("run", "obstacle_slalom", "path_following_obstacles",
-                   "experiments/narrow_gap.yaml", "-q", "--out", OUT, DURATION),), 60.0,
+                   "drake_mm/scenarios/narrow_gap.yaml", "-q", "--out", OUT, DURATION),), 60.0,
              copies=_figures("obstacle_slalom/", [f"obstacle_slalom_{w}" for w in
                                                  ("obstacle", "safety", "stroboscopic")])
              + _figures("path_following_obstacles/", [
@@ -204,25 +204,25 @@ ARTIFACTS = (
              copies=_figures("", ["blocked_platform"])),
     Artifact("sweep-initial-error", "initial parameter error x compensator mode "
              "(docs/sweep_initial_error.png)",
-             (_run("sweep", "experiments/sweeps/initial_error.yaml", "--out", OUT,
+             (_run("sweep", "drake_mm/scenarios/sweeps/initial_error.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),), 600.0,
              copies=(("sweep_compensator_initial_error.png",
                       "docs/sweep_initial_error.png"),)),
     Artifact("sweep-tuning", "the first tuning sweep, K_v x gamma x Gamma "
              "(docs/sweep_compensator_tuning.png)",
-             (_run("sweep", "experiments/sweeps/compensator_tuning.yaml", "--out", OUT,
+             (_run("sweep", "drake_mm/scenarios/sweeps/compensator_tuning.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),), 150.0,
              copies=(("sweep_compensator_gamma.png", "docs/sweep_compensator_tuning.png"),)),
     Artifact("sweep-tuning-2", "the second tuning sweep, gamma of theta_1,2 x K_v x period "
              "(docs/sweep_compensator_tuning_2.png)",
-             (_run("sweep", "experiments/sweeps/compensator_tuning_2.yaml", "--out", OUT,
+             (_run("sweep", "drake_mm/scenarios/sweeps/compensator_tuning_2.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),), 80.0,
              copies=(("sweep_compensator_gamma.png",
                       "docs/sweep_compensator_tuning_2.png"),)),
     Artifact("sweep-tuning-5", "the fifth tuning sweep, gamma of theta_3, theta_5 with the "
              "least-squares composite gain on the four paper runs "
              "(docs/sweep_compensator_tuning_5.png)",
-             (_run("sweep", "experiments/sweeps/compensator_tuning_5.yaml", "--out", OUT,
+             (_run("sweep", "drake_mm/scenarios/sweeps/compensator_tuning_5.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),), 420.0,
              copies=(("sweep_compensator_gamma.png",
                       "docs/sweep_compensator_tuning_5.png"),)),
@@ -234,7 +234,7 @@ ARTIFACTS = (
              tables=(Table("docs/performance.md", "closed-loop", closed_loop_table),)),
     Artifact("layout-study", "the obstacle layout study, 210 runs of 60 s "
              "(docs/avoidance_clearance.png, avoidance_failures.png)",
-             (_run("sweep", "experiments/sweeps/obstacle_layouts.yaml", "--out", OUT,
+             (_run("sweep", "drake_mm/scenarios/sweeps/obstacle_layouts.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),
               (PYTHON, "-m", "drake_mm.studies.avoidance_study", OUT)), 3600.0,
              copies=_figures("", ["avoidance_clearance", "avoidance_failures"])),

@@ -1,7 +1,7 @@
 """``drake-mm init-robot``: the paper's four experiments written for a user's robot.
 
 :func:`init_robot` loads the user's model with its ``robot`` options, takes each of the
-paper's shipped scenario files (``drake_mm/experiments/NAME.yaml``: the paper's gains
+paper's shipped scenario files (``drake_mm/scenarios/NAME.yaml``: the paper's gains
 and ours), puts the user's robot in it, lets the model imply every per-joint and
 per-robot value (:func:`drake_mm.pipeline.model_defaults.fill_model_defaults`: theta_d,
 the per-joint gains, weights and limits, the firmware limits, chi_true), and adapts what
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_mm.experiments import EXPERIMENTS_DIR, PAPER_EXPERIMENTS
+from drake_mm.scenarios import SCENARIOS_DIR, PAPER_EXPERIMENTS
 from drake_mm.pipeline.model_defaults import fill_model_defaults, start_near_reference
 from drake_mm.pipeline.scenario import ScenarioError, dump_scenario, load_scenario
 from drake_mm.pipeline.validation import check_scenario, kinematics_for
@@ -137,7 +137,7 @@ def init_robot(model_url, folder, *, platform_body: str, end_effector_frame: str
     decisions = [f"arm joints: {', '.join(kin.layout.arm_joints)}"] + kin.layout.notes()
     files = []
     for name in PAPER_EXPERIMENTS:
-        sc = load_scenario(EXPERIMENTS_DIR / f"{name}.yaml")
+        sc = load_scenario(SCENARIOS_DIR / f"{name}.yaml")
         shipped = Scenario()
         sc.name = f"{prefix}{name}"
         sc.robot = dataclasses.replace(robot)

@@ -67,7 +67,7 @@ class ObstacleAvoidanceParams:
 
     These defaults are those of every scenario file that does not set its own (the
     paper's obstacle run does): chosen on the layout study
-    ``experiments/sweeps/obstacle_layouts.yaml`` with the forward scanner of
+    ``drake_mm/scenarios/sweeps/obstacle_layouts.yaml`` with the forward scanner of
     :class:`RangeSensorParams`.
 
     Attributes

@@ -1,6 +1,6 @@
 """The obstacle-avoidance layout study: success rate, failures, clearance distribution.
 
-A sweep of random obstacle layouts (``experiments/sweeps/obstacle_layouts.yaml``, run
+A sweep of random obstacle layouts (``drake_mm/scenarios/sweeps/obstacle_layouts.yaml``, run
 with ``drake-mm sweep``) gives one row per run in ``results.csv``.  This module judges
 each run by the rule below and writes, in the sweep's folder:
 
@@ -21,7 +21,7 @@ The rule (a run is a success when all hold)
 
 Usage::
 
-    drake-mm sweep experiments/sweeps/obstacle_layouts.yaml --out out/obstacle_layouts
+    drake-mm sweep drake_mm/scenarios/sweeps/obstacle_layouts.yaml --out out/obstacle_layouts
     python -m drake_mm.studies.avoidance_study out/obstacle_layouts
 """
 

@@ -253,7 +253,7 @@ def run_error_budget(scenarios: dict, out_dir) -> dict:
 def main(out_dir="out/error_budget", duration=None) -> int:
     """``drake-mm error-budget``: the budget of the packaged trajectory-tracking and
     path-following scenarios; prints the table."""
-    from drake_mm.experiments import experiment_path
+    from drake_mm.scenarios import experiment_path
     from drake_mm.pipeline.scenario import load_scenario
 
     scenarios = {}

@@ -1,4 +1,4 @@
-"""The fault table: the packaged sweep ``drake_mm/experiments/sweeps/fault_table.yaml`` and its table in ``docs/reliability.md``.
+"""The fault table: the packaged sweep ``drake_mm/scenarios/sweeps/fault_table.yaml`` and its table in ``docs/reliability.md``.
 
 ``drake-mm fault-table --out DIR`` runs that sweep with the sweep engine
 (:mod:`drake_mm.studies.sweep`: each fault and each paper scenario under the
@@ -13,11 +13,11 @@ peak command |v_ref| / limit.
 import sys
 from pathlib import Path
 
-from drake_mm.experiments import EXPERIMENTS_DIR
+from drake_mm.scenarios import SCENARIOS_DIR
 from drake_mm.schema import MODES
 
 #: The sweep file of the fault table (package data: it runs from an installed wheel).
-SWEEP_FILE = EXPERIMENTS_DIR / "sweeps" / "fault_table.yaml"
+SWEEP_FILE = SCENARIOS_DIR / "sweeps" / "fault_table.yaml"
 
 #: The table's columns: (results.csv column, header, scale, format).
 COLUMNS = (
@@ -121,7 +121,7 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=float, default=None,
                         help="override every run's duration (s)")
     parser.add_argument("--sweep", default=None, help="the sweep file (default: "
-                        "the packaged drake_mm/experiments/sweeps/fault_table.yaml)")
+                        "the packaged drake_mm/scenarios/sweeps/fault_table.yaml)")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress per run (errors and the table still printed)")
     from drake_mm.studies.sweep_options import add_folder_arguments

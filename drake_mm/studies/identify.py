@@ -36,7 +36,7 @@ def robot_of_scenario(name_or_file):
     the arm posture it holds (``controller.theta_d``, checked against the model)."""
     from pathlib import Path
 
-    from drake_mm.experiments import experiment_path
+    from drake_mm.scenarios import experiment_path
     from drake_mm.pipeline.scenario import load_scenario
     from drake_mm.pipeline.resolve import resolve
 

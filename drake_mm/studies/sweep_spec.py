@@ -237,7 +237,7 @@ def resolve_base(base: str, sweep_dir) -> Path:
     """The scenario file named by ``base``: a path (relative to ``sweep_dir``) if it
     has a suffix or a folder, else the packaged experiment of that name (also a shipped
     robot's, ``cyton7/trajectory_tracking``)."""
-    from drake_mm.experiments import ROBOT_FOLDERS, experiment_path
+    from drake_mm.scenarios import ROBOT_FOLDERS, experiment_path
 
     if not base:
         raise SweepError("base = '': the sweep (or the case) names no base scenario")

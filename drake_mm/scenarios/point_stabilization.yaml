@@ -1,12 +1,11 @@
-# Paper, section 5, experiment 2: trajectory tracking.
-name: trajectory_tracking
-description: "Trajectory tracking: h_d(t) = [0.15 t, sin(pi t / 17), 0.47] m (Figs. 14-18)"
-duration: 60.0                        # ours
-initial_q: [-0.5, -0.1, 0.0, 0.0, 0.6065, -1.2346]   # ours: the paper does not give it
+# Paper, section 5, experiment 1: point stabilisation.
+name: point_stabilization
+description: "Point stabilisation: h_d = [3, -2, 0.55] m, theta_1d = pi (Figs. 9-13)"
+duration: 90.0                        # ours: the paper gives no run length
+initial_q: [0.0, -0.5, 0.0, 0.0, 0.0, 0.0]   # paper: platform [0, -0.5 m, 0], arm at 0
 reference:
-  problem: trajectory_tracking
-  curve: paper
-  paper: {a: 0.15, b: 1.0, period_factor: 17.0, z: 0.47}   # paper
+  problem: point_stabilization
+  target: [3.0, -2.0, 0.55]           # paper
 controller:
   # Paper, section 5: the same in all four experiments.
   K: [0.12, 0.12, 0.12]
@@ -15,19 +14,19 @@ controller:
   L_D: [0.7, 1.0, 0.1, 0.1, 0.1]
   k_v: [1.0, 1.0, 1.0]
   limits: [1.0, 2.0, 1.5, 1.5, 1.5]   # 1 m/s, 2 rad/s, 1.5 rad/s per joint
-  W: [1.0, 1.0, 1000.0, 1000.0, 500.0]   # ours: the arm kept near theta_d (docs/control_quality.md, secondary objective)
+  W: [1.0, 1.0, 1.0, 1.0, 1.0]        # ours: the paper does not give W
   period: 0.005                       # ours: 200 Hz sampled controller (was 100 Hz)
   v_c_dot: exact                      # ours: d/dt of eq. (8) along the ideal motion, not a backward difference
-  theta_d: [0.0, 0.6065, -1.2346]     # paper: manipulability optimum
+  theta_d: [3.141592653589793, 0.6065, -1.2346]   # paper: only in this experiment theta_1d = pi
 compensator:
   mode: adaptive                      # platform compensated, arm passed through (paper)
   H: [33.4, 16.7]                     # paper
   initial_error: 0.3                  # paper: 30 % error in the initial parameters
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
-  K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  K_v: [30.0, 30.0]                   # ours: tuned, drake_mm/scenarios/sweeps/compensator_tuning*.yaml
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
-  gamma: [2.0, 2.0, 1000.0, 0.1, 100.0, 0.1]   # ours: P(0)^-1 of the least-squares gain, experiments/sweeps/compensator_tuning_3.yaml ... _5.yaml
-  composite: {enabled: true, K_e: [100.0, 50.0], gain: least_squares}   # ours: the estimates settle, experiments/sweeps/compensator_tuning_4.yaml, _5.yaml
+  gamma: [2.0, 2.0, 1000.0, 0.1, 100.0, 0.1]   # ours: P(0)^-1 of the least-squares gain, drake_mm/scenarios/sweeps/compensator_tuning_3.yaml ... _5.yaml
+  composite: {enabled: true, K_e: [100.0, 50.0], gain: least_squares}   # ours: the estimates settle, drake_mm/scenarios/sweeps/compensator_tuning_4.yaml, _5.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
   bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, faults: sensor noise)
 # obstacle_avoidance, sensor: the project's defaults (no obstacle here).

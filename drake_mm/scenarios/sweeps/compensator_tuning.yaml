@@ -4,7 +4,7 @@
 # paper's start shifted by [+0.07, +0.1] m), so the second half measures the
 # steady error the compensator leaves rather than the kinematic transient (whose
 # time constant 1/K = 8.3 s is the paper's).
-#   drake-mm sweep experiments/sweeps/compensator_tuning.yaml --out out/compensator_tuning --workers 1
+#   drake-mm sweep drake_mm/scenarios/sweeps/compensator_tuning.yaml --out out/compensator_tuning --workers 1
 description: "Compensator gains K_v x gamma x Gamma (trajectory tracking, 30 s)"
 base: trajectory_tracking
 set:

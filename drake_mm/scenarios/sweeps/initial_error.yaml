@@ -2,7 +2,7 @@
 # e = 0 ... 90 %, under the three compensator modes, from 5 initial poses of the
 # platform drawn at random around the paper's start (trajectory tracking, 60 s).
 # The pose spread and the seed are ours.
-#   drake-mm sweep experiments/sweeps/initial_error.yaml --out out/initial_error
+#   drake-mm sweep drake_mm/scenarios/sweeps/initial_error.yaml --out out/initial_error
 description: "Initial parameter error 0-90 % x compensator mode x 5 initial poses"
 base: trajectory_tracking
 set:

@@ -1,15 +1,20 @@
-# Paper, section 5, experiment 4: trajectory tracking with an obstacle on the
-# platform's way, below the arm; the platform goes round it through the null space.
-name: obstacle_avoidance
-description: "Trajectory tracking with obstacle avoidance (Figs. 25-28)"
-duration: 60.0                        # ours
-initial_q: [-0.5, -0.1, 0.0, 0.0, 0.6065, -1.2346]   # ours
+# A gap narrower than the platform (ours, not one of the paper's runs): straight-line
+# tracking towards a wall 6 m wide across the line, its gap 0.45 m, the platform 0.497 m
+# wide.  No contact-free way on along the line exists: the look-ahead finds no arc
+# through the gap and steers along the wall, the task is held back, and after
+# safety.stall_time the run ends blocked (exit status 5).  tests/test_safety_layer.py.
+name: narrow_gap
+description: "A wall with a gap narrower than the platform: the safety layer stops the robot (blocked)"
+duration: 40.0                        # ours
+initial_q: [-0.43, 0.0, 0.0, 0.0, 0.6065, -1.2346]   # ours: the end effector on the line
 reference:
   problem: trajectory_tracking
   curve: paper
-  paper: {a: 0.15, b: 1.0, period_factor: 17.0, z: 0.47}   # paper
+  paper: {a: 0.15, b: 0.0, period_factor: 17.0, z: 0.47}   # ours: a straight line along x
 obstacles:                            # ours: the paper does not give the obstacle's place
-  - {shape: cylinder, position: [1.34, 0.47], radius: 0.15, height: 0.25}
+  # ours: a wall across the way, 6 m wide, with a gap of 0.45 m on the line
+  - {shape: box, position: [2.0, 1.6125], size: [0.4, 2.775], height: 0.25}
+  - {shape: box, position: [2.0, -1.6125], size: [0.4, 2.775], height: 0.25}
 controller:
   # Paper, section 5: the same in all four experiments.
   K: [0.12, 0.12, 0.12]
@@ -27,12 +32,11 @@ compensator:
   H: [33.4, 16.7]                     # paper
   initial_error: 0.3                  # paper: 30 % error in the initial parameters
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
-  K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  K_v: [30.0, 30.0]                   # ours: tuned, drake_mm/scenarios/sweeps/compensator_tuning*.yaml
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
-  gamma: [2.0, 2.0, 1000.0, 0.1, 100.0, 0.1]   # ours: P(0)^-1 of the least-squares gain, experiments/sweeps/compensator_tuning_3.yaml ... _5.yaml
-  composite: {enabled: true, K_e: [100.0, 50.0], gain: least_squares}   # ours: the estimates settle, experiments/sweeps/compensator_tuning_4.yaml, _5.yaml
+  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, drake_mm/scenarios/sweeps/compensator_tuning*.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
-  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, faults: sensor noise)
+  bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, sensor noise)
 obstacle_avoidance:
   k_uobs: 0.5                         # paper
   k_wobs: 0.9                         # paper

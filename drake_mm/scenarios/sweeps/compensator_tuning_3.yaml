@@ -4,10 +4,10 @@
 # the model (3) leaves unexplained moves them by tens of per cent over the last 10 %
 # of a run (theta_hat_5 by 78 % in tracking, 120 % in path following) while they do
 # nothing measurable for the tracking error.  Full-length paper runs; the same grid is
-# run on trajectory tracking (compensator_tuning_3.yaml).
-#   drake-mm sweep experiments/sweeps/compensator_tuning_3_path.yaml --out out/compensator_tuning_3_path --workers 2
-description: "gamma of theta_3, theta_5 (path following, 60 s)"
-base: path_following
+# run on path following (compensator_tuning_3_path.yaml).
+#   drake-mm sweep drake_mm/scenarios/sweeps/compensator_tuning_3.yaml --out out/compensator_tuning_3 --workers 2
+description: "gamma of theta_3, theta_5 (trajectory tracking, 60 s)"
+base: trajectory_tracking
 set:
   - {field: compensator.composite.enabled, value: false}   # eq. (30) alone
 grid:

@@ -33,9 +33,9 @@ compensator:
   H: [33.4, 16.7]                     # paper
   initial_error: 0.3                  # paper: 30 % error in the initial parameters
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
-  K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  K_v: [30.0, 30.0]                   # ours: tuned, drake_mm/scenarios/sweeps/compensator_tuning*.yaml
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
-  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, drake_mm/scenarios/sweeps/compensator_tuning*.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
   bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, faults: sensor noise)
 # obstacle_avoidance, sensor: the project's defaults.

@@ -5,11 +5,11 @@
 # 9 m long, in 5-75 % of it), beside three references (the paper's trajectory,
 # a straight line, the paper's path), every run with the obstacle run's file (W = I: the
 # null-space avoidance of eqs. 10-12 can turn the platform) and the project's defaults.
-#   drake-mm sweep experiments/sweeps/obstacle_layouts.yaml --out out/obstacle_layouts
+#   drake-mm sweep drake_mm/scenarios/sweeps/obstacle_layouts.yaml --out out/obstacle_layouts
 #   python -m drake_mm.studies.avoidance_study out/obstacle_layouts   # rates, figures
 # Success: complete, no contact, RMS |h~| <= 10 mm over the last 15 % of the run.
 # The narrow gap the platform cannot pass (expected: blocked) is
-# experiments/narrow_gap.yaml.  Every value here is ours.
+# drake_mm/scenarios/narrow_gap.yaml.  Every value here is ours.
 description: "Safety layer on random close layouts: 2-5 obstacles x 3 references"
 base: obstacle_avoidance
 set:

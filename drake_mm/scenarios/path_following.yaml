@@ -1,21 +1,15 @@
-# Path following with obstacles (ours, not in the paper): the paper's path with two low
-# obstacles on the inside of its bends, where the platform would otherwise pass.
-# Controller and compensator as in path_following.yaml; the obstacle avoidance and the
-# sensor are the project's defaults (drake_mm/schema/obstacles.py).
-name: path_following_obstacles
-description: "Path following along the paper's path with two low obstacles inside its bends"
+# Paper, section 5, experiment 3: path following along a path like experiment 2's.
+name: path_following
+description: "Path following: P(s) = [0.15 s, sin(pi s / 17), 0.47], |v_hd| = v_P / (1 + k1 |h~|) (Figs. 19-24)"
 duration: 60.0                        # ours
 initial_q: [-0.5, -0.1, 0.0, 0.0, 0.6065, -1.2346]   # ours
 reference:
   problem: path_following
   curve: paper
-  paper: {a: 0.15, b: 1.0, period_factor: 17.0, z: 0.47}
+  paper: {a: 0.15, b: 1.0, period_factor: 17.0, z: 0.47}   # the paper: "a similar path"
   s_range: [0.0, 68.0]                # ours: two periods of the sine
   v_P: 0.2                            # ours
   k1: 5.0                             # ours
-obstacles:                            # ours
-  - {shape: cylinder, position: [1.34, 0.47], radius: 0.15, height: 0.25}
-  - {shape: cylinder, position: [3.85, -0.4], radius: 0.15, height: 0.25}
 controller:
   # Paper, section 5: the same in all four experiments.
   K: [0.12, 0.12, 0.12]
@@ -33,9 +27,14 @@ compensator:
   H: [33.4, 16.7]                     # paper
   initial_error: 0.3                  # paper: 30 % error in the initial parameters
   error_signs: [1, 1, 1, -1, 1, -1]   # ours: which way each parameter is wrong
-  K_v: [30.0, 30.0]                   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  K_v: [30.0, 30.0]                   # ours: tuned, drake_mm/scenarios/sweeps/compensator_tuning*.yaml
   L_v: [1.0, 1.0]                     # ours (was [1, 2]: omega_ref beyond 2 rad/s at the start)
-  gamma: [0.5, 0.5, 0.1, 0.1, 0.1, 0.1]   # ours: tuned, experiments/sweeps/compensator_tuning*.yaml
+  gamma: [2.0, 2.0, 1000.0, 0.1, 100.0, 0.1]   # ours: P(0)^-1 of the least-squares gain, drake_mm/scenarios/sweeps/compensator_tuning_3.yaml ... _5.yaml
+  composite: {enabled: true, K_e: [100.0, 50.0], gain: least_squares}   # ours: the estimates settle, drake_mm/scenarios/sweeps/compensator_tuning_4.yaml, _5.yaml
   Gamma: [0.0001, 0.0001, 0.0001, 0.0001, 0.0001, 0.0001]   # ours (sigma-modification; 1e-3 biased u by 2e-4 m/s)
   bound: {mode: projection, relative: 2.0, parameters: [1, 2]}   # ours: theta_1, theta_2 kept in [-chi_hat(0), 3 chi_hat(0)] (docs/reliability.md, faults: sensor noise)
-# obstacle_avoidance, sensor: the project's defaults.
+# obstacle_avoidance, sensor: the project's defaults (no obstacle here).
+# chi_true: identified on the simulated robot (python -m drake_mm identify); the
+# initial chi_hat is chi_true with the error above.
+chi_true: [0.25027, 0.20068, 0.00113, 1.00074, 0.0132, 0.99848]
+log_period: 0.05                      # ours

@@ -9,7 +9,7 @@
 # gamma_3 = gamma_5 = 10: 0.16 / 1.04 / 1.44 / 0.45 %; both 100: 0.03 / 0.55 / 0.40 /
 # 1.44 % (theta_hat_3 drifting steadily); gamma_3 = 1000, gamma_5 = 100: 0.03 / 0.20 /
 # 0.36 / 0.24 %, the paper files' choice; tracking unchanged within 0.02 mm.
-#   drake-mm sweep experiments/sweeps/compensator_tuning_5.yaml --out out/compensator_tuning_5 --workers 2
+#   drake-mm sweep drake_mm/scenarios/sweeps/compensator_tuning_5.yaml --out out/compensator_tuning_5 --workers 2
 description: "gamma of theta_3, theta_5 with the least-squares composite gain (the four paper runs)"
 cases:
   - {name: point, base: point_stabilization}

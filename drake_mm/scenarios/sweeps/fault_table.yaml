@@ -2,7 +2,7 @@
 # compensator modes (adaptive, fixed: chi_hat held at its initial, wrong value, none:
 # v_ref = v_c).  Every fault value is ours (the paper injects none).
 #   drake-mm fault-table --out out/fault_table      (this sweep + the README table)
-#   drake-mm sweep drake_mm/experiments/sweeps/fault_table.yaml --out out/fault_table
+#   drake-mm sweep drake_mm/scenarios/sweeps/fault_table.yaml --out out/fault_table
 description: "Faults x compensator modes (the README's fault table)"
 base: trajectory_tracking            # the packaged experiment; cases on it unless named
 cases:

@@ -3,7 +3,7 @@
 # (theta_1, theta_2 multiply sigma, large only in transients, and were adapted at
 # 50 /s).  Here theta_1, theta_2 adapt slower than theta_3..theta_6, with K_v and the
 # controller's period.  Same short runs as compensator_tuning.yaml.
-#   drake-mm sweep experiments/sweeps/compensator_tuning_2.yaml --out out/compensator_tuning_2 --workers 1
+#   drake-mm sweep drake_mm/scenarios/sweeps/compensator_tuning_2.yaml --out out/compensator_tuning_2 --workers 1
 description: "gamma of theta_1,2 x K_v x controller period (trajectory tracking, 30 s)"
 base: trajectory_tracking
 set:

@@ -5,7 +5,7 @@
 # theta_hat_6 followed the trajectory's period by +-3 %).  The prediction-error term
 # pulls chi_hat to what eq. (3) fits to the robot's own v_ref and v.  Path following
 # is the run where theta_hat_6 moved most.
-#   drake-mm sweep experiments/sweeps/compensator_tuning_4.yaml --out out/compensator_tuning_4 --workers 2
+#   drake-mm sweep drake_mm/scenarios/sweeps/compensator_tuning_4.yaml --out out/compensator_tuning_4 --workers 2
 description: "gamma of theta_4, theta_6 x composite K_e (path following, 60 s)"
 base: path_following
 set:
