@@ -1,7 +1,7 @@
 """The mobile manipulator's model: package, URDF and the MultibodyPlant it becomes.
 
-The URDF (``drake_mm/models/urdf/mobile_manipulator.urdf``, in the ROS-style package
-``drake_mm`` whose ``package.xml`` is ``drake_mm/models/package.xml``) has the
+The URDF (``models/urdf/mobile_manipulator.urdf``, in the ROS-style package
+``drake_mm`` whose ``package.xml`` is ``models/package.xml``) has the
 platform as its root link.  The model package is package data: it is found through
 :mod:`importlib.resources`, in the source tree and in a regular install alike, and
 ``package://drake_mm/...`` URLs resolve to it.  :func:`add_mobile_manipulator`
@@ -57,8 +57,8 @@ def models_dir() -> Path:
     """The folder of the ``drake_mm`` model package (holds ``package.xml``).
 
     It is the package data folder ``drake_mm/models``, found through
-    :mod:`importlib.resources` (the source tree of an editable install, the installed
-    copy otherwise).
+    :mod:`importlib.resources`: in the source tree a link to the top-level ``models/``
+    (an editable install), in a wheel the copy it carries.
 
     Raises
     ------
