@@ -139,7 +139,7 @@ def test_a_stop_signal_while_the_sweep_expands_is_one_line(tmp_path, monkeypatch
 
     import drake_mm.studies.sweep.engine as engine
     from drake_mm.studies.sweep.cli import main_from_args
-    from drake_mm.studies.sweep.signals import SweepInterrupted
+    from drake_mm.pipeline.stop_signals import SweepInterrupted
     from drake_mm.studies.sweep_options import add_sweep_arguments
 
     def interrupted(*args, **kwargs):
@@ -154,3 +154,25 @@ def test_a_stop_signal_while_the_sweep_expands_is_one_line(tmp_path, monkeypatch
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["drake-mm sweep: interrupted (SIGTERM) outside the runs; run the same "
                    "command again to resume"]
+
+
+def test_a_batch_keeps_an_ignored_signal_ignored():
+    """Under nohup SIGHUP is ignored: a sweep started there is not stopped by it (as a
+    single run is not), while SIGTERM still stops it."""
+    import signal
+
+    from drake_mm.pipeline.stop_signals import SweepInterrupted, signals_interrupt
+
+    old_hup, old_term = signal.getsignal(signal.SIGHUP), signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        with signals_interrupt():
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) not in (old_term, signal.SIG_IGN)
+            with pytest.raises(SweepInterrupted, match="SIGTERM"):
+                signal.raise_signal(signal.SIGTERM)
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) == old_term
+    finally:
+        signal.signal(signal.SIGHUP, old_hup)
+        signal.signal(signal.SIGTERM, old_term)

@@ -1,6 +1,11 @@
-"""Stop signals of a run: SIGINT, SIGTERM and SIGHUP as a controlled stop.
+"""Stop signals of runs and batches: SIGINT, SIGTERM and SIGHUP as a controlled stop.
 
-This module holds :func:`stop_signals` (the context manager that installs the handler,
+The one signal module of the project.  A batch of runs on worker processes (a sweep,
+``drake-mm run --jobs``) uses :func:`signals_interrupt` (SIGTERM and SIGHUP raise
+:class:`SweepInterrupted`; its records are staged, so there is nothing to hold) and
+:func:`interrupt_reason`; a run in this process uses the rest.
+
+For a run, this module holds :func:`stop_signals` (the context manager that installs the handler,
 :func:`on_stop_signal`), :class:`StopSignal` (what a first signal raises),
 :class:`FinalWrite` (the state of a run's transaction that the handler reads),
 :func:`exit_if_deferred`, :func:`received_signal` and :func:`consume_stop_signal`.
@@ -258,3 +263,40 @@ def consume_stop_signal() -> None:
     its files, the figures too, are then written as at the end of its duration, and a
     next signal is a first one again."""
     _STOP.received = None
+
+
+# ----------------------------------------------------------------------------
+# a batch of runs on worker processes (sweeps, drake-mm run --jobs)
+# ----------------------------------------------------------------------------
+class SweepInterrupted(BaseException):
+    """SIGTERM / SIGHUP while a batch runs (Ctrl-C is KeyboardInterrupt)."""
+
+
+def interrupt_reason(err) -> str:
+    """What interrupted a batch: "Ctrl-C" for a KeyboardInterrupt, else the signal's
+    name carried by :class:`SweepInterrupted`."""
+    return "Ctrl-C" if isinstance(err, KeyboardInterrupt) else (str(err) or "signal")
+
+
+@contextlib.contextmanager
+def signals_interrupt():
+    """SIGTERM and SIGHUP raise :class:`SweepInterrupted` in the main thread while
+    inside (Ctrl-C raises KeyboardInterrupt as usual); nothing off the main thread.  A
+    signal whose handling is ignored when this starts (``nohup``) stays ignored, as in
+    :func:`stop_signals`."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise SweepInterrupted(signal.Signals(signum).name)
+
+    old = {}
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
+            old[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h if h is not None else signal.SIG_DFL)

@@ -108,7 +108,7 @@ def main(argv=None) -> int:
 
     from drake_mm.common.atomic import FolderBusy, describe_holder, folder_lock
     from drake_mm.studies.sweep.engine import run_sweep
-    from drake_mm.studies.sweep.signals import signals_interrupt
+    from drake_mm.pipeline.stop_signals import signals_interrupt
     from drake_mm.studies.sweep_spec import SweepError
 
     parser = argparse.ArgumentParser(prog="drake-mm fault-table",

@@ -53,6 +53,6 @@ The package's modules: :mod:`~drake_mm.studies.sweep.worker` (what a worker runs
 results.csv),
 :mod:`~drake_mm.studies.sweep.report` (the tables and statistics),
 :mod:`~drake_mm.studies.sweep.progress` (what is shown while it runs),
-:mod:`~drake_mm.studies.sweep.signals` (SIGTERM, SIGHUP) and
+:func:`~drake_mm.pipeline.stop_signals.signals_interrupt` (SIGTERM, SIGHUP) and
 :mod:`~drake_mm.studies.sweep.cli` (the command line).
 """

@@ -34,7 +34,7 @@ from drake_mm.studies.sweep.results import (
     read_record,
     row_from_result,
 )
-from drake_mm.studies.sweep.signals import SweepInterrupted, interrupt_reason
+from drake_mm.pipeline.stop_signals import SweepInterrupted, interrupt_reason
 from drake_mm.studies.sweep.worker import WORKER_DEATH_RETRIES, execute_isolated
 from drake_mm.studies.sweep_spec import RunRequest, SweepError, scenario_key
 
@@ -112,7 +112,7 @@ def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False
     Returns
     -------
     :class:`BatchResult`.  Ctrl-C (KeyboardInterrupt) and
-    :class:`~drake_mm.studies.sweep.signals.SweepInterrupted` stop the batch: the runs
+    :class:`~drake_mm.pipeline.stop_signals.SweepInterrupted` stop the batch: the runs
     in flight are cancelled, what finished is kept, and ``interrupted`` says why.
     """
     from distributed import wait

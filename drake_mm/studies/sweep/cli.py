@@ -16,7 +16,7 @@ from pathlib import Path
 from drake_mm.common.atomic import FolderBusy
 from drake_mm.studies.sweep.engine import run_sweep
 from drake_mm.studies.sweep.progress import ExpansionProgress
-from drake_mm.studies.sweep.signals import (
+from drake_mm.pipeline.stop_signals import (
     SweepInterrupted,
     interrupt_reason,
     signals_interrupt,

@@ -27,7 +27,7 @@ from drake_mm.studies.sweep.batch import requests_from_scenarios, run_batch
 from drake_mm.studies.sweep.progress import ExpansionProgress
 from drake_mm.studies.sweep.report import field_statistics, format_table, run_table
 from drake_mm.studies.sweep.results import RUNS_DIR, STATUSES, read_record, write_csv
-from drake_mm.studies.sweep.signals import signals_interrupt
+from drake_mm.pipeline.stop_signals import signals_interrupt
 from drake_mm.studies.sweep_spec import SweepError, expand_sweep, load_sweep
 
 __all__ = ["BINDING", "bind_folder", "run_scenarios", "run_sweep", "sweep_key"]
