@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_mm.analysis.metrics import _chi_hat_settling
+from drake_mm.analysis.metrics import chi_hat_settling
 from drake_mm.control.laws.adaptation_bounds import dead_zone
 from drake_mm.schema import CompensatorParams
 from test_compensator_limits import CHI, _within_the_limits_case, block, impl  # noqa: F401
@@ -65,7 +65,7 @@ def test_settling_metrics_by_hand():
     chi[9:, 0] = [1.05, 1.1]
     chi[:, 2] = np.linspace(0.5, 1.5, 11)
     chi[4, 2] = -0.01
-    m = _chi_hat_settling(chi, 9)
+    m = chi_hat_settling(chi, 9)
     np.testing.assert_allclose(m["chi_hat_range_last_10pct"], [0.05 / 1.1, 0.0, 0.1 / 1.5])
     assert m["chi_hat_worst_range_last_10pct"] == pytest.approx(0.1 / 1.5)
     assert m["chi_hat_sign_changes"] == 1

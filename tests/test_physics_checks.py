@@ -11,7 +11,7 @@ import pytest
 
 from drake_mm.scenarios import experiment_path
 from drake_mm.pipeline.scenario import ScenarioError, load_scenario
-from drake_mm.pipeline.validation import _check_physics, check_scenario
+from drake_mm.pipeline.validation import check_physics, check_scenario
 
 
 def _waypoint_tracking(times):
@@ -47,7 +47,7 @@ def test_an_end_effector_starting_below_the_floor_is_refused():
                           plant=SimpleNamespace(num_bodies=lambda: 1))
     with pytest.raises(ScenarioError, match=r"initial_q = .*starts at z = -0\.02 m, "
                                             r"below the floor"):
-        _check_physics(sc, kin)
+        check_physics(sc, kin)
 
 
 def _model_with(tmp_path, old, new):

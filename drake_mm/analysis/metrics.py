@@ -136,7 +136,7 @@ def _rms(x):
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
 
 
-def _chi_hat_settling(chi, k90) -> dict:
+def chi_hat_settling(chi, k90) -> dict:
     """How far each theta_hat_i still moves over the samples from ``k90`` on, relative
     to its final magnitude, and how many change sign during the run."""
     last = chi[k90:]
@@ -210,7 +210,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
         "chi_hat_final": [float(x) for x in chi[-1]],
         "chi_hat_relative_change_last_10pct": float(
             np.linalg.norm(chi[-1] - chi[k90]) / max(np.linalg.norm(chi[-1]), 1e-12)),
-        **_chi_hat_settling(chi, k90),
+        **chi_hat_settling(chi, k90),
         "rms_v_tilde": _rms(np.linalg.norm(v_c[:, :2] - v[:, :2], axis=1)),
         "slip_max_m_s": float(slip.max()),
         "slip_bound_excess_m_s": float(np.max(slip - (0.01 * u + 0.002))),

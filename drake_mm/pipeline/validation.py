@@ -64,6 +64,7 @@ from drake_mm.robot.kinematics import shared_kinematics
 __all__ = [
     "ScenarioError",
     "check_scenario",
+    "check_physics",
     "kinematics_for",
     "platform_footprint",
     "null_space_kept",
@@ -390,7 +391,7 @@ def _check_reach(sc, z_range) -> None:
                                z_range)
 
 
-def _check_physics(sc, kin) -> None:
+def check_physics(sc, kin) -> None:
     """What no robot can do: waypoint times closer than the controller's period (the
     spline between them would ask km and 1e13 x the limits), an arm pose whose end
     effector starts below the floor, and a model whose bodies have a negative or
@@ -632,7 +633,7 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_links_above_floor(scenario, kin)
     _check_reference_numbers(scenario)
     _check_reach(scenario, arm_height_range(kin))
-    _check_physics(scenario, kin)
+    check_physics(scenario, kin)
     _check_initial_error(scenario, kin)
     _check_leakage(scenario)
     _check_obstacles(scenario, kin)
