@@ -75,6 +75,43 @@ def test_a_run_that_raises_is_reported_not_raised():
     assert "duration" in result["reason"]
 
 
+def test_a_resolved_run_is_not_checked_again_in_the_worker(monkeypatch):
+    """What a batch submits is resolved (resolved=True): the worker rebuilds the facts
+    and runs it without the checks; unresolved text is checked there."""
+    import drake_mm.pipeline.resolve as resolve_module
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("checked again")
+
+    monkeypatch.setattr(resolve_module, "check_scenario", refuse)
+    ran = execute_run(_scenario_text("trusted", duration=0.05), resolved=True)
+    assert ran["outcome"] == "ran", ran.get("reason")
+    checked = execute_run(_scenario_text("checked", duration=0.05))
+    assert checked["outcome"] == "error" and "checked again" in checked["reason"]
+
+
+def test_a_batch_resolves_a_request_before_submitting_it(tmp_path):
+    """An unresolved request (built by hand) is resolved in the batch's process: one its
+    model refuses is an invalid row, never submitted."""
+    from drake_mm.studies.sweep.batch import run_batch
+    from drake_mm.studies.sweep_spec import RunRequest, scenario_key
+
+    sc = load_scenario(experiment_path("trajectory_tracking"))
+    sc.name, sc.duration = "run0000", 1.0
+    sc.initial_q = [0.0, 0.0, 0.0, 0.0, 5.0, 0.0]       # theta_2 beyond its joint limit
+    text = dump_scenario(sc)
+    req = RunRequest(index=0, run_id="run0000", scenario=sc, scenario_yaml=text,
+                     key=scenario_key(text), values={})
+    result = run_batch([req], tmp_path / "runs", workers=1, progress=False,
+                       runner=_never)
+    (row,) = result.rows
+    assert row["status"] == "invalid" and "initial_q" in row["stopped_because"]
+
+
+def _never(*args):
+    raise AssertionError("submitted")
+
+
 def test_csv_round_trip(tmp_path):
     rows = [{"index": 0, "run_id": "run0000", "compensator.mode": "adaptive",
              "initial_q": [0.1, -0.2], "status": "complete", "complete": True,

@@ -200,6 +200,9 @@ class RunRequest:
         (:func:`content_key`): a finished run with the same key is not redone.
     values : the varied values of this run (case, grid fields, drawn fields, sample).
     invalid : the validation message when the scenario cannot be run, else None.
+    resolved : whether ``scenario`` is resolved (every default filled, checked:
+        :func:`~drake_mm.pipeline.resolve.resolve`); a batch resolves the others before
+        it submits them, and a worker checks nothing again.
     """
 
     index: int
@@ -209,6 +212,7 @@ class RunRequest:
     key: str
     values: dict
     invalid: str | None = None
+    resolved: bool = False
 
 
 # ----------------------------------------------------------------------------
@@ -481,9 +485,9 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True,
     spec : the :class:`SweepSpec`.
     sweep_dir : folder the relative ``base`` paths start from (the sweep file's).
     duration : if given, every run's duration (s), set last.
-    check : run :func:`drake_mm.pipeline.validation.check_scenario` on each run; a
-        scenario it refuses becomes a run with ``invalid`` set (recorded as failed,
-        never submitted).
+    check : resolve each run (:func:`drake_mm.pipeline.resolve.resolve`); a scenario
+        it refuses becomes a run with ``invalid`` set (recorded as failed, never
+        submitted).
     progress : if given, called as ``progress(done, total)`` after each run (the
         expansion and its checks take tens of milliseconds a run: minutes for a large
         sweep).
@@ -495,7 +499,7 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True,
         take, a missing base file, two identical runs).
     """
     from drake_mm.pipeline.scenario import dump_scenario, load_scenario
-    from drake_mm.pipeline.validation import check_scenario
+    from drake_mm.pipeline.resolve import resolve
 
     _check_spec(spec)
     bases: dict = {}
@@ -548,9 +552,11 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True,
                 key = content_key(sc)
                 sc.name = run_id
                 sc.description = ", ".join(f"{f} = {v}" for f, v in values.items())
+                resolved = False
                 if check and invalid is None:
                     try:
-                        check_scenario(sc)
+                        sc = resolve(sc).scenario
+                        resolved = True
                     except ValueError as err:  # ScenarioError: recorded, not raised
                         invalid = str(err)
                 text = dump_scenario(sc)
@@ -562,7 +568,7 @@ def expand_sweep(spec: SweepSpec, sweep_dir=".", *, duration=None, check=True,
                 seen[key] = run_id
                 runs.append(RunRequest(index=index, run_id=run_id, scenario=sc,
                                        scenario_yaml=text, key=key, values=values,
-                                       invalid=invalid))
+                                       invalid=invalid, resolved=resolved))
                 index += 1
                 if progress is not None:
                     progress(index, total)

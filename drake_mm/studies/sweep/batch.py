@@ -68,9 +68,19 @@ class BatchResult:
 
 def requests_from_scenarios(scenarios) -> list[RunRequest]:
     """Requests for given scenarios (e.g. ``drake-mm run --jobs``): each run keeps the
-    scenario's name as its id and folder."""
+    scenario's name as its id and folder.  Each scenario is resolved here
+    (:func:`~drake_mm.pipeline.resolve.resolve`; a resolved one is taken as it is): a
+    worker receives the resolved scenario and checks nothing again.
+
+    Raises
+    ------
+    ScenarioError
+        For a scenario that its model refuses (before any run starts).
+    """
+    from drake_mm.pipeline.resolve import resolve
     from drake_mm.pipeline.scenario import dump_scenario
 
+    scenarios = [resolve(sc).scenario for sc in scenarios]
     names = [sc.name for sc in scenarios]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -80,8 +90,20 @@ def requests_from_scenarios(scenarios) -> list[RunRequest]:
     for i, sc in enumerate(scenarios):
         text = dump_scenario(sc)
         out.append(RunRequest(index=i, run_id=sc.name, scenario=sc, scenario_yaml=text,
-                              key=scenario_key(text), values={}))
+                              key=scenario_key(text), values={}, resolved=True))
     return out
+
+
+def _resolved_request(req):
+    """``req`` with its scenario resolved (its YAML text the resolved scenario's)."""
+    import dataclasses
+
+    from drake_mm.pipeline.resolve import resolve
+    from drake_mm.pipeline.scenario import dump_scenario
+
+    sc = resolve(req.scenario).scenario
+    return dataclasses.replace(req, scenario=sc, scenario_yaml=dump_scenario(sc),
+                               resolved=True)
 
 
 def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False,
@@ -143,6 +165,12 @@ def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False
                     summaries[req.run_id] = json.loads((run_dir / "summary.json").read_text())
                 skipped += 1
                 continue
+        if not req.resolved:   # a worker checks nothing: resolved here, refused as invalid
+            try:
+                req = _resolved_request(req)
+            except ValueError as err:
+                rows[req.index] = failed_row(req, "invalid", str(err), 0)
+                continue
         todo.append(req)
     prog = Progress(len(todo), bar=progress)
     say = log or prog.write
@@ -198,8 +226,8 @@ def _submit_all(client, todo, runs_dir, rows, summaries, prog, runner, figures, 
                 req = pending.popleft()
                 extra = () if runner is None else (runner,)
                 fut = client.submit(execute_isolated, req.scenario_yaml, figures, html,
-                                    *extra, key=f"drake_mm-run-{req.run_id}-{tag}",
-                                    pure=False)
+                                    *extra, resolved=True,   # (all of todo are)
+                                    key=f"drake_mm-run-{req.run_id}-{tag}", pure=False)
                 in_flight[fut] = req
             try:
                 done = wait(list(in_flight), timeout=1.0, return_when=first_completed).done

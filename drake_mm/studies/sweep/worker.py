@@ -12,6 +12,7 @@ sent to the workers by name, so the workers import them from here.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import signal
 import sys
@@ -43,8 +44,14 @@ def _rss_mb() -> float:
     return round(psutil.Process().memory_info().rss / 1e6, 1)
 
 
-def execute_run(scenario_yaml: str, figures: bool = False, html: bool = False) -> dict:
+def execute_run(scenario_yaml: str, figures: bool = False, html: bool = False,
+                resolved: bool = False) -> dict:
     """Run one scenario given as YAML text in this process; what goes back.
+
+    ``resolved``: the text is a resolved scenario's (a batch's requests are: see
+    :class:`~drake_mm.studies.sweep_spec.RunRequest`), whose facts are rebuilt without
+    a second check (:func:`~drake_mm.pipeline.resolve.trusted`); else it is resolved
+    here.
 
     Builds the scenario, runs it with :func:`drake_mm.pipeline.run.run_scenario` in
     a temporary folder and returns its files.  Never raises for a run that fails:
@@ -65,10 +72,12 @@ def execute_run(scenario_yaml: str, figures: bool = False, html: bool = False) -
         from pydrake.common.yaml import yaml_load_typed
 
         from drake_mm.analysis.metrics import true_error_metrics
+        from drake_mm.pipeline.resolve import resolve, trusted
         from drake_mm.pipeline.run import run_scenario
         from drake_mm.schema import Scenario
 
         scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml, defaults=Scenario())
+        scenario = trusted(scenario) if resolved else resolve(scenario)
         with tempfile.TemporaryDirectory(prefix="drake_mm_run_") as tmp:
             summary = run_scenario(scenario, tmp, figures=figures, html=html,
                                    progress=False)
@@ -184,10 +193,11 @@ def _in_own_process(runner, args):
 
 
 def execute_isolated(scenario_yaml: str, figures: bool = False, html: bool = False,
-                     runner=None) -> dict:
+                     runner=None, resolved: bool = False) -> dict:
     """The task a Dask worker runs for each run: ``runner`` (default
-    :func:`execute_run`) in a process of its own, tried again once if that process
-    dies (a pydrake abort), then reported as "crashed" with why it died.
+    :func:`execute_run`, told whether the text is ``resolved``) in a process of its
+    own, tried again once if that process dies (a pydrake abort), then reported as
+    "crashed" with why it died.
 
     The run's process is forked from a fork server that preloaded
     :mod:`drake_mm.studies.run_process`: the run starts from a clean process with
@@ -201,7 +211,7 @@ def execute_isolated(scenario_yaml: str, figures: bool = False, html: bool = Fal
     """
     start = time.perf_counter()
     worker, pid = _worker_identity()
-    runner = runner or execute_run
+    runner = runner or functools.partial(execute_run, resolved=resolved)
     deaths = []
     result = None
     for _ in range(1 + WORKER_DEATH_RETRIES):
