@@ -72,13 +72,15 @@ class ResolvedScenario:
         return (trusted, (self.scenario,))
 
 
-def trusted(scenario: Scenario) -> ResolvedScenario:
+def trusted(scenario: Scenario, estimate: RunEstimate | None = None) -> ResolvedScenario:
     """The facts of a scenario that has already been resolved (its defaults filled in,
     checked): for a sweep's worker, which receives what :func:`resolve` made. Nothing
-    is checked here."""
+    is checked here; ``estimate``: the run's, if already computed."""
     kin = kinematics_for(scenario.robot)
+    if estimate is None:
+        estimate = estimate_run(scenario, kin.na)
     return ResolvedScenario(
-        scenario=scenario, kinematics=kin, estimate=estimate_run(scenario, kin.na),
+        scenario=scenario, kinematics=kin, estimate=estimate,
         footprint=platform_footprint(kin), height_range=arm_height_range(kin),
         firmware_limits=robot_velocity_limits(scenario.robot, kin),
         avoidance_warning=null_space_avoidance_warning(scenario, kin))
@@ -99,5 +101,4 @@ def resolve(scenario) -> ResolvedScenario:
     if not isinstance(scenario, Scenario):
         raise TypeError(f"resolve takes a Scenario, not {type(scenario).__name__}")
     sc = copy.deepcopy(scenario)
-    check_scenario(sc)
-    return trusted(sc)
+    return trusted(sc, check_scenario(sc))

@@ -583,7 +583,7 @@ def _check_obstacles(sc, kin) -> None:
                 "allowed: obstacles clear of the platform at t = 0")
 
 
-def check_scenario(scenario, kinematics=None) -> None:
+def check_scenario(scenario, kinematics=None):
     """Fill in the model's values (:func:`~drake_mm.pipeline.model_defaults.fill_model_defaults`)
     and check ``scenario`` against its robot model, in place.
 
@@ -595,6 +595,10 @@ def check_scenario(scenario, kinematics=None) -> None:
     scenario : :class:`drake_mm.schema.Scenario`.
     kinematics : a :class:`MobileManipulatorKinematics` of ``scenario.robot.model_url``;
         default: built once per model_url and cached.
+
+    Returns
+    -------
+    The run's :class:`~drake_mm.pipeline.budget.RunEstimate` (the memory check's).
 
     Raises
     ------
@@ -638,6 +642,7 @@ def check_scenario(scenario, kinematics=None) -> None:
     _check_leakage(scenario)
     _check_obstacles(scenario, kin)
     _check_robot_build(scenario, kin)
+    return est
 
 
 #: Below this fraction of a unit omega_obs kept by eq. (8)'s null-space projector, the
