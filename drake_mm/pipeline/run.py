@@ -55,7 +55,7 @@ from drake_mm.common import atomic
 from drake_mm.common.atomic import StagedFolder, clean_stale, folder_lock, os_reason
 from drake_mm.common.errors import OutputError
 from drake_mm.pipeline.robot_notes import model_summary
-from drake_mm.pipeline.resolve import ResolvedScenario
+from drake_mm.pipeline.resolve import ResolvedScenario, resolve
 from drake_mm.pipeline.scenario import dump_scenario
 from drake_mm.pipeline.simulation import (
     clearance_with_checks,
@@ -430,7 +430,8 @@ def run_variants(base: Scenario, variants: dict, out_dir, *, duration=None,
 
     Returns
     -------
-    ``{key: (scenario, summary, log)}`` with the log as a dict of arrays (``log.npz``).
+    ``{key: (scenario, summary, log)}``: the resolved scenario that ran, its summary, and
+    its log as a dict of arrays (``log.npz``).
     """
     out = Path(out_dir)
     results = {}
@@ -440,6 +441,8 @@ def run_variants(base: Scenario, variants: dict, out_dir, *, duration=None,
         sc.name = name
         if duration is not None:
             sc.duration = duration
-        summary = run_scenario(sc, out, figures=figures, progress=progress)
-        results[key] = (sc, summary, dict(np.load(out / sc.name / "log.npz")))
+        resolved = resolve(sc)
+        summary = run_scenario(resolved, out, figures=figures, progress=progress)
+        results[key] = (resolved.scenario, summary,
+                        dict(np.load(out / sc.name / "log.npz")))
     return results
