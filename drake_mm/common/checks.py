@@ -74,3 +74,15 @@ def require(condition, message, error: type[Exception] = ValueError) -> None:
     """
     if not condition:
         raise error(str(message))
+
+
+def value_text(value) -> str:
+    """Compact text of a number or a (nested) list, as the error messages write them:
+    ``[3, -2, 1.5]``, ``0.508``."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(value_text(v) for v in value) + "]"
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return repr(value)
+    return f"{x:.6g}"

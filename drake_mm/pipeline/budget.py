@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.analysis.log_schema import SIGNALS
+from drake_mm.common.checks import value_text as _fmt
 from drake_mm.pipeline.scenario import ScenarioError
 
 __all__ = [
@@ -68,17 +69,6 @@ LOG_MEMORY_FACTOR = 3.0
 # ----------------------------------------------------------------------------
 # formatting
 # ----------------------------------------------------------------------------
-def _fmt(value) -> str:
-    """Compact text of a number or a (nested) list: [3, -2, 1.5]."""
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return repr(value)
-    return f"{x:.6g}"
-
-
 def _bytes(n: float) -> str:
     if not math.isfinite(n):
         return "unbounded"

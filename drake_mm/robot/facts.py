@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from drake_mm.common.checks import value_text
+
 __all__ = [
     "arm_height_range",
     "model_inertials",
@@ -172,10 +174,6 @@ def model_inertials(root):
         yield link.get("name"), mass, inertia
 
 
-def _num(x) -> str:
-    return f"{float(x):.6g}"
-
-
 def platform_footprint(kin):
     """The platform's footprint on the floor in its own frame, from the model.
 
@@ -196,10 +194,10 @@ def platform_footprint(kin):
         R, p = X_BG.rotation().matrix(), X_BG.translation()
         if isinstance(shape, Sphere):
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
-            names.append(f"sphere of radius {_num(shape.radius())} m")
+            names.append(f"sphere of radius {value_text(shape.radius())} m")
         elif isinstance(shape, Cylinder) and abs(abs(R[2, 2]) - 1) < 1e-9:
             shapes.append(("circle", p[:2].copy(), float(shape.radius())))
-            names.append(f"cylinder of radius {_num(shape.radius())} m")
+            names.append(f"cylinder of radius {value_text(shape.radius())} m")
         else:
             points = shape_outline(shape, X_BG)
             if points is None:
@@ -207,11 +205,11 @@ def platform_footprint(kin):
             hull = convex_hull(points[:, :2])
             shapes.append(("poly", hull))
             if isinstance(shape, Box):
-                names.append(f"{_num(shape.width())} x {_num(shape.depth())} m box")
+                names.append(f"{value_text(shape.width())} x {value_text(shape.depth())} m box")
             else:
                 extent = hull.max(axis=0) - hull.min(axis=0)
                 names.append(f"{type(shape).__name__.lower()} of "
-                             f"{_num(extent[0])} x {_num(extent[1])} m")
+                             f"{value_text(extent[0])} x {value_text(extent[1])} m")
     if not shapes:
         raise ValueError(
             f"the platform link {kin.indices.platform_body.name()!r} has no collision "
