@@ -55,3 +55,42 @@ def test_layouts_leave_room_for_the_platform_between_obstacles():
         gaps += [math.dist(a.position, b.position) - a.radius - b.radius
                  for i, a in enumerate(obs) for b in obs[i + 1:]]
     assert min(gaps) < width + 2 * params.margin
+
+
+def test_the_report_and_its_table_on_hand_made_rows(tmp_path):
+    """Four rows written as results.csv: the rates per reference and per obstacle count,
+    the contacts, the stops and the firmware line, counted by hand."""
+    from drake_mm.docs.tables import layout_numbers, layout_table
+    from drake_mm.studies.avoidance_study import main
+    from drake_mm.studies.sweep.results import write_csv
+
+    rows = [
+        {**GOOD, "index": 0, "case": "line", "obstacles": 2, "v_ref_over_firmware_samples": 0,
+         "v_ref_firmware_peak_ratio": 0.9},
+        {**GOOD, "index": 1, "run_id": "run0001", "case": "line", "obstacles": 3,
+         "rms_error_last_15pct_m": 0.02, "v_ref_firmware_peak_ratio": 1.0},
+        {**GOOD, "index": 2, "run_id": "run0002", "case": "path", "obstacles": 2,
+         "status": "blocked", "stopped_because": "safety layer: blocked",
+         "min_clearance_m": 0.05},
+        {**GOOD, "index": 3, "run_id": "run0003", "case": "path", "obstacles": 3,
+         "min_clearance_m": 0.3},
+    ]
+    write_csv(tmp_path / "results.csv", rows, ["case", "obstacles"])
+    (tmp_path / "runs").mkdir()
+    from drake_mm.studies.avoidance_study import study_report
+
+    report = study_report(tmp_path, figures=False)
+    assert report["overall"] == {"runs": 4, "successes": 2, "rate": 0.5}
+    assert report["per_obstacle_count"]["2"]["successes"] == 1
+    assert report["per_obstacle_count"]["3"] == {"runs": 2, "successes": 1, "rate": 0.5}
+    assert report["stopped"] == {"blocked": 1, "complete": 3}
+    assert report["contacts"] == 0 and report["v_ref_firmware_peak_ratio"] == 1.0
+    assert report["rms_last_15pct_of_failed_complete_m"] == [0.02]
+    table = layout_table(layout_numbers(tmp_path))
+    assert "| line | 2 | 1 | 50.0 % |" in table and "| all | 4 | 2 | **50.0 %** |" in table
+    assert "| success | 1 / 2 (50.0 %) | 1 / 2 (50.0 %) |" in table
+    assert "Stopped before the end: 1 (1 blocked)" in table
+    assert "minimum 50 mm" in table and "maximum 300 mm" in table
+    # the rate is the study's result: exit 0, unless a gate is asked for
+    assert main([str(tmp_path), "--no-figures"]) == 0
+    assert main([str(tmp_path), "--no-figures", "--min-rate", "0.95"]) == 1

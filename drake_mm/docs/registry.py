@@ -14,6 +14,7 @@ from drake_mm.docs.tables import (PAPER_FIGURES, PAPER_RUNS, budget_numbers, bud
                                   closed_loop_numbers, closed_loop_table,
                                   exit_status_line, exit_status_numbers, exit_status_table,
                                   fault_numbers, fault_table, identify_numbers,
+                                  layout_numbers, layout_table,
                                   identify_text, paper_numbers, paper_table, settling_table)
 
 #: Placeholders of the command templates: the interpreter, the artifact's output
@@ -237,7 +238,9 @@ ARTIFACTS = (
              (_run("sweep", "drake_mm/scenarios/sweeps/obstacle_layouts.yaml", "--out", OUT,
                    "--no-progress-bar", DURATION),
               (PYTHON, "-m", "drake_mm.studies.avoidance_study", OUT)), 3600.0,
-             copies=_figures("", ["avoidance_clearance", "avoidance_failures"])),
+             copies=_figures("", ["avoidance_clearance", "avoidance_failures"]),
+             numbers=layout_numbers,
+             tables=(Table("docs/obstacles.md", "layout-study", layout_table),)),
 )
 
 #: The artifacts by name.

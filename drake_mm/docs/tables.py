@@ -323,3 +323,49 @@ def exit_status_line(data) -> str:
     from drake_mm.common.exit_status import short_line
 
     return short_line(_statuses(data))
+
+
+def layout_numbers(out: Path) -> dict:
+    """``avoidance_study.json`` of :mod:`drake_mm.studies.avoidance_study` on the layout
+    sweep (the failures counted, not listed)."""
+    report = json.loads((out / "avoidance_study.json").read_text())
+    report["failures"] = len(report.get("failures", []))
+    return report
+
+
+def _percent(v: dict) -> str:
+    return f"{v['successes']} / {v['runs']} ({100 * v['rate']:.1f} %)"
+
+
+def layout_table(data: dict) -> str:
+    """The layout study's tables (docs/obstacles.md): success per reference and per
+    obstacle count, then contacts, stops, the firmware limits and the clearance."""
+    lines = ["| reference | runs | successes | rate |", "|---|---:|---:|---:|"]
+    for case, v in [*data["per_case"].items(), ("all", data["overall"])]:
+        rate = f"{100 * v['rate']:.1f} %"
+        lines.append(f"| {case} | {v['runs']} | {v['successes']} | "
+                     + (f"**{rate}**" if case == "all" else rate) + " |")
+    counts = data.get("per_obstacle_count", {})
+    if counts:
+        lines += ["", "| obstacles in the layout | " + " | ".join(counts) + " |",
+                  "|---|" + "---:|" * len(counts),
+                  "| success | " + " | ".join(_percent(v) for v in counts.values()) + " |"]
+    c = data.get("clearance_m") or {}
+    stopped = {k: v for k, v in data.get("stopped", {}).items() if k != "complete"}
+    peak = data.get("v_ref_firmware_peak_ratio")
+    lines += ["", f"Runs with a contact: **{data['contacts']}** of {data['overall']['runs']}. "
+              f"Stopped before the end: {sum(stopped.values())}"
+              + (" (" + ", ".join(f"{v} {k}" for k, v in stopped.items()) + ")"
+                 if stopped else "")
+              + f". Samples of v_ref beyond the firmware limits: "
+              f"{data.get('v_ref_over_firmware_samples', 0)}"
+              + (f" (peak {peak:.2f} × as sent)" if peak is not None else "") + "."]
+    if c:
+        lines[-1] += (f" Clearance over the runs: minimum {1e3 * c['min']:.0f} mm, 5th "
+                      f"percentile {1e3 * c['p5']:.0f} mm, median {1e3 * c['median']:.0f} "
+                      f"mm, maximum {1e3 * c['max']:.0f} mm.")
+    rms = data.get("rms_last_15pct_of_failed_complete_m") or []
+    if rms:
+        lines[-1] += (f" The {len(rms)} complete runs that failed ended "
+                      f"{1e3 * rms[0]:.1f}–{1e3 * rms[-1]:.0f} mm RMS over their last 15 %.")
+    return "\n".join(lines)

@@ -9,8 +9,9 @@ each run by the rule below and writes, in the sweep's folder:
 - ``avoidance_study.md``: the same as a table;
 - ``avoidance_clearance.png``: the clearance distribution per case, and the success
   rate per case and per obstacle count;
-- ``avoidance_failures.png``: the top view of every failed run (platform's path, the
-  end-effector's, the obstacles, the platform at its closest approach).
+- ``avoidance_failures.png``: the top view of every failed run, or without a failure of
+  the six runs that came closest to an obstacle (platform's path, the end-effector's,
+  the obstacles, the platform at its closest approach).
 
 The rule (a run is a success when all hold)
 -------------------------------------------
@@ -117,19 +118,19 @@ def _top_view(ax, run_dir: Path, row: dict, reasons) -> None:
     ax.tick_params(labelsize=6)
 
 
-def _failures_figure(failures, runs_dir: Path, path: Path):
+def _failures_figure(failures, runs_dir: Path, path: Path, title: str | None = None):
     from matplotlib.figure import Figure
 
     n = len(failures)
     cols = min(3, n)
     rows = math.ceil(n / cols)
-    fig = Figure(figsize=(4.2 * cols, 3.4 * rows), layout="constrained")
+    fig = Figure(figsize=(4.2 * cols, 2.6 * rows), layout="constrained")
     for i, (row, reasons) in enumerate(failures):
         ax = fig.add_subplot(rows, cols, i + 1)
         _top_view(ax, runs_dir / row["run_id"], row, reasons)
         if i == 0:
             ax.legend(fontsize=6, loc="best")
-    fig.suptitle("Failed layouts: top view (platform box at its closest approach)")
+    fig.suptitle(title or "Failed layouts: top view (platform box at its closest approach)")
     fig.savefig(path, dpi=110)
     return path
 
@@ -193,6 +194,20 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
                      "t": _num(r, "blocked_t")} for r in rows if r.get("status") == "blocked"],
         "per_case": {c: _rate([r for r in rows if (r.get("case") or "") == c])
                      for c in cases},
+        "per_obstacle_count": {str(n): _rate([r for r in rows
+                                              if int(_num(r, "obstacles", 0)) == n])
+                               for n in sorted({int(_num(r, "obstacles", 0))
+                                                for r in rows})},
+        "stopped": {status: sum(r.get("status") == status for r in rows)
+                    for status in sorted({r.get("status") or "" for r in rows})},
+        "v_ref_over_firmware_samples": int(sum(_num(r, "v_ref_over_firmware_samples", 0.0)
+                                               for r in rows)),
+        "v_ref_firmware_peak_ratio": float(np.nanmax(
+            [_num(r, "v_ref_firmware_peak_ratio") for r in rows] + [math.nan])) if any(
+            r.get("v_ref_firmware_peak_ratio") not in (None, "") for r in rows) else None,
+        "rms_last_15pct_of_failed_complete_m": sorted(
+            _num(r, "rms_error_last_15pct_m") for r, _ in failures
+            if r.get("status") == "complete"),
         "clearance_m": ({"min": float(finite.min()), "median": float(np.median(finite)),
                          "p5": float(np.percentile(finite, 5)), "max": float(finite.max())}
                         if len(finite) else {}),
@@ -215,18 +230,36 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
         if failures:
             _failures_figure(failures[:12], sweep_dir / "runs",
                              sweep_dir / "avoidance_failures.png")
+        else:   # no failure: the runs that came closest, where the layer worked hardest
+            closest = sorted((r for r in rows if math.isfinite(_num(r, "min_clearance_m"))),
+                             key=lambda r: _num(r, "min_clearance_m"))[:6]
+            _failures_figure([(r, [f"clearance {1e3 * _num(r, 'min_clearance_m'):.0f} mm"])
+                              for r in closest], sweep_dir / "runs",
+                             sweep_dir / "avoidance_failures.png",
+                             title="No failed layout: the six closest approaches, top view "
+                                   "(platform box at its closest approach)")
     return report
 
 
 def main(argv=None) -> int:
-    """``python -m drake_mm.studies.avoidance_study SWEEP_DIR``: print the rates."""
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("usage: python -m drake_mm.studies.avoidance_study SWEEP_DIR", file=sys.stderr)
-        return 2
-    report = study_report(argv[0])
-    print((Path(argv[0]) / "avoidance_study.md").read_text())
-    return 0 if report["overall"]["rate"] >= 0.95 else 1
+    """``python -m drake_mm.studies.avoidance_study SWEEP_DIR [--min-rate R]
+    [--no-figures]``: print
+    the rates; exit status 1 when ``--min-rate`` is given and the success rate is below
+    it (a gate), else 0 (the rate is the study's result, not an error)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m drake_mm.studies.avoidance_study",
+                                     description="the layout study's report")
+    parser.add_argument("sweep_dir")
+    parser.add_argument("--min-rate", type=float, default=None,
+                        help="exit 1 below this success rate (0-1)")
+    parser.add_argument("--no-figures", action="store_true", help="the report only")
+    args = parser.parse_args(argv)
+    report = study_report(args.sweep_dir, figures=not args.no_figures)
+    print((Path(args.sweep_dir) / "avoidance_study.md").read_text())
+    if args.min_rate is not None and report["overall"]["rate"] < args.min_rate:
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
