@@ -73,7 +73,7 @@ def test_the_report_and_its_table_on_hand_made_rows(tmp_path):
          "status": "blocked", "stopped_because": "safety layer: blocked",
          "min_clearance_m": 0.05},
         {**GOOD, "index": 3, "run_id": "run0003", "case": "path", "obstacles": 3,
-         "min_clearance_m": 0.3},
+         "min_clearance_m": 0.3, "v_ref_limit_events": 7},
     ]
     write_csv(tmp_path / "results.csv", rows, ["case", "obstacles"])
     (tmp_path / "runs").mkdir()
@@ -91,6 +91,7 @@ def test_the_report_and_its_table_on_hand_made_rows(tmp_path):
     assert "| success | 1 / 2 (50.0 %) | 1 / 2 (50.0 %) |" in table
     assert "Stopped before the end: 1 (1 blocked)" in table
     assert "minimum 50 mm" in table and "maximum 300 mm" in table
+    assert "limit event, in 1 runs" in table
     # the rate is the study's result: exit 0, unless a gate is asked for
     assert main([str(tmp_path), "--no-figures"]) == 0
     assert main([str(tmp_path), "--no-figures", "--min-rate", "0.95"]) == 1

@@ -359,7 +359,10 @@ def layout_table(data: dict) -> str:
                  if stopped else "")
               + f". Samples of v_ref beyond the firmware limits: "
               f"{data.get('v_ref_over_firmware_samples', 0)}"
-              + (f" (peak {peak:.2f} × as sent)" if peak is not None else "") + "."]
+              + (f" (peak {peak:.2f} × as sent)" if peak is not None else "") + "; "
+              f"the compensator's demand reached them and was saturated, each sample "
+              f"counted as a limit event, in {data.get('runs_with_v_ref_limit_events', 0)} "
+              "runs."]
     if c:
         lines[-1] += (f" Clearance over the runs: minimum {1e3 * c['min']:.0f} mm, 5th "
                       f"percentile {1e3 * c['p5']:.0f} mm, median {1e3 * c['median']:.0f} "

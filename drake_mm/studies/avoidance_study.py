@@ -202,6 +202,8 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
                     for status in sorted({r.get("status") or "" for r in rows})},
         "v_ref_over_firmware_samples": int(sum(_num(r, "v_ref_over_firmware_samples", 0.0)
                                                for r in rows)),
+        "runs_with_v_ref_limit_events": sum(bool(_num(r, "v_ref_limit_events", 0.0))
+                                            for r in rows),
         "v_ref_firmware_peak_ratio": float(np.nanmax(
             [_num(r, "v_ref_firmware_peak_ratio") for r in rows] + [math.nan])) if any(
             r.get("v_ref_firmware_peak_ratio") not in (None, "") for r in rows) else None,
