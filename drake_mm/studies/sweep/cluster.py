@@ -157,6 +157,10 @@ def connect(workers=None, scheduler=None, *, log=print):
               # a run at a time per worker: nothing to steal, nothing to profile
               "distributed.scheduler.work-stealing": False,
               "distributed.worker.profile.enabled": False}
+    # The sweep speaks in its own lines: distributed's INFO lines (in this process the
+    # scheduler's and the client's, once LocalCluster's silencing of its start is over)
+    # include tracebacks of comms closed while the workers stop, e.g. after a hang-up.
+    quiet = _QuietDistributed()
     if scheduler is None:
         n = workers or default_workers()
         import logging
@@ -200,6 +204,23 @@ def connect(workers=None, scheduler=None, *, log=print):
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=20)
+        quiet.restore()
+
+
+class _QuietDistributed:
+    """``distributed``'s logger at WARNING at least while a sweep's client lives (its
+    level before, restored by :meth:`restore`)."""
+
+    def __init__(self):
+        import logging
+
+        self._logger = logging.getLogger("distributed")
+        self._level = self._logger.level
+        if self._logger.getEffectiveLevel() < logging.WARNING:
+            self._logger.setLevel(logging.WARNING)
+
+    def restore(self) -> None:
+        self._logger.setLevel(self._level)
 
 
 def _check_workers(client, log) -> None:
