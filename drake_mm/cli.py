@@ -518,7 +518,7 @@ def _run_jobs(files, out: Path, args) -> int:
         return 2
     try:
         with _locked_runs(out, runs, args.wait):
-            return run_scenarios([r.scenario for r in runs], out, workers=args.jobs,
+            return run_scenarios([r.resolved for r in runs], out, workers=args.jobs,
                                  figures=not args.no_figures, html=args.html,
                                  progress="off" if args.quiet else None)
     except (SweepError, FolderBusy) as err:
