@@ -140,6 +140,21 @@ def _start_resource_tracker_ignoring_hangup() -> None:
 
 @contextlib.contextmanager
 def connect(workers=None, scheduler=None, *, log=print):
+    """A Dask client and its :class:`ClusterInfo`, as :func:`_connect` makes them, with
+    ``distributed``'s logger at WARNING at least until it is closed: the sweep speaks
+    in its own lines, and distributed's INFO lines in this process (the scheduler's and
+    the client's, once LocalCluster's silencing of its start is over) include
+    tracebacks of comms closed while the workers stop, e.g. after a hang-up."""
+    quiet = _QuietDistributed()
+    try:
+        with _connect(workers, scheduler, log=log) as connected:
+            yield connected
+    finally:
+        quiet.restore()
+
+
+@contextlib.contextmanager
+def _connect(workers=None, scheduler=None, *, log=print):
     """A Dask client: to ``scheduler`` if given, else to an embedded LocalCluster of
     ``workers`` single-threaded worker processes (default: the core count).
 
@@ -157,10 +172,6 @@ def connect(workers=None, scheduler=None, *, log=print):
               # a run at a time per worker: nothing to steal, nothing to profile
               "distributed.scheduler.work-stealing": False,
               "distributed.worker.profile.enabled": False}
-    # The sweep speaks in its own lines: distributed's INFO lines (in this process the
-    # scheduler's and the client's, once LocalCluster's silencing of its start is over)
-    # include tracebacks of comms closed while the workers stop, e.g. after a hang-up.
-    quiet = _QuietDistributed()
     if scheduler is None:
         n = workers or default_workers()
         import logging
@@ -204,7 +215,6 @@ def connect(workers=None, scheduler=None, *, log=print):
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=20)
-        quiet.restore()
 
 
 class _QuietDistributed:
