@@ -183,6 +183,7 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
     cases = list(dict.fromkeys(r.get("case") or "" for r in rows))
     failures = [(r, why) for r in rows if (why := judge(r))]
     clear = np.array([_num(r, "min_clearance_m") for r in rows])
+    peaks = [p for r in rows if math.isfinite(p := _num(r, "v_ref_firmware_peak_ratio"))]
     finite = clear[np.isfinite(clear)]
     report = {
         "rule": {"complete": True, "contact": "none (no collision, clearance > 0)",
@@ -204,9 +205,7 @@ def study_report(sweep_dir, *, figures: bool = True) -> dict:
                                                for r in rows)),
         "runs_with_v_ref_limit_events": sum(bool(_num(r, "v_ref_limit_events", 0.0))
                                             for r in rows),
-        "v_ref_firmware_peak_ratio": float(np.nanmax(
-            [_num(r, "v_ref_firmware_peak_ratio") for r in rows] + [math.nan])) if any(
-            r.get("v_ref_firmware_peak_ratio") not in (None, "") for r in rows) else None,
+        "v_ref_firmware_peak_ratio": max(peaks) if peaks else None,
         "rms_last_15pct_of_failed_complete_m": sorted(
             _num(r, "rms_error_last_15pct_m") for r, _ in failures
             if r.get("status") == "complete"),
