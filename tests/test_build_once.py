@@ -66,3 +66,30 @@ def test_resolving_leaves_the_given_scenario_as_it_was():
     assert dump_scenario(sc) == before
     assert resolve(resolved) is resolved
     assert resolved.scenario.controller.W == [1.0] * (2 + 7)  # the model's 7 joints
+
+
+import math
+
+import pytest
+
+
+@pytest.mark.parametrize("file, section, field, value", [
+    ("trajectory_tracking", "controller", "K", [1.0, 1.0]),          # 3 values needed
+    ("trajectory_tracking", "controller", "W", [1.0] * 4),           # 2 + na = 5 needed
+    ("trajectory_tracking", "controller", "period", 0.0),
+    ("trajectory_tracking", "compensator", "H", [33.4]),
+    ("trajectory_tracking", "compensator", "mode", "bogus"),
+    ("obstacle_avoidance", "obstacle_avoidance", "B", 0.0),
+    ("obstacle_avoidance", "obstacle_avoidance", "K", math.nan),
+    ("obstacle_avoidance", "sensor", "max_range", 0.0),
+    ("obstacle_avoidance", "sensor", "model", "sonar"),
+    ("path_following", "reference", "v_P", 0.0),
+    ("path_following", "reference", "k1", -1.0),
+])
+def test_resolve_names_the_controller_field(file, section, field, value):
+    # The blocks check none of these values: resolving the scenario is where each is
+    # refused, once, with the field named.
+    sc = load_scenario(EXPERIMENTS / f"{file}.yaml")
+    setattr(getattr(sc, section), field, value)
+    with pytest.raises(ValueError, match=rf"\b{section}\.{field}\b"):
+        resolve(sc)

@@ -150,14 +150,11 @@ def test_random_inputs_and_states_by_hand(mode, impl):
 
 
 def test_validation(impl):
-    # The parameters are validated by the schema; the constructor only asserts.
+    # The parameters are validated by the schema, when the scenario is resolved.
     with pytest.raises(ValueError, match="mode"):
         CompensatorParams(mode="bogus").validate()
     with pytest.raises(ValueError, match=r"\bH\b"):
         CompensatorParams(H=[33.4]).validate()
-    for chi_hat0 in (CHI_HAT0[:5], np.full(6, np.nan)):
-        with pytest.raises(ValueError):
-            make_dynamic_compensator(CompensatorParams(), chi_hat0, NA, impl)
     with pytest.raises(ValueError):
         make_dynamic_compensator(CompensatorParams(bound=AdaptationBound(physical=False)),
                                  CHI_HAT0, NA, "bogus")

@@ -252,14 +252,10 @@ def test_the_cpp_filter_runs_no_python(impl, monkeypatch):
 
 
 def test_validation(impl):
-    # The parameters are validated by the schema; the constructor only asserts.
+    # The parameters are validated by the schema, when the scenario is resolved.
     with pytest.raises(ValueError, match=r"\bB\b"):
         ObstacleAvoidanceParams(B=0.0).validate()
     with pytest.raises(ValueError, match=r"\br\b"):
         ObstacleAvoidanceParams(r=-1.0).validate()
-    for bad in (ObstacleAvoidanceParams(B=0.0), ObstacleAvoidanceParams(r=-1.0),
-                ObstacleAvoidanceParams(K=math.nan)):
-        with pytest.raises(ValueError):
-            make_impedance_filter(bad, impl)
     with pytest.raises(ValueError):
         make_impedance_filter(ObstacleAvoidanceParams(), "bogus")

@@ -238,22 +238,17 @@ def test_singular_configuration_gives_a_finite_damped_command(controller):
     ("limits", [1.0, 2.0, 1.5, 1.5, -1.5]),
 ])
 def test_validation_names_the_field(kinematics, field, value):
-    # The parameters are validated once per run (scenario validation); the block
-    # does not re-validate, it refuses invalid ones (an assertion for wrong sizes,
-    # the law's own gain check for non-positive gains), naming the field.
+    # The parameters are validated once per run, when the scenario is resolved
+    # (test_resolve_names_the_controller_field); the block does not check them again.
     params = KinematicControllerParams(**{field: value})
     with pytest.raises(ValueError, match=rf"\b{field}\b"):
         params.validate(kinematics.na)
-    with pytest.raises(ValueError, match=rf"\b{field}\b"):
-        KinematicController(kinematics, params)
 
 
 def test_validation_of_period(kinematics):
     params = KinematicControllerParams(period=0.0)
     with pytest.raises(ValueError, match=r"\bperiod\b"):
         params.validate(kinematics.na)
-    with pytest.raises(ValueError, match=r"\bperiod\b"):
-        KinematicController(kinematics, params)
 
 
 def test_the_block_runs_the_law_objects(controller):

@@ -123,7 +123,7 @@ def test_appear_time_in_the_future_hides_the_obstacle(robot):
 
 
 def test_validation():
-    # The schema checks the values (once per run); the block only asserts them.
+    # The schema checks the values (once per run, when the scenario is resolved).
     with pytest.raises(ValueError, match="sensor.max_range"):
         RangeSensorParams(max_range=0.0).validate()
     with pytest.raises(ValueError, match="sensor.period"):
@@ -136,8 +136,9 @@ def test_validation():
         RangeSensorParams(field_of_view_deg=400.0).validate()
     with pytest.raises(ValueError, match="sensor.mount"):
         RangeSensorParams(mount=[0.2, 0.0]).validate()
-    with pytest.raises(ValueError):
-        RangeSensor(RangeSensorParams(max_range=0.0))
+    # The scanner model needs the platform's frame, the obstacles' prisms and a mount.
+    with pytest.raises(ValueError, match="platform_frame_id"):
+        RangeSensor(RangeSensorParams(model="scanner"))
 
 
 # -- the forward laser scanner (the default model) ------------------------------------

@@ -274,11 +274,12 @@ def test_point_behind_the_start_gives_s_min():
 
 
 def test_invalid_path_reference_arguments():
-    # validated with the scenario (reference.v_P, reference.k1); asserted by the block
-    with pytest.raises(ValueError, match="v_P"):
-        PathReference(PaperPath(), v_P=0.0, k1=K1, period=PERIOD)
-    with pytest.raises(ValueError, match="k1"):
-        PathReference(PaperPath(), v_P=V_P, k1=-1.0, period=PERIOD)
+    # reference.v_P and reference.k1 are checked when the scenario is resolved
+    # (test_validation.py); the block refuses what is not a path, and a bad window.
+    with pytest.raises(TypeError, match="must be a Path"):
+        PathReference([[0.0, 0.0, 0.0]], v_P=V_P, k1=K1, period=PERIOD)
+    with pytest.raises(ValueError, match="n_samples"):
+        PathReference(PaperPath(), v_P=V_P, k1=K1, period=PERIOD, n_samples=2)
 
 
 def test_k1_zero_is_constant_speed():

@@ -65,8 +65,7 @@ from drake_mm.control.laws.compensation import PlatformCompensationLaw
 from drake_mm.control.laws.composite_adaptation import N_PREDICTION_FILTERS
 from drake_mm.control.laws.platform_model import N_CHI_PLATFORM
 from drake_mm.robot.subsystem import robot_velocity_limits
-from drake_mm.schema import MODES, CompensatorParams
-from drake_mm.common.checks import require
+from drake_mm.schema import CompensatorParams
 
 
 def platform_com_offset(kinematics, theta) -> float:
@@ -110,15 +109,12 @@ def dynamic_compensator_block(params: CompensatorParams, chi_hat0, na: int, *,
     """
     nv = 2 + na
     chi_hat0 = np.asarray(chi_hat0, dtype=float)
-    require(chi_hat0.shape == (N_CHI_PLATFORM,) and np.isfinite(chi_hat0).all(), chi_hat0)
-    require(params.mode in MODES, params.mode)
     if params.bound.physical and b is None:
         raise ValueError("compensator.bound.physical needs b, the robot's centre of mass "
                          "ahead of the wheel axle (robot_terms), or bound.physical: false")
     box = params.bound.projection_box(chi_hat0, b)
     if limits is not None:
         limits = np.asarray(limits, dtype=float)
-        require(limits.shape == (nv,) and np.all(limits > 0), limits)
     composite = params.composite.enabled
     law = PlatformCompensationLaw(
         params.H, params.K_v, params.L_v, params.gamma, params.Gamma, box=box,

@@ -41,20 +41,11 @@ from drake_mm.control.laws.impedance import (
     repulsion,
 )
 from drake_mm.schema import ObstacleAvoidanceParams
-from drake_mm.common.checks import require
-
-
-def _assert_valid(params: ObstacleAvoidanceParams) -> None:
-    """The parameters are checked by ``ObstacleAvoidanceParams.validate``; this only asserts."""
-    p = params
-    values = np.array([p.r, p.k_uobs, p.k_wobs, p.I, p.B, p.K], dtype=float)
-    require(np.all(np.isfinite(values) & (values > 0.0)), params)
 
 
 def impedance_filter_block(params: ObstacleAvoidanceParams) -> LawBlock:
     """The ports and laws of the filter: inputs ``d``, ``alpha`` (1 each), state
     [y_u, y_u', y_w, y_w'], output ``v_obs`` = [y_u, y_w] (see the module docstring)."""
-    _assert_valid(params)
     p = params
 
     def dynamics(x, d, alpha):

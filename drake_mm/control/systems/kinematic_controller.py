@@ -37,7 +37,6 @@ import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from drake_mm.common.checks import require
 from drake_mm.common.errors import Divergence, NonFiniteSignal, check_finite
 from drake_mm.common.timing import SAMPLE_OFFSET
 from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
@@ -81,16 +80,11 @@ class KinematicController(LeafSystem):
 
     def __init__(self, kinematics, params: KinematicControllerParams,
                  max_error: float = np.inf):
-        """``params`` must be valid for the robot (``params.validate(kinematics.na)``,
-        done once per run by the scenario's validation); only asserted here."""
+        """``params`` must be valid for the robot: ``params.validate(kinematics.na)``,
+        done once per run when the scenario is resolved; not checked again here."""
         super().__init__()
         self._max_error = float(max_error)
         na = kinematics.na
-        for name, size in (("K", 3), ("L_K", 3), ("D", 2 + na), ("L_D", 2 + na),
-                           ("W", 2 + na), ("k_v", na), ("theta_d", na), ("limits", 2 + na)):
-            require(np.shape(getattr(params, name)) == (size,),
-                    f"controller.{name} = {getattr(params, name)}: needs {size} values")
-        require(params.period > 0, f"controller.period = {params.period}: must be > 0")
         self._kin = kinematics
         self._nv = 2 + na
         self._T = float(params.period)

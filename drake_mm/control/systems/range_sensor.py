@@ -148,8 +148,6 @@ class RangeSensor(LeafSystem):
                  obstacle_ids=(), platform_frame_id=None, prisms=None, mount=None,
                  footprint=None, appear_times=None, nq: int = 6):
         super().__init__()
-        require(params.max_range > 0 and params.period > 0, params)
-        require(params.model in ("scanner", "all_round"), params)
         self._model = params.model
         self._platform = list(platform_geometry_ids)
         self._obstacles = list(obstacle_ids)

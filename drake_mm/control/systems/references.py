@@ -174,8 +174,8 @@ class PathReference(LeafSystem):
     Parameters
     ----------
     path : drake_mm.control.laws.paths.Path
-    v_P : m/s, > 0; k1 : 1/m, >= 0 (validated with the scenario, asserted here).
-    period : s, the sampling period of the update of s.
+    v_P : m/s, > 0; k1 : 1/m, >= 0; period : s, the sampling period of the update of
+        s.  All three are checked when the scenario is resolved, not here.
     window_back, window_fwd : extent of the search window in units of s.  Default:
         ``d = max(20 period v_P / |P'(s_min)|, 0.02 (s_max - s_min))`` back and ``2 d``
         ahead (a few controller periods of travel at v_P, at least 2 % of the path).
@@ -191,10 +191,7 @@ class PathReference(LeafSystem):
                  n_samples: int = 33, max_extensions: int = DEFAULT_MAX_EXTENSIONS,
                  stop_distance: float = DEFAULT_STOP_DISTANCE):
         super().__init__()
-        require(isinstance(path, Path), f"path = {path!r}: must be a Path")
-        require(np.isfinite(v_P) and v_P > 0, f"v_P = {v_P}: must be > 0")
-        require(np.isfinite(k1) and k1 >= 0, f"k1 = {k1}: must be >= 0")
-        require(np.isfinite(period) and period > 0, f"period = {period}: must be > 0")
+        require(isinstance(path, Path), f"path = {path!r}: must be a Path", TypeError)
         self._path = path
         self._v_P = float(v_P)
         self._k1 = float(k1)
@@ -205,10 +202,12 @@ class PathReference(LeafSystem):
         self._back = float(window_back if window_back is not None else back)
         self._fwd = float(window_fwd if window_fwd is not None else fwd)
         require(self._back >= 0 and self._fwd >= 0 and self._back + self._fwd > 0,
-                (self._back, self._fwd))
+                f"window_back, window_fwd = {self._back}, {self._fwd}: both must be >= 0, "
+                "their sum > 0")
         self._n = int(n_samples)
         self._max_extensions = int(max_extensions)
-        require(self._n >= 3 and self._max_extensions >= 0, (n_samples, max_extensions))
+        require(self._n >= 3, f"n_samples = {n_samples}: must be >= 3")
+        require(self._max_extensions >= 0, f"max_extensions = {max_extensions}: must be >= 0")
         m = path.dim
         self._h = self.DeclareVectorInputPort("h", m)
         # [s, initialized]
