@@ -1,4 +1,5 @@
-"""The package's layers: imports only run downward, and never in a circle.
+"""The package's layers: imports only run downward, never in a circle, and no small
+module stands apart from the one module that uses it.
 
 Layers, lowest first (a module may import its own layer and the ones below):
 common -> control.laws -> schema -> robot -> control.systems -> analysis -> pipeline ->
@@ -129,3 +130,53 @@ def test_the_checker_catches_an_upward_import(tmp_path):
     assert _layer("drake_mm.pipeline.run") > _layer("drake_mm.analysis.metrics")
     assert _layer("drake_mm.control.laws.paths") < _layer("drake_mm.schema")
     assert _layer("drake_mm.control.systems.references") > _layer("drake_mm.robot.model")
+
+
+#: A module shorter than this many lines, used by one module of its own folder only,
+#: could live inside that module.
+SMALL_MODULE_LINES = 120
+
+
+def _lines(module: str, package: Path = PACKAGE) -> int:
+    base = package.parent.joinpath(*module.split("."))
+    path = base.with_suffix(".py") if base.with_suffix(".py").exists() else base / "__init__.py"
+    return len(path.read_text().splitlines())
+
+
+def _folder(module: str) -> str:
+    return module.rsplit(".", 1)[0]
+
+
+def _could_live_inside(graph, package: Path = PACKAGE):
+    """(module, its one user) for each small module of the package that a single other
+    module of its own folder imports: the module could be a part of its user.  Package
+    ``__init__`` modules are not counted (a folder's index, not a part)."""
+    users = {m: [u for u, deps in graph.items() if m in deps] for m in graph}
+    return sorted((m, us[0]) for m, us in users.items()
+                  if len(us) == 1 and _folder(us[0]) == _folder(m)
+                  and not (package.parent.joinpath(*m.split(".")) / "__init__.py").exists()
+                  and _lines(m, package) < SMALL_MODULE_LINES)
+
+
+def test_no_small_module_used_by_one_other_of_its_folder():
+    parts = _could_live_inside(_imports())
+    assert parts == [], "small modules that could live inside their only user: " + ", ".join(
+        f"{m} (in {u})" for m, u in parts)
+
+
+def test_the_part_check_finds_a_module_that_could_live_inside_its_user(tmp_path):
+    # b (3 lines) is used only by a in its own folder: found.  c is used by a and b; d is
+    # used only by a module of another folder; e is long: none of these is found.
+    pkg = tmp_path / "drake_mm"
+    common, robot = pkg / "common", pkg / "robot"
+    for folder in (common, robot):
+        folder.mkdir(parents=True)
+        (folder / "__init__.py").write_text("")
+    (common / "a.py").write_text("from drake_mm.common import b, c, e\n")
+    (common / "b.py").write_text("from drake_mm.common import c\n\nX = 1\n")
+    (common / "c.py").write_text("Y = 2\n")
+    (common / "d.py").write_text("Z = 3\n")
+    (common / "e.py").write_text("W = 4\n" * SMALL_MODULE_LINES)
+    (robot / "f.py").write_text("from drake_mm.common import d\n")
+    graph = _imports(pkg)
+    assert _could_live_inside(graph, pkg) == [("drake_mm.common.b", "drake_mm.common.a")]

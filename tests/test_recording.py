@@ -2,14 +2,14 @@
 
 Drake logs ``Meshcat listening for connections at http://localhost:7000`` when a
 Meshcat starts; a recorded run's server is gone when the command ends, so the run
-prints where ``meshcat.html`` goes instead (:mod:`drake_mm.analysis.recording`).
+prints where ``meshcat.html`` goes instead (:mod:`drake_mm.analysis.viewer`).
 """
 
 import logging
 import subprocess
 import sys
 
-from drake_mm.analysis.recording import SERVER_LINE, without_server_line
+from drake_mm.analysis.viewer import SERVER_LINE, without_server_line
 
 
 def test_a_html_run_prints_the_page_not_the_server(tmp_path):

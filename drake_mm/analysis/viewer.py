@@ -20,22 +20,34 @@ and returns Meshcat's standalone page (``Meshcat.StaticHtml``: the viewer's scri
 and the animation inlined, no network needed) with the scenario's name as its title
 and a caption naming the lines.  Blue #0072B2 and orange #E69F00 are a pair told apart
 with every common colour-vision deficiency (Okabe and Ito).
+
+The Meshcat the run records into is made by :func:`recording_meshcat`, without Drake's
+server line: Drake's ``Meshcat`` starts a server and logs ``Meshcat listening for
+connections at http://localhost:PORT`` (through the Python logger ``drake``), but a run
+with ``--html`` only records the animation into ``meshcat.html``, a page that plays on
+its own, and its server goes when the command ends, so that line would point the reader
+at a page that is gone.  :func:`recording_meshcat` drops it and prints where the
+recording goes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import html
+import logging
 import math
 import re
+import sys
 
 import numpy as np
 from pydrake.geometry import Rgba, Sphere
 from pydrake.math import RigidTransform
 
 __all__ = ["DESIRED_PATH", "EE_TRACE_PATH", "MIN_ASPECT", "PLATFORM_TRACE_PATH", "TARGET_PATH",
-           "TRACE_PIECES", "VIEW_ASPECT", "VIEW_ELEVATION_DEG", "VIEW_FOV_DEG",
-           "decorate", "framing_camera", "robot_width_fraction", "start_camera",
-           "static_html", "trace_pieces"]
+           "SERVER_LINE", "TRACE_PIECES", "VIEW_ASPECT", "VIEW_ELEVATION_DEG",
+           "VIEW_FOV_DEG", "decorate", "framing_camera", "recording_meshcat",
+           "robot_width_fraction", "start_camera", "static_html", "trace_pieces",
+           "without_server_line"]
 
 #: Vertical field of view of Meshcat's default perspective camera (degrees).
 VIEW_FOV_DEG = 75.0
@@ -387,3 +399,54 @@ def static_html(meshcat, log, title: str, *, description: str = "",
         raise ValueError("Meshcat's page has no <body>: cannot add the caption")
     return (page[:body.end()] + "\n  " + _caption(title, description, problem)
             + page[body.end():])
+
+
+#: The start of Drake's line when a Meshcat starts its server.
+SERVER_LINE = "Meshcat listening for connections"
+
+
+class _DropServerLine(logging.Filter):
+    """Drops the ``drake`` logger's server line, keeps every other record."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.getMessage()).startswith(SERVER_LINE)
+
+
+@contextlib.contextmanager
+def without_server_line():
+    """Within the block, Drake's ``Meshcat listening ...`` line is not logged."""
+    logger = logging.getLogger("drake")
+    drop = _DropServerLine()
+    logger.addFilter(drop)
+    try:
+        yield
+    finally:
+        logger.removeFilter(drop)
+
+
+def recording_meshcat(page, *, announce: bool = True, stream=None):
+    """A Meshcat for recording a run into ``page``, without Drake's server line.
+
+    Parameters
+    ----------
+    page : path-like
+        Where the run's ``meshcat.html`` will be once the run is in place (named in
+        the line printed instead of Drake's).
+    announce : bool
+        Print that line (False: print nothing, as a quiet run).
+    stream : file-like, optional
+        Where that line goes (default: ``sys.stdout``).
+
+    Returns
+    -------
+    pydrake.geometry.Meshcat
+        On localhost, at the first free port from 7000.
+    """
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    with without_server_line():
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+    if announce:
+        print(f"recording the animation into {page} (written at the end of the run; "
+              "open the file, no server needed)", file=stream or sys.stdout, flush=True)
+    return meshcat

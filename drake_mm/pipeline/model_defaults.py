@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_mm.pipeline.scenario import ScenarioError
-from drake_mm.robot.facts import is_shipped_model
+from drake_mm.robot.facts import is_shipped_model, wheel_speed_limits
 
 __all__ = [
     "PAPER_JOINT_LIMIT",
@@ -81,7 +81,7 @@ def fill_model_defaults(sc, kin) -> dict:
     and on a user's model also
 
     - ``robot.firmware_limits``: from the drive wheels' velocity limits, radius and track
-      (:func:`drake_mm.robot.base_data.wheel_speed_limits`), where the model has them;
+      (:func:`drake_mm.robot.facts.wheel_speed_limits`), where the model has them;
     - ``chi_true``: identified from the model with the arm at theta_d
       (:func:`drake_mm.robot.identification.identified_chi`, cached per model).
 
@@ -129,8 +129,6 @@ def fill_model_defaults(sc, kin) -> dict:
     if not own:
         return filled
     if list(sc.robot.firmware_limits) == list(RobotConfig().firmware_limits):
-        from drake_mm.robot.base_data import wheel_speed_limits
-
         wheels = wheel_speed_limits(kin)
         if wheels is not None:
             sc.robot.firmware_limits = [float(wheels.u_max), float(wheels.omega_max)]

@@ -287,7 +287,7 @@ def _write_run(given, stage: Path, run_dir: Path, final: FinalWrite,
         doing = "building the diagram"
         meshcat = None
         if html:  # recorded into meshcat.html; its server goes with the process
-            from drake_mm.analysis.recording import recording_meshcat
+            from drake_mm.analysis.viewer import recording_meshcat
 
             meshcat = recording_meshcat(run_dir / "meshcat.html", announce=progress)
         run = prepare_run(given, meshcat=meshcat) if live is None else live.prepare()
