@@ -22,6 +22,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.common.checks import require
+from drake_mm.common.progress import ProgressDisplay
 from drake_mm.pipeline.collisions import (
     Collision,
     CollisionMonitor,
@@ -195,40 +196,29 @@ class RunProgress:
 
     def __init__(self, name: str, duration: float, enabled: bool):
         self._name, self._duration, self._enabled = name, duration, enabled
-        self._start = time.perf_counter()
-        self._bar = None
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=duration, desc=f"  {name}", unit="s sim", file=sys.stderr,
-                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s "
-                                        "simulated [{elapsed}<{remaining}]", dynamic_ncols=True)
+        self._display = ProgressDisplay(
+            duration, bar=None if enabled else False, stream=sys.stderr, desc=f"  {name}",
+            unit="s sim", bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s "
+                                     "simulated [{elapsed}<{remaining}]")
 
     def note(self, t: float, what: str) -> None:
         """Say ``what`` happened at simulated time ``t`` (s): a line of its own."""
-        if not self._enabled:
-            return
-        text = f"  [{self._name}] t = {t:6.1f} s: {what}"
-        if self._bar is not None:
-            self._bar.write(text, file=sys.stderr)
-        else:
-            print(text, file=sys.stderr, flush=True)
+        if self._enabled:
+            self._display.write(f"  [{self._name}] t = {t:6.1f} s: {what}")
 
     def update(self, t: float) -> None:
         """The simulation has reached ``t`` (s): the bar moves on, or a progress line."""
         if not self._enabled:
             return
-        if self._bar is not None:
-            self._bar.update(t - self._bar.n)
+        if self._display.has_bar:
+            self._display.advance_to(t)
             return
-        wall = time.perf_counter() - self._start
-        print(f"  [{self._name}] t = {t:6.1f} / {self._duration:.1f} s   wall {wall:6.1f} s",
-              file=sys.stderr, flush=True)
+        self._display.write(f"  [{self._name}] t = {t:6.1f} / {self._duration:.1f} s   "
+                            f"wall {self._display.elapsed():6.1f} s")
 
     def close(self) -> None:
         """End the bar (nothing without one)."""
-        if self._bar is not None:
-            self._bar.close()
+        self._display.close()
 
 
 def simulate(run: RunDiagram, *, progress: bool = True, chunk: float = 5.0, advance=None,

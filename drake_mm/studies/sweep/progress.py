@@ -3,7 +3,8 @@
 This module holds :class:`ExpansionProgress` (the expansion and checking of a large
 sweep's runs, a line every few seconds once it takes long) and :class:`Progress` (the
 runs of a batch: done, failed and the ETA, as a tqdm bar on a terminal or one plain
-line per run), with :func:`format_duration`, the ``1m05s`` text of both.
+line per run, drawn by :class:`drake_mm.common.progress.ProgressDisplay`, the display
+a single run's progress uses too).
 """
 
 from __future__ import annotations
@@ -12,18 +13,10 @@ import math
 import sys
 import time
 
+from drake_mm.common.progress import ProgressDisplay, format_duration
 from drake_mm.studies.sweep.results import FAILED
 
-__all__ = ["EXPANSION_EVERY_S", "EXPANSION_QUIET_S", "ExpansionProgress", "Progress",
-           "format_duration"]
-
-def format_duration(seconds) -> str:
-    """``42s``, ``1m05s``; ``?`` for None or a non-finite number."""
-    if seconds is None or not math.isfinite(seconds):
-        return "?"
-    seconds = round(seconds)
-    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
-
+__all__ = ["EXPANSION_EVERY_S", "EXPANSION_QUIET_S", "ExpansionProgress", "Progress"]
 
 #: Seconds of a sweep's expansion before its progress is shown, and between lines.
 EXPANSION_QUIET_S, EXPANSION_EVERY_S = 5.0, 10.0
@@ -64,7 +57,6 @@ class ExpansionProgress:
               file=self._stream if self._stream is not None else sys.stderr, flush=True)
 
 
-# Apart from simulation.RunProgress (one run's simulated s): this counts a batch's runs.
 class Progress:
     """Runs done / failed / ETA: a tqdm bar on a terminal, else one plain line per run.
 
@@ -77,32 +69,24 @@ class Progress:
     """
 
     def __init__(self, total: int, *, bar=None, stream=None, label="runs"):
-        self.stream = stream if stream is not None else sys.stderr
         self.total, self.done, self.failed = total, 0, 0
-        self.start = time.perf_counter()
-        self._bar = None
         self.quiet = bar == "off"
-        if self.quiet:
-            bar = False
-        if bar is None:
-            bar = bool(getattr(self.stream, "isatty", lambda: False)())
-        if bar and total:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, file=self.stream, unit="run", desc=label,
-                             dynamic_ncols=True)
+        self._display = ProgressDisplay(total, bar=False if self.quiet else bar,
+                                        stream=stream, unit="run", desc=label)
+        self.stream = self._display.stream
 
     def eta(self):
+        """Wall seconds left at the mean pace so far (None before the first run)."""
         if not self.done:
             return None
-        return (time.perf_counter() - self.start) / self.done * (self.total - self.done)
+        return self._display.elapsed() / self.done * (self.total - self.done)
 
     def update(self, row: dict) -> None:
+        """One more run ended, as ``row`` (its results row)."""
         self.done += 1
         self.failed += row["status"] in FAILED
-        if self._bar is not None:
-            self._bar.set_postfix_str(f"failed {self.failed}", refresh=False)
-            self._bar.update(1)
+        if self._display.has_bar:
+            self._display.advance_to(self.done, postfix=f"failed {self.failed}")
             return
         if self.quiet:
             return
@@ -118,11 +102,9 @@ class Progress:
               file=self.stream, flush=True)
 
     def write(self, text: str) -> None:
-        if self._bar is not None:
-            self._bar.write(text, file=self.stream)
-        else:
-            print(text, file=self.stream, flush=True)
+        """A message of its own line (above the bar when there is one)."""
+        self._display.write(text)
 
     def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
+        """End the bar (nothing without one)."""
+        self._display.close()
