@@ -120,7 +120,6 @@ def fastest_channel(station, context) -> str:
     [u, omega, theta_dot ...] furthest beyond its firmware limit at ``context`` (a
     diverging velocity loop shows there first), or "" if every one is within it."""
     from drake_mm.robot.sensors import encoder_velocities
-    from drake_mm.robot.subsystem import robot_velocity_limits
 
     robot = station.robot
     plant, idx = robot.plant, robot.indices
@@ -128,7 +127,7 @@ def fastest_channel(station, context) -> str:
         pc = plant.GetMyContextFromRoot(context)
         q, qd = plant.GetPositions(pc), plant.GetVelocities(pc)
         v = encoder_velocities(qd[idx.qd_index], q[idx.q_index][2])
-        limits = robot_velocity_limits(station.scenario.robot, robot.kinematics)
+        limits = station.resolved.firmware_limits
     except Exception:  # noqa: BLE001 - a diagnostic must not raise
         return ""
     if not np.all(np.isfinite(v)):

@@ -36,7 +36,6 @@ from drake_mm.pipeline.limit_events import LimitEvents, channel_names
 from drake_mm.pipeline.resolve import resolve
 from drake_mm.pipeline.station import Station, build_station
 from drake_mm.pipeline.stop_signals import StopSignal
-from drake_mm.robot.subsystem import robot_velocity_limits
 
 
 @dataclasses.dataclass
@@ -120,7 +119,7 @@ def add_run_systems(station: Station, *, meshcat=None,
     limit_loggers = {}
     for name, port, limits, period in (
             ("v_ref", "v_ref_demand",
-             robot_velocity_limits(scenario.robot, station.kinematics),
+             station.resolved.firmware_limits,
              scenario.robot.time_step),
             ("v_c", "v_c", np.asarray(scenario.controller.limits, dtype=float),
              scenario.controller.period)):
@@ -184,7 +183,7 @@ def collect_log(run: RunDiagram, context) -> dict:
         block = data[:, cols]
         out[name] = block[:, 0].copy() if block.shape[1] == 1 else block.copy()
     kin = run.station.kinematics
-    out["firmware_limits"] = robot_velocity_limits(run.scenario.robot, kin)
+    out["firmware_limits"] = np.array(run.station.resolved.firmware_limits)
     out["arm_points"] = np.array([kin.arm_points(q) for q in out["q"]]).reshape(
         len(out["t"]), kin.na + 1, 3)
     return out

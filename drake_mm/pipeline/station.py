@@ -29,7 +29,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.analysis.log_schema import logged_signals
 from drake_mm.common.law_blocks import set_initial_state
-from drake_mm.control.systems.dynamic_compensator import make_dynamic_compensator, robot_terms
+from drake_mm.control.systems.dynamic_compensator import (
+    make_dynamic_compensator,
+    platform_com_offset,
+)
 from drake_mm.control.systems.impedance_filter import make_impedance_filter
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.control.systems.range_sensor import (
@@ -70,6 +73,8 @@ class Station:
     robot : the :class:`~drake_mm.robot.subsystem.Robot` inside it.
     scenario : the (validated) scenario it was built from.
     chi_hat0 : the compensator's initial estimate.
+    resolved : the :class:`~drake_mm.pipeline.resolve.ResolvedScenario` it was built
+        from (the model's facts: kinematics, firmware limits, footprint).
     events : ``(time, apply(root_context), description)`` to apply during the run.
     noise_sources : random sources to seed (sensor-noise faults).
     safety_filter : the safety layer's :class:`~drake_mm.control.systems.safety_layer.SafetyFilter`
@@ -80,6 +85,7 @@ class Station:
     robot: object
     scenario: Scenario
     chi_hat0: np.ndarray
+    resolved: ResolvedScenario
     events: list = dataclasses.field(default_factory=list)
     noise_sources: list = dataclasses.field(default_factory=list)
     safety_filter: object = None
@@ -190,8 +196,8 @@ def build_station(resolved: ResolvedScenario, *, reference=None) -> Station:
     # The firmware limits of v_ref (its saturation) and the centre of mass's offset b
     # (the physical set's signs) from the robot's model, the arm at theta_d.
     compensator = builder.AddSystem(make_dynamic_compensator(
-        scenario.compensator, chi_hat0, na, impl,
-        **robot_terms(scenario.robot, kinematics, ctrl_p.theta_d)))
+        scenario.compensator, chi_hat0, na, impl, limits=resolved.firmware_limits,
+        b=platform_com_offset(kinematics, ctrl_p.theta_d)))
 
     # What the controller sees of the robot: odometry and encoders, noisy on request.
     noise = scenario.faults.noise
@@ -246,7 +252,8 @@ def build_station(resolved: ResolvedScenario, *, reference=None) -> Station:
     diagram.set_name(f"motion_control_{scenario.name}")
     events = payload_events(robot.plant, robot.indices.platform_body,
                             scenario.faults.payload, scenario.duration)
-    return Station(diagram=diagram, robot=robot, scenario=scenario, chi_hat0=chi_hat0,
+    return Station(diagram=diagram, robot=robot, scenario=scenario, resolved=resolved,
+                   chi_hat0=chi_hat0,
                    events=events, noise_sources=noise_sources, safety_filter=safety_filter)
 
 
