@@ -77,33 +77,31 @@ def requests_from_scenarios(scenarios) -> list[RunRequest]:
     ScenarioError
         For a scenario that its model refuses (before any run starts).
     """
-    from drake_mm.pipeline.resolve import resolve
-    from drake_mm.pipeline.scenario import dump_scenario
+    from drake_mm.pipeline.resolve import ResolvedScenario
 
-    scenarios = [resolve(sc).scenario for sc in scenarios]
-    names = [sc.name for sc in scenarios]
+    names = [(sc.scenario if isinstance(sc, ResolvedScenario) else sc).name
+             for sc in scenarios]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise SweepError(f"two runs named {dup}: each run writes OUT/NAME/, give the "
                          "scenarios different names")
-    out = []
-    for i, sc in enumerate(scenarios):
-        text = dump_scenario(sc)
-        out.append(RunRequest(index=i, run_id=sc.name, scenario=sc, scenario_yaml=text,
-                              key=scenario_key(text), values={}, resolved=True))
-    return out
+    return [_resolved_request(RunRequest(index=i, run_id=name, scenario=sc, scenario_yaml="",
+                                         key="", values={}), rekey=True)
+            for i, (name, sc) in enumerate(zip(names, scenarios))]
 
 
-def _resolved_request(req):
-    """``req`` with its scenario resolved (its YAML text the resolved scenario's)."""
+def _resolved_request(req, *, rekey: bool = False):
+    """``req`` with its scenario resolved (its YAML text the resolved scenario's; with
+    ``rekey``, its key that text's too)."""
     import dataclasses
 
     from drake_mm.pipeline.resolve import resolve
     from drake_mm.pipeline.scenario import dump_scenario
 
     sc = resolve(req.scenario).scenario
-    return dataclasses.replace(req, scenario=sc, scenario_yaml=dump_scenario(sc),
-                               resolved=True)
+    text = dump_scenario(sc)
+    return dataclasses.replace(req, scenario=sc, scenario_yaml=text, resolved=True,
+                               key=scenario_key(text) if rekey else req.key)
 
 
 def run_batch(requests, runs_dir, *, workers=None, scheduler=None, figures=False,
