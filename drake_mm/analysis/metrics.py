@@ -128,11 +128,14 @@ def _model_platform_shapes(model_url) -> list:
     return shared_kinematics(model_url).platform_collision_shapes()
 
 
-def _second_half(t):
+def second_half(t):
+    """The mask of the samples in the second half of the times ``t`` (the metrics' RMS
+    window)."""
     return t >= t[0] + 0.5 * (t[-1] - t[0])
 
 
-def _rms(x):
+def rms(x) -> float:
+    """The root mean square of ``x`` (NaN for no sample)."""
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
 
 
@@ -188,7 +191,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
     if len(t) < 2:
         return {"error": "fewer than two samples logged"}
     e = np.linalg.norm(log["h_tilde"], axis=1)
-    half = _second_half(t)
+    half = second_half(t)
     limits = np.asarray(scenario.controller.limits, dtype=float)
     v_c, v_ref, v = log["v_c"], log["v_ref"], log["v"]
     chi = log["chi_hat"]
@@ -200,8 +203,8 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
     m = {
         "final_error_m": float(e[-1]),
         "max_error_m": float(e.max()),
-        "rms_error_second_half_m": _rms(e[half]),
-        "rms_error_last_15pct_m": _rms(e[t >= t[0] + 0.85 * (t[-1] - t[0])]),
+        "rms_error_second_half_m": rms(e[half]),
+        "rms_error_last_15pct_m": rms(e[t >= t[0] + 0.85 * (t[-1] - t[0])]),
         "command_peak_ratio": float(np.max(np.abs(v_c) / limits)),
         "v_ref_peak_ratio": float(np.max(np.abs(v_ref) / limits)),
         "scaling_count": int(np.max(log["scaling_count"])),
@@ -211,7 +214,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
         "chi_hat_relative_change_last_10pct": float(
             np.linalg.norm(chi[-1] - chi[k90]) / max(np.linalg.norm(chi[-1]), 1e-12)),
         **chi_hat_settling(chi, k90),
-        "rms_v_tilde": _rms(np.linalg.norm(v_c[:, :2] - v[:, :2], axis=1)),
+        "rms_v_tilde": rms(np.linalg.norm(v_c[:, :2] - v[:, :2], axis=1)),
         "slip_max_m_s": float(slip.max()),
         "slip_bound_excess_m_s": float(np.max(slip - (0.01 * u + 0.002))),
         "theta_final": [float(x) for x in theta],
@@ -236,7 +239,7 @@ def compute_metrics(log: dict, scenario, *, clearance=None, platform_shapes=None
         m["theta1_fraction_of_way"] = float((theta[0] - start) / (theta_d[0] - start)) \
             if theta_d[0] != start else 1.0
     if "rho" in log:
-        m["rms_rho_second_half_m"] = _rms(np.asarray(log["rho"])[half])
+        m["rms_rho_second_half_m"] = rms(np.asarray(log["rho"])[half])
         hdot = np.gradient(log["h"], t, axis=0)
         m["mean_speed_m_s"] = float(np.mean(np.linalg.norm(hdot, axis=1)[half]))
         m["mean_v_hd_m_s"] = float(np.mean(np.linalg.norm(log["v_hd"], axis=1)[half]))
@@ -255,8 +258,8 @@ def true_error_metrics(log: dict) -> dict:
     t = np.asarray(log["t"])
     if len(t) < 2:
         return {}
-    half = _second_half(t)
+    half = second_half(t)
     e = np.linalg.norm(log["h_d"] - log["h"], axis=1)
     v_tilde = np.linalg.norm(log["v_c"][:, :2] - log["v"][:, :2], axis=1)
-    return {"true_rms_error_m": _rms(e), "true_rms_error_second_half_m": _rms(e[half]),
-            "rms_v_tilde_second_half": _rms(v_tilde[half])}
+    return {"true_rms_error_m": rms(e), "true_rms_error_second_half_m": rms(e[half]),
+            "rms_v_tilde_second_half": rms(v_tilde[half])}

@@ -29,6 +29,7 @@ from pathlib import Path as FilePath
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from drake_mm.analysis.metrics import rms, second_half
 from drake_mm.common.atomic import write_json
 from drake_mm.control.laws.paths import (
     closest_point_global,
@@ -60,8 +61,7 @@ class BudgetRow:
     error: np.ndarray
 
     def rms_second_half(self) -> float:
-        half = self.t >= self.t[0] + 0.5 * (self.t[-1] - self.t[0])
-        return float(np.sqrt(np.mean(self.error[half] ** 2)))
+        return rms(self.error[second_half(self.t)])
 
     def final(self) -> float:
         return float(self.error[-1])
