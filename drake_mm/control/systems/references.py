@@ -243,7 +243,8 @@ class PathReference(LeafSystem):
         if not np.isfinite(h).all():
             check_finite(self.get_name(), "h", h, context.get_time())
         s_prev, initialized = context.get_discrete_state(self._s_state).get_value()
-        # The laws' bodies: the parameters were checked at construction, h just above.
+        # The laws' bodies, without their argument checks: the parameters were checked
+        # when the scenario was resolved and at construction, h just above.
         if initialized:
             s = closest_point_local_body(self._path, h, s_prev, self._back, self._fwd,
                                          self._n, self._max_extensions)
