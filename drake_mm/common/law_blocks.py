@@ -36,7 +36,12 @@ import math
 from typing import Callable
 
 import numpy as np
-from pydrake.symbolic import DecomposeAffineExpressions, Expression, MakeVectorVariable
+from pydrake.symbolic import (
+    DecomposeAffineExpressions,
+    Expression,
+    ExpressionKind,
+    MakeVectorVariable,
+)
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, Multiplexer, SymbolicVectorSystem
 
@@ -250,6 +255,11 @@ def build_python(block: LawBlock) -> PythonLawSystem:
     return system
 
 
+def _same(a, b) -> bool:
+    """Whether the expression lists ``a`` and ``b`` are the same, entry by entry."""
+    return len(a) == len(b) and all(x.EqualTo(y) for x, y in zip(a, b))
+
+
 def _used(names, u, expressions) -> list:
     """The signals among ``names`` whose variables (``u[name]``) appear in ``expressions``."""
     free = set()
@@ -319,7 +329,15 @@ def build_symbolic(block: LawBlock):
         """One system for ``outputs`` (name -> expressions) reading the signals among
         ``candidates`` they use; returns its port per output.  An affine law becomes an
         AffineSystem (its matrices read off the expressions), any other a
-        SymbolicVectorSystem."""
+        SymbolicVectorSystem.  Outputs with the same expressions as an earlier one are
+        that one's port (computed once)."""
+        unique, alias = {}, {}
+        for name, exprs in outputs.items():
+            alias[name] = next((other for other, seen in unique.items()
+                                if _same(seen, exprs)), name)
+            if alias[name] == name:
+                unique[name] = exprs
+        outputs = unique
         flat = [e for exprs in outputs.values() for e in exprs]
         names = _used(candidates, variables, dynamics + flat)
         stacked = (np.concatenate([variables[n] for n in names]) if names
@@ -335,11 +353,13 @@ def build_symbolic(block: LawBlock):
         if names:  # a SymbolicVectorSystem without input has no input port
             feed(system, names)
         if len(outputs) == 1:
-            return {next(iter(outputs)): system.get_output_port()}
-        demux = builder.AddNamedSystem(f"{system_name}_outputs",
-                                       Demultiplexer([len(e) for e in outputs.values()]))
-        builder.Connect(system.get_output_port(), demux.get_input_port())
-        return {name: demux.get_output_port(k) for k, name in enumerate(outputs)}
+            port = {next(iter(outputs)): system.get_output_port()}
+        else:
+            demux = builder.AddNamedSystem(f"{system_name}_outputs",
+                                           Demultiplexer([len(e) for e in outputs.values()]))
+            builder.Connect(system.get_output_port(), demux.get_input_port())
+            port = {name: demux.get_output_port(k) for k, name in enumerate(outputs)}
+        return {name: port[alias[name]] for name in alias}
 
     def expressions(name, out, x, given=None):
         """``out``'s expressions; ``given``: signals whose expressions replace their
@@ -351,12 +371,10 @@ def build_symbolic(block: LawBlock):
     if block.num_states:
         n = block.num_states
         x = MakeVectorVariable(n, "x")
-        variables.update({name: MakeVectorVariable(stage.size, name)
-                          for name, stage in block.stages.items()})
         signals = [*block.inputs, *block.stages]
-        dynamics = _expressions(_trace(block.dynamics, x, **{k: variables[k] for k in signals}),
-                                n, f"{block.name} dynamics")
     if block.num_states and not block.stages:
+        dynamics = _expressions(_trace(block.dynamics, x, **variables), n,
+                                f"{block.name} dynamics")
         ports.update(add(f"{block.name}_law", x, dynamics,
                          {name: expressions(name, out, x)
                           for name, out in block.outputs.items()}, signals))
@@ -369,36 +387,71 @@ def build_symbolic(block: LawBlock):
         rest = {name: out for name, out in block.outputs.items() if name not in own}
         last = {name: max((later.index(r) for r in out.reads if r in later), default=None)
                 for name, out in rest.items()}
+        # What the functions are traced on: an input's or a stage's variables, but a
+        # stage's constant entries as the constants themselves (its system does not give
+        # them, and the expressions reading them are simplified by them).
+        traced = {name: variables[name] for name in block.inputs}
+        full, values = {}, {}  # a stage's expressions: all of them, those its system gives
+        for name, stage in block.stages.items():
+            full[name] = _expressions(
+                _trace(stage.fn, x, **{r: traced[r] for r in stage.reads}), stage.size,
+                f"{block.name}.{name}")
+            fresh = MakeVectorVariable(stage.size, name)
+            constant = [e.get_kind() == ExpressionKind.Constant for e in full[name]]
+            if all(constant):  # a system must give something: the entries as they are
+                constant = [False] * stage.size
+            traced[name] = np.array([e if c else Expression(v) for e, c, v in
+                                     zip(full[name], constant, fresh)], dtype=object)
+            variables[name] = np.array([v for v, c in zip(fresh, constant) if not c],
+                                       dtype=object)
+            values[name] = [e for e, c in zip(full[name], constant) if not c]
+        dynamics = _expressions(_trace(block.dynamics, x, **traced), n,
+                                f"{block.name} dynamics")
 
-        def stage_values(name):
-            stage = block.stages[name]
-            return _expressions(_trace(stage.fn, x, **{r: variables[r] for r in stage.reads}),
-                                stage.size, f"{block.name}.{name}")
+        def traced_output(name, given=None):
+            out = block.outputs[name]
+            reads = {r: traced[r] for r in out.reads}
+            reads.update({r: v for r, v in (given or {}).items() if r in reads})
+            return _expressions(_trace(out.fn, x, **reads), out.size, f"{block.name}.{name}")
 
+        # The systems after the law: each later stage's (with the outputs whose last stage
+        # it is, computed from the stage's expressions) and one for the outputs that read
+        # no later stage.
+        plans = []
+        for k, name in enumerate(later):
+            given = {name: np.array(full[name], dtype=object)}
+            plans.append((f"{block.name}_{name}", name,
+                          {name: values[name], **{out: traced_output(out, given)
+                                                  for out in rest if last[out] == k}}))
+        tail = {name: traced_output(name) for name in rest if last[name] is None}
+        if tail:
+            plans.append((f"{block.name}_outputs", None, tail))
+        # Each of those systems reads from the law only the state entries it uses.
+        index = {v.get_id(): i for i, v in enumerate(x)}
+        slices = []
+        for system_name, _, outputs in plans:
+            free = {v.get_id() for exprs in outputs.values() for e in exprs
+                    for v in e.GetVariables()}
+            used = sorted(index[i] for i in free if i in index)
+            slices.append(f"{_STATE}[{system_name}]")
+            variables[slices[-1]] = np.array([x[i] for i in used], dtype=object)
         law = add(f"{block.name}_law", x, dynamics,
-                  {_STATE_PORT: [Expression(v) for v in x],
-                   **{name: stage_values(name) for name in of_state},
+                  {**{key: [Expression(v) for v in variables[key]]
+                      for key in slices if len(variables[key])},
+                   **{name: values[name] for name in of_state},
                    **{name: expressions(name, out, x) for name, out in own.items()}},
                   signals)
-        sources[_STATE] = law.pop(_STATE_PORT)
-        for name in of_state:
-            sources[name] = law.pop(name)
+        for name in [*slices, *of_state]:
+            if name in law:
+                sources[name] = law.pop(name)
         ports.update(law)
-        variables[_STATE] = x
-        earlier = [_STATE, *block.inputs, *of_state]
-        for k, name in enumerate(later):
-            values = stage_values(name)
-            given = add(f"{block.name}_{name}", np.zeros(0, object), [],
-                        {name: values,
-                         **{out: expressions(out, rest[out], x, {name: np.array(values)})
-                            for out in rest if last[out] == k}}, earlier)
-            sources[name] = given.pop(name)
+        earlier = [*block.inputs, *of_state]
+        for (system_name, stage, outputs), state in zip(plans, slices):
+            given = add(system_name, np.zeros(0, object), [], outputs, [state, *earlier])
+            if stage is not None:
+                sources[stage] = given.pop(stage)
+                earlier.append(stage)
             ports.update(given)
-            earlier.append(name)
-        rest = {name: expressions(name, out, x) for name, out in rest.items()
-                if last[name] is None}
-        if rest:
-            ports.update(add(f"{block.name}_outputs", np.zeros(0, object), [], rest, earlier))
     else:
         groups = {}
         for name, out in block.outputs.items():

@@ -202,12 +202,17 @@ def clip_to_box_body(x, lower, upper):
     if x.dtype != object:
         return np.clip(x, lower, upper)
 
+    from pydrake.symbolic import max as s_max
+    from pydrake.symbolic import min as s_min
+
+    # max then min, not two if_then_else: x appears once in the tree (the branches
+    # held it three times) and the value is the same, one of x, lower, upper exactly.
     def one(i):
         out = x[i]
         if lower[i] > -np.inf:
-            out = choose(x[i] < lower[i], lower[i] + 0.0 * x[i], out)
+            out = s_max(out, lower[i])
         if upper[i] < np.inf:
-            out = choose(x[i] > upper[i], upper[i] + 0.0 * x[i], out)
+            out = s_min(out, upper[i])
         return out
 
     return np.array([one(i) for i in range(x.shape[0])], dtype=object)
