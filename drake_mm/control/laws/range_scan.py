@@ -176,6 +176,9 @@ def platform_reading(ranges, angles, mount, footprint) -> tuple[float, float]:
     point's bearing from the platform's reference point (the origin of its frame),
     clockwise from the heading.  ``(inf, 0)`` when the scan sees nothing.
     """
+    ranges = np.asarray(ranges, dtype=float)
+    if ranges.min(initial=math.inf) == math.inf:
+        return math.inf, 0.0        # every ray reads inf: no return
     dist = footprint_distances(ranges, angles, mount, footprint)
     i = _closest(dist, ranges)
     if i is None:

@@ -121,6 +121,8 @@ class KinematicController(LeafSystem):
                  "damped_count": 1}
         self._groups = {name: self.DeclareDiscreteState(n) for name, n in sizes.items()}
         self._meta = self.DeclareDiscreteState(np.array([0.0, -1.0]))
+        # The groups each sample writes, in the order of compute_with_rate's results.
+        self._written = tuple(self._groups[name] for name in ("v_c", "v_c_dot", "h_tilde", "w"))
         # Sampled just after the plant's step (drake_mm.common.timing).
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, SAMPLE_OFFSET, self._Update)
         # The first sample is taken at initialization, so t = 0 already holds a command.
@@ -215,17 +217,21 @@ class KinematicController(LeafSystem):
         discrete_state.get_mutable_vector(self._meta).SetFromVector([1.0, context.get_time()])
 
     def _Update(self, context, discrete_state):
+        # ``discrete_state`` holds the current state when the handler is called (Drake's
+        # contract for discrete updates): a group left unwritten keeps its value.
         started, t_init = context.get_discrete_state(self._meta).get_value()
         t = context.get_time()
         if t - t_init <= 2.0 * SAMPLE_OFFSET:
             # The periodic sample at the initialization instant (SAMPLE_OFFSET after it):
             # the command of the initialization sample is kept; taken once, counted once.
-            discrete_state.get_mutable_vector(self._meta).SetFromVector([started, -1.0])
+            discrete_state.set_value(self._meta, [started, -1.0])
             return
         values = [port.Eval(context) for port in self._inputs]
-        for port, value in zip(self._inputs, values):
-            # One dot product is NaN/inf when any entry is (an overflow is let pass).
-            if not math.isfinite(value @ value):
+        q, h_d, v_hd, v_obs = values
+        # One sum of dot products is NaN/inf when any entry is (an overflow is let pass:
+        # then each input is looked at, and none is refused).
+        if not math.isfinite(q @ q + h_d @ h_d + v_hd @ v_hd + v_obs @ v_obs):
+            for port, value in zip(self._inputs, values):
                 check_finite(self.get_name(), port.get_name(), value, t)
         if self._exact_rate:
             a_hd = self._a_hd.Eval(context) if self._a_hd.HasValue(context) else self._zero3
@@ -245,10 +251,14 @@ class KinematicController(LeafSystem):
         if not self._exact_rate:  # (the exact rate came with v_c)
             v_c_dot = ((v_c - context.get_discrete_state(groups["v_c"]).get_value())
                        / self._T if started else np.zeros(self._nv))
-        for name, value in (("v_c", v_c), ("v_c_dot", v_c_dot), ("h_tilde", h_tilde),
-                            ("w", (w,))):
-            discrete_state.get_mutable_vector(groups[name]).SetFromVector(value)
+        i_v_c, i_v_c_dot, i_h_tilde, i_w = self._written
+        discrete_state.set_value(i_v_c, v_c)
+        discrete_state.set_value(i_v_c_dot, v_c_dot)
+        discrete_state.set_value(i_h_tilde, h_tilde)
+        discrete_state.set_value(i_w, (w,))
         for name, step in (("scaling_count", scaled), ("damped_count", damped)):
-            count = context.get_discrete_state(groups[name]).get_value()[0]
-            discrete_state.get_mutable_vector(groups[name]).SetFromVector((count + step,))
-        discrete_state.get_mutable_vector(self._meta).SetFromVector([1.0, -1.0])
+            if step:  # (a count that does not step keeps its value)
+                count = context.get_discrete_state(groups[name]).get_value()[0]
+                discrete_state.set_value(groups[name], (count + step,))
+        if started != 1.0 or t_init != -1.0:
+            discrete_state.set_value(self._meta, [1.0, -1.0])

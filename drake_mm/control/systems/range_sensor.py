@@ -203,8 +203,9 @@ class RangeSensor(LeafSystem):
         """The scanner's ranges (one per ray) at time ``t``, and the scan's origin (x, y)."""
         prisms = self._current_prisms(query_object)
         X_WP = query_object.GetPoseInWorld(self._frame)
-        origin = X_WP @ self._mount
-        heading = math.atan2(X_WP.rotation().matrix()[1, 0], X_WP.rotation().matrix()[0, 0])
+        origin = X_WP.multiply(self._mount)   # (the same product as ``@``, unwrapped)
+        R = X_WP.rotation().matrix()
+        heading = math.atan2(R[1, 0], R[0, 0])
         circles, boxes = [], []
         for (kind, params, z_low, z_high), t_appear in zip(prisms, self._appear):
             if t < t_appear or not (z_low <= origin[2] <= z_high):
@@ -245,12 +246,13 @@ class RangeSensor(LeafSystem):
 
     def _Update(self, context, discrete_state):
         q = self._q.Eval(context)
-        if not np.isfinite(q).all():
-            check_finite(self.get_name(), "q", q, context.get_time())
         t = context.get_time()
+        if not math.isfinite(q @ q):   # (NaN/inf when an entry is, or on an overflow)
+            check_finite(self.get_name(), "q", q, t)
         d, alpha, ranges = self.reading(self._query.Eval(context), q, t)
         # The state: d | alpha, then for the scanner its scan: time | ranges.
-        discrete_state.get_mutable_vector(self._state).SetFromVector(
+        discrete_state.set_value(
+            self._state,
             [d, alpha] if ranges is None else np.concatenate([[d, alpha, t], ranges]))
 
     def _CalcD(self, context, output: BasicVector):

@@ -230,6 +230,7 @@ class SafetyFilter(LeafSystem):
         self._qp = SafetyQP(nv, max_rows, self._limits, params.solver)
         #: The arm's change of the last command by ``safety.arm_takes_up`` (0: none).
         self._taken_up = np.zeros(nv)
+        self._zeros = np.zeros(nv)      # (copied into the state, never written)
         self._no_rows = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros((0, 2)))
         # State groups: the corrections (served to the Adders with no Python), and the
         # internal state below.
@@ -383,7 +384,8 @@ class SafetyFilter(LeafSystem):
         ``previous``: the last v_s when the layer acted then: v_s then stays within
         ``safety.acceleration`` of it (no jump the velocity loops could not follow),
         unless the constraints need more (safety first)."""
-        self._taken_up = np.zeros(self._nv)
+        if self._taken_up.any():
+            self._taken_up = np.zeros(self._nv)
         if not len(d) and previous is None:
             return v_c, "inactive"
         lower, upper = bounds_of(self._limits)
@@ -501,7 +503,7 @@ class SafetyFilter(LeafSystem):
         steered = False
         if p.lookahead and not recovering:
             target, steered = self.look_ahead(v_c, q, t, x[self._steer])
-        acted = bool(np.any(context.get_discrete_state(self._correction).get_value()))
+        acted = bool(context.get_discrete_state(self._correction).get_value().any())
         v_s, how = self.command(target, q, A, b, d,
                                 previous=x[self._v_s] if acted else None)
         if recovering and v_s is not None:
@@ -509,7 +511,8 @@ class SafetyFilter(LeafSystem):
         elif steered and v_s is not None:
             self.steered += 1
             how = "steered" if how == "inactive" else how
-        x[0] = float(np.count_nonzero(A @ (v_c if v_s is None else v_s) <= b + 1e-9))
+        x[0] = 0.0 if not len(b) else float(
+            np.count_nonzero(A @ (v_c if v_s is None else v_s) <= b + 1e-9))
         x[1] = float(np.min(d)) if len(d) else math.inf
         if v_s is None:
             self._block(x, t, q, d, points_W, f"no command satisfies the safety "
@@ -521,8 +524,9 @@ class SafetyFilter(LeafSystem):
             # passes v_c: no Jacobian then), before the arm takes any of it up
             # (safety.arm_takes_up): an arm reaching out cannot keep it for long, and
             # the stall and deadlock rules must still see the platform held back.
-            held_v = v_s - self._taken_up
-            loss = 0.0 if np.array_equal(held_v, v_c) else float(
+            # (v_s - 0 is v_s itself, bit for bit: no arithmetic when nothing was taken up)
+            held_v = v_s - self._taken_up if self._taken_up.any() else v_s
+            loss = 0.0 if held_v is v_c or np.array_equal(held_v, v_c) else float(
                 np.linalg.norm(self._kin.h_and_J(q)[1] @ (v_c - held_v)))
             held_for = 0.0 if recovering else self._held(x, loss, q, t)
             if x[5] < p.max_recoveries and held_for >= p.recovery_after - 1e-12:
@@ -544,12 +548,13 @@ class SafetyFilter(LeafSystem):
                     "past the obstacles with the safety distance)"))
         correction = -v_c if x[4] else v_s - v_c
         x[self._v_s] = v_c + correction
-        discrete_state.get_mutable_vector(self._correction).SetFromVector(correction)
+        discrete_state.set_value(self._correction, correction)
         # A corrected channel is held over the sample: its rate is 0, not eq. (8)'s.
-        discrete_state.get_mutable_vector(self._rate_correction).SetFromVector(
+        discrete_state.set_value(
+            self._rate_correction,
             np.where(correction != 0.0, -self._v_c_dot.Eval(context), 0.0)
-            if correction.any() else np.zeros_like(correction))
-        discrete_state.get_mutable_vector(self._internal).SetFromVector(x)
+            if correction.any() else self._zeros)
+        discrete_state.set_value(self._internal, x)
 
     def look_ahead(self, v_c, q, t, steer):
         """``(target, steered)``: v_c, or where eq. (8)'s arc would bring the footprint
@@ -568,7 +573,7 @@ class SafetyFilter(LeafSystem):
             u_c = float(v_c[0])
             horizon = max(p.lookahead_time, p.lookahead_distance / max(abs(u_c), 1e-3))
             reach = self._corner + p.lookahead_clearance + abs(u_c) * horizon
-            pts = self.points_B(reach)
+            pts = self.points_B(reach) if len(self._points_W) else self._no_rows[3]
             if len(pts):
                 pts = pts[np.einsum("ij,ij->i", pts, pts) <= reach * reach]
             if len(pts):
