@@ -7,7 +7,9 @@ the ratio ours / MuJoCo is the median of the ratios of the repetitions run side 
 
 (1) ours: ``trajectory_tracking.yaml`` through :func:`drake_mm.pipeline.run.prepare_run`
     and :func:`~drake_mm.pipeline.run.simulate` (figures and Meshcat off).  Wall time of
-    ``simulate`` (the build is not timed).
+    ``simulate`` (the build is not timed).  Its safety layer is on, as shipped, and
+    corrects no sample here (no obstacle): the peer has none, the runs still agree, and
+    the layer's cost stays on our side.
 (2) the peer: the same loop written directly on MuJoCo with numpy, as a user might:
 
     - the same robot: the project's URDF read by MuJoCo, saved as MJCF
@@ -20,10 +22,12 @@ the ratio ours / MuJoCo is the median of the ratios of the repetitions run side 
       the arm only since the base has no vertical degree of freedom).  Before the runs
       h, J, the mass matrix and the gravity torque are compared with Drake's at a few
       configurations (printed);
-    - every plant step (1 ms), in Python: the adaptive compensator
+    - every plant step (1 ms), in Python: the adaptive compensator as the scenario has it
       (:class:`~drake_mm.control.laws.compensation.PlatformCompensationLaw`, eqs. 26-30,
-      chi_hat by explicit Euler, projected onto the scenario's bound as the loop's block
-      is), the firmware's clamp of v_ref, the low-level PI loops
+      and the shipped file's additions of ours: the saturation at the firmware limits
+      with the adaptation frozen there, composite adaptation with its least-squares gain,
+      the projection onto the physical set; its 24 states by explicit Euler, in the
+      order of the loop's block), the firmware's clamp of v_ref, the low-level PI loops
       and the tyre grip (a lateral damping force) with the robot's gains
       (:func:`drake_mm.robot.subsystem.compute_low_level_gains`; written in numpy, checked
       against the loop's law :func:`drake_mm.robot.low_level_loops.low_level_generalized_forces`
@@ -86,6 +90,9 @@ from pydrake.multibody.parsing import PackageMap
 
 from drake_mm.analysis.metrics import compute_metrics
 from drake_mm.control.laws.compensation import PlatformCompensationLaw
+from drake_mm.control.laws.composite_adaptation import N_PREDICTION_FILTERS
+from drake_mm.control.laws.platform_model import N_CHI_PLATFORM
+from drake_mm.control.systems.dynamic_compensator import platform_com_offset
 from drake_mm.control.laws.kinematic_control import KinematicControlLaw, SecondaryTask
 from drake_mm.control.systems.kinematic_controller import KinematicController
 from drake_mm.scenarios import experiment_path
@@ -100,8 +107,8 @@ from drake_mm.robot.subsystem import compute_low_level_gains, robot_velocity_lim
 SCENARIO = "trajectory_tracking"
 #: Allowed difference of the RMS ||h_tilde|| (2nd half) between the two runs (m).
 RMS_AGREEMENT = 0.5e-3
-#: The performance target: our wall time <= 1.5 x MuJoCo's.
-TARGET_RATIO = 1.5
+#: The performance target (ours): our wall time <= 1.2 x MuJoCo's.
+TARGET_RATIO = 1.2
 DRAKE_NS = "{http://drake.mit.edu}"
 
 
@@ -243,10 +250,28 @@ class MujocoPeer:
                                        w_threshold=c.w_threshold, damping=c.damping)
         p = sc.compensator
         self.chi_hat0 = p.initial_chi_hat(sc.chi_true)
-        # the scenario's bound on chi_hat (compensator.bound), as the loop's block has it
-        self.comp = PlatformCompensationLaw(p.H, p.K_v, p.L_v, p.gamma, p.Gamma,
-                                            box=p.bound.projection_box(self.chi_hat0),
-                                            dead_zone=p.dead_zone)
+        # The scenario's compensator as the loop's block builds it: the bound on chi_hat
+        # (compensator.bound, the physical set with the model's b), the saturation at
+        # the firmware limits with the adaptation frozen there (anti_windup), and
+        # composite adaptation with its least-squares gain when the scenario has them.
+        composite = p.composite.enabled
+        b = platform_com_offset(kinematics, c.theta_d) if p.bound.physical else None
+        self.comp = PlatformCompensationLaw(
+            p.H, p.K_v, p.L_v, p.gamma, p.Gamma, box=p.bound.projection_box(self.chi_hat0, b),
+            limits=self.limits if p.anti_windup else None,
+            prediction=(p.composite.K_e, p.composite.tau) if composite else None,
+            dead_zone=p.dead_zone,
+            least_squares=(p.composite.forgetting
+                           if composite and p.composite.gain == "least_squares" else None))
+        # The compensator's state: chi_hat, then (composite) the six prediction-error
+        # filters at zero and (least squares) the gain's states at gamma^-1.
+        parts = [self.chi_hat0]
+        if composite:
+            parts.append(np.zeros(N_PREDICTION_FILTERS))
+            if self.comp.least_squares is not None:
+                parts.append(self.comp.initial_gain())
+        self.x0 = np.concatenate(parts)
+        self.composite = composite
         self.traj = make_trajectory(sc.reference)
         self.gravity_data = mujoco.MjData(m)   # qvel stays 0: mj_rne gives gravity only
         self.rate_data = mujoco.MjData(m)      # q moving at T(q) v_c (J_dot, v_c_dot)
@@ -254,6 +279,25 @@ class MujocoPeer:
         self.ki = np.asarray(self.gains.ki, dtype=float)
         self.grip = float(self.gains.lateral_damping)
         assert self.gains.gravity_compensation
+
+    def compensator_rates(self, x, v, chi_hat, Phi, v_tilde, v_ref):
+        """The rate of the compensator's state ``x``, in the order of the loop's block
+        (:mod:`drake_mm.control.systems.dynamic_compensator`): eq. (30) at the estimate
+        ``chi_hat``, frozen on saturated channels and projected onto the bound; with
+        composite adaptation its prediction-error term, the filters driven by the v_ref
+        sent and (least squares) the gain's own rate (all but eq. 30 ours)."""
+        law, n = self.comp, N_CHI_PLATFORM
+        v_demand = Phi @ chi_hat
+        if not self.composite:
+            return law.chi_hat_dot(Phi, v_tilde, x[:n], v_demand)
+        z = x[n:n + N_PREDICTION_FILTERS]
+        gain = None if law.least_squares is None else law.gain(x[n + N_PREDICTION_FILTERS:])
+        extra = law.prediction_term(z, v, chi_hat)
+        rate = law.weighted(law.unweighted_rate(Phi, v_tilde, chi_hat, v_demand, extra), gain)
+        parts = [law.projected(rate, chi_hat, x[:n], gain), law.filter_dot(z, v, v_ref)]
+        if law.least_squares is not None:
+            parts.append(law.gain_dot(x[n + N_PREDICTION_FILTERS:], z, v))
+        return np.concatenate(parts)
 
     def check_model(self, configurations) -> dict:
         """Largest differences of h, J (w.r.t. v), M and the arm's gravity torque between
@@ -384,21 +428,27 @@ class MujocoPeer:
         log_every = round(sc.log_period / h_step)
         comp, gravity, loops, encoders = self.comp, self.arm_gravity, self.loops, \
             self.encoders
-        regressor, chi_hat_dot = comp.regressor, comp.chi_hat_dot
+        regressor, estimate, saturate = comp.regressor, comp.estimate, comp.saturate
+        rates = self.compensator_rates
         lo, hi = -self.limits, self.limits
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         qpos, qvel, qfrc = d.qpos, d.qvel, d.qfrc_applied
         site_xpos = d.site_xpos[self.site]
         minimum, maximum = np.minimum, np.maximum
         integral = np.zeros(self.na + 2)
-        chi_hat = self.chi_hat0.copy()
+        x = self.x0.copy()          # the compensator's state (chi_hat first)
         v_ref = np.empty(self.na + 2)
 
         def compensate(Phi, chi_hat, v_c):
-            """v_ref = [Phi chi_hat (eq. 29), arm v_c], clamped by the firmware (in place)."""
+            """v_ref = [Phi chi_hat (eq. 29), arm v_c], saturated at the limits when the
+            compensator has them (ours)."""
             v_ref[:2] = Phi @ chi_hat
             v_ref[2:] = v_c[2:]
-            return maximum(minimum(v_ref, hi, out=v_ref), lo, out=v_ref)
+            return saturate(v_ref)
+
+        def firmware(v_ref):
+            """The robot's firmware clamp of v_ref."""
+            return maximum(minimum(v_ref, hi), lo)
 
         log = {"t": [], "h_tilde": [], "h": [], "q": [], "h_next": [], "q_next": []}
         clock = time.perf_counter
@@ -416,7 +466,8 @@ class MujocoPeer:
                 log["h"].append(site_xpos.copy())
                 log["q"].append(qpos.copy())
             # the compensator's v_ref (eq. 29), the loops, the gravity feed-forward
-            loops(qvel, qpos[2], compensate(Phi, chi_hat, v_c), integral, gravity(qpos), qfrc)
+            loops(qvel, qpos[2], firmware(compensate(Phi, estimate(x[:N_CHI_PLATFORM]), v_c)),
+                  integral, gravity(qpos), qfrc)
             if timed:
                 t0 = clock()
             step2(m, d)                        # x_n -> x_{n+1}
@@ -437,8 +488,10 @@ class MujocoPeer:
             # continuous states (explicit Euler) from the new state and command
             v = encoders(qvel, qpos[2])
             Phi, v_tilde = regressor(v_c, v_c_dot, v)                      # eqs. 26, 28
-            integral = integral + h_step * (compensate(Phi, chi_hat, v_c) - v)   # PI
-            chi_hat = chi_hat + h_step * chi_hat_dot(Phi, v_tilde, chi_hat)      # eq. 30
+            chi_hat = estimate(x[:N_CHI_PLATFORM])
+            sent = compensate(Phi, chi_hat, v_c)                                 # eq. 29
+            integral = integral + h_step * (firmware(sent) - v)                  # PI
+            x = x + h_step * rates(x, v, chi_hat, Phi, v_tilde, sent)            # eq. 30
         wall = clock() - start
         if steps % log_every == 0:
             log["t"].append(steps * h_step)
@@ -449,7 +502,7 @@ class MujocoPeer:
         if not np.isfinite(qpos).all():
             raise RuntimeError(f"{SCENARIO} (MuJoCo): the state is not finite: {qpos}")
         log = {key: np.array(value) for key, value in log.items()}
-        log["chi_hat_final"] = chi_hat
+        log["chi_hat_final"] = self.comp.estimate(x[:N_CHI_PLATFORM])
         out = {"wall_s": wall, "rms_m": rms_second_half(log["t"], log["h_tilde"]), "log": log}
         if timed:
             out["engine_step_us"] = 1e6 * engine / steps
