@@ -4,8 +4,8 @@ Runs :mod:`closed_loop` (this folder's, ``--no-profile``: wall times only) on th
 baseline version and on this working tree, alternately (baseline, this tree, baseline,
 ...: a slow spell of the shared machine then spreads over both), each in its own
 process with the version's package first on ``PYTHONPATH``.  The baseline is a git
-revision, checked out in a temporary worktree that is removed afterwards, or the path of
-a checkout.
+revision, exported into a temporary folder that is removed afterwards, or the path of
+a checkout (``baseline.py``).
 
 Prints per case the median wall time of each version, their ratio to the bare plant
 (measured in the same process) and the speed-up (the median of the paired ratios), and
@@ -25,13 +25,9 @@ import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
+from baseline import baseline_tree, interleaved, this_tree  # beside this script
+
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-
-
-def _git(*args, cwd=ROOT) -> str:
-    return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True,
-                          text=True).stdout.strip()
 
 
 def closed_loop_once(tree: Path, duration: float) -> dict:
@@ -46,12 +42,7 @@ def closed_loop_once(tree: Path, duration: float) -> dict:
 
 
 def compare(baseline: Path, duration: float, repeats: int) -> dict:
-    runs = {"baseline": [], "this tree": []}
-    for rep in range(repeats):
-        for version, tree in (("baseline", baseline), ("this tree", ROOT)):
-            runs[version].append(closed_loop_once(tree, duration))
-            print(f"repetition {rep + 1}/{repeats}: {version} done", file=sys.stderr,
-                  flush=True)
+    runs = interleaved(baseline, repeats, lambda tree: closed_loop_once(tree, duration))
     cases = [c["case"] for c in runs["baseline"][0]["cases"]]
     rows = []
     for case in cases:
@@ -77,20 +68,9 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None, help="write the results here")
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        if Path(args.baseline).is_dir():
-            baseline, label = Path(args.baseline).resolve(), args.baseline
-        else:
-            baseline = Path(tmp) / "baseline"
-            _git("worktree", "add", "--detach", str(baseline), args.baseline)
-            label = _git("rev-parse", "--short", args.baseline)
-        try:
-            result = compare(baseline, args.duration, args.repeats)
-        finally:
-            if not Path(args.baseline).is_dir():
-                _git("worktree", "remove", "--force", str(baseline))
-    head = _git("rev-parse", "--short", "HEAD")
-    dirty = bool(_git("status", "--porcelain", "--untracked-files=no"))
+    with baseline_tree(args.baseline) as (baseline, label):
+        result = compare(baseline, args.duration, args.repeats)
+    head, dirty = this_tree()
     print(f"\nbaseline {label} against this tree ({head}{' + changes' if dirty else ''}), "
           f"{args.duration:g} s simulated, median of {args.repeats}")
     print(f"{'case':42s} {'before s':>9s} {'after s':>8s} {'x bare':>7s} {'x bare':>7s} "

@@ -20,23 +20,17 @@ median of the paired ratios), and writes them as JSON (default: beside this scri
 """
 
 import argparse
-import io
 import json
 import os
 import statistics
 import subprocess
 import sys
-import tarfile
-import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
+from baseline import baseline_tree, interleaved, this_tree  # beside this script
+
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-
-
-def _git(*args) -> bytes:
-    return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True).stdout
 
 
 def measure(duration: float, calls: int) -> dict:
@@ -113,21 +107,9 @@ def main(argv=None):
         return None
     if not args.baseline:
         parser.error("--baseline is required")
-    with tempfile.TemporaryDirectory() as tmp:
-        if Path(args.baseline).is_dir():
-            baseline, label = Path(args.baseline).resolve(), args.baseline
-        else:
-            baseline = Path(tmp) / "baseline"
-            baseline.mkdir()
-            tarfile.open(fileobj=io.BytesIO(_git("archive", args.baseline))).extractall(
-                baseline)
-            label = _git("rev-parse", "--short", args.baseline).decode().strip()
-        runs = {"baseline": [], "this tree": []}
-        for rep in range(args.repeats):
-            for version, tree in (("baseline", baseline), ("this tree", ROOT)):
-                runs[version].append(one_run(tree, args.duration, args.calls))
-                print(f"repetition {rep + 1}/{args.repeats}: {version} done",
-                      file=sys.stderr, flush=True)
+    with baseline_tree(args.baseline) as (baseline, label):
+        runs = interleaved(baseline, args.repeats,
+                           lambda tree: one_run(tree, args.duration, args.calls))
     keys = ("output_us", "derivatives_us", "loop_us_per_simulated_ms")
     rows = {}
     for key in keys:
@@ -135,8 +117,7 @@ def main(argv=None):
         after = [r[key] for r in runs["this tree"]]
         rows[key] = {"baseline": statistics.median(before), "this_tree": statistics.median(after),
                      "speed_up": statistics.median(b / a for b, a in zip(before, after))}
-    head = _git("rev-parse", "--short", "HEAD").decode().strip()
-    dirty = bool(_git("status", "--porcelain", "--untracked-files=no").strip())
+    head, dirty = this_tree()
     systems = (runs["baseline"][0]["systems"], runs["this tree"][0]["systems"])
     print(f"\nbaseline {label} against this tree ({head}{' + changes' if dirty else ''}), "
           f"trajectory_tracking, {args.duration:g} s simulated, median of {args.repeats}")

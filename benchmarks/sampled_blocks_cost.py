@@ -23,24 +23,19 @@ median of the paired ratios), and writes them as JSON (default: beside this scri
 """
 
 import argparse
-import io
 import json
 import os
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
+from baseline import baseline_tree, interleaved, this_tree  # beside this script
+
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
 SCENARIOS = ("trajectory_tracking", "obstacle_avoidance", "path_following")
-
-
-def _git(*args) -> bytes:
-    return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True).stdout
 
 
 def measure(names, duration: float, profile_duration: float) -> dict:
@@ -135,24 +130,10 @@ def main(argv=None):
         return None
     if not args.baseline:
         parser.error("--baseline is required")
-    with tempfile.TemporaryDirectory() as tmp:
-        if Path(args.baseline).is_dir():
-            baseline, label = Path(args.baseline).resolve(), args.baseline
-        else:
-            baseline = Path(tmp) / "baseline"
-            baseline.mkdir()
-            tarfile.open(fileobj=io.BytesIO(_git("archive", args.baseline))).extractall(
-                baseline)
-            label = _git("rev-parse", "--short", args.baseline).decode().strip()
-        runs = {"baseline": [], "this tree": []}
-        for rep in range(args.repeats):
-            for version, tree in (("baseline", baseline), ("this tree", ROOT)):
-                runs[version].append(one_run(tree, args.scenarios, args.duration,
-                                             args.profile_duration))
-                print(f"repetition {rep + 1}/{args.repeats}: {version} done",
-                      file=sys.stderr, flush=True)
-    head = _git("rev-parse", "--short", "HEAD").decode().strip()
-    dirty = bool(_git("status", "--porcelain", "--untracked-files=no").strip())
+    with baseline_tree(args.baseline) as (baseline, label):
+        runs = interleaved(baseline, args.repeats, lambda tree: one_run(
+            tree, args.scenarios, args.duration, args.profile_duration))
+    head, dirty = this_tree()
     print(f"\nbaseline {label} against this tree ({head}{' + changes' if dirty else ''}), "
           f"{args.duration:g} s simulated (profiles: {args.profile_duration:g} s), "
           f"median of {args.repeats}")
