@@ -361,10 +361,11 @@ def build_symbolic(block: LawBlock):
             port = {name: demux.get_output_port(k) for k, name in enumerate(outputs)}
         return {name: port[alias[name]] for name in alias}
 
-    def expressions(name, out, x, given=None):
-        """``out``'s expressions; ``given``: signals whose expressions replace their
-        variables (a stage computed in the same system)."""
-        values = {r: variables[r] for r in out.reads}
+    def expressions(name, out, x, given=None, signals=None):
+        """``out``'s expressions, traced on ``signals`` (default: each signal's
+        variables); ``given``: signals whose expressions replace those (a stage computed
+        in the same system)."""
+        values = {r: (variables if signals is None else signals)[r] for r in out.reads}
         values.update({r: v for r, v in (given or {}).items() if r in values})
         return _expressions(_trace(out.fn, x, **values), out.size, f"{block.name}.{name}")
 
@@ -409,10 +410,7 @@ def build_symbolic(block: LawBlock):
                                 f"{block.name} dynamics")
 
         def traced_output(name, given=None):
-            out = block.outputs[name]
-            reads = {r: traced[r] for r in out.reads}
-            reads.update({r: v for r, v in (given or {}).items() if r in reads})
-            return _expressions(_trace(out.fn, x, **reads), out.size, f"{block.name}.{name}")
+            return expressions(name, block.outputs[name], x, given, traced)
 
         # The systems after the law: each later stage's (with the outputs whose last stage
         # it is, computed from the stage's expressions) and one for the outputs that read
